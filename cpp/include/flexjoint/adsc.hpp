@@ -1,0 +1,149 @@
+// flexjoint: adaptive dynamic surface control with K-filters (eq. 15-30,
+// corrected in the paper notes). Reads y = q1 only.
+//
+//   s1 = y - y_d
+//   psi = [phi1_2, phi2_2, phi3_2, l1 s1 + omega_2 - y_d']          (eq. 16)
+//   s1' = b0 (v2 + theta^T psi) - l1 s1 + z~2                        (eq. 15, corrected)
+//   v2_bar = -theta_hat^T psi                                        (eq. 17)
+//   theta_hat' = Lambda psi s1 - Lambda eta theta_hat                (eq. 18)
+//   tau2 v2d' + v2d = v2_bar, s2 = v2 - v2d, v3_bar = -l2 s2 + k2 v1 + v2d'   (eq. 19-22)
+//   tau3 v3d' + v3d = v3_bar, s3 = v3 - v3d, v4_bar = -l3 s3 + k3 v1 + v3d'   (eq. 23-26)
+//   tau4 v4d' + v4d = v4_bar, s4 = v4 - v4d, u = -l4 s4 + k4 v1 + v4d' - Delta (eq. 27-30)
+// theta = [a1/b0, a2/b0, a3/b0, 1/b0]; filters start at rest (vid(0) = vi_bar(0)).
+//
+// Sampled-data order at sample k (y_k read at t_k):
+//  1. K-filters advanced from t_{k-1} to t_k with y_{k-1}, y_k and the torque
+//     u_{k-1} held over the period (see kfilters.hpp);
+//  2. theta_hat_k by the trapezoidal rule (A-stable, O(h^2)) on eq. (18):
+//     theta_k = theta_{k-1} + h/2 [Lambda (g_{k-1} + g_k) - Lambda eta (theta_{k-1} + theta_k)],
+//     g = psi s1, solved for theta_k (Lambda is diagonal);
+//  3. the three surfaces in order, each filter advanced with its input at t_k
+//     (lowpass.hpp), which needs only quantities already known at t_k;
+//  4. u_k, checked finite.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include "flexjoint/canonical.hpp"
+#include "flexjoint/controller_config.hpp"
+#include "flexjoint/kfilters.hpp"
+#include "flexjoint/lowpass.hpp"
+#include "flexjoint/types.hpp"
+
+namespace flexjoint {
+
+class Adsc {
+ public:
+  /// Smallest theta_hat4 used to turn theta_hat into parameters for the
+  /// logged state estimate (b0_hat = 1/max(theta_hat4, floor) <= 1000).
+  static constexpr double kTheta4Floor = 1e-3;
+
+  /// Validates (kind is ignored) and installs; on failure nothing changes.
+  /// States are kept: call reset() to start at rest. No heap use.
+  Status configure(const ControllerConfig& config, double dt, Diagnostic* diag) noexcept {
+    ControllerConfig c = config;
+    c.kind = ControllerKind::adsc;
+    if (Status s = c.validate(dt, diag); s != Status::ok) return s;
+    Adsc next = *this;
+    if (Status s = next.kfilters_.configure(c.observer, dt, diag); s != Status::ok) return s;
+    static const char* const names[3] = {"controller.filter_time_constants[0]",
+                                         "controller.filter_time_constants[1]",
+                                         "controller.filter_time_constants[2]"};
+    for (int i = 0; i < 3; ++i) {
+      if (Status s = next.filters_[i].configure(c.filter_time_constants(i), dt, names[i], diag); s != Status::ok)
+        return s;
+    }
+    next.config_ = c;
+    const double h = dt;
+    for (int i = 0; i < 4; ++i) {
+      const double le = 0.5 * h * c.adaptation_gains(i) * c.leakage;
+      next.theta_decay_(i) = (1.0 - le) / (1.0 + le);
+      next.theta_gain_(i) = 0.5 * h * c.adaptation_gains(i) / (1.0 + le);
+    }
+    *this = next;
+    return Status::ok;
+  }
+
+  /// Back to the initial state: K-filters zero, theta_hat = theta0, the
+  /// surface filters start at rest at the next sample. Real-time safe.
+  void reset() noexcept {
+    first_ = true;
+    theta_hat_ = config_.theta0;
+    u_prev_ = 0.0;
+    g_prev_.setZero();
+    s_.setZero();
+  }
+
+  /// u_k from the measured y_k = q1 [rad] and the reference y_d, y_d' at t_k.
+  /// Writes u [N m]; Status::controller_fault (u set to 0) if it is not finite.
+  /// Real-time safe: no allocation, no exception, O(1).
+  Status step(double y, double yd, double yd_dot, double* u) noexcept {
+    const Vec4& k = config_.observer.gains;
+    const Vec4& l = config_.surface_gains;
+    if (first_) {
+      kfilters_.reset(y);
+    } else {
+      kfilters_.update(y, u_prev_);
+    }
+    const Mat45& xi = kfilters_.states();
+    // columns: 0 omega, 1 phi1, 2 phi2, 3 phi3, 4 v; row 1 is the "_2" component.
+    const double s1 = y - yd;
+    const Vec4 psi(xi(1, 1), xi(1, 2), xi(1, 3), l(0) * s1 + xi(1, 0) - yd_dot);
+    const Vec4 g = psi * s1;
+    if (!first_) {
+      theta_hat_ = theta_decay_.cwiseProduct(theta_hat_) + theta_gain_.cwiseProduct(g_prev_ + g);
+    }
+    g_prev_ = g;
+
+    const double v1 = xi(0, 4), v2 = xi(1, 4), v3 = xi(2, 4), v4 = xi(3, 4);
+    const double v2_bar = -theta_hat_.dot(psi);
+    filters_[0].feed(v2_bar, first_);
+    const double s2 = v2 - filters_[0].value();
+    const double v3_bar = -l(1) * s2 + k(1) * v1 + filters_[0].rate();
+    filters_[1].feed(v3_bar, first_);
+    const double s3 = v3 - filters_[1].value();
+    const double v4_bar = -l(2) * s3 + k(2) * v1 + filters_[1].rate();
+    filters_[2].feed(v4_bar, first_);
+    const double s4 = v4 - filters_[2].value();
+    const double out = -l(3) * s4 + k(3) * v1 + filters_[2].rate() - config_.robust_term;
+    first_ = false;
+    s_ = Vec4(s1, s2, s3, s4);
+    if (!std::isfinite(out)) {
+      u_prev_ = 0.0;
+      *u = 0.0;
+      return Status::controller_fault;
+    }
+    u_prev_ = out;
+    *u = out;
+    return Status::ok;
+  }
+
+  const Vec4& theta_hat() const noexcept { return theta_hat_; }
+  /// Surfaces [s1, s2, s3, s4] of the last step.
+  const Vec4& surfaces() const noexcept { return s_; }
+  const KFilters& kfilters() const noexcept { return kfilters_; }
+  const ControllerConfig& config() const noexcept { return config_; }
+  /// Parameters implied by theta_hat (theta_hat4 floored at kTheta4Floor).
+  CanonicalParams estimated_params() const noexcept {
+    Vec4 th = theta_hat_;
+    th(3) = std::max(th(3), kTheta4Floor);
+    return CanonicalParams::from_theta(th);
+  }
+  /// z_hat with the estimated parameters.
+  Vec4 state_estimate() const noexcept { return kfilters_.estimate(estimated_params()); }
+
+ private:
+  ControllerConfig config_{};
+  KFilters kfilters_{};
+  FirstOrderFilter filters_[3]{};
+  Vec4 theta_decay_ = Vec4::Ones();
+  Vec4 theta_gain_ = Vec4::Zero();
+  Vec4 theta_hat_ = Vec4::Zero();
+  Vec4 g_prev_ = Vec4::Zero();
+  Vec4 s_ = Vec4::Zero();
+  double u_prev_ = 0.0;
+  bool first_ = true;
+};
+
+}  // namespace flexjoint

@@ -1,0 +1,153 @@
+// flexjoint: the paper's baselines (Fig. 6, 7), full state measured and
+// parameters known, in the textbook form on the z-coordinates (paper notes):
+//
+//   e1 = z1 - y_d,     alpha1 = y_d' - c1 e1
+//   e2 = z2 - alpha1,  alpha2 = -e1 - c2 e2 + a1 z1 + a2 sin z1 + alpha1'
+//   e3 = z3 - alpha2,  alpha3 = -e2 - c3 e3 + alpha2'
+//   e4 = z4 - alpha3,  u = (a3 sin z1 + alpha3' - e3 - c4 e4) / b0
+//
+// Backstepping ("inversion control") takes alpha_i' as exact total
+// derivatives along the dynamics (y_d up to its 4th derivative), so that
+// e' = M e, M tridiagonal with -c on the diagonal, +1 above and -1 below.
+// DSC passes alpha_i through tau z_(i+1)d' + z_(i+1)d = alpha_i (lowpass.hpp)
+// and uses z_(i+1)d for alpha_i and z_(i+1)d' for alpha_i'.
+#pragma once
+
+#include <cmath>
+
+#include "flexjoint/canonical.hpp"
+#include "flexjoint/controller_config.hpp"
+#include "flexjoint/lowpass.hpp"
+#include "flexjoint/params.hpp"
+#include "flexjoint/types.hpp"
+
+namespace flexjoint {
+
+/// Backstepping with analytic virtual-control derivatives. Stateless.
+class Backstepping {
+ public:
+  /// gains c from config.surface_gains; `model` = the known plant parameters.
+  Status configure(const ControllerConfig& config, const PlantParams& model, Diagnostic* diag) noexcept {
+    ControllerConfig c = config;
+    c.kind = ControllerKind::backstepping;
+    if (Status s = c.validate(1.0, diag); s != Status::ok) return s;
+    if (Status s = model.validate(diag); s != Status::ok) return s;
+    gains_ = c.surface_gains;
+    model_ = model;
+    canon_ = CanonicalParams::from_plant(model);
+    return Status::ok;
+  }
+
+  void reset() noexcept {}
+
+  /// u from the full state x and yd[m] = d^m y_d/dt^m, m = 0..4. Real-time safe.
+  Status step(const Vec4& x, const double* yd, double* u) const noexcept {
+    const double out = law(x, yd, nullptr);
+    if (!std::isfinite(out)) {
+      *u = 0.0;
+      return Status::controller_fault;
+    }
+    *u = out;
+    return Status::ok;
+  }
+
+  /// The errors [e1, e2, e3, e4] at (x, y_d); along the closed loop e' = M e.
+  Vec4 errors(const Vec4& x, const double* yd) const noexcept {
+    Vec4 e;
+    (void)law(x, yd, &e);
+    return e;
+  }
+
+ private:
+  double law(const Vec4& x, const double* yd, Vec4* errors_out) const noexcept {
+    const double c1 = gains_(0), c2 = gains_(1), c3 = gains_(2), c4 = gains_(3);
+    const double a1 = canon_.a1, a2 = canon_.a2, a3 = canon_.a3;
+    const Vec4 z = x_to_z(x, model_);
+    const double sn = std::sin(z(0)), cs = std::cos(z(0));
+    // Time derivatives of z1 along the dynamics (none needs u).
+    const double z1[4] = {z(0), z(1), z(2) - a1 * z(0) - a2 * sn, z(3) - a1 * z(1) - a2 * cs * z(1)};
+    // Derivatives of sin z1.
+    const double sz[3] = {sn, cs * z1[1], -sn * z1[1] * z1[1] + cs * z1[2]};
+    // e1^(j), alpha1^(j) for j = 0..3; e2^(j), alpha2^(j) for j = 0..2.
+    double e1[4], al1[4], e2[3], al2[3];
+    for (int j = 0; j < 4; ++j) {
+      e1[j] = z1[j] - yd[j];
+      al1[j] = yd[j + 1] - c1 * e1[j];
+    }
+    for (int j = 0; j < 3; ++j) e2[j] = z1[j + 1] - al1[j];
+    for (int j = 0; j < 3; ++j) al2[j] = -e1[j] - c2 * e2[j] + a1 * z1[j] + a2 * sz[j] + al1[j + 1];
+    const double e3 = z(2) - al2[0];
+    const double e3_dot = z(3) - al2[1];
+    const double al3 = -e2[0] - c3 * e3 + al2[1];
+    const double al3_dot = -e2[1] - c3 * e3_dot + al2[2];
+    const double e4 = z(3) - al3;
+    if (errors_out != nullptr) *errors_out = Vec4(e1[0], e2[0], e3, e4);
+    return (a3 * sn + al3_dot - e3 - c4 * e4) / canon_.b0;
+  }
+
+  Vec4 gains_ = Vec4(10.0, 9.0, 6.0, 4.0);
+  PlantParams model_{};
+  CanonicalParams canon_ = CanonicalParams::from_plant(PlantParams{});
+};
+
+/// Dynamic surface control with first-order filters on alpha1..alpha3.
+class Dsc {
+ public:
+  Status configure(const ControllerConfig& config, const PlantParams& model, double dt,
+                   Diagnostic* diag) noexcept {
+    ControllerConfig c = config;
+    c.kind = ControllerKind::dsc;
+    if (Status s = c.validate(dt, diag); s != Status::ok) return s;
+    if (Status s = model.validate(diag); s != Status::ok) return s;
+    Dsc next = *this;
+    static const char* const names[3] = {"controller.filter_time_constants[0]",
+                                         "controller.filter_time_constants[1]",
+                                         "controller.filter_time_constants[2]"};
+    for (int i = 0; i < 3; ++i) {
+      if (Status s = next.filters_[i].configure(c.filter_time_constants(i), dt, names[i], diag); s != Status::ok)
+        return s;
+    }
+    next.gains_ = c.surface_gains;
+    next.model_ = model;
+    next.canon_ = CanonicalParams::from_plant(model);
+    *this = next;
+    return Status::ok;
+  }
+
+  /// Filters start at rest at the next sample. Real-time safe.
+  void reset() noexcept { first_ = true; }
+
+  /// u from the full state x and yd[0..1] = y_d, y_d'. Real-time safe.
+  Status step(const Vec4& x, const double* yd, double* u) noexcept {
+    const double c1 = gains_(0), c2 = gains_(1), c3 = gains_(2), c4 = gains_(3);
+    const Vec4 z = x_to_z(x, model_);
+    const double sn = std::sin(z(0));
+    const double e1 = z(0) - yd[0];
+    const double alpha1 = yd[1] - c1 * e1;
+    filters_[0].feed(alpha1, first_);
+    const double e2 = z(1) - filters_[0].value();
+    const double alpha2 = -e1 - c2 * e2 + canon_.a1 * z(0) + canon_.a2 * sn + filters_[0].rate();
+    filters_[1].feed(alpha2, first_);
+    const double e3 = z(2) - filters_[1].value();
+    const double alpha3 = -e2 - c3 * e3 + filters_[1].rate();
+    filters_[2].feed(alpha3, first_);
+    const double e4 = z(3) - filters_[2].value();
+    const double out = (canon_.a3 * sn + filters_[2].rate() - e3 - c4 * e4) / canon_.b0;
+    first_ = false;
+    if (!std::isfinite(out)) {
+      *u = 0.0;
+      return Status::controller_fault;
+    }
+    *u = out;
+    return Status::ok;
+  }
+
+ private:
+  Vec4 gains_ = Vec4(10.0, 9.0, 6.0, 4.0);
+  PlantParams model_{};
+  CanonicalParams canon_ = CanonicalParams::from_plant(PlantParams{});
+  FirstOrderFilter filters_[3]{};
+  bool first_ = true;
+};
+
+}  // namespace flexjoint

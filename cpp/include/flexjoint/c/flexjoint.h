@@ -1,0 +1,233 @@
+/*
+ * flexjoint C API (plain C99; no C++ types cross this header).
+ *
+ * A closed-loop simulation handle (`fj_sim`) runs the flexible-joint plant of
+ * eq. (1) under one of the controllers (open loop, backstepping, DSC, ADSC with
+ * K-filters) as a sampled-data loop at period dt: read the measurement, compute
+ * u, hold u while the plant integrates.
+ *
+ * Rules
+ *  - Every function returns an int32_t status (FJ_OK = 0, negative = error,
+ *    positive = an event such as divergence). fj_status_string() names it; the
+ *    handle's fj_sim_last_error() explains the last failure in words.
+ *  - fj_sim_create() and fj_sim_configure() are the only calls that may
+ *    allocate. fj_sim_reset(), fj_sim_step(), fj_sim_run() and the setters never
+ *    allocate, never throw, and run in O(1) per step: fit for a 1 kHz loop.
+ *  - Every array argument carries its length; every struct argument its size
+ *    (sizeof as the caller compiled it), so a caller built against another
+ *    layout gets FJ_ERR_ABI_MISMATCH instead of memory corruption.
+ *  - A call that fails validation leaves the handle exactly as it was.
+ *
+ * Units: SI throughout (rad, rad/s, s, N m, kg m^2, N m/rad).
+ */
+#ifndef FLEXJOINT_C_FLEXJOINT_H
+#define FLEXJOINT_C_FLEXJOINT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(_WIN32)
+#  if defined(FLEXJOINT_BUILDING_LIBRARY)
+#    define FJ_API __declspec(dllexport)
+#  else
+#    define FJ_API __declspec(dllimport)
+#  endif
+#else
+#  define FJ_API __attribute__((visibility("default")))
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Bumped whenever a struct layout or a function signature changes. */
+#define FJ_ABI_VERSION 1
+
+/* ---------------------------------------------------------------- status -- */
+/** Status codes. 0 = success; negative = the call was rejected and changed
+ *  nothing; positive = an event of the run (the call itself was well formed). */
+enum fj_status {
+    FJ_OK = 0,
+    /* events (positive) */
+    FJ_DIVERGED = 1,          /**< state non-finite or beyond divergence_bound: run stopped */
+    FJ_CONTROLLER_FAULT = 2,  /**< controller produced a non-finite u: run stopped, u not applied */
+    /* errors (negative) */
+    FJ_ERR_NULL_POINTER = -1,   /**< a required pointer is NULL */
+    FJ_ERR_BAD_LENGTH = -2,     /**< an array length or struct size does not match */
+    FJ_ERR_NOT_FINITE = -3,     /**< a value is NaN or infinite */
+    FJ_ERR_NON_POSITIVE = -4,   /**< a value that must be > 0 is not (inertia, stiffness, dt, tau) */
+    FJ_ERR_NOT_HURWITZ = -5,    /**< observer gains k do not make A0 = A - k e1^T Hurwitz */
+    FJ_ERR_TAU_BELOW_DT = -6,   /**< a filter time constant is smaller than the sample period */
+    FJ_ERR_NEGATIVE = -7,       /**< a gain or magnitude that must be >= 0 is negative */
+    FJ_ERR_BAD_KIND = -8,       /**< unknown controller or disturbance kind */
+    FJ_ERR_OUT_OF_RANGE = -9,   /**< a count or index is outside its allowed range */
+    FJ_ERR_ALLOCATION = -10,    /**< out of memory in create/configure */
+    FJ_ERR_INTERNAL = -11,      /**< an unexpected internal failure (a bug: please report) */
+    FJ_ERR_ABI_MISMATCH = -12,  /**< struct size differs from the library's */
+    FJ_ERR_STOPPED = -13        /**< the run has stopped (diverged or faulted): call fj_sim_reset */
+};
+
+/** Static English name and meaning of a status code; never NULL. */
+FJ_API const char* fj_status_string(int32_t status);
+
+/** Library version string, e.g. "0.1.0". */
+FJ_API const char* fj_version(void);
+/** The FJ_ABI_VERSION the library was built with. */
+FJ_API int32_t fj_abi_version(void);
+
+/* ---------------------------------------------------------------- config -- */
+#define FJ_MAX_SINE_TERMS 8    /**< terms of a sum-of-sines signal */
+#define FJ_MAX_PLANT_CHANGES 16 /**< timed parameter changes in one run */
+
+/** Controller kinds. */
+enum fj_controller_kind {
+    FJ_CONTROLLER_OPEN_LOOP = 0,     /**< u = open-loop sum of sines; K-filters run as an observer */
+    FJ_CONTROLLER_BACKSTEPPING = 1,  /**< full state, known parameters, analytic derivatives */
+    FJ_CONTROLLER_DSC = 2,           /**< full state, known parameters, first-order filters */
+    FJ_CONTROLLER_ADSC = 3           /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
+};
+
+/** Disturbance kinds: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
+enum fj_disturbance_kind {
+    FJ_DISTURBANCE_NONE = 0,
+    FJ_DISTURBANCE_SINE = 1,  /**< d = amplitude sin(frequency t) */
+    FJ_DISTURBANCE_STEP = 2   /**< d = amplitude for t >= step_time, else 0 */
+};
+
+/** Physical parameters of eq. (1). */
+typedef struct fj_plant_params {
+    double link_inertia;    /**< I   [kg m^2] > 0 */
+    double motor_inertia;   /**< J   [kg m^2] > 0 */
+    double stiffness;       /**< K   [N m/rad] > 0 */
+    double gravity_torque;  /**< Mgl [N m] >= 0 */
+} fj_plant_params;
+
+/** s(t) = sum_j amplitude[j] sin(frequency[j] t + phase[j]), j < n_terms. */
+typedef struct fj_sine_sum {
+    int32_t n_terms;                       /**< 0..FJ_MAX_SINE_TERMS */
+    double amplitude[FJ_MAX_SINE_TERMS];   /**< signal units */
+    double frequency[FJ_MAX_SINE_TERMS];   /**< rad/s */
+    double phase[FJ_MAX_SINE_TERMS];       /**< rad */
+} fj_sine_sum;
+
+typedef struct fj_disturbance {
+    int32_t kind;       /**< enum fj_disturbance_kind */
+    double amplitude;   /**< N m */
+    double frequency;   /**< rad/s (sine) */
+    double step_time;   /**< s (step) */
+} fj_disturbance;
+
+/** At the first sample with t >= time, the plant parameters whose bit is set
+ *  in `mask` (1 = I, 2 = J, 4 = K, 8 = Mgl) take the values in `params`. */
+typedef struct fj_plant_change {
+    double time;            /**< s */
+    uint32_t mask;
+    fj_plant_params params;
+} fj_plant_change;
+
+typedef struct fj_controller_config {
+    int32_t kind;                       /**< enum fj_controller_kind */
+    double observer_gains[4];           /**< k (eq. 12); A0 = A - k e1^T must be Hurwitz */
+    double surface_gains[4];            /**< l1..l4 (ADSC) or c1..c4 (baselines), >= 0 */
+    double filter_time_constants[3];    /**< tau2..tau4 [s] (ADSC) or the DSC filters; >= dt */
+    double adaptation_gains[4];         /**< diagonal of Lambda (eq. 18), >= 0 */
+    double leakage;                     /**< eta >= 0 (sigma-modification, eq. 18) */
+    double theta0[4];                   /**< theta_hat(0) */
+    double robust_term;                 /**< Delta [N m] (eq. 30), subtracted from u */
+    fj_sine_sum open_loop_input;        /**< u(t) for FJ_CONTROLLER_OPEN_LOOP [N m] */
+} fj_controller_config;
+
+typedef struct fj_config {
+    double dt;                   /**< sample period [s] > 0 (default 1e-3) */
+    int32_t plant_substeps;      /**< RK4 sub-steps per sample, 1..1000 */
+    double divergence_bound;     /**< stop when max|x_i| exceeds this (> 0) */
+    fj_plant_params plant;
+    double x0[4];                /**< [q1, q1', q2, q2'] at t = 0 */
+    fj_sine_sum reference;       /**< y_d(t) [rad] */
+    fj_disturbance disturbance;
+    int32_t n_plant_changes;     /**< 0..FJ_MAX_PLANT_CHANGES */
+    fj_plant_change plant_changes[FJ_MAX_PLANT_CHANGES];
+    fj_controller_config controller;
+} fj_config;
+
+/** Fill *cfg with the paper's scenario: I = J = 1, K = 40, Mgl = 5,
+ *  x0 = [0.5, 0, 0, 0], y_d = sin t, dt = 1 ms, ADSC with the printed gains
+ *  (k = [10 50 110 80], l = [10 9 6 4], tau = 0.2, Lambda = diag(950 60 830 0.3)),
+ *  eta = 0, theta_hat(0) = 0, Delta = 0. cfg_size must be sizeof(fj_config). */
+FJ_API int32_t fj_config_default(fj_config* cfg, size_t cfg_size);
+
+/* ------------------------------------------------------------ simulation -- */
+typedef struct fj_sim fj_sim;
+
+/** One sample of the loop, taken at time t before the plant integrates. */
+typedef struct fj_sample {
+    double t;                     /**< s */
+    double x[4];                  /**< [q1, q1', q2, q2'] at t */
+    double u;                     /**< torque applied over [t, t + dt) [N m] */
+    double y_ref;                 /**< y_d(t) [rad] */
+    double z_hat[4];              /**< K-filter estimate: true params (open loop), estimated (ADSC), else NaN */
+    double z_hat_true_params[4];  /**< K-filter estimate with the plant's true parameters (open loop, ADSC), else NaN */
+    double theta_hat[4];          /**< ADSC estimate, else NaN */
+} fj_sample;
+
+/** Caller-owned output arrays for fj_sim_run; a NULL pointer with length 0
+ *  skips that signal. Row-major: x is n x 4. A non-NULL array must hold at
+ *  least n (or 4 n) values. Rows after a stop are filled with NaN and their
+ *  status with the stop code. */
+typedef struct fj_run_buffers {
+    double* t;                  size_t t_len;
+    double* x;                  size_t x_len;
+    double* u;                  size_t u_len;
+    double* y_ref;              size_t y_ref_len;
+    double* z_hat;              size_t z_hat_len;
+    double* z_hat_true_params;  size_t z_hat_true_params_len;
+    double* theta_hat;          size_t theta_hat_len;
+    int32_t* status;            size_t status_len;
+} fj_run_buffers;
+
+/** Validate cfg and create a handle at t = 0 (reset applied). On failure *out
+ *  is NULL and, if err is non-NULL, a message is written to err (err_len
+ *  bytes including the terminator). The only allocating call. */
+FJ_API int32_t fj_sim_create(const fj_config* cfg, size_t cfg_size, fj_sim** out,
+                             char* err, size_t err_len);
+/** Free a handle (NULL is accepted and returns FJ_OK). */
+FJ_API int32_t fj_sim_destroy(fj_sim* sim);
+/** Replace the whole configuration (validated first; on failure nothing
+ *  changes) and reset. No allocation. */
+FJ_API int32_t fj_sim_configure(fj_sim* sim, const fj_config* cfg, size_t cfg_size);
+/** Copy the active configuration into *cfg. */
+FJ_API int32_t fj_sim_get_config(const fj_sim* sim, fj_config* cfg, size_t cfg_size);
+/** Back to t = 0 with the configured x0, plant parameters and controller
+ *  initial state. Real-time safe. */
+FJ_API int32_t fj_sim_reset(fj_sim* sim);
+/** Change the plant's physical parameters from the next step on (payload
+ *  change). params = [I, J, K, Mgl], len = 4. Real-time safe. */
+FJ_API int32_t fj_sim_set_plant_params(fj_sim* sim, const double* params, size_t len);
+/** Change controller gains during a run; validated against dt. With the same
+ *  kind the controller's states are kept (filter discretizations are
+ *  recomputed); with another kind the new controller starts at rest. */
+FJ_API int32_t fj_sim_set_controller(fj_sim* sim, const fj_controller_config* cfg,
+                                     size_t cfg_size);
+/** Take one sample (measure, control) and integrate the plant over dt.
+ *  Returns FJ_OK, or FJ_DIVERGED / FJ_CONTROLLER_FAULT when the run stops at
+ *  this sample (then *out is filled with NaN except t), or FJ_ERR_STOPPED
+ *  after a stop. out may be NULL. Real-time safe. */
+FJ_API int32_t fj_sim_step(fj_sim* sim, fj_sample* out, size_t out_size);
+/** n_steps samples into caller arrays (one batch call). *n_valid receives the
+ *  number of valid rows (n_steps unless the run stopped). Returns FJ_OK or the
+ *  stop code. Real-time safe. */
+FJ_API int32_t fj_sim_run(fj_sim* sim, size_t n_steps, const fj_run_buffers* buffers,
+                          size_t buffers_size, size_t* n_valid);
+/** Time [s] of the next sample. */
+FJ_API int32_t fj_sim_time(const fj_sim* sim, double* t);
+/** Time [s] at which the run stopped, NaN if it has not. */
+FJ_API int32_t fj_sim_stopped_at(const fj_sim* sim, double* t);
+/** Message of the handle's last failed call ("" if none); valid until the
+ *  next call on the handle. NULL handle gives a static message. */
+FJ_API const char* fj_sim_last_error(const fj_sim* sim);
+
+#ifdef __cplusplus
+} /* extern "C" */
+#endif
+
+#endif /* FLEXJOINT_C_FLEXJOINT_H */

@@ -1,0 +1,281 @@
+// flexjoint: the sampled-data closed loop. At each sample t_k = k dt:
+//   1. apply the plant changes due (t_change <= t_k);
+//   2. read the state; stop if it is non-finite or max|x_i| > divergence_bound;
+//   3. measure y_k = q1 (the baselines read the full state);
+//   4. compute u_k; stop if it is not finite (it is never applied);
+//   5. log the sample, then integrate the plant over [t_k, t_k + dt) with u_k held.
+// A stopped loop refuses to step until reset().
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "flexjoint/adsc.hpp"
+#include "flexjoint/baselines.hpp"
+#include "flexjoint/canonical.hpp"
+#include "flexjoint/controller_config.hpp"
+#include "flexjoint/kfilters.hpp"
+#include "flexjoint/plant.hpp"
+#include "flexjoint/signals.hpp"
+#include "flexjoint/types.hpp"
+
+namespace flexjoint {
+
+/// At the first sample with t >= time, the parameters selected by `mask`
+/// (bit 0 I, bit 1 J, bit 2 K, bit 3 Mgl) take the values in `params`.
+struct PlantChange {
+  double time = 0.0;  ///< s
+  std::uint32_t mask = 0;
+  PlantParams params{};
+
+  enum : std::uint32_t { kI = 1u, kJ = 2u, kK = 4u, kMgl = 8u, kAll = 15u };
+
+  PlantParams applied_to(const PlantParams& p) const noexcept {
+    PlantParams r = p;
+    if (mask & kI) r.link_inertia = params.link_inertia;
+    if (mask & kJ) r.motor_inertia = params.motor_inertia;
+    if (mask & kK) r.stiffness = params.stiffness;
+    if (mask & kMgl) r.gravity_torque = params.gravity_torque;
+    return r;
+  }
+};
+
+/// Everything a run needs. Defaults: the paper's scenario with the printed ADSC gains.
+struct SimConfig {
+  double dt = 1e-3;                ///< sample period [s] > 0
+  int plant_substeps = 1;          ///< RK4 sub-steps per sample
+  double divergence_bound = 1e3;   ///< stop when max|x_i| exceeds it
+  PlantParams plant{};
+  Vec4 x0 = Vec4(0.5, 0.0, 0.0, 0.0);
+  SineSum reference{};             ///< y_d(t) [rad]; default sin t
+  Disturbance disturbance{};
+  int n_plant_changes = 0;
+  PlantChange plant_changes[kMaxPlantChanges]{};
+  ControllerConfig controller{};
+
+  Status validate(Diagnostic* diag) const noexcept {
+    if (Status s = check_positive(dt, "simulation.dt", diag); s != Status::ok) return s;
+    if (Status s = check_positive(divergence_bound, "simulation.divergence_bound", diag); s != Status::ok) return s;
+    if (Status s = plant.validate(diag); s != Status::ok) return s;
+    if (Status s = check_each(x0.data(), 4, "plant.x0", diag, check_finite); s != Status::ok) return s;
+    if (Status s = reference.validate("reference", diag); s != Status::ok) return s;
+    if (Status s = disturbance.validate(diag); s != Status::ok) return s;
+    if (n_plant_changes < 0 || n_plant_changes > kMaxPlantChanges)
+      return fail(diag, Status::out_of_range, "plant_change: at most %d changes (got %d)", kMaxPlantChanges,
+                  n_plant_changes);
+    PlantParams p = plant;
+    for (int i = 0; i < n_plant_changes; ++i) {
+      const PlantChange& c = plant_changes[i];
+      if (!std::isfinite(c.time))
+        return fail(diag, Status::not_finite, "plant_change[%d].t must be finite (got %g)", i, c.time);
+      if (i > 0 && c.time < plant_changes[i - 1].time)
+        return fail(diag, Status::out_of_range, "plant_change[%d].t = %g is before plant_change[%d].t = %g", i,
+                    c.time, i - 1, plant_changes[i - 1].time);
+      if (c.mask > PlantChange::kAll)
+        return fail(diag, Status::out_of_range, "plant_change[%d]: mask %u has unknown bits", i,
+                    static_cast<unsigned>(c.mask));
+      p = c.applied_to(p);
+      Diagnostic inner;
+      if (Status s = p.validate(&inner); s != Status::ok)
+        return fail(diag, s, "plant_change[%d]: %s", i, inner.message);
+    }
+    return controller.validate(dt, diag);
+  }
+};
+
+/// One logged sample (at t, before the plant integrates).
+struct Sample {
+  double t = 0.0;
+  Vec4 x = Vec4::Zero();
+  double u = 0.0;          ///< torque held over [t, t + dt) [N m]
+  double y_ref = 0.0;
+  Vec4 z_hat = Vec4::Zero();              ///< NaN where the controller has no K-filters
+  Vec4 z_hat_true_params = Vec4::Zero();  ///< NaN where the controller has no K-filters
+  Vec4 theta_hat = Vec4::Zero();          ///< NaN unless ADSC
+};
+
+class ClosedLoop {
+ public:
+  ClosedLoop() noexcept {
+    // A default-constructed loop is the valid default configuration.
+    Diagnostic ignored;
+    (void)configure(SimConfig{}, &ignored);
+  }
+
+  /// Validates the whole configuration, then installs it and resets. On
+  /// failure nothing changes. No heap use (the K-filter discretization is
+  /// one small matrix exponential; a copy of the loop is staged on the stack,
+  /// a few kB): not meant for the loop, but safe.
+  Status configure(const SimConfig& config, Diagnostic* diag) noexcept {
+    if (Status s = config.validate(diag); s != Status::ok) return s;
+    ClosedLoop next = *this;  // staged: *this changes only if everything succeeds
+    next.config_ = config;
+    if (Status s = next.plant_.configure(config.plant, config.disturbance, config.plant_substeps, diag);
+        s != Status::ok)
+      return s;
+    if (Status s = next.install_controller(config.controller, diag); s != Status::ok) return s;
+    *this = next;
+    reset();
+    return Status::ok;
+  }
+
+  /// Back to t = 0: x0, the configured plant parameters, controllers at rest.
+  /// Real-time safe.
+  void reset() noexcept {
+    Diagnostic ignored;
+    (void)plant_.set_params(config_.plant, &ignored);
+    true_canon_ = CanonicalParams::from_plant(config_.plant);
+    plant_.reset(config_.x0);
+    observer_.reset(config_.x0(0));
+    dsc_.reset();
+    adsc_.reset();
+    first_ = true;
+    k_ = 0;
+    next_change_ = 0;
+    stop_status_ = Status::ok;
+    stopped_at_ = std::numeric_limits<double>::quiet_NaN();
+  }
+
+  /// Payload change from the next sample on. Validated; real-time safe.
+  Status set_plant_params(const PlantParams& p, Diagnostic* diag) noexcept {
+    if (Status s = plant_.set_params(p, diag); s != Status::ok) return s;
+    true_canon_ = CanonicalParams::from_plant(p);
+    return Status::ok;
+  }
+
+  /// New gains during a run (validated against dt). Same kind: states kept.
+  /// Other kind: the new controller starts at rest. Real-time safe.
+  Status set_controller(const ControllerConfig& c, Diagnostic* diag) noexcept {
+    if (Status s = c.validate(config_.dt, diag); s != Status::ok) return s;
+    ClosedLoop next = *this;
+    if (Status s = next.install_controller(c, diag); s != Status::ok) return s;
+    const bool same_kind = c.kind == config_.controller.kind;
+    next.config_.controller = c;
+    *this = next;
+    if (!same_kind) {
+      observer_.reset(plant_.state()(0));
+      dsc_.reset();
+      adsc_.reset();
+      first_ = true;
+    }
+    return Status::ok;
+  }
+
+  /// One sample (see top of file). Returns ok, or the stop status
+  /// (diverged / controller_fault) at the sample where the run stops (then
+  /// *out is not written), or Status::stopped afterwards. Real-time safe.
+  Status step(Sample* out) noexcept {
+    if (stop_status_ != Status::ok) return Status::stopped;
+    const double t = static_cast<double>(k_) * config_.dt;
+    while (next_change_ < config_.n_plant_changes &&
+           config_.plant_changes[next_change_].time <= t + 1e-9 * config_.dt) {
+      Diagnostic ignored;  // validated in configure
+      (void)set_plant_params(config_.plant_changes[next_change_].applied_to(plant_.params()), &ignored);
+      ++next_change_;
+    }
+    const Vec4& x = plant_.state();
+    if (!x.allFinite() || x.cwiseAbs().maxCoeff() > config_.divergence_bound) return stop(Status::diverged, t);
+
+    const ControllerKind kind = config_.controller.kind;
+    double yd[5];
+    config_.reference.derivatives(t, kind == ControllerKind::backstepping ? 4 : 1, yd);
+    const double y = x(0);
+    double u = 0.0;
+    Status s = Status::ok;
+    switch (kind) {
+      case ControllerKind::open_loop:
+        u = config_.controller.open_loop_input.value(t);
+        if (first_) {
+          observer_.reset(y);
+        } else {
+          observer_.update(y, u_prev_);
+        }
+        if (!std::isfinite(u)) s = Status::controller_fault;
+        break;
+      case ControllerKind::backstepping: s = backstepping_.step(x, yd, &u); break;
+      case ControllerKind::dsc: s = dsc_.step(x, yd, &u); break;
+      case ControllerKind::adsc: s = adsc_.step(y, yd[0], yd[1], &u); break;
+    }
+    if (s != Status::ok) return stop(s, t);
+    first_ = false;
+
+    if (out != nullptr) {
+      out->t = t;
+      out->x = x;
+      out->u = u;
+      out->y_ref = yd[0];
+      log_estimates(out);
+    }
+    plant_.step(t, u, config_.dt);
+    u_prev_ = u;
+    ++k_;
+    return Status::ok;
+  }
+
+  double time() const noexcept { return static_cast<double>(k_) * config_.dt; }
+  std::int64_t sample_index() const noexcept { return k_; }
+  bool stopped() const noexcept { return stop_status_ != Status::ok; }
+  Status stop_status() const noexcept { return stop_status_; }
+  /// Time of the sample at which the run stopped; NaN while running.
+  double stopped_at() const noexcept { return stopped_at_; }
+  const SimConfig& config() const noexcept { return config_; }
+  const Plant& plant() const noexcept { return plant_; }
+  const Adsc& adsc() const noexcept { return adsc_; }
+  const KFilters& observer() const noexcept { return observer_; }
+
+ private:
+  Status install_controller(const ControllerConfig& c, Diagnostic* diag) noexcept {
+    switch (c.kind) {
+      case ControllerKind::open_loop: return observer_.configure(c.observer, config_.dt, diag);
+      // The baselines know the parameters the run starts with (nominal model).
+      case ControllerKind::backstepping: return backstepping_.configure(c, config_.plant, diag);
+      case ControllerKind::dsc: return dsc_.configure(c, config_.plant, config_.dt, diag);
+      case ControllerKind::adsc: return adsc_.configure(c, config_.dt, diag);
+    }
+    return fail(diag, Status::bad_kind, "controller.kind %d is unknown", static_cast<int>(c.kind));
+  }
+
+  void log_estimates(Sample* out) const noexcept {
+    constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+    switch (config_.controller.kind) {
+      case ControllerKind::open_loop:
+        out->z_hat = observer_.estimate(true_canon_);
+        out->z_hat_true_params = out->z_hat;
+        out->theta_hat.setConstant(nan);
+        break;
+      case ControllerKind::adsc:
+        out->z_hat = adsc_.state_estimate();
+        out->z_hat_true_params = adsc_.kfilters().estimate(true_canon_);
+        out->theta_hat = adsc_.theta_hat();
+        break;
+      default:
+        out->z_hat.setConstant(nan);
+        out->z_hat_true_params.setConstant(nan);
+        out->theta_hat.setConstant(nan);
+        break;
+    }
+  }
+
+  Status stop(Status s, double t) noexcept {
+    stop_status_ = s;
+    stopped_at_ = t;
+    return s;
+  }
+
+  SimConfig config_{};
+  Plant plant_{};
+  CanonicalParams true_canon_{};
+  KFilters observer_{};
+  Backstepping backstepping_{};
+  Dsc dsc_{};
+  Adsc adsc_{};
+  double u_prev_ = 0.0;
+  std::int64_t k_ = 0;
+  int next_change_ = 0;
+  bool first_ = true;
+  Status stop_status_ = Status::ok;
+  double stopped_at_ = std::numeric_limits<double>::quiet_NaN();
+};
+
+}  // namespace flexjoint

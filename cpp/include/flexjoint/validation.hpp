@@ -1,0 +1,40 @@
+// flexjoint: small checks shared by every parameter struct's validate().
+// Each returns Status::ok or fills the diagnostic with a message that names
+// the field. Real-time safe (no allocation, no exception).
+#pragma once
+
+#include <cmath>
+
+#include "flexjoint/status.hpp"
+
+namespace flexjoint {
+
+inline Status check_finite(double v, const char* name, Diagnostic* diag) noexcept {
+  if (!std::isfinite(v)) return fail(diag, Status::not_finite, "%s must be finite (got %g)", name, v);
+  return Status::ok;
+}
+
+inline Status check_positive(double v, const char* name, Diagnostic* diag) noexcept {
+  if (Status s = check_finite(v, name, diag); s != Status::ok) return s;
+  if (!(v > 0.0)) return fail(diag, Status::non_positive, "%s must be > 0 (got %g)", name, v);
+  return Status::ok;
+}
+
+inline Status check_non_negative(double v, const char* name, Diagnostic* diag) noexcept {
+  if (Status s = check_finite(v, name, diag); s != Status::ok) return s;
+  if (v < 0.0) return fail(diag, Status::negative, "%s must be >= 0 (got %g)", name, v);
+  return Status::ok;
+}
+
+/// Checks every element of a fixed-size array; the message names `name[i]`.
+template <typename Check>
+inline Status check_each(const double* v, int n, const char* name, Diagnostic* diag, Check check) noexcept {
+  for (int i = 0; i < n; ++i) {
+    char field[64];
+    std::snprintf(field, sizeof(field), "%s[%d]", name, i);
+    if (Status s = check(v[i], field, diag); s != Status::ok) return s;
+  }
+  return Status::ok;
+}
+
+}  // namespace flexjoint

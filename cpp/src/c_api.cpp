@@ -1,0 +1,463 @@
+// flexjoint C API: the only translation unit of the shared library. Converts
+// the plain C structs to the C++ core and back; no C++ exception crosses the
+// boundary (every entry point is noexcept and guarded).
+#include "flexjoint/c/flexjoint.h"
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <new>
+
+#include "flexjoint/flexjoint.hpp"
+
+using flexjoint::ClosedLoop;
+using flexjoint::ControllerConfig;
+using flexjoint::ControllerKind;
+using flexjoint::Diagnostic;
+using flexjoint::DisturbanceKind;
+using flexjoint::PlantParams;
+using flexjoint::Sample;
+using flexjoint::SimConfig;
+using flexjoint::Status;
+
+static_assert(FJ_MAX_SINE_TERMS == flexjoint::kMaxSineTerms, "sine-term capacity differs");
+static_assert(FJ_MAX_PLANT_CHANGES == flexjoint::kMaxPlantChanges, "plant-change capacity differs");
+static_assert(FJ_OK == static_cast<int>(Status::ok) && FJ_DIVERGED == static_cast<int>(Status::diverged) &&
+                  FJ_CONTROLLER_FAULT == static_cast<int>(Status::controller_fault) &&
+                  FJ_ERR_NULL_POINTER == static_cast<int>(Status::null_pointer) &&
+                  FJ_ERR_BAD_LENGTH == static_cast<int>(Status::bad_length) &&
+                  FJ_ERR_NOT_FINITE == static_cast<int>(Status::not_finite) &&
+                  FJ_ERR_NON_POSITIVE == static_cast<int>(Status::non_positive) &&
+                  FJ_ERR_NOT_HURWITZ == static_cast<int>(Status::not_hurwitz) &&
+                  FJ_ERR_TAU_BELOW_DT == static_cast<int>(Status::tau_below_dt) &&
+                  FJ_ERR_NEGATIVE == static_cast<int>(Status::negative) &&
+                  FJ_ERR_BAD_KIND == static_cast<int>(Status::bad_kind) &&
+                  FJ_ERR_OUT_OF_RANGE == static_cast<int>(Status::out_of_range) &&
+                  FJ_ERR_ALLOCATION == static_cast<int>(Status::allocation) &&
+                  FJ_ERR_INTERNAL == static_cast<int>(Status::internal) &&
+                  FJ_ERR_ABI_MISMATCH == static_cast<int>(Status::abi_mismatch) &&
+                  FJ_ERR_STOPPED == static_cast<int>(Status::stopped),
+              "C and C++ status codes differ");
+static_assert(FJ_CONTROLLER_OPEN_LOOP == static_cast<int>(ControllerKind::open_loop) &&
+                  FJ_CONTROLLER_BACKSTEPPING == static_cast<int>(ControllerKind::backstepping) &&
+                  FJ_CONTROLLER_DSC == static_cast<int>(ControllerKind::dsc) &&
+                  FJ_CONTROLLER_ADSC == static_cast<int>(ControllerKind::adsc),
+              "controller kinds differ");
+static_assert(FJ_DISTURBANCE_NONE == static_cast<int>(DisturbanceKind::none) &&
+                  FJ_DISTURBANCE_SINE == static_cast<int>(DisturbanceKind::sine) &&
+                  FJ_DISTURBANCE_STEP == static_cast<int>(DisturbanceKind::step),
+              "disturbance kinds differ");
+
+struct fj_sim {
+  ClosedLoop loop;
+  Diagnostic last_error;
+};
+
+namespace {
+
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+
+int32_t code(Status s) { return static_cast<int32_t>(s); }
+
+// ---- C <-> C++ conversions (pure copies; validation is the core's) -------
+PlantParams to_cpp(const fj_plant_params& p) {
+  PlantParams r;
+  r.link_inertia = p.link_inertia;
+  r.motor_inertia = p.motor_inertia;
+  r.stiffness = p.stiffness;
+  r.gravity_torque = p.gravity_torque;
+  return r;
+}
+
+fj_plant_params to_c(const PlantParams& p) {
+  fj_plant_params r;
+  r.link_inertia = p.link_inertia;
+  r.motor_inertia = p.motor_inertia;
+  r.stiffness = p.stiffness;
+  r.gravity_torque = p.gravity_torque;
+  return r;
+}
+
+flexjoint::SineSum to_cpp(const fj_sine_sum& s) {
+  flexjoint::SineSum r;
+  r.n_terms = s.n_terms;
+  for (int j = 0; j < FJ_MAX_SINE_TERMS; ++j) {
+    r.amplitude[j] = s.amplitude[j];
+    r.frequency[j] = s.frequency[j];
+    r.phase[j] = s.phase[j];
+  }
+  return r;
+}
+
+fj_sine_sum to_c(const flexjoint::SineSum& s) {
+  fj_sine_sum r;
+  r.n_terms = s.n_terms;
+  for (int j = 0; j < FJ_MAX_SINE_TERMS; ++j) {
+    r.amplitude[j] = s.amplitude[j];
+    r.frequency[j] = s.frequency[j];
+    r.phase[j] = s.phase[j];
+  }
+  return r;
+}
+
+template <int N>
+void copy_in(Eigen::Matrix<double, N, 1>& dst, const double* src) {
+  for (int i = 0; i < N; ++i) dst(i) = src[i];
+}
+
+template <int N>
+void copy_out(double* dst, const Eigen::Matrix<double, N, 1>& src) {
+  for (int i = 0; i < N; ++i) dst[i] = src(i);
+}
+
+ControllerConfig to_cpp(const fj_controller_config& c) {
+  ControllerConfig r;
+  r.kind = static_cast<ControllerKind>(c.kind);
+  copy_in(r.observer.gains, c.observer_gains);
+  copy_in(r.surface_gains, c.surface_gains);
+  copy_in(r.filter_time_constants, c.filter_time_constants);
+  copy_in(r.adaptation_gains, c.adaptation_gains);
+  r.leakage = c.leakage;
+  copy_in(r.theta0, c.theta0);
+  r.robust_term = c.robust_term;
+  r.open_loop_input = to_cpp(c.open_loop_input);
+  return r;
+}
+
+fj_controller_config to_c(const ControllerConfig& c) {
+  fj_controller_config r;
+  std::memset(&r, 0, sizeof(r));
+  r.kind = static_cast<int32_t>(c.kind);
+  copy_out(r.observer_gains, c.observer.gains);
+  copy_out(r.surface_gains, c.surface_gains);
+  copy_out(r.filter_time_constants, c.filter_time_constants);
+  copy_out(r.adaptation_gains, c.adaptation_gains);
+  r.leakage = c.leakage;
+  copy_out(r.theta0, c.theta0);
+  r.robust_term = c.robust_term;
+  r.open_loop_input = to_c(c.open_loop_input);
+  return r;
+}
+
+SimConfig to_cpp(const fj_config& c) {
+  SimConfig r;
+  r.dt = c.dt;
+  r.plant_substeps = c.plant_substeps;
+  r.divergence_bound = c.divergence_bound;
+  r.plant = to_cpp(c.plant);
+  copy_in(r.x0, c.x0);
+  r.reference = to_cpp(c.reference);
+  r.disturbance.kind = static_cast<DisturbanceKind>(c.disturbance.kind);
+  r.disturbance.amplitude = c.disturbance.amplitude;
+  r.disturbance.frequency = c.disturbance.frequency;
+  r.disturbance.step_time = c.disturbance.step_time;
+  r.n_plant_changes = c.n_plant_changes;
+  for (int i = 0; i < FJ_MAX_PLANT_CHANGES; ++i) {
+    r.plant_changes[i].time = c.plant_changes[i].time;
+    r.plant_changes[i].mask = c.plant_changes[i].mask;
+    r.plant_changes[i].params = to_cpp(c.plant_changes[i].params);
+  }
+  r.controller = to_cpp(c.controller);
+  return r;
+}
+
+fj_config to_c(const SimConfig& c) {
+  fj_config r;
+  std::memset(&r, 0, sizeof(r));
+  r.dt = c.dt;
+  r.plant_substeps = c.plant_substeps;
+  r.divergence_bound = c.divergence_bound;
+  r.plant = to_c(c.plant);
+  copy_out(r.x0, c.x0);
+  r.reference = to_c(c.reference);
+  r.disturbance.kind = static_cast<int32_t>(c.disturbance.kind);
+  r.disturbance.amplitude = c.disturbance.amplitude;
+  r.disturbance.frequency = c.disturbance.frequency;
+  r.disturbance.step_time = c.disturbance.step_time;
+  r.n_plant_changes = c.n_plant_changes;
+  for (int i = 0; i < FJ_MAX_PLANT_CHANGES; ++i) {
+    r.plant_changes[i].time = c.plant_changes[i].time;
+    r.plant_changes[i].mask = c.plant_changes[i].mask;
+    r.plant_changes[i].params = to_c(c.plant_changes[i].params);
+  }
+  r.controller = to_c(c.controller);
+  return r;
+}
+
+// Copies a validation failure into the handle's last error.
+int32_t record(fj_sim* sim, const Diagnostic& d) {
+  sim->last_error = d;
+  return code(d.status);
+}
+
+int32_t record(fj_sim* sim, Status s, const char* message) {
+  sim->last_error.status = s;
+  std::snprintf(sim->last_error.message, sizeof(sim->last_error.message), "%s", message);
+  return code(s);
+}
+
+// The run stopped at this sample: say when and why.
+int32_t record_stop(fj_sim* sim) {
+  const ClosedLoop& loop = sim->loop;
+  Diagnostic d;
+  if (loop.stop_status() == Status::diverged) {
+    flexjoint::fail(&d, Status::diverged,
+                    "run stopped at t = %.6g s: state non-finite or beyond simulation.divergence_bound = %g",
+                    loop.stopped_at(), loop.config().divergence_bound);
+  } else {
+    flexjoint::fail(&d, loop.stop_status(), "run stopped at t = %.6g s: the controller produced a non-finite u",
+                    loop.stopped_at());
+  }
+  return record(sim, d);
+}
+
+void write_sample(const Sample& s, fj_sample* out) {
+  out->t = s.t;
+  copy_out(out->x, s.x);
+  out->u = s.u;
+  out->y_ref = s.y_ref;
+  copy_out(out->z_hat, s.z_hat);
+  copy_out(out->z_hat_true_params, s.z_hat_true_params);
+  copy_out(out->theta_hat, s.theta_hat);
+}
+
+void nan_sample(double t, fj_sample* out) {
+  double* p = reinterpret_cast<double*>(out);
+  for (size_t i = 0; i < sizeof(fj_sample) / sizeof(double); ++i) p[i] = kNan;
+  out->t = t;
+}
+
+// Every entry point runs its body through guard(): an escaping exception
+// (none is expected: the core is noexcept) becomes FJ_ERR_INTERNAL.
+template <typename F>
+int32_t guard(fj_sim* sim, F&& body) noexcept {
+  try {
+    return body();
+  } catch (const std::bad_alloc&) {
+    if (sim != nullptr) record(sim, Status::allocation, "out of memory");
+    return FJ_ERR_ALLOCATION;
+  } catch (...) {
+    if (sim != nullptr) record(sim, Status::internal, "unexpected internal exception");
+    return FJ_ERR_INTERNAL;
+  }
+}
+
+}  // namespace
+
+extern "C" {
+
+const char* fj_status_string(int32_t status) {
+  switch (status) {
+    case FJ_OK: case FJ_DIVERGED: case FJ_CONTROLLER_FAULT: case FJ_ERR_NULL_POINTER: case FJ_ERR_BAD_LENGTH:
+    case FJ_ERR_NOT_FINITE: case FJ_ERR_NON_POSITIVE: case FJ_ERR_NOT_HURWITZ: case FJ_ERR_TAU_BELOW_DT:
+    case FJ_ERR_NEGATIVE: case FJ_ERR_BAD_KIND: case FJ_ERR_OUT_OF_RANGE: case FJ_ERR_ALLOCATION:
+    case FJ_ERR_INTERNAL: case FJ_ERR_ABI_MISMATCH: case FJ_ERR_STOPPED:
+      return flexjoint::status_string(static_cast<Status>(status));
+    default:
+      return "unknown status code";
+  }
+}
+
+const char* fj_version(void) { return flexjoint::kVersion; }
+
+int32_t fj_abi_version(void) { return FJ_ABI_VERSION; }
+
+int32_t fj_config_default(fj_config* cfg, size_t cfg_size) {
+  if (cfg == nullptr) return FJ_ERR_NULL_POINTER;
+  if (cfg_size != sizeof(fj_config)) return FJ_ERR_ABI_MISMATCH;
+  return guard(nullptr, [&]() -> int32_t {
+    *cfg = to_c(SimConfig{});
+    return FJ_OK;
+  });
+}
+
+int32_t fj_sim_create(const fj_config* cfg, size_t cfg_size, fj_sim** out, char* err, size_t err_len) {
+  auto say = [&](int32_t status, const char* msg) {
+    if (err != nullptr && err_len > 0) std::snprintf(err, err_len, "%s", msg);
+    return status;
+  };
+  if (out == nullptr) return say(FJ_ERR_NULL_POINTER, "fj_sim_create: out is NULL");
+  *out = nullptr;
+  if (cfg == nullptr) return say(FJ_ERR_NULL_POINTER, "fj_sim_create: cfg is NULL");
+  if (cfg_size != sizeof(fj_config))
+    return say(FJ_ERR_ABI_MISMATCH, "fj_sim_create: cfg_size differs from sizeof(fj_config) of the library");
+  return guard(nullptr, [&]() -> int32_t {
+    fj_sim* sim = new (std::nothrow) fj_sim();
+    if (sim == nullptr) return say(FJ_ERR_ALLOCATION, "fj_sim_create: out of memory");
+    Diagnostic d;
+    const Status s = sim->loop.configure(to_cpp(*cfg), &d);
+    if (s != Status::ok) {
+      delete sim;
+      return say(code(s), d.message);
+    }
+    *out = sim;
+    return FJ_OK;
+  });
+}
+
+int32_t fj_sim_destroy(fj_sim* sim) {
+  delete sim;
+  return FJ_OK;
+}
+
+int32_t fj_sim_configure(fj_sim* sim, const fj_config* cfg, size_t cfg_size) {
+  if (sim == nullptr) return FJ_ERR_NULL_POINTER;
+  if (cfg == nullptr) return record(sim, Status::null_pointer, "fj_sim_configure: cfg is NULL");
+  if (cfg_size != sizeof(fj_config))
+    return record(sim, Status::abi_mismatch, "fj_sim_configure: cfg_size differs from sizeof(fj_config)");
+  return guard(sim, [&]() -> int32_t {
+    Diagnostic d;
+    const Status s = sim->loop.configure(to_cpp(*cfg), &d);
+    if (s != Status::ok) return record(sim, d);
+    sim->last_error.clear();
+    return FJ_OK;
+  });
+}
+
+int32_t fj_sim_get_config(const fj_sim* sim, fj_config* cfg, size_t cfg_size) {
+  if (sim == nullptr || cfg == nullptr) return FJ_ERR_NULL_POINTER;
+  if (cfg_size != sizeof(fj_config)) return FJ_ERR_ABI_MISMATCH;
+  *cfg = to_c(sim->loop.config());
+  return FJ_OK;
+}
+
+int32_t fj_sim_reset(fj_sim* sim) {
+  if (sim == nullptr) return FJ_ERR_NULL_POINTER;
+  sim->loop.reset();
+  sim->last_error.clear();
+  return FJ_OK;
+}
+
+int32_t fj_sim_set_plant_params(fj_sim* sim, const double* params, size_t len) {
+  if (sim == nullptr) return FJ_ERR_NULL_POINTER;
+  if (params == nullptr) return record(sim, Status::null_pointer, "fj_sim_set_plant_params: params is NULL");
+  if (len != 4)
+    return record(sim, Status::bad_length, "fj_sim_set_plant_params: params must hold 4 values [I, J, K, Mgl]");
+  PlantParams p;
+  p.link_inertia = params[0];
+  p.motor_inertia = params[1];
+  p.stiffness = params[2];
+  p.gravity_torque = params[3];
+  Diagnostic d;
+  if (sim->loop.set_plant_params(p, &d) != Status::ok) return record(sim, d);
+  return FJ_OK;
+}
+
+int32_t fj_sim_set_controller(fj_sim* sim, const fj_controller_config* cfg, size_t cfg_size) {
+  if (sim == nullptr) return FJ_ERR_NULL_POINTER;
+  if (cfg == nullptr) return record(sim, Status::null_pointer, "fj_sim_set_controller: cfg is NULL");
+  if (cfg_size != sizeof(fj_controller_config))
+    return record(sim, Status::abi_mismatch,
+                  "fj_sim_set_controller: cfg_size differs from sizeof(fj_controller_config)");
+  return guard(sim, [&]() -> int32_t {
+    Diagnostic d;
+    if (sim->loop.set_controller(to_cpp(*cfg), &d) != Status::ok) return record(sim, d);
+    return FJ_OK;
+  });
+}
+
+int32_t fj_sim_step(fj_sim* sim, fj_sample* out, size_t out_size) {
+  if (sim == nullptr) return FJ_ERR_NULL_POINTER;
+  if (out != nullptr && out_size != sizeof(fj_sample))
+    return record(sim, Status::abi_mismatch, "fj_sim_step: out_size differs from sizeof(fj_sample)");
+  const double t = sim->loop.time();
+  Sample s;
+  const Status st = sim->loop.step(&s);
+  if (st == Status::ok) {
+    if (out != nullptr) write_sample(s, out);
+    return FJ_OK;
+  }
+  if (out != nullptr) nan_sample(t, out);
+  if (st == Status::stopped)
+    return record(sim, st, "fj_sim_step: the run has stopped (diverged or faulted); call fj_sim_reset");
+  return record_stop(sim);
+}
+
+int32_t fj_sim_run(fj_sim* sim, size_t n_steps, const fj_run_buffers* b, size_t buffers_size, size_t* n_valid) {
+  if (sim == nullptr) return FJ_ERR_NULL_POINTER;
+  if (b == nullptr) return record(sim, Status::null_pointer, "fj_sim_run: buffers is NULL");
+  if (buffers_size != sizeof(fj_run_buffers))
+    return record(sim, Status::abi_mismatch, "fj_sim_run: buffers_size differs from sizeof(fj_run_buffers)");
+  if (n_valid != nullptr) *n_valid = 0;
+  struct Field {
+    const void* ptr;
+    size_t len;
+    size_t width;
+    const char* name;
+  };
+  const Field fields[] = {{b->t, b->t_len, 1, "t"},
+                          {b->x, b->x_len, 4, "x"},
+                          {b->u, b->u_len, 1, "u"},
+                          {b->y_ref, b->y_ref_len, 1, "y_ref"},
+                          {b->z_hat, b->z_hat_len, 4, "z_hat"},
+                          {b->z_hat_true_params, b->z_hat_true_params_len, 4, "z_hat_true_params"},
+                          {b->theta_hat, b->theta_hat_len, 4, "theta_hat"},
+                          {b->status, b->status_len, 1, "status"}};
+  for (const Field& f : fields) {
+    if (f.ptr == nullptr && f.len != 0) {
+      Diagnostic d;
+      flexjoint::fail(&d, Status::null_pointer, "fj_sim_run: buffer %s is NULL but its length is %zu", f.name, f.len);
+      return record(sim, d);
+    }
+    if (f.ptr != nullptr && (n_steps > f.len / f.width)) {
+      Diagnostic d;
+      flexjoint::fail(&d, Status::bad_length, "fj_sim_run: buffer %s holds %zu values, %zu steps need %zu", f.name,
+                      f.len, n_steps, n_steps * f.width);
+      return record(sim, d);
+    }
+  }
+  if (sim->loop.stopped())
+    return record(sim, Status::stopped, "fj_sim_run: the run has stopped (diverged or faulted); call fj_sim_reset");
+  Sample s;
+  size_t i = 0;
+  Status st = Status::ok;
+  for (; i < n_steps; ++i) {
+    const double t = sim->loop.time();
+    st = sim->loop.step(&s);
+    if (st != Status::ok) {
+      // Fill the rest: NaN, the stop code, times continuing on the grid.
+      for (size_t j = i; j < n_steps; ++j) {
+        const double tj = t + static_cast<double>(j - i) * sim->loop.config().dt;
+        if (b->t) b->t[j] = tj;
+        if (b->x) for (int c = 0; c < 4; ++c) b->x[4 * j + c] = kNan;
+        if (b->u) b->u[j] = kNan;
+        if (b->y_ref) b->y_ref[j] = kNan;
+        if (b->z_hat) for (int c = 0; c < 4; ++c) b->z_hat[4 * j + c] = kNan;
+        if (b->z_hat_true_params) for (int c = 0; c < 4; ++c) b->z_hat_true_params[4 * j + c] = kNan;
+        if (b->theta_hat) for (int c = 0; c < 4; ++c) b->theta_hat[4 * j + c] = kNan;
+        if (b->status) b->status[j] = code(st);
+      }
+      record_stop(sim);
+      break;
+    }
+    if (b->t) b->t[i] = s.t;
+    if (b->x) copy_out(b->x + 4 * i, s.x);
+    if (b->u) b->u[i] = s.u;
+    if (b->y_ref) b->y_ref[i] = s.y_ref;
+    if (b->z_hat) copy_out(b->z_hat + 4 * i, s.z_hat);
+    if (b->z_hat_true_params) copy_out(b->z_hat_true_params + 4 * i, s.z_hat_true_params);
+    if (b->theta_hat) copy_out(b->theta_hat + 4 * i, s.theta_hat);
+    if (b->status) b->status[i] = FJ_OK;
+  }
+  if (n_valid != nullptr) *n_valid = i;
+  return code(st);
+}
+
+int32_t fj_sim_time(const fj_sim* sim, double* t) {
+  if (sim == nullptr || t == nullptr) return FJ_ERR_NULL_POINTER;
+  *t = sim->loop.time();
+  return FJ_OK;
+}
+
+int32_t fj_sim_stopped_at(const fj_sim* sim, double* t) {
+  if (sim == nullptr || t == nullptr) return FJ_ERR_NULL_POINTER;
+  *t = sim->loop.stopped_at();
+  return FJ_OK;
+}
+
+const char* fj_sim_last_error(const fj_sim* sim) {
+  if (sim == nullptr) return "NULL handle";
+  return sim->last_error.message;
+}
+
+}  // extern "C"
