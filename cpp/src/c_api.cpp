@@ -242,6 +242,31 @@ int32_t guard(fj_sim* sim, F&& body) noexcept {
   }
 }
 
+// Validated [I, J, K, Mgl] from a caller array.
+int32_t read_params(const double* params, size_t len, PlantParams* out) {
+  if (params == nullptr) return FJ_ERR_NULL_POINTER;
+  if (len != 4) return FJ_ERR_BAD_LENGTH;
+  out->link_inertia = params[0];
+  out->motor_inertia = params[1];
+  out->stiffness = params[2];
+  out->gravity_torque = params[3];
+  return code(out->validate(nullptr));
+}
+
+template <typename Map>
+int32_t map_states(const double* params, size_t params_len, const double* in, size_t in_len, double* out,
+                          size_t out_len, Map map) {
+  PlantParams p;
+  if (int32_t s = read_params(params, params_len, &p); s != FJ_OK) return s;
+  if (in == nullptr || out == nullptr) return FJ_ERR_NULL_POINTER;
+  if (in_len % 4 != 0 || out_len < in_len) return FJ_ERR_BAD_LENGTH;
+  for (size_t i = 0; i < in_len; i += 4) {
+    const flexjoint::Vec4 v(in[i], in[i + 1], in[i + 2], in[i + 3]);
+    copy_out(out + i, map(v, p));
+  }
+  return FJ_OK;
+}
+
 }  // namespace
 
 extern "C" {
@@ -269,6 +294,31 @@ int32_t fj_config_default(fj_config* cfg, size_t cfg_size) {
     *cfg = to_c(SimConfig{});
     return FJ_OK;
   });
+}
+
+int32_t fj_canonical_params(const double* params, size_t params_len, double* out, size_t out_len) {
+  PlantParams p;
+  if (int32_t s = read_params(params, params_len, &p); s != FJ_OK) return s;
+  if (out == nullptr) return FJ_ERR_NULL_POINTER;
+  if (out_len != 4) return FJ_ERR_BAD_LENGTH;
+  const flexjoint::CanonicalParams c = flexjoint::CanonicalParams::from_plant(p);
+  out[0] = c.a1;
+  out[1] = c.a2;
+  out[2] = c.a3;
+  out[3] = c.b0;
+  return FJ_OK;
+}
+
+int32_t fj_x_to_z(const double* params, size_t params_len, const double* x, size_t x_len, double* z,
+                  size_t z_len) {
+  return map_states(params, params_len, x, x_len, z, z_len,
+                    [](const flexjoint::Vec4& v, const PlantParams& p) { return flexjoint::x_to_z(v, p); });
+}
+
+int32_t fj_z_to_x(const double* params, size_t params_len, const double* z, size_t z_len, double* x,
+                  size_t x_len) {
+  return map_states(params, params_len, z, z_len, x, x_len,
+                    [](const flexjoint::Vec4& v, const PlantParams& p) { return flexjoint::z_to_x(v, p); });
 }
 
 int32_t fj_sim_create(const fj_config* cfg, size_t cfg_size, fj_sim** out, char* err, size_t err_len) {

@@ -156,6 +156,19 @@ typedef struct fj_config {
  *  eta = 0, theta_hat(0) = 0, Delta = 0. cfg_size must be sizeof(fj_config). */
 FJ_API int32_t fj_config_default(fj_config* cfg, size_t cfg_size);
 
+/* ------------------------------------------------------- canonical form -- */
+/** out = [a1, a2, a3, b0] (eq. 9, corrected) for params = [I, J, K, Mgl]:
+ *  a1 = K (I + J)/(I J), a2 = Mgl/I, a3 = K Mgl/(I J), b0 = K/(I J).
+ *  params_len = 4, out_len = 4. */
+FJ_API int32_t fj_canonical_params(const double* params, size_t params_len, double* out, size_t out_len);
+/** z = T x for n states (x and z are n x 4, row-major; x_len = 4 n, z_len >= x_len):
+ *  z1 = q1, z2 = q1', z3 = K (q1/J + q2/I), z4 = K (q1'/J + q2'/I). */
+FJ_API int32_t fj_x_to_z(const double* params, size_t params_len, const double* x, size_t x_len, double* z,
+                         size_t z_len);
+/** x = T^-1 z, the inverse of fj_x_to_z (same conventions). */
+FJ_API int32_t fj_z_to_x(const double* params, size_t params_len, const double* z, size_t z_len, double* x,
+                         size_t x_len);
+
 /* ------------------------------------------------------------ simulation -- */
 typedef struct fj_sim fj_sim;
 

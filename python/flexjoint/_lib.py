@@ -1,0 +1,205 @@
+"""Loader of the flexjoint shared library and every ctypes prototype.
+
+This is the only module that touches ctypes. Each C function is declared
+here with argtypes and restype; `check` turns every non-zero status into a
+`FlexjointError` carrying the C message.
+
+The library is looked up, in order, at ``$FLEXJOINT_LIBRARY`` (a path to a
+development build, e.g. ``build/libflexjoint.so``) and beside this file
+(where ``pip install .`` puts it). The ABI version is checked at import.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+from ctypes import POINTER, c_char_p, c_double, c_int32, c_size_t, c_uint32, c_void_p
+from pathlib import Path
+
+ABI_VERSION = 1
+MAX_SINE_TERMS = 8
+MAX_PLANT_CHANGES = 16
+
+# Status codes (flexjoint.h, enum fj_status).
+OK = 0
+DIVERGED = 1
+CONTROLLER_FAULT = 2
+ERR_NULL_POINTER = -1
+ERR_BAD_LENGTH = -2
+ERR_NOT_FINITE = -3
+ERR_NON_POSITIVE = -4
+ERR_NOT_HURWITZ = -5
+ERR_TAU_BELOW_DT = -6
+ERR_NEGATIVE = -7
+ERR_BAD_KIND = -8
+ERR_OUT_OF_RANGE = -9
+ERR_ALLOCATION = -10
+ERR_INTERNAL = -11
+ERR_ABI_MISMATCH = -12
+ERR_STOPPED = -13
+
+STATUS_NAMES = {
+    OK: "ok", DIVERGED: "diverged", CONTROLLER_FAULT: "controller_fault",
+    ERR_NULL_POINTER: "null_pointer", ERR_BAD_LENGTH: "bad_length", ERR_NOT_FINITE: "not_finite",
+    ERR_NON_POSITIVE: "non_positive", ERR_NOT_HURWITZ: "not_hurwitz", ERR_TAU_BELOW_DT: "tau_below_dt",
+    ERR_NEGATIVE: "negative", ERR_BAD_KIND: "bad_kind", ERR_OUT_OF_RANGE: "out_of_range",
+    ERR_ALLOCATION: "allocation", ERR_INTERNAL: "internal", ERR_ABI_MISMATCH: "abi_mismatch",
+    ERR_STOPPED: "stopped",
+}
+
+CONTROLLER_KINDS = {"open-loop": 0, "backstepping": 1, "dsc": 2, "adsc": 3}
+DISTURBANCE_KINDS = {"none": 0, "sine": 1, "step": 2}
+
+
+class FlexjointError(Exception):
+    """A flexjoint call failed. `status` is the C status code (see STATUS_NAMES)."""
+
+    def __init__(self, message: str, status: int = ERR_INTERNAL):
+        super().__init__(message)
+        self.status = status
+
+    @property
+    def status_name(self) -> str:
+        return STATUS_NAMES.get(self.status, "unknown")
+
+
+# ---- struct mirrors of flexjoint.h -------------------------------------------
+class PlantParams(ctypes.Structure):
+    _fields_ = [("link_inertia", c_double), ("motor_inertia", c_double),
+                ("stiffness", c_double), ("gravity_torque", c_double)]
+
+
+class SineSum(ctypes.Structure):
+    _fields_ = [("n_terms", c_int32), ("amplitude", c_double * MAX_SINE_TERMS),
+                ("frequency", c_double * MAX_SINE_TERMS), ("phase", c_double * MAX_SINE_TERMS)]
+
+
+class Disturbance(ctypes.Structure):
+    _fields_ = [("kind", c_int32), ("amplitude", c_double), ("frequency", c_double),
+                ("step_time", c_double)]
+
+
+class PlantChange(ctypes.Structure):
+    _fields_ = [("time", c_double), ("mask", c_uint32), ("params", PlantParams)]
+
+
+class ControllerConfig(ctypes.Structure):
+    _fields_ = [("kind", c_int32), ("observer_gains", c_double * 4), ("surface_gains", c_double * 4),
+                ("filter_time_constants", c_double * 3), ("adaptation_gains", c_double * 4),
+                ("leakage", c_double), ("theta0", c_double * 4), ("robust_term", c_double),
+                ("open_loop_input", SineSum)]
+
+
+class Config(ctypes.Structure):
+    _fields_ = [("dt", c_double), ("plant_substeps", c_int32), ("divergence_bound", c_double),
+                ("plant", PlantParams), ("x0", c_double * 4), ("reference", SineSum),
+                ("disturbance", Disturbance), ("n_plant_changes", c_int32),
+                ("plant_changes", PlantChange * MAX_PLANT_CHANGES), ("controller", ControllerConfig)]
+
+
+class Sample(ctypes.Structure):
+    _fields_ = [("t", c_double), ("x", c_double * 4), ("u", c_double), ("y_ref", c_double),
+                ("z_hat", c_double * 4), ("z_hat_true_params", c_double * 4), ("theta_hat", c_double * 4)]
+
+
+_DP = POINTER(c_double)
+
+
+class RunBuffers(ctypes.Structure):
+    _fields_ = [("t", _DP), ("t_len", c_size_t), ("x", _DP), ("x_len", c_size_t),
+                ("u", _DP), ("u_len", c_size_t), ("y_ref", _DP), ("y_ref_len", c_size_t),
+                ("z_hat", _DP), ("z_hat_len", c_size_t),
+                ("z_hat_true_params", _DP), ("z_hat_true_params_len", c_size_t),
+                ("theta_hat", _DP), ("theta_hat_len", c_size_t),
+                ("status", POINTER(c_int32)), ("status_len", c_size_t)]
+
+
+# ---- loading -------------------------------------------------------------------
+def _candidates() -> list[Path]:
+    paths = []
+    env = os.environ.get("FLEXJOINT_LIBRARY")
+    if env:
+        paths.append(Path(env))
+    here = Path(__file__).resolve().parent
+    for name in ("libflexjoint.so", "libflexjoint.dylib", "flexjoint.dll"):
+        paths.append(here / name)
+    return paths
+
+
+def _load() -> ctypes.CDLL:
+    tried = []
+    for path in _candidates():
+        if path.is_file():
+            try:
+                return ctypes.CDLL(str(path))
+            except OSError as exc:  # pragma: no cover - broken file
+                tried.append(f"{path} ({exc})")
+        else:
+            tried.append(f"{path} (not found)")
+    raise ImportError("flexjoint: cannot load the shared library; tried:\n  " + "\n  ".join(tried)
+                      + "\nInstall the package (pip install .) or set FLEXJOINT_LIBRARY to a built "
+                        "libflexjoint.so.")
+
+
+lib = _load()
+
+
+def _proto(name, restype, *argtypes):
+    fn = getattr(lib, name)
+    fn.restype = restype
+    fn.argtypes = list(argtypes)
+    return fn
+
+
+SimHandle = c_void_p
+fj_status_string = _proto("fj_status_string", c_char_p, c_int32)
+fj_version = _proto("fj_version", c_char_p)
+fj_abi_version = _proto("fj_abi_version", c_int32)
+fj_config_default = _proto("fj_config_default", c_int32, POINTER(Config), c_size_t)
+fj_canonical_params = _proto("fj_canonical_params", c_int32, _DP, c_size_t, _DP, c_size_t)
+fj_x_to_z = _proto("fj_x_to_z", c_int32, _DP, c_size_t, _DP, c_size_t, _DP, c_size_t)
+fj_z_to_x = _proto("fj_z_to_x", c_int32, _DP, c_size_t, _DP, c_size_t, _DP, c_size_t)
+fj_sim_create = _proto("fj_sim_create", c_int32, POINTER(Config), c_size_t, POINTER(SimHandle),
+                       ctypes.c_char_p, c_size_t)
+fj_sim_destroy = _proto("fj_sim_destroy", c_int32, SimHandle)
+fj_sim_configure = _proto("fj_sim_configure", c_int32, SimHandle, POINTER(Config), c_size_t)
+fj_sim_get_config = _proto("fj_sim_get_config", c_int32, SimHandle, POINTER(Config), c_size_t)
+fj_sim_reset = _proto("fj_sim_reset", c_int32, SimHandle)
+fj_sim_set_plant_params = _proto("fj_sim_set_plant_params", c_int32, SimHandle, _DP, c_size_t)
+fj_sim_set_controller = _proto("fj_sim_set_controller", c_int32, SimHandle, POINTER(ControllerConfig),
+                               c_size_t)
+fj_sim_step = _proto("fj_sim_step", c_int32, SimHandle, POINTER(Sample), c_size_t)
+fj_sim_run = _proto("fj_sim_run", c_int32, SimHandle, c_size_t, POINTER(RunBuffers), c_size_t,
+                    POINTER(c_size_t))
+fj_sim_time = _proto("fj_sim_time", c_int32, SimHandle, _DP)
+fj_sim_stopped_at = _proto("fj_sim_stopped_at", c_int32, SimHandle, _DP)
+fj_sim_last_error = _proto("fj_sim_last_error", c_char_p, SimHandle)
+
+if fj_abi_version() != ABI_VERSION:
+    raise ImportError(f"flexjoint: library ABI {fj_abi_version()} differs from the Python side's "
+                      f"{ABI_VERSION}; rebuild or reinstall")
+_probe = Config()
+if fj_config_default(ctypes.byref(_probe), ctypes.sizeof(Config)) != OK:
+    raise ImportError("flexjoint: struct layout of fj_config differs between C and Python")
+del _probe
+
+
+def status_string(status: int) -> str:
+    return fj_status_string(status).decode()
+
+
+def check(status: int, handle=None, what: str = "") -> int:
+    """Raise FlexjointError for any non-zero status, with the handle's message."""
+    if status == OK:
+        return status
+    message = ""
+    if handle is not None:
+        message = (fj_sim_last_error(handle) or b"").decode()
+    if not message:
+        message = status_string(status)
+    if what:
+        message = f"{what}: {message}"
+    raise FlexjointError(message, status)
+
+
+def version() -> str:
+    return fj_version().decode()

@@ -1,0 +1,196 @@
+"""Python face of the C API: `Simulation` (a handle, one step at a time or in
+batches) and `simulate(config)` (one batch call for a whole run)."""
+from __future__ import annotations
+
+import ctypes
+import json
+import math
+import weakref
+from typing import Mapping
+
+import numpy as np
+
+from . import _lib
+from ._lib import FlexjointError
+from .config import Config, controller_to_c, resolve
+
+RUN_FIELDS = ("t", "x", "u", "y_ref", "z_hat", "z_hat_true_params", "theta_hat", "status")
+
+
+class Run(dict):
+    """The arrays of one run (a dict with attribute access):
+
+    t (N) s; x (N, 4) [q1, q1', q2, q2']; u (N) N m; y_ref (N) rad;
+    z_hat (N, 4) K-filter estimate (true params for open-loop, estimated for
+    adsc, NaN otherwise); z_hat_true_params (N, 4); theta_hat (N, 4) (adsc);
+    status (N) int32 (0, or the stop code from the stop on); diverged_at
+    (s, NaN if the run did not stop); config (JSON string of the resolved
+    configuration); n_valid (rows before the stop).
+    """
+
+    __getattr__ = dict.__getitem__
+
+    def save(self, path) -> None:
+        np.savez(path, **{k: v for k, v in self.items()})
+
+    @property
+    def diverged(self) -> bool:
+        return not math.isnan(self["diverged_at"])
+
+
+def _ptr(a: np.ndarray, ctype=ctypes.c_double):
+    return a.ctypes.data_as(ctypes.POINTER(ctype))
+
+
+class Simulation:
+    """A closed-loop simulation handle.
+
+    >>> with Simulation({"controller": {"kind": "dsc"}}) as sim:
+    ...     sample = sim.step()
+    """
+
+    def __init__(self, config: Mapping | Config | None = None):
+        self.config = config if isinstance(config, Config) else Config(config)
+        cfg = self.config.to_c()
+        handle = _lib.SimHandle()
+        err = ctypes.create_string_buffer(512)
+        status = _lib.fj_sim_create(ctypes.byref(cfg), ctypes.sizeof(cfg), ctypes.byref(handle), err,
+                                    len(err))
+        if status != _lib.OK:
+            raise FlexjointError(err.value.decode() or _lib.status_string(status), status)
+        self._handle = handle
+        self._finalizer = weakref.finalize(self, _lib.fj_sim_destroy, handle)
+        self._sample = _lib.Sample()
+
+    # -- lifecycle -------------------------------------------------------------
+    def close(self) -> None:
+        self._finalizer()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    @property
+    def handle(self):
+        if not self._finalizer.alive:
+            raise FlexjointError("simulation is closed", _lib.ERR_NULL_POINTER)
+        return self._handle
+
+    def reset(self) -> None:
+        _lib.check(_lib.fj_sim_reset(self.handle), self.handle, "reset")
+
+    @property
+    def time(self) -> float:
+        t = ctypes.c_double()
+        _lib.check(_lib.fj_sim_time(self.handle, ctypes.byref(t)), self.handle)
+        return t.value
+
+    @property
+    def stopped_at(self) -> float:
+        t = ctypes.c_double()
+        _lib.check(_lib.fj_sim_stopped_at(self.handle, ctypes.byref(t)), self.handle)
+        return t.value
+
+    # -- changes during a run -----------------------------------------------------
+    def set_plant_params(self, I: float, J: float, K: float, Mgl: float) -> None:
+        """Payload change from the next step on."""
+        p = np.ascontiguousarray([I, J, K, Mgl], dtype=np.float64)
+        _lib.check(_lib.fj_sim_set_plant_params(self.handle, _ptr(p), p.size), self.handle,
+                   "set_plant_params")
+
+    def set_controller(self, controller: Mapping) -> None:
+        """New controller gains (a `controller` section; missing keys keep the
+        current values)."""
+        data = self.config.to_dict()
+        data["controller"].update(controller)
+        resolved = resolve(data)
+        c = controller_to_c(resolved["controller"])
+        _lib.check(_lib.fj_sim_set_controller(self.handle, ctypes.byref(c), ctypes.sizeof(c)),
+                   self.handle, "set_controller")
+        self.config = Config(resolved)
+
+    # -- stepping ----------------------------------------------------------------
+    def step(self) -> dict:
+        """One sample (one ctypes call). Raises FlexjointError when the run
+        stops (status diverged / controller_fault) or has stopped."""
+        s = self._sample
+        status = _lib.fj_sim_step(self.handle, ctypes.byref(s), ctypes.sizeof(s))
+        _lib.check(status, self.handle, "step")
+        return {"t": s.t, "x": np.array(s.x[:]), "u": s.u, "y_ref": s.y_ref,
+                "z_hat": np.array(s.z_hat[:]), "z_hat_true_params": np.array(s.z_hat_true_params[:]),
+                "theta_hat": np.array(s.theta_hat[:])}
+
+    def step_u(self) -> float:
+        """One sample, returning only u (the cheapest per-step call)."""
+        s = self._sample
+        _lib.check(_lib.fj_sim_step(self.handle, ctypes.byref(s), ctypes.sizeof(s)), self.handle, "step")
+        return s.u
+
+    def run(self, n_steps: int) -> Run:
+        """n_steps samples in one batch call. A stop (divergence, controller
+        fault) does not raise: the rows from the stop on are NaN, `status`
+        holds the code and `diverged_at` the time."""
+        n = int(n_steps)
+        if n < 0:
+            raise FlexjointError(f"run: n_steps must be >= 0 (got {n_steps})", _lib.ERR_OUT_OF_RANGE)
+        out = {"t": np.empty(n), "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": np.empty(n),
+               "z_hat": np.empty((n, 4)), "z_hat_true_params": np.empty((n, 4)),
+               "theta_hat": np.empty((n, 4)), "status": np.empty(n, dtype=np.int32)}
+        b = _lib.RunBuffers()
+        for name in RUN_FIELDS:
+            a = out[name]
+            setattr(b, name, _ptr(a, ctypes.c_int32 if name == "status" else ctypes.c_double))
+            setattr(b, name + "_len", a.size)
+        n_valid = ctypes.c_size_t()
+        status = _lib.fj_sim_run(self.handle, n, ctypes.byref(b), ctypes.sizeof(b), ctypes.byref(n_valid))
+        if status < 0:
+            _lib.check(status, self.handle, "run")
+        run = Run(out)
+        run["n_valid"] = int(n_valid.value)
+        run["diverged_at"] = float(self.stopped_at)
+        run["stop_message"] = (_lib.fj_sim_last_error(self.handle) or b"").decode() if status else ""
+        run["config"] = self.config.to_json()
+        return run
+
+
+def _params_array(I, J, K, Mgl):
+    return np.ascontiguousarray([I, J, K, Mgl], dtype=np.float64)
+
+
+def canonical_params(I: float, J: float, K: float, Mgl: float) -> tuple[float, float, float, float]:
+    """(a1, a2, a3, b0) of the canonical form, computed by the C++ core."""
+    p = _params_array(I, J, K, Mgl)
+    out = np.empty(4)
+    _lib.check(_lib.fj_canonical_params(_ptr(p), 4, _ptr(out), 4),
+               what=f"canonical_params(I={I}, J={J}, K={K}, Mgl={Mgl})")
+    return tuple(float(v) for v in out)
+
+
+def _map_states(fn, name, states, I, J, K, Mgl):
+    p = _params_array(I, J, K, Mgl)
+    a = np.ascontiguousarray(states, dtype=np.float64)
+    if a.shape[-1] != 4:
+        raise FlexjointError(f"{name}: states must have 4 columns (got shape {a.shape})", _lib.ERR_BAD_LENGTH)
+    out = np.empty_like(a)
+    _lib.check(fn(_ptr(p), 4, _ptr(a), a.size, _ptr(out), out.size), what=name)
+    return out
+
+
+def x_to_z(x, I: float, J: float, K: float, Mgl: float) -> np.ndarray:
+    """Canonical coordinates z = T x of states x (..., 4), by the C++ core."""
+    return _map_states(_lib.fj_x_to_z, "x_to_z", x, I, J, K, Mgl)
+
+
+def z_to_x(z, I: float, J: float, K: float, Mgl: float) -> np.ndarray:
+    """Physical state x = T^-1 z of canonical states z (..., 4), by the C++ core."""
+    return _map_states(_lib.fj_z_to_x, "z_to_x", z, I, J, K, Mgl)
+
+
+def simulate(config: Mapping | Config | None = None) -> Run:
+    """Run one configuration (a nested mapping as in the TOML, or a Config)
+    from t = 0 to simulation.duration in one batch call; returns the Run."""
+    cfg = config if isinstance(config, Config) else Config(config)
+    with Simulation(cfg) as sim:
+        return sim.run(cfg.n_samples)

@@ -1,0 +1,330 @@
+"""Run configuration: schema with the paper's defaults, TOML loading,
+``--set section.key=value`` overrides, type checks, and the conversion to the
+C struct.
+
+A configuration is a nested mapping of sections (the TOML file's tables);
+missing keys take the defaults below. Type and key errors are raised here as
+`ConfigError` naming the key; value checks (positivity, Hurwitz, tau >= dt)
+are the C library's, whose messages name the same keys.
+"""
+from __future__ import annotations
+
+import copy
+import ctypes
+import json
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from . import _lib
+from ._lib import FlexjointError
+
+# Schema: each leaf is (default, kind) with kind one of
+#   "float", "int", "str:<choices>", ("floats", n) (n = None: any length 1..8)
+SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
+    "simulation": {
+        "duration": (20.0, "float"),          # s
+        "dt": (1e-3, "float"),                # sample period [s]
+        "plant_substeps": (1, "int"),         # RK4 sub-steps per sample
+        "divergence_bound": (1e3, "float"),   # stop when max|x_i| exceeds it
+    },
+    "plant": {
+        "I": (1.0, "float"),                  # link inertia [kg m^2]
+        "J": (1.0, "float"),                  # motor inertia [kg m^2]
+        "K": (40.0, "float"),                 # joint stiffness [N m/rad]
+        "Mgl": (5.0, "float"),                # gravity torque [N m]
+        "x0": ([0.5, 0.0, 0.0, 0.0], ("floats", 4)),  # [q1, q1', q2, q2'] at t = 0
+    },
+    "reference": {                            # y_d = sum A_j sin(w_j t + p_j) [rad]
+        "amplitudes": ([1.0], ("floats", None)),
+        "frequencies": ([1.0], ("floats", None)),   # rad/s
+        "phases": ([0.0], ("floats", None)),        # rad
+    },
+    "disturbance": {                          # d(t) on the motor [N m]
+        "kind": ("none", "str:none,sine,step"),
+        "amplitude": (0.0, "float"),
+        "frequency": (1.0, "float"),          # rad/s
+        "step_time": (0.0, "float"),          # s
+    },
+    "controller": {
+        "kind": ("adsc", "str:open-loop,backstepping,dsc,adsc"),
+        "observer_gains": ([10.0, 50.0, 110.0, 80.0], ("floats", 4)),     # k
+        "surface_gains": ([10.0, 9.0, 6.0, 4.0], ("floats", 4)),          # l (ADSC) / c (baselines)
+        "filter_time_constants": ([0.2, 0.2, 0.2], ("floats", 3)),        # tau2..tau4 [s]
+        "adaptation_gains": ([950.0, 60.0, 830.0, 0.3], ("floats", 4)),   # diag(Lambda)
+        "leakage": (0.0, "float"),                                        # eta
+        "theta0": ([0.0, 0.0, 0.0, 0.0], ("floats", 4)),                  # theta_hat(0)
+        "robust_term": (0.0, "float"),                                    # Delta [N m]
+        "open_loop_input": {                                              # u(t) for open-loop [N m]
+            "amplitudes": ([1.0], ("floats", None)),
+            "frequencies": ([1.0], ("floats", None)),
+            "phases": ([0.0], ("floats", None)),
+        },
+    },
+}
+PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
+_PARAM_BITS = {"I": 1, "J": 2, "K": 4, "Mgl": 8}
+
+
+class ConfigError(FlexjointError, ValueError):
+    """Invalid configuration: unknown key, wrong type or invalid value."""
+
+    def __init__(self, message: str, status: int = _lib.ERR_OUT_OF_RANGE):
+        super().__init__(message, status)
+
+
+def _defaults(schema) -> dict:
+    out = {}
+    for key, spec in schema.items():
+        out[key] = _defaults(spec) if isinstance(spec, dict) else copy.deepcopy(spec[0])
+    return out
+
+
+def defaults() -> dict:
+    """The paper's scenario (printed ADSC gains, eta = 0, theta_hat(0) = 0)."""
+    d = _defaults(SCHEMA)
+    d["plant_change"] = []
+    return d
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _coerce(key: str, value, kind):
+    if kind == "float":
+        if not _is_number(value):
+            raise ConfigError(f"{key}: expected a number, got {value!r}", _lib.ERR_NOT_FINITE
+                              if isinstance(value, str) and value.lower() in ("nan", "inf") else
+                              _lib.ERR_OUT_OF_RANGE)
+        return float(value)
+    if kind == "int":
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if isinstance(kind, str) and kind.startswith("str:"):
+        choices = kind[4:].split(",")
+        if not isinstance(value, str) or value not in choices:
+            raise ConfigError(f"{key}: expected one of {', '.join(choices)}, got {value!r}",
+                              _lib.ERR_BAD_KIND)
+        return value
+    if isinstance(kind, tuple) and kind[0] == "floats":
+        n = kind[1]
+        if _is_number(value) and n is None:
+            value = [value]
+        if not isinstance(value, (list, tuple)) or not all(_is_number(v) for v in value):
+            raise ConfigError(f"{key}: expected a list of numbers, got {value!r}")
+        if n is not None and len(value) != n:
+            raise ConfigError(f"{key}: expected {n} numbers, got {len(value)}", _lib.ERR_BAD_LENGTH)
+        if n is None and not 0 <= len(value) <= _lib.MAX_SINE_TERMS:
+            raise ConfigError(f"{key}: at most {_lib.MAX_SINE_TERMS} terms, got {len(value)}",
+                              _lib.ERR_BAD_LENGTH)
+        return [float(v) for v in value]
+    raise AssertionError(kind)  # pragma: no cover
+
+
+def _merge(prefix: str, schema: dict, target: dict, source: Mapping):
+    if not isinstance(source, Mapping):
+        raise ConfigError(f"{prefix or 'configuration'}: expected a table, got {source!r}")
+    for key, value in source.items():
+        full = f"{prefix}.{key}" if prefix else key
+        if key not in schema:
+            known = ", ".join(sorted(schema))
+            raise ConfigError(f"unknown key {full!r} (known keys here: {known})")
+        spec = schema[key]
+        if isinstance(spec, dict):
+            _merge(full, spec, target[key], value)
+        else:
+            target[key] = _coerce(full, value, spec[1])
+
+
+def _plant_changes(value) -> list[dict]:
+    if isinstance(value, Mapping):
+        value = [value]
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f"plant_change: expected a list of tables like {{t=10.0, Mgl=7.5}}, got {value!r}")
+    if len(value) > _lib.MAX_PLANT_CHANGES:
+        raise ConfigError(f"plant_change: at most {_lib.MAX_PLANT_CHANGES} changes, got {len(value)}")
+    out = []
+    for i, change in enumerate(value):
+        key = f"plant_change[{i}]"
+        if not isinstance(change, Mapping):
+            raise ConfigError(f"{key}: expected a table like {{t=10.0, Mgl=7.5}}, got {change!r}")
+        unknown = [k for k in change if k not in PLANT_CHANGE_KEYS]
+        if unknown:
+            raise ConfigError(f"unknown key {key}.{unknown[0]!r} (known: {', '.join(PLANT_CHANGE_KEYS)})")
+        if "t" not in change:
+            raise ConfigError(f"{key}.t: missing (the time of the change, s)")
+        if len(change) < 2:
+            raise ConfigError(f"{key}: names no parameter to change (I, J, K or Mgl)")
+        out.append({k: _coerce(f"{key}.{k}", v, "float") for k, v in change.items()})
+    return out
+
+
+def resolve(config: Mapping | None = None) -> dict:
+    """Defaults overlaid with `config` (a nested mapping), type-checked."""
+    if isinstance(config, Config):
+        return copy.deepcopy(config.data)
+    out = defaults()
+    if config is None:
+        return out
+    if not isinstance(config, Mapping):
+        raise ConfigError(f"configuration: expected a mapping of sections, got {type(config).__name__}")
+    rest = {k: v for k, v in config.items() if k != "plant_change"}
+    _merge("", SCHEMA, out, rest)
+    if "plant_change" in config:
+        out["plant_change"] = _plant_changes(config["plant_change"])
+    for section in ("reference",):
+        _check_sine_lengths(section, out[section])
+    _check_sine_lengths("controller.open_loop_input", out["controller"]["open_loop_input"])
+    duration = out["simulation"]["duration"]
+    if not math.isfinite(duration) or duration < 0:
+        raise ConfigError(f"simulation.duration must be finite and >= 0 (got {duration})",
+                          _lib.ERR_NON_POSITIVE)
+    return out
+
+
+def _check_sine_lengths(section: str, table: dict):
+    n = {len(table[k]) for k in ("amplitudes", "frequencies", "phases")}
+    if len(n) != 1:
+        raise ConfigError(f"{section}: amplitudes, frequencies and phases must have the same length "
+                          f"(got {len(table['amplitudes'])}, {len(table['frequencies'])}, "
+                          f"{len(table['phases'])})", _lib.ERR_BAD_LENGTH)
+
+
+def parse_value(text: str):
+    """A --set value: any TOML value (number, string, list, inline table);
+    a bare word that is not valid TOML is taken as a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_override(data: dict, assignment: str) -> None:
+    """Apply one ``section.key=value`` (key paths may be deeper, e.g.
+    ``controller.open_loop_input.amplitudes=[2.0]``; ``plant_change=[...]``)."""
+    if "=" not in assignment:
+        raise ConfigError(f"--set {assignment!r}: expected section.key=value")
+    path, text = assignment.split("=", 1)
+    path = path.strip()
+    value = parse_value(text.strip())
+    keys = path.split(".")
+    if keys == ["plant_change"]:
+        data["plant_change"] = value
+        return
+    node = data
+    for i, key in enumerate(keys[:-1]):
+        child = node.get(key)
+        if not isinstance(child, dict):
+            child = {}
+            node[key] = child
+        node = child
+    node[keys[-1]] = value
+
+
+class Config:
+    """A resolved configuration (defaults filled in, types checked)."""
+
+    def __init__(self, data: Mapping | None = None):
+        self.data = resolve(data)
+
+    @classmethod
+    def load(cls, path: str | Path | None = None, overrides: Iterable[str] = ()) -> "Config":
+        """From a TOML file (or the defaults, path None, or a shipped name like
+        "paper"), then ``--set`` overrides, applied in order."""
+        raw: dict = {}
+        if path is not None:
+            raw = load_toml(path)
+        for assignment in overrides:
+            apply_override(raw, assignment)
+        return cls(raw)
+
+    def to_dict(self) -> dict:
+        return copy.deepcopy(self.data)
+
+    def to_json(self) -> str:
+        return json.dumps(self.data, sort_keys=True)
+
+    @property
+    def n_samples(self) -> int:
+        sim = self.data["simulation"]
+        return int(round(sim["duration"] / sim["dt"])) + 1
+
+    def to_c(self) -> _lib.Config:
+        return to_c_struct(self.data)
+
+    def __repr__(self) -> str:
+        return f"Config({self.data!r})"
+
+
+SHIPPED = Path(__file__).resolve().parent / "configs"
+
+
+def load_toml(path: str | Path) -> dict:
+    p = Path(path)
+    if not p.exists() and (SHIPPED / f"{path}.toml").exists():
+        p = SHIPPED / f"{path}.toml"
+    try:
+        with open(p, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        shipped = ", ".join(sorted(q.stem for q in SHIPPED.glob("*.toml")))
+        raise ConfigError(f"configuration file {str(path)!r} not found (shipped: {shipped})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+
+
+def _fill_sine(dst: _lib.SineSum, table: dict):
+    dst.n_terms = len(table["amplitudes"])
+    for j, (a, w, p) in enumerate(zip(table["amplitudes"], table["frequencies"], table["phases"])):
+        dst.amplitude[j], dst.frequency[j], dst.phase[j] = a, w, p
+
+
+def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
+    c = _lib.ControllerConfig()
+    c.kind = _lib.CONTROLLER_KINDS[ctrl["kind"]]
+    c.observer_gains[:] = ctrl["observer_gains"]
+    c.surface_gains[:] = ctrl["surface_gains"]
+    c.filter_time_constants[:] = ctrl["filter_time_constants"]
+    c.adaptation_gains[:] = ctrl["adaptation_gains"]
+    c.leakage = ctrl["leakage"]
+    c.theta0[:] = ctrl["theta0"]
+    c.robust_term = ctrl["robust_term"]
+    _fill_sine(c.open_loop_input, ctrl["open_loop_input"])
+    return c
+
+
+def to_c_struct(data: dict) -> _lib.Config:
+    """The C fj_config for a resolved configuration."""
+    cfg = _lib.Config()
+    _lib.check(_lib.fj_config_default(ctypes.byref(cfg), ctypes.sizeof(cfg)), what="fj_config_default")
+    sim, plant = data["simulation"], data["plant"]
+    cfg.dt = sim["dt"]
+    cfg.plant_substeps = sim["plant_substeps"]
+    cfg.divergence_bound = sim["divergence_bound"]
+    cfg.plant.link_inertia, cfg.plant.motor_inertia = plant["I"], plant["J"]
+    cfg.plant.stiffness, cfg.plant.gravity_torque = plant["K"], plant["Mgl"]
+    cfg.x0[:] = plant["x0"]
+    _fill_sine(cfg.reference, data["reference"])
+    dist = data["disturbance"]
+    cfg.disturbance.kind = _lib.DISTURBANCE_KINDS[dist["kind"]]
+    cfg.disturbance.amplitude = dist["amplitude"]
+    cfg.disturbance.frequency = dist["frequency"]
+    cfg.disturbance.step_time = dist["step_time"]
+    changes = data["plant_change"]
+    cfg.n_plant_changes = len(changes)
+    for i, ch in enumerate(changes):
+        dst = cfg.plant_changes[i]
+        dst.time = ch["t"]
+        dst.mask = 0
+        for name, attr in (("I", "link_inertia"), ("J", "motor_inertia"), ("K", "stiffness"),
+                           ("Mgl", "gravity_torque")):
+            if name in ch:
+                dst.mask |= _PARAM_BITS[name]
+                setattr(dst.params, attr, ch[name])
+    cfg.controller = controller_to_c(data["controller"])
+    return cfg

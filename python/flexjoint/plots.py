@@ -1,0 +1,84 @@
+"""Figures of a run (matplotlib, Agg backend: no screen needed)."""
+from __future__ import annotations
+
+import json
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def _valid(run):
+    n = int(run["n_valid"])
+    return slice(0, max(n, 1))
+
+
+def plot_run(run, path, title: str | None = None) -> None:
+    """Tracking, error, input and (ADSC) parameter estimates of one run."""
+    cfg = json.loads(str(run["config"]))
+    kind = cfg["controller"]["kind"]
+    v = _valid(run)
+    t = run["t"][v]
+    x = run["x"][v]
+    has_theta = kind == "adsc"
+    has_zhat = kind in ("adsc", "open-loop")
+    rows = 3 + int(has_theta) + int(has_zhat)
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.3 * rows), sharex=True)
+    ax = axes[0]
+    ax.plot(t, x[:, 0], label="q1 (link angle)")
+    ax.plot(t, run["y_ref"][v], "k--", lw=1, label="y_ref")
+    ax.set_ylabel("angle [rad]")
+    ax.legend(loc="upper right")
+    ax = axes[1]
+    ax.plot(t, x[:, 0] - run["y_ref"][v], label="q1 - y_ref")
+    ax.axhline(0.0, color="k", ls="--", lw=0.8)
+    ax.set_ylabel("error [rad]")
+    ax.legend(loc="upper right")
+    ax = axes[2]
+    ax.plot(t, run["u"][v], label="u")
+    ax.set_ylabel("torque u [N m]")
+    u_late = run["u"][v][t >= min(2.0, t[-1])]
+    if u_late.size and np.isfinite(u_late).all():
+        span = max(np.abs(u_late).max() * 1.3, 1e-3)
+        if np.abs(run["u"][v]).max() > 5 * span:
+            ax.set_ylim(-span, span)
+            ax.set_title("input (zoomed to t >= 2 s; the start-up peak is "
+                         f"{np.abs(run['u'][v]).max():.3g} N m)", fontsize=9)
+    ax.legend(loc="upper right")
+    i = 3
+    if has_zhat:
+        ax = axes[i]
+        i += 1
+        from .sampled import x_to_z
+        p = cfg["plant"]
+        z = np.array([x_to_z(xx, p["I"], p["J"], p["K"], p["Mgl"]) for xx in x])
+        err = z - run["z_hat"][v]
+        for j in range(4):
+            ax.plot(t, err[:, j], label=f"z{j + 1} - z_hat{j + 1}")
+        ax.set_ylabel("observer error")
+        ax.set_yscale("symlog", linthresh=1e-2)
+        ax.legend(loc="upper right", ncol=4, fontsize=8)
+    if has_theta:
+        ax = axes[i]
+        th = run["theta_hat"][v]
+        p = cfg["plant"]
+        ij = p["I"] * p["J"]
+        b0 = p["K"] / ij
+        true = np.array([p["K"] * (p["I"] + p["J"]) / ij / b0, p["Mgl"] / p["I"] / b0,
+                         p["K"] * p["Mgl"] / ij / b0, 1.0 / b0])
+        for j in range(4):
+            line, = ax.plot(t, th[:, j] / true[j], label=f"theta_hat{j + 1} / theta{j + 1}")
+        ax.axhline(1.0, color="k", ls="--", lw=0.8)
+        ax.set_ylabel("estimate / true")
+        ax.legend(loc="upper right", ncol=4, fontsize=8)
+    axes[-1].set_xlabel("time t [s]")
+    if title is None:
+        title = f"flexjoint: {kind}"
+        if np.isfinite(run["diverged_at"]):
+            title += f" (stopped at t = {float(run['diverged_at']):.3f} s: {run.get('stop_message', '')})"
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,55 @@
+"""The command line, as a user runs it (a subprocess)."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "flexjoint", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def test_simulate_writes_npz_and_plot(tmp_path):
+    out, png = tmp_path / "run.npz", tmp_path / "run.png"
+    r = cli("simulate", "--set", "controller.kind=adsc", "--set", "controller.filter_time_constants=[0.005,0.005,0.005]",
+            "--set", "controller.leakage=0", "--set", "simulation.duration=20", "--out", str(out), "--plot", str(png))
+    assert r.returncode == 0, r.stderr
+    d = np.load(out)
+    for key in ("t", "x", "u", "y_ref", "z_hat", "z_hat_true_params", "theta_hat", "status", "diverged_at", "config"):
+        assert key in d.files, key
+    assert d["x"].shape == (20001, 4) and np.isnan(d["diverged_at"])
+    assert json.loads(str(d["config"]))["controller"]["filter_time_constants"] == [0.005] * 3
+    assert png.stat().st_size > 10_000
+    assert "max |q1 - y_ref|" in r.stdout
+
+
+def test_quoted_and_bare_strings_and_toml_file(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[simulation]\nduration = 1.0\n[controller]\nkind = "dsc"\nfilter_time_constants = [0.02, 0.02, 0.02]\n'
+                   '[[plant_change]]\nt = 0.5\nMgl = 7.5\n')
+    r = cli("simulate", "--config", str(cfg), "--set", 'controller.kind="backstepping"', "--print-config")
+    assert r.returncode == 0, r.stderr
+    assert '"kind": "backstepping"' in r.stdout and '"Mgl": 7.5' in r.stdout
+
+
+def test_divergence_is_reported_not_a_crash(tmp_path):
+    out = tmp_path / "d.npz"
+    r = cli("simulate", "--set", "simulation.duration=3", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "STOPPED at t =" in r.stdout
+    d = np.load(out)
+    assert 0 < float(d["diverged_at"]) < 3
+
+
+def test_bad_configuration_exits_nonzero_naming_the_key(tmp_path):
+    for args, key in ((["--set", "controller.kin=adsc"], "controller.kin"),
+                      (["--set", "plant.K=-1"], "plant.K"),
+                      (["--set", "controller.filter_time_constants=[0.0001,0.2,0.2]"], "filter_time_constants[0]"),
+                      (["--set", "simulation.dt=abc"], "simulation.dt"),
+                      (["--config", str(tmp_path / "missing.toml")], "missing.toml")):
+        r = cli("simulate", *args)
+        assert r.returncode != 0
+        assert key in r.stderr, r.stderr
+        assert "Traceback" not in r.stderr

@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Installs what is needed, then runs every test: the C++ suite (GoogleTest and
+# the C example, through ctest) and the Python suite (pytest) against the
+# installed package.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/bootstrap.sh
+
+echo "== C++: configure, build (warnings are errors), ctest"
+cmake -S . -B build/ci -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_BENCH=OFF >/dev/null
+cmake --build build/ci --parallel 2
+ctest --test-dir build/ci --output-on-failure --parallel 2
+
+echo "== Python: pytest"
+# Run from a neutral directory so the installed package (not the source tree) is tested.
+cd python/tests
+env -u FLEXJOINT_LIBRARY ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. .
