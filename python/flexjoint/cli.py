@@ -14,6 +14,10 @@ from .config import Config, ConfigError
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="flexjoint", description="flexible-joint robot control core")
     sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("reproduce", help="reproduce the paper: figures, claims report, stability map "
+                                     "(see flexjoint reproduce --help)", add_help=False)
+    sub.add_parser("bench", help="time the core against the alternatives (see flexjoint bench --help)",
+                   add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
                        description="Run one closed-loop configuration. Without --config the paper's "
                                    "scenario with the printed ADSC gains is used.")
@@ -58,7 +62,21 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench"}
+
+
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in SUBCOMMANDS:
+        import importlib
+        try:
+            return importlib.import_module(SUBCOMMANDS[argv[0]]).main(argv[1:])
+        except ConfigError as exc:
+            print(f"flexjoint: configuration error: {exc}", file=sys.stderr)
+            return 2
+        except _lib.FlexjointError as exc:
+            print(f"flexjoint: error ({exc.status_name}): {exc}", file=sys.stderr)
+            return 2
     args = _parser().parse_args(argv)
     try:
         if args.command == "simulate":

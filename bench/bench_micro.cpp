@@ -1,0 +1,303 @@
+// flexjoint microbenchmarks (Google Benchmark): one controller step, the plant
+// RK4 step, one closed-loop sample, a 20 s run at 1 kHz. Every benchmark is
+// one step per iteration (so real_time is ns per step) except the 20 s runs,
+// whose counter per_step is seconds per sample. Inputs are replayed from a
+// recorded closed-loop run of the same scenario, so the controllers see the
+// signals (and compute the torques) they do in the loop; the replay wraps
+// after 20 s with a reset, which is amortized over 20001 steps.
+//
+//   fj_bench_micro [--benchmark_filter=REGEX] [--benchmark_repetitions=N] ...
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+#include "bench_common.hpp"
+#include "fj_bench_build_info.hpp"
+#include "flexjoint/c/flexjoint.h"
+#include "flexjoint/flexjoint.hpp"
+
+namespace {
+
+using fjbench::kRunSamples;
+using fjbench::Trajectory;
+using flexjoint::ClosedLoop;
+using flexjoint::ControllerKind;
+using flexjoint::Diagnostic;
+using flexjoint::Sample;
+using flexjoint::SimConfig;
+using flexjoint::Status;
+using flexjoint::Vec4;
+
+const Trajectory& trajectory(ControllerKind kind) {
+  static const Trajectory tr[4] = {fjbench::record(ControllerKind::open_loop),
+                                   fjbench::record(ControllerKind::backstepping),
+                                   fjbench::record(ControllerKind::dsc), fjbench::record(ControllerKind::adsc)};
+  return tr[static_cast<int>(kind)];
+}
+
+void set_steps(benchmark::State& state, double steps_per_iteration) {
+  state.counters["steps"] = steps_per_iteration;
+  state.counters["per_step"] = benchmark::Counter(
+      steps_per_iteration, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * static_cast<int64_t>(steps_per_iteration)));
+}
+
+// ---- controllers alone -------------------------------------------------------
+// ADSC: K-filters + adaptation + the three surfaces, from y = q1 and y_d, y_d'.
+void BM_AdscStep(benchmark::State& state) {
+  const Trajectory& tr = trajectory(ControllerKind::adsc);
+  const SimConfig cfg = fjbench::scenario(ControllerKind::adsc);
+  flexjoint::Adsc adsc;
+  Diagnostic diag;
+  if (adsc.configure(cfg.controller, cfg.dt, &diag) != Status::ok) state.SkipWithError(diag.message);
+  adsc.reset();
+  std::size_t k = 0;
+  double u = 0.0;
+  for (auto _ : state) {
+    if (k == tr.size()) {
+      adsc.reset();
+      k = 0;
+    }
+    const Status s = adsc.step(tr.x[k](0), tr.yd[0][k], tr.yd[1][k], &u);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(u);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_AdscStep)->UseRealTime();
+
+// The K-filter update alone (part of the ADSC step).
+void BM_KFiltersUpdate(benchmark::State& state) {
+  const Trajectory& tr = trajectory(ControllerKind::adsc);
+  const SimConfig cfg = fjbench::scenario(ControllerKind::adsc);
+  flexjoint::KFilters kf;
+  Diagnostic diag;
+  if (kf.configure(cfg.controller.observer, cfg.dt, &diag) != Status::ok) state.SkipWithError(diag.message);
+  kf.reset(tr.x[0](0));
+  std::size_t k = 1;
+  for (auto _ : state) {
+    if (k == tr.size()) {
+      kf.reset(tr.x[0](0));
+      k = 1;
+    }
+    kf.update(tr.x[k](0), tr.u[k - 1]);
+    benchmark::DoNotOptimize(kf.states().data());
+    benchmark::ClobberMemory();
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_KFiltersUpdate)->UseRealTime();
+
+// DSC baseline: full state, three filters.
+void BM_DscStep(benchmark::State& state) {
+  const Trajectory& tr = trajectory(ControllerKind::dsc);
+  const SimConfig cfg = fjbench::scenario(ControllerKind::dsc);
+  flexjoint::Dsc dsc;
+  Diagnostic diag;
+  if (dsc.configure(cfg.controller, cfg.plant, cfg.dt, &diag) != Status::ok) state.SkipWithError(diag.message);
+  dsc.reset();
+  std::size_t k = 0;
+  double u = 0.0;
+  for (auto _ : state) {
+    if (k == tr.size()) {
+      dsc.reset();
+      k = 0;
+    }
+    const double yd[2] = {tr.yd[0][k], tr.yd[1][k]};
+    const Status s = dsc.step(tr.x[k], yd, &u);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(u);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_DscStep)->UseRealTime();
+
+// Backstepping baseline: full state, analytic alpha_i' (y_d up to 4th derivative).
+void BM_BacksteppingStep(benchmark::State& state) {
+  const Trajectory& tr = trajectory(ControllerKind::backstepping);
+  const SimConfig cfg = fjbench::scenario(ControllerKind::backstepping);
+  flexjoint::Backstepping bs;
+  Diagnostic diag;
+  if (bs.configure(cfg.controller, cfg.plant, &diag) != Status::ok) state.SkipWithError(diag.message);
+  std::size_t k = 0;
+  double u = 0.0;
+  for (auto _ : state) {
+    if (k == tr.size()) k = 0;
+    const double yd[5] = {tr.yd[0][k], tr.yd[1][k], tr.yd[2][k], tr.yd[3][k], tr.yd[4][k]};
+    const Status s = bs.step(tr.x[k], yd, &u);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(u);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_BacksteppingStep)->UseRealTime();
+
+// ---- plant, reference, libm floor ------------------------------------------------
+// One RK4 step of the plant (4 stages, u held), replaying the ADSC run's torques.
+void BM_PlantRk4Step(benchmark::State& state) {
+  const Trajectory& tr = trajectory(ControllerKind::adsc);
+  const SimConfig cfg = fjbench::scenario(ControllerKind::adsc);
+  flexjoint::Plant plant;
+  Diagnostic diag;
+  if (plant.configure(cfg.plant, cfg.disturbance, cfg.plant_substeps, &diag) != Status::ok)
+    state.SkipWithError(diag.message);
+  plant.reset(cfg.x0);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    if (k == tr.size()) {
+      plant.reset(cfg.x0);
+      k = 0;
+    }
+    plant.step(tr.t[k], tr.u[k], cfg.dt);
+    benchmark::DoNotOptimize(plant.state().data());
+    benchmark::ClobberMemory();
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_PlantRk4Step)->UseRealTime();
+
+// y_d, y_d' at t_k (one sine term: one sin, one cos).
+void BM_ReferenceDerivatives(benchmark::State& state) {
+  const SimConfig cfg = fjbench::scenario(ControllerKind::adsc);
+  std::size_t k = 0;
+  double yd[5];
+  for (auto _ : state) {
+    if (k == kRunSamples) k = 0;
+    cfg.reference.derivatives(static_cast<double>(k) * cfg.dt, 1, yd);
+    benchmark::DoNotOptimize(yd[0]);
+    benchmark::DoNotOptimize(yd[1]);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_ReferenceDerivatives)->UseRealTime();
+
+// The floor: the libm calls one ADSC closed-loop sample makes, on the run's
+// arguments: sin t and cos t (reference), sin y (K-filters; q2 stands in for
+// it so that the compiler cannot share it with the first RK4 stage), and sin
+// at the four RK4 stages: 7 calls.
+void BM_LibmFloor(benchmark::State& state) {
+  const Trajectory& tr = trajectory(ControllerKind::adsc);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    if (k == tr.size()) k = 0;
+    const double t = tr.t[k], y = tr.x[k](0), q2 = tr.x[k](2), w = 1e-4 * tr.x[k](1);
+    double acc = std::sin(t) + std::cos(t);
+    acc += std::sin(q2);
+    acc += std::sin(y) + std::sin(y + w) + std::sin(y + 1.0001 * w) + std::sin(y + 2.0 * w);
+    benchmark::DoNotOptimize(acc);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_LibmFloor)->UseRealTime();
+
+// ---- closed loop ---------------------------------------------------------------------
+// One sample of ClosedLoop::step (plant changes, divergence check, reference,
+// controller, logged Sample, RK4). Reset after 20 s.
+void BM_ClosedLoopSample(benchmark::State& state, ControllerKind kind, bool log) {
+  ClosedLoop loop;
+  Diagnostic diag;
+  if (loop.configure(fjbench::scenario(kind), &diag) != Status::ok) state.SkipWithError(diag.message);
+  Sample s;
+  Sample* out = log ? &s : nullptr;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    if (k == kRunSamples) {
+      loop.reset();
+      k = 0;
+    }
+    const Status st = loop.step(out);
+    benchmark::DoNotOptimize(st);
+    benchmark::DoNotOptimize(s);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK_CAPTURE(BM_ClosedLoopSample, adsc, ControllerKind::adsc, true)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ClosedLoopSample, adsc_nolog, ControllerKind::adsc, false)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ClosedLoopSample, dsc, ControllerKind::dsc, true)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ClosedLoopSample, backstepping, ControllerKind::backstepping, true)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ClosedLoopSample, open_loop, ControllerKind::open_loop, true)->UseRealTime();
+
+// A whole 20 s run at 1 kHz (20001 samples) from reset, every sample logged
+// into preallocated arrays, through the C++ API.
+void BM_Run20s(benchmark::State& state, ControllerKind kind) {
+  ClosedLoop loop;
+  Diagnostic diag;
+  if (loop.configure(fjbench::scenario(kind), &diag) != Status::ok) state.SkipWithError(diag.message);
+  std::vector<Sample> log(kRunSamples);
+  for (auto _ : state) {
+    loop.reset();
+    for (std::size_t k = 0; k < kRunSamples; ++k) {
+      if (loop.step(&log[k]) != Status::ok) {
+        state.SkipWithError("the run stopped");
+        break;
+      }
+    }
+    benchmark::DoNotOptimize(log.data());
+    benchmark::ClobberMemory();
+  }
+  set_steps(state, static_cast<double>(kRunSamples));
+}
+BENCHMARK_CAPTURE(BM_Run20s, adsc, ControllerKind::adsc)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Run20s, dsc, ControllerKind::dsc)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Run20s, backstepping, ControllerKind::backstepping)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+// The same 20 s run through the C API's batch call with every output array,
+// i.e. what flexjoint.simulate does below Python.
+void BM_Run20sCApi(benchmark::State& state, ControllerKind kind) {
+  const SimConfig sc = fjbench::scenario(kind);
+  fj_config cfg;
+  (void)fj_config_default(&cfg, sizeof(cfg));
+  cfg.controller.kind = static_cast<int32_t>(kind);
+  for (int i = 0; i < 3; ++i) cfg.controller.filter_time_constants[i] = sc.controller.filter_time_constants(i);
+  cfg.controller.leakage = sc.controller.leakage;
+  fj_sim* sim = nullptr;
+  char err[256] = {0};
+  if (fj_sim_create(&cfg, sizeof(cfg), &sim, err, sizeof(err)) != FJ_OK) {
+    state.SkipWithError(err);
+    return;
+  }
+  const std::size_t n = kRunSamples;
+  std::vector<double> t(n), x(4 * n), u(n), y_ref(n), z_hat(4 * n), z_true(4 * n), theta(4 * n);
+  std::vector<int32_t> status(n);
+  fj_run_buffers b{t.data(),      n,     x.data(),      4 * n,     u.data(),     n,
+                   y_ref.data(),  n,     z_hat.data(),  4 * n,     z_true.data(), 4 * n,
+                   theta.data(),  4 * n, status.data(), n};
+  for (auto _ : state) {
+    (void)fj_sim_reset(sim);
+    std::size_t n_valid = 0;
+    if (fj_sim_run(sim, n, &b, sizeof(b), &n_valid) != FJ_OK) state.SkipWithError(fj_sim_last_error(sim));
+    benchmark::DoNotOptimize(n_valid);
+    benchmark::ClobberMemory();
+  }
+  fj_sim_destroy(sim);
+  set_steps(state, static_cast<double>(n));
+}
+BENCHMARK_CAPTURE(BM_Run20sCApi, adsc, ControllerKind::adsc)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::AddCustomContext("fj_compiler", FJ_BENCH_COMPILER);
+  benchmark::AddCustomContext("fj_build_type", FJ_BENCH_BUILD_TYPE);
+  benchmark::AddCustomContext("fj_cxx_flags", FJ_BENCH_CXX_FLAGS);
+  benchmark::AddCustomContext("fj_scenario",
+                              "paper plant and gains, y_d = sin t, dt = 1 ms; ADSC tau = 5 ms, eta = 0; "
+                              "DSC tau = 20 ms");
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

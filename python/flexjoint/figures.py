@@ -1,0 +1,164 @@
+"""The paper's figures (Fig. 4-9) and the stability map, from runs."""
+from __future__ import annotations
+
+import json
+import textwrap
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+REF_STYLE = dict(color="k", ls="--", lw=1.0)
+
+
+def _valid(run):
+    n = max(int(run["n_valid"]), 1)
+    return slice(0, n)
+
+
+def _yd_dot(run, t):
+    ref = json.loads(str(run["config"]))["reference"]
+    out = np.zeros_like(t)
+    for a, w, p in zip(ref["amplitudes"], ref["frequencies"], ref["phases"]):
+        out += a * w * np.cos(w * t + p)
+    return out
+
+
+def _mark_stop(axes, run):
+    d = float(run["diverged_at"])
+    if np.isfinite(d):
+        for ax in axes:
+            ax.axvline(d, color="r", lw=0.8, ls=":")
+        axes[0].annotate(f"diverged at t = {d:.3g} s", xy=(d, 0.02), xycoords=("data", "axes fraction"),
+                         xytext=(-4, 4), textcoords="offset points", ha="right", color="r", fontsize=8)
+
+
+def _finish(fig, title, caption, path):
+    fig.suptitle(title, fontsize=11)
+    if caption:
+        fig.text(0.01, 0.005, "\n".join(textwrap.wrap(caption, 150)), fontsize=7.5, va="bottom", ha="left")
+        fig.tight_layout(rect=(0, 0.02 + 0.012 * (1 + len(caption) // 150), 1, 0.97))
+    else:
+        fig.tight_layout(rect=(0, 0, 1, 0.97))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def observer_figures(run, z_true, path_states, path_errors, caption=""):
+    """Fig. 4 (z and z_hat) and Fig. 5 (z~ = z - z_hat)."""
+    v = _valid(run)
+    t, zh, z = run["t"][v], run["z_hat"][v], z_true[v]
+    units = ["rad", "rad/s", "1/s^2", "1/s^3"]
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(t, z[:, i], label=f"z{i + 1} (true)", **REF_STYLE)
+        ax.plot(t, zh[:, i], label=f"z_hat{i + 1} (K-filters)", lw=1.2)
+        ax.set_ylabel(f"z{i + 1} [{units[i]}]")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time t [s]")
+    _finish(fig, "Fig. 4: K-state observer, u = sin t, known parameters", caption, path_states)
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(t, z[:, i] - zh[:, i], lw=1.2, label=f"z~{i + 1} = z{i + 1} - z_hat{i + 1}")
+        ax.axhline(0.0, **REF_STYLE)
+        ax.set_ylabel(f"z~{i + 1} [{units[i]}]")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time t [s]")
+    _finish(fig, "Fig. 5: K-observer error, u = sin t, known parameters", caption, path_errors)
+
+
+def tracking_figure(run, path, title, caption="", velocity=True, zoom=None):
+    """Angle (and rate) tracking with errors, and the input; `zoom` = (t0, t1)
+    adds a panel of the input over that window (the paper's Fig. 7c)."""
+    v = _valid(run)
+    t, x, yd, u = run["t"][v], run["x"][v], run["y_ref"][v], run["u"][v]
+    rows = (4 if velocity else 2) + 1 + (1 if zoom else 0)
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 1.75 * rows + 0.8), sharex=zoom is None)
+    ax = axes[0]
+    ax.plot(t, yd, label="y_d = reference", **REF_STYLE)
+    ax.plot(t, x[:, 0], lw=1.2, label="q1 (joint angle)")
+    ax.set_ylabel("angle [rad]")
+    ax.legend(loc="upper right", fontsize=8)
+    ax = axes[1]
+    ax.plot(t, x[:, 0] - yd, lw=1.2, label="q1 - y_d")
+    ax.axhline(0.0, **REF_STYLE)
+    ax.set_ylabel("angle error [rad]")
+    ax.legend(loc="upper right", fontsize=8)
+    i = 2
+    if velocity:
+        ydd = _yd_dot(run, t)
+        ax = axes[2]
+        ax.plot(t, ydd, label="y_d' = reference rate", **REF_STYLE)
+        ax.plot(t, x[:, 1], lw=1.2, label="q1' (joint rate)")
+        ax.set_ylabel("rate [rad/s]")
+        ax.legend(loc="upper right", fontsize=8)
+        ax = axes[3]
+        ax.plot(t, x[:, 1] - ydd, lw=1.2, label="q1' - y_d'")
+        ax.axhline(0.0, **REF_STYLE)
+        ax.set_ylabel("rate error [rad/s]")
+        ax.legend(loc="upper right", fontsize=8)
+        i = 4
+    ax = axes[i]
+    ax.plot(t, u, lw=1.0, label="u (control torque)")
+    ax.set_ylabel("u [N m]")
+    ax.legend(loc="upper right", fontsize=8)
+    peak = np.abs(u).max() if u.size else 0.0
+    steady = np.abs(u[t >= 2.0]).max() if (t >= 2.0).any() else peak
+    if peak > 20 * max(steady, 1e-9):
+        ax.set_yscale("symlog", linthresh=max(steady, 1e-3))
+        ax.set_ylabel("u [N m] (symlog)")
+    track_axes = list(axes[: i + 1])
+    if zoom:
+        ax = axes[i + 1]
+        m = (t >= zoom[0]) & (t <= zoom[1])
+        ax.plot(t[m], u[m], lw=1.0, label=f"u, {zoom[0]:g} s <= t <= {zoom[1]:g} s")
+        ax.set_ylabel("u [N m]")
+        ax.set_xlabel("time t [s]")
+        ax.legend(loc="upper right", fontsize=8)
+        for a in track_axes[1:]:
+            a.sharex(track_axes[0])
+        if not m.any():
+            ax.text(0.5, 0.5, "no samples in this window (the run stopped before)", transform=ax.transAxes,
+                    ha="center")
+    track_axes[-1].set_xlabel("time t [s]")
+    _mark_stop(track_axes, run)
+    _finish(fig, title, caption, path)
+
+
+def theta_figure(run, theta_true, path, title, caption=""):
+    """Fig. 9: (a) theta1, theta2, (b) theta3, theta4, estimates against the true values (dashed)."""
+    v = _valid(run)
+    t, th = run["t"][v], run["theta_hat"][v]
+    fig, axes = plt.subplots(4, 1, figsize=(8, 7.5), sharex=True)
+    for j, ax in enumerate(axes):
+        ax.plot(t, np.full_like(t, theta_true[j]), label=f"theta{j + 1} = {theta_true[j]:g} (true)", **REF_STYLE)
+        ax.plot(t, th[:, j], lw=1.2, label=f"theta_hat{j + 1}")
+        ax.set_ylabel(f"theta{j + 1}")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0].set_title("(a) theta1, theta2", fontsize=9, loc="left")
+    axes[2].set_title("(b) theta3, theta4", fontsize=9, loc="left")
+    axes[-1].set_xlabel("time t [s]")
+    _mark_stop(list(axes), run)
+    _finish(fig, title, caption, path)
+
+
+def stability_figure(taus, dsc, adsc, crit, printed_tau, dt, path, caption=""):
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.semilogx(taus, dsc, lw=1.4, label="DSC (full state, known parameters)")
+    ax.semilogx(taus, adsc, lw=1.4, label="ADSC with K-filters (theta_hat frozen at theta)")
+    ax.axhline(0.0, **REF_STYLE)
+    ax.axvline(printed_tau, color="gray", lw=0.8, ls=":")
+    ax.annotate(f"printed tau = {printed_tau:g} s", xy=(printed_tau, 0.95), xycoords=("data", "axes fraction"),
+                ha="right", fontsize=8, color="gray")
+    for name, value, color in (("DSC", crit.get("dsc"), "C0"), ("ADSC", crit.get("adsc"), "C1")):
+        if value:
+            ax.axvline(value, color=color, lw=0.8, ls="--")
+            ax.annotate(f"{name} critical tau = {value:.3g} s", xy=(value, 0.05 if name == "DSC" else 0.15),
+                        xycoords=("data", "axes fraction"), ha="right", fontsize=8, color=color)
+    ax.set_xlabel(f"filter time constant tau [s] (all three equal; dt = {dt:g} s)")
+    ax.set_ylabel("max Re(eigenvalue) [1/s]")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    _finish(fig, "Stability map: closed loop linearized about the origin (y_d = 0)", caption, path)

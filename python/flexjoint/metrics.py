@@ -1,0 +1,145 @@
+"""Metrics of a run, each defined once here (the report quotes DEFINITIONS).
+
+All functions take plain arrays; rows at and after a stop (divergence) must
+be excluded by the caller (`valid`), so no metric ever sees NaN.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+DEFINITIONS = {
+    "max_abs_position_error": "max over the run of abs(q1 - y_ref) [rad]",
+    "max_abs_position_error_second_half": "max of abs(q1 - y_ref) over the second half of the run [rad]",
+    "max_abs_velocity_error": "max over the run of abs(q1' - y_ref') [rad/s]",
+    "settling_time_position_0.01": "time after which abs(q1 - y_ref) stays <= 0.01 rad [s] "
+                                   "(null if it never does, or the run stopped)",
+    "max_abs_u": "max over the run of abs(u) [N m]",
+    "max_abs_u_5_10": "max of abs(u) over 5 <= t <= 10 s (the paper's 'steady input') [N m]",
+    "control_energy": "integral of u^2 dt over the run (trapezoidal) [N^2 m^2 s]",
+    "u_chatter_rms": "RMS over t >= 1 s (full windows) of u minus its 20 ms centred moving average, the "
+                     "high-frequency part of the input [N m]",
+    "diverged_at": "time at which the state left divergence_bound or turned non-finite [s] (null if never)",
+    "observer_settling_time_1pct": "time after which every abs(z_i - z_hat_i) stays within 1 % of its own peak "
+                                   "[s]",
+    "observer_max_abs_error": "max over the run of abs(z_i - z_hat_i), per component",
+    "observer_max_abs_error_after_1s": "max over t >= 1 s of abs(z_i - z_hat_i), per component",
+    "state_estimate_settling_time_5pct": "ADSC: time after which every abs(z_i - z_hat_i) (estimated parameters) "
+                                         "stays within 5 % of the range of z_i [s]",
+    "theta_error_final": "ADSC: abs(theta_hat_i(end) - theta_i)/abs(theta_i), per component",
+    "theta_settling_time_10pct": "ADSC: time after which every theta_hat_i stays within 10 % of theta_i [s]",
+}
+
+
+def settling_time(t: np.ndarray, err: np.ndarray, tol: float) -> float | None:
+    """First time after which abs(err) <= tol for the rest of the signal;
+    t[0] if always inside; None if the last sample is outside (or no samples)."""
+    t = np.asarray(t, dtype=float)
+    e = np.abs(np.asarray(err, dtype=float))
+    if e.size == 0 or e[-1] > tol:
+        return None
+    outside = np.nonzero(e > tol)[0]
+    if outside.size == 0:
+        return float(t[0])
+    return float(t[outside[-1] + 1])
+
+
+def settling_time_all(t: np.ndarray, errs: np.ndarray, tols) -> float | None:
+    """settling_time for several columns (each with its tolerance); the latest."""
+    times = [settling_time(t, errs[:, j], tol) for j, tol in enumerate(tols)]
+    if any(s is None for s in times):
+        return None
+    return max(times)
+
+
+def window_max_abs(t: np.ndarray, x: np.ndarray, t0: float, t1: float) -> float | None:
+    m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
+    if not m.any():
+        return None
+    return float(np.abs(x[m]).max())
+
+
+def control_energy(t: np.ndarray, u: np.ndarray) -> float:
+    """Trapezoidal integral of u^2 over t."""
+    if len(t) < 2:
+        return 0.0
+    u2 = np.asarray(u, dtype=float) ** 2
+    return float(np.sum(0.5 * (u2[1:] + u2[:-1]) * np.diff(t)))
+
+
+def moving_average(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving average over 2 (n // 2) + 1 samples (edges: the shorter window)."""
+    half = max(0, int(n) // 2)
+    c = np.cumsum(np.concatenate([[0.0], x]))
+    idx = np.arange(len(x))
+    lo = np.clip(idx - half, 0, len(x))
+    hi = np.clip(idx + half + 1, 0, len(x))
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def chatter_rms(t: np.ndarray, u: np.ndarray, window: float = 0.02, t_from: float = 1.0) -> float | None:
+    """RMS of u minus its moving average over `window` seconds, for t >= t_from."""
+    if len(t) < 3:
+        return None
+    dt = float(t[1] - t[0])
+    hf = u - moving_average(u, int(round(window / dt)))
+    m = (t >= t_from) & (t <= t[-1] - 0.5 * window)  # full windows only
+    if not m.any():
+        return None
+    return float(np.sqrt(np.mean(hf[m] ** 2)))
+
+
+def _none_if_nan(v):
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) else v
+
+
+def scenario_metrics(run, theta_true=None, z_true=None) -> dict:
+    """Every metric that applies to one run (see DEFINITIONS). `z_true`:
+    the true canonical state (N, 4) for the observer metrics."""
+    n = int(run["n_valid"])
+    t = run["t"][:n]
+    x = run["x"][:n]
+    u = run["u"][:n]
+    yd = run["y_ref"][:n]
+    # y_ref' from the configured reference (exact, not differentiated numerically)
+    import json
+    cfg = json.loads(str(run["config"]))
+    ref = cfg["reference"]
+    yd_dot = np.zeros_like(t)
+    for a, w, p in zip(ref["amplitudes"], ref["frequencies"], ref["phases"]):
+        yd_dot += a * w * np.cos(w * t + p)
+    e = x[:, 0] - yd
+    stopped = not math.isnan(float(run["diverged_at"]))
+    m = {
+        "max_abs_position_error": float(np.abs(e).max()) if n else None,
+        "max_abs_position_error_second_half": (None if stopped or not n else
+                                               float(np.abs(e[t >= 0.5 * t[-1]]).max())),
+        "max_abs_velocity_error": float(np.abs(x[:, 1] - yd_dot).max()) if n else None,
+        "settling_time_position_0.01": None if stopped else settling_time(t, e, 0.01),
+        "max_abs_u": float(np.abs(u).max()) if n else None,
+        "max_abs_u_5_10": window_max_abs(t, u, 5.0, 10.0),
+        "control_energy": control_energy(t, u),
+        "u_chatter_rms": chatter_rms(t, u),
+        "diverged_at": float(run["diverged_at"]) if stopped else None,
+    }
+    kind = cfg["controller"]["kind"]
+    if z_true is not None and kind in ("open-loop", "adsc"):
+        zt = z_true[:n]
+        zerr = zt - run["z_hat"][:n]
+        if kind == "open-loop":
+            peak = np.abs(zerr).max(axis=0)
+            m["observer_settling_time_1pct"] = None if stopped else settling_time_all(t, zerr, 0.01 * peak)
+            m["observer_max_abs_error"] = np.abs(zerr).max(axis=0).tolist()
+            late = t >= 1.0
+            m["observer_max_abs_error_after_1s"] = np.abs(zerr[late]).max(axis=0).tolist() if late.any() else None
+        else:
+            span = zt.max(axis=0) - zt.min(axis=0)
+            m["state_estimate_settling_time_5pct"] = None if stopped else settling_time_all(t, zerr, 0.05 * span)
+    if theta_true is not None and kind == "adsc" and n:
+        th = run["theta_hat"][:n]
+        theta_true = np.asarray(theta_true, dtype=float)
+        m["theta_error_final"] = (np.abs(th[-1] - theta_true) / np.abs(theta_true)).tolist()
+        rel = (th - theta_true) / np.abs(theta_true)
+        m["theta_settling_time_10pct"] = None if stopped else settling_time_all(t, rel, [0.1] * 4)
+    return {k: _none_if_nan(v) for k, v in m.items()}
