@@ -15,6 +15,7 @@
 
 #include "bench_common.hpp"
 #include "fj_bench_build_info.hpp"
+#include "minimal_loop.hpp"
 #include "flexjoint/c/flexjoint.h"
 #include "flexjoint/flexjoint.hpp"
 
@@ -271,9 +272,31 @@ void BM_Run20sCApi(benchmark::State& state, ControllerKind kind) {
   const std::size_t n = kRunSamples;
   std::vector<double> t(n), x(4 * n), u(n), y_ref(n), z_hat(4 * n), z_true(4 * n), theta(4 * n);
   std::vector<int32_t> status(n);
-  fj_run_buffers b{t.data(),      n,     x.data(),      4 * n,     u.data(),     n,
-                   y_ref.data(),  n,     z_hat.data(),  4 * n,     z_true.data(), 4 * n,
-                   theta.data(),  4 * n, status.data(), n};
+  fj_run_buffers b{};
+  b.t = t.data();
+  b.t_len = n;
+  b.x = x.data();
+  b.x_len = 4 * n;
+  b.u = u.data();
+  b.u_len = n;
+  b.y_ref = y_ref.data();
+  b.y_ref_len = n;
+  b.z_hat = z_hat.data();
+  b.z_hat_len = 4 * n;
+  b.z_hat_true_params = z_true.data();
+  b.z_hat_true_params_len = 4 * n;
+  b.theta_hat = theta.data();
+  b.theta_hat_len = 4 * n;
+  b.status = status.data();
+  b.status_len = n;
+#if FJ_ABI_VERSION >= 2
+  std::vector<double> y_meas(n);
+  std::vector<int32_t> flags(n);
+  b.y_meas = y_meas.data();
+  b.y_meas_len = n;
+  b.flags = flags.data();
+  b.flags_len = n;
+#endif
   for (auto _ : state) {
     (void)fj_sim_reset(sim);
     std::size_t n_valid = 0;
@@ -285,6 +308,52 @@ void BM_Run20sCApi(benchmark::State& state, ControllerKind kind) {
   set_steps(state, static_cast<double>(n));
 }
 BENCHMARK_CAPTURE(BM_Run20sCApi, adsc, ControllerKind::adsc)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// ---- the floor: the same ADSC loop written by hand (minimal_loop.hpp) ------------
+// Checked once against ClosedLoop's recorded trajectory (q1 to 1e-9 rad over 20 s).
+bool minimal_loop_matches() {
+  static const bool ok = [] {
+    const Trajectory& tr = trajectory(ControllerKind::adsc);
+    fjbench::MinimalAdscLoop m(fjbench::scenario(ControllerKind::adsc));
+    double worst = 0.0;
+    for (std::size_t k = 0; k < tr.size(); ++k) {
+      worst = std::fmax(worst, std::fabs(m.state()[0] - tr.x[k](0)));
+      (void)m.step();
+    }
+    return tr.size() == kRunSamples && worst <= 1e-9;
+  }();
+  return ok;
+}
+
+void BM_MinimalLoopSample(benchmark::State& state) {
+  if (!minimal_loop_matches()) state.SkipWithError("the hand-written loop does not reproduce ClosedLoop");
+  fjbench::MinimalAdscLoop m(fjbench::scenario(ControllerKind::adsc));
+  std::size_t k = 0;
+  for (auto _ : state) {
+    if (k == kRunSamples) {
+      m.reset();
+      k = 0;
+    }
+    const double u = m.step();
+    benchmark::DoNotOptimize(u);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_MinimalLoopSample)->UseRealTime();
+
+void BM_MinimalRun20s(benchmark::State& state) {
+  if (!minimal_loop_matches()) state.SkipWithError("the hand-written loop does not reproduce ClosedLoop");
+  fjbench::MinimalAdscLoop m(fjbench::scenario(ControllerKind::adsc));
+  for (auto _ : state) {
+    m.reset();
+    double acc = 0.0;
+    for (std::size_t k = 0; k < kRunSamples; ++k) acc += m.step();
+    benchmark::DoNotOptimize(acc);
+  }
+  set_steps(state, static_cast<double>(kRunSamples));
+}
+BENCHMARK(BM_MinimalRun20s)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

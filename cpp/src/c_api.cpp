@@ -20,6 +20,11 @@ using flexjoint::Sample;
 using flexjoint::SimConfig;
 using flexjoint::Status;
 
+static_assert(FJ_FLAG_SATURATED == flexjoint::Sample::kSaturated &&
+                  FJ_FLAG_PROJECTION == flexjoint::Sample::kProjection &&
+                  FJ_FLAG_SATURATED == flexjoint::Adsc::kFlagSaturated &&
+                  FJ_FLAG_PROJECTION == flexjoint::Adsc::kFlagProjection,
+              "flag bits differ");
 static_assert(FJ_MAX_SINE_TERMS == flexjoint::kMaxSineTerms, "sine-term capacity differs");
 static_assert(FJ_MAX_PLANT_CHANGES == flexjoint::kMaxPlantChanges, "plant-change capacity differs");
 static_assert(FJ_OK == static_cast<int>(Status::ok) && FJ_DIVERGED == static_cast<int>(Status::diverged) &&
@@ -91,6 +96,7 @@ flexjoint::SineSum to_cpp(const fj_sine_sum& s) {
 
 fj_sine_sum to_c(const flexjoint::SineSum& s) {
   fj_sine_sum r;
+  std::memset(&r, 0, sizeof(r));  // padding too: configurations compare with memcmp
   r.n_terms = s.n_terms;
   for (int j = 0; j < FJ_MAX_SINE_TERMS; ++j) {
     r.amplitude[j] = s.amplitude[j];
@@ -121,6 +127,10 @@ ControllerConfig to_cpp(const fj_controller_config& c) {
   copy_in(r.theta0, c.theta0);
   r.robust_term = c.robust_term;
   r.open_loop_input = to_cpp(c.open_loop_input);
+  r.torque_limit = c.torque_limit;
+  copy_in(r.theta_min, c.theta_min);
+  copy_in(r.theta_max, c.theta_max);
+  r.kfilter_init = static_cast<flexjoint::KFilterInit>(c.kfilter_init);
   return r;
 }
 
@@ -136,6 +146,10 @@ fj_controller_config to_c(const ControllerConfig& c) {
   copy_out(r.theta0, c.theta0);
   r.robust_term = c.robust_term;
   r.open_loop_input = to_c(c.open_loop_input);
+  r.torque_limit = c.torque_limit;
+  copy_out(r.theta_min, c.theta_min);
+  copy_out(r.theta_max, c.theta_max);
+  r.kfilter_init = static_cast<int32_t>(c.kfilter_init);
   return r;
 }
 
@@ -147,6 +161,11 @@ SimConfig to_cpp(const fj_config& c) {
   r.plant = to_cpp(c.plant);
   copy_in(r.x0, c.x0);
   r.reference = to_cpp(c.reference);
+  r.reference_transition_time = c.reference_transition_time;
+  r.measurement.encoder_counts_per_rev = c.encoder_counts_per_rev;
+  r.measurement.noise_std = c.measurement_noise_std;
+  r.measurement.noise_seed = c.noise_seed;
+  r.measurement.delay_samples = c.measurement_delay;
   r.disturbance.kind = static_cast<DisturbanceKind>(c.disturbance.kind);
   r.disturbance.amplitude = c.disturbance.amplitude;
   r.disturbance.frequency = c.disturbance.frequency;
@@ -170,6 +189,11 @@ fj_config to_c(const SimConfig& c) {
   r.plant = to_c(c.plant);
   copy_out(r.x0, c.x0);
   r.reference = to_c(c.reference);
+  r.reference_transition_time = c.reference_transition_time;
+  r.encoder_counts_per_rev = c.measurement.encoder_counts_per_rev;
+  r.measurement_noise_std = c.measurement.noise_std;
+  r.noise_seed = c.measurement.noise_seed;
+  r.measurement_delay = c.measurement.delay_samples;
   r.disturbance.kind = static_cast<int32_t>(c.disturbance.kind);
   r.disturbance.amplitude = c.disturbance.amplitude;
   r.disturbance.frequency = c.disturbance.frequency;
@@ -216,15 +240,20 @@ void write_sample(const Sample& s, fj_sample* out) {
   copy_out(out->x, s.x);
   out->u = s.u;
   out->y_ref = s.y_ref;
+  out->y_meas = s.y_meas;
+  out->flags = s.flags;
   copy_out(out->z_hat, s.z_hat);
   copy_out(out->z_hat_true_params, s.z_hat_true_params);
   copy_out(out->theta_hat, s.theta_hat);
 }
 
 void nan_sample(double t, fj_sample* out) {
-  double* p = reinterpret_cast<double*>(out);
-  for (size_t i = 0; i < sizeof(fj_sample) / sizeof(double); ++i) p[i] = kNan;
   out->t = t;
+  for (int i = 0; i < 4; ++i) {
+    out->x[i] = out->z_hat[i] = out->z_hat_true_params[i] = out->theta_hat[i] = kNan;
+  }
+  out->u = out->y_ref = out->y_meas = kNan;
+  out->flags = 0;
 }
 
 // Every entry point runs its body through guard(): an escaping exception
@@ -442,7 +471,9 @@ int32_t fj_sim_run(fj_sim* sim, size_t n_steps, const fj_run_buffers* b, size_t 
                           {b->z_hat, b->z_hat_len, 4, "z_hat"},
                           {b->z_hat_true_params, b->z_hat_true_params_len, 4, "z_hat_true_params"},
                           {b->theta_hat, b->theta_hat_len, 4, "theta_hat"},
-                          {b->status, b->status_len, 1, "status"}};
+                          {b->status, b->status_len, 1, "status"},
+                          {b->y_meas, b->y_meas_len, 1, "y_meas"},
+                          {b->flags, b->flags_len, 1, "flags"}};
   for (const Field& f : fields) {
     if (f.ptr == nullptr && f.len != 0) {
       Diagnostic d;
@@ -476,6 +507,8 @@ int32_t fj_sim_run(fj_sim* sim, size_t n_steps, const fj_run_buffers* b, size_t 
         if (b->z_hat_true_params) for (int c = 0; c < 4; ++c) b->z_hat_true_params[4 * j + c] = kNan;
         if (b->theta_hat) for (int c = 0; c < 4; ++c) b->theta_hat[4 * j + c] = kNan;
         if (b->status) b->status[j] = code(st);
+        if (b->y_meas) b->y_meas[j] = kNan;
+        if (b->flags) b->flags[j] = 0;
       }
       record_stop(sim);
       break;
@@ -488,6 +521,8 @@ int32_t fj_sim_run(fj_sim* sim, size_t n_steps, const fj_run_buffers* b, size_t 
     if (b->z_hat_true_params) copy_out(b->z_hat_true_params + 4 * i, s.z_hat_true_params);
     if (b->theta_hat) copy_out(b->theta_hat + 4 * i, s.theta_hat);
     if (b->status) b->status[i] = FJ_OK;
+    if (b->y_meas) b->y_meas[i] = s.y_meas;
+    if (b->flags) b->flags[i] = s.flags;
   }
   if (n_valid != nullptr) *n_valid = i;
   return code(st);

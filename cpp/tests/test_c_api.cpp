@@ -31,14 +31,16 @@ fj_config defaults() {
 
 struct RunBuffers {
   std::vector<double> t, x, u, y_ref, z_hat, z_true, theta;
-  std::vector<int32_t> status;
+  std::vector<int32_t> status, flags;
+  std::vector<double> y_meas;
   fj_run_buffers b{};
   explicit RunBuffers(size_t n)
-      : t(n), x(4 * n), u(n), y_ref(n), z_hat(4 * n), z_true(4 * n), theta(4 * n), status(n) {
-    b = fj_run_buffers{t.data(),      t.size(),      x.data(),     x.size(),     u.data(),
-                       u.size(),      y_ref.data(),  y_ref.size(), z_hat.data(), z_hat.size(),
-                       z_true.data(), z_true.size(), theta.data(), theta.size(), status.data(),
-                       status.size()};
+      : t(n), x(4 * n), u(n), y_ref(n), z_hat(4 * n), z_true(4 * n), theta(4 * n), status(n), flags(n),
+        y_meas(n) {
+    b = fj_run_buffers{t.data(),      t.size(),      x.data(),      x.size(),      u.data(),
+                       u.size(),      y_ref.data(),  y_ref.size(),  z_hat.data(),  z_hat.size(),
+                       z_true.data(), z_true.size(), theta.data(),  theta.size(),  status.data(),
+                       status.size(), y_meas.data(), y_meas.size(), flags.data(),  flags.size()};
   }
 };
 

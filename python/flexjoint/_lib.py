@@ -15,7 +15,7 @@ import os
 from ctypes import POINTER, c_char_p, c_double, c_int32, c_size_t, c_uint32, c_void_p
 from pathlib import Path
 
-ABI_VERSION = 1
+ABI_VERSION = 2
 MAX_SINE_TERMS = 8
 MAX_PLANT_CHANGES = 16
 
@@ -47,6 +47,9 @@ STATUS_NAMES = {
 }
 
 CONTROLLER_KINDS = {"open-loop": 0, "backstepping": 1, "dsc": 2, "adsc": 3}
+KFILTER_INITS = {"zero": 0, "rest": 1}
+FLAG_SATURATED = 1
+FLAG_PROJECTION = 2
 DISTURBANCE_KINDS = {"none": 0, "sine": 1, "step": 2}
 
 
@@ -86,19 +89,22 @@ class ControllerConfig(ctypes.Structure):
     _fields_ = [("kind", c_int32), ("observer_gains", c_double * 4), ("surface_gains", c_double * 4),
                 ("filter_time_constants", c_double * 3), ("adaptation_gains", c_double * 4),
                 ("leakage", c_double), ("theta0", c_double * 4), ("robust_term", c_double),
-                ("open_loop_input", SineSum)]
+                ("open_loop_input", SineSum), ("torque_limit", c_double), ("theta_min", c_double * 4),
+                ("theta_max", c_double * 4), ("kfilter_init", c_int32)]
 
 
 class Config(ctypes.Structure):
     _fields_ = [("dt", c_double), ("plant_substeps", c_int32), ("divergence_bound", c_double),
                 ("plant", PlantParams), ("x0", c_double * 4), ("reference", SineSum),
-                ("disturbance", Disturbance), ("n_plant_changes", c_int32),
+                ("reference_transition_time", c_double), ("encoder_counts_per_rev", c_int32),
+                ("measurement_noise_std", c_double), ("noise_seed", ctypes.c_uint64),
+                ("measurement_delay", c_int32), ("disturbance", Disturbance), ("n_plant_changes", c_int32),
                 ("plant_changes", PlantChange * MAX_PLANT_CHANGES), ("controller", ControllerConfig)]
 
 
 class Sample(ctypes.Structure):
     _fields_ = [("t", c_double), ("x", c_double * 4), ("u", c_double), ("y_ref", c_double),
-                ("z_hat", c_double * 4), ("z_hat_true_params", c_double * 4), ("theta_hat", c_double * 4)]
+                ("y_meas", c_double), ("flags", c_int32), ("z_hat", c_double * 4), ("z_hat_true_params", c_double * 4), ("theta_hat", c_double * 4)]
 
 
 _DP = POINTER(c_double)
@@ -110,7 +116,9 @@ class RunBuffers(ctypes.Structure):
                 ("z_hat", _DP), ("z_hat_len", c_size_t),
                 ("z_hat_true_params", _DP), ("z_hat_true_params_len", c_size_t),
                 ("theta_hat", _DP), ("theta_hat_len", c_size_t),
-                ("status", POINTER(c_int32)), ("status_len", c_size_t)]
+                ("status", POINTER(c_int32)), ("status_len", c_size_t),
+                ("y_meas", _DP), ("y_meas_len", c_size_t),
+                ("flags", POINTER(c_int32)), ("flags_len", c_size_t)]
 
 
 # ---- loading -------------------------------------------------------------------

@@ -14,7 +14,8 @@ from . import _lib
 from ._lib import FlexjointError
 from .config import Config, controller_to_c, resolve
 
-RUN_FIELDS = ("t", "x", "u", "y_ref", "z_hat", "z_hat_true_params", "theta_hat", "status")
+RUN_FIELDS = ("t", "x", "u", "y_ref", "z_hat", "z_hat_true_params", "theta_hat", "status", "y_meas", "flags")
+_INT_FIELDS = ("status", "flags")
 
 
 class Run(dict):
@@ -23,7 +24,9 @@ class Run(dict):
     t (N) s; x (N, 4) [q1, q1', q2, q2']; u (N) N m; y_ref (N) rad;
     z_hat (N, 4) K-filter estimate (true params for open-loop, estimated for
     adsc, NaN otherwise); z_hat_true_params (N, 4); theta_hat (N, 4) (adsc);
-    status (N) int32 (0, or the stop code from the stop on); diverged_at
+    status (N) int32 (0, or the stop code from the stop on); y_meas (N) the
+    controller's reading of q1; flags (N) int32 (1: u clamped to the torque
+    limit, 2: theta_hat clamped to its bounds); diverged_at
     (s, NaN if the run did not stop); config (JSON string of the resolved
     configuration); n_valid (rows before the stop).
     """
@@ -118,7 +121,7 @@ class Simulation:
         s = self._sample
         status = _lib.fj_sim_step(self.handle, ctypes.byref(s), ctypes.sizeof(s))
         _lib.check(status, self.handle, "step")
-        return {"t": s.t, "x": np.array(s.x[:]), "u": s.u, "y_ref": s.y_ref,
+        return {"t": s.t, "x": np.array(s.x[:]), "u": s.u, "y_ref": s.y_ref, "y_meas": s.y_meas, "flags": s.flags,
                 "z_hat": np.array(s.z_hat[:]), "z_hat_true_params": np.array(s.z_hat_true_params[:]),
                 "theta_hat": np.array(s.theta_hat[:])}
 
@@ -137,11 +140,12 @@ class Simulation:
             raise FlexjointError(f"run: n_steps must be >= 0 (got {n_steps})", _lib.ERR_OUT_OF_RANGE)
         out = {"t": np.empty(n), "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": np.empty(n),
                "z_hat": np.empty((n, 4)), "z_hat_true_params": np.empty((n, 4)),
-               "theta_hat": np.empty((n, 4)), "status": np.empty(n, dtype=np.int32)}
+               "theta_hat": np.empty((n, 4)), "status": np.empty(n, dtype=np.int32),
+               "y_meas": np.empty(n), "flags": np.empty(n, dtype=np.int32)}
         b = _lib.RunBuffers()
         for name in RUN_FIELDS:
             a = out[name]
-            setattr(b, name, _ptr(a, ctypes.c_int32 if name == "status" else ctypes.c_double))
+            setattr(b, name, _ptr(a, ctypes.c_int32 if name in _INT_FIELDS else ctypes.c_double))
             setattr(b, name + "_len", a.size)
         n_valid = ctypes.c_size_t()
         status = _lib.fj_sim_run(self.handle, n, ctypes.byref(b), ctypes.sizeof(b), ctypes.byref(n_valid))

@@ -35,11 +35,16 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "K": (40.0, "float"),                 # joint stiffness [N m/rad]
         "Mgl": (5.0, "float"),                # gravity torque [N m]
         "x0": ([0.5, 0.0, 0.0, 0.0], ("floats", 4)),  # [q1, q1', q2, q2'] at t = 0
+        "encoder_counts_per_rev": (0, "int"),          # quantization of the measured q1; 0: none
+        "measurement_noise_std": (0.0, "float"),       # Gaussian noise on the measured q1 [rad]
+        "noise_seed": (1, "int"),                      # seed of the deterministic noise
+        "measurement_delay": (0, "int"),               # 0 or 1 sample
     },
     "reference": {                            # y_d = sum A_j sin(w_j t + p_j) [rad]
         "amplitudes": ([1.0], ("floats", None)),
         "frequencies": ([1.0], ("floats", None)),   # rad/s
         "phases": ([0.0], ("floats", None)),        # rad
+        "transition_time": (0.0, "float"),          # start-up transition from the measured q1(0) [s]
     },
     "disturbance": {                          # d(t) on the motor [N m]
         "kind": ("none", "str:none,sine,step"),
@@ -61,6 +66,10 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
             "frequencies": ([1.0], ("floats", None)),
             "phases": ([0.0], ("floats", None)),
         },
+        "torque_limit": (None, "float?"),                                 # abs(u) <= limit [N m]; none
+        "theta_bounds": (None, "bounds?"),                                # [[lo, hi] x 4]; none
+        "parameter_ranges": (None, "ranges?"),                            # {I=[lo,hi], J, K, Mgl} -> bounds
+        "kfilter_init": ("zero", "str:zero,rest"),                        # K-filters' initial state
     },
 }
 PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
@@ -105,6 +114,37 @@ def _coerce(key: str, value, kind):
         if not isinstance(value, int) or isinstance(value, bool):
             raise ConfigError(f"{key}: expected an integer, got {value!r}")
         return value
+    if kind == "float?":
+        return None if value is None else _coerce(key, value, "float")
+    if kind == "bounds?":
+        if value is None:
+            return None
+        if (not isinstance(value, (list, tuple)) or len(value) != 4 or
+                not all(isinstance(p, (list, tuple)) and len(p) == 2 and all(_is_number(v) for v in p)
+                        for p in value)):
+            raise ConfigError(f"{key}: expected 4 pairs [[lo, hi], [lo, hi], [lo, hi], [lo, hi]], got {value!r}",
+                              _lib.ERR_BAD_LENGTH)
+        return [[float(lo), float(hi)] for lo, hi in value]
+    if kind == "ranges?":
+        if value is None:
+            return None
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{key}: expected a table {{I=[lo, hi], J=[lo, hi], K=[lo, hi], Mgl=[lo, hi]}}")
+        out = {}
+        for name in ("I", "J", "K", "Mgl"):
+            if name not in value:
+                raise ConfigError(f"{key}.{name}: missing (a [lo, hi] range)")
+            pair = value[name]
+            if not (isinstance(pair, (list, tuple)) and len(pair) == 2 and all(_is_number(v) for v in pair)):
+                raise ConfigError(f"{key}.{name}: expected [lo, hi], got {pair!r}")
+            lo, hi = float(pair[0]), float(pair[1])
+            if not (0 < lo <= hi) and not (name == "Mgl" and 0 <= lo <= hi):
+                raise ConfigError(f"{key}.{name}: need 0 < lo <= hi, got [{lo}, {hi}]", _lib.ERR_OUT_OF_RANGE)
+            out[name] = [lo, hi]
+        unknown = [k for k in value if k not in ("I", "J", "K", "Mgl")]
+        if unknown:
+            raise ConfigError(f"unknown key {key}.{unknown[0]!r} (known: I, J, K, Mgl)")
+        return out
     if isinstance(kind, str) and kind.startswith("str:"):
         choices = kind[4:].split(",")
         if not isinstance(value, str) or value not in choices:
@@ -180,6 +220,9 @@ def resolve(config: Mapping | None = None) -> dict:
     for section in ("reference",):
         _check_sine_lengths(section, out[section])
     _check_sine_lengths("controller.open_loop_input", out["controller"]["open_loop_input"])
+    ctrl = out["controller"]
+    if ctrl["theta_bounds"] is not None and ctrl["parameter_ranges"] is not None:
+        raise ConfigError("controller.theta_bounds and controller.parameter_ranges: give one, not both")
     duration = out["simulation"]["duration"]
     if not math.isfinite(duration) or duration < 0:
         raise ConfigError(f"simulation.duration must be finite and >= 0 (got {duration})",
@@ -284,6 +327,21 @@ def _fill_sine(dst: _lib.SineSum, table: dict):
         dst.amplitude[j], dst.frequency[j], dst.phase[j] = a, w, p
 
 
+def theta_bounds_from_ranges(ranges: dict) -> list[list[float]]:
+    """theta = [I + J, Mgl J / K, Mgl, I J / K] (theta = [a1, a2, a3, 1]/b0 in the
+    physical parameters), so its box follows from boxes of I, J, K, Mgl."""
+    (i0, i1), (j0, j1), (k0, k1), (m0, m1) = (ranges[n] for n in ("I", "J", "K", "Mgl"))
+    return [[i0 + j0, i1 + j1], [m0 * j0 / k1, m1 * j1 / k0], [m0, m1], [i0 * j0 / k1, i1 * j1 / k0]]
+
+
+def effective_theta_bounds(ctrl: dict):
+    if ctrl.get("theta_bounds") is not None:
+        return ctrl["theta_bounds"]
+    if ctrl.get("parameter_ranges") is not None:
+        return theta_bounds_from_ranges(ctrl["parameter_ranges"])
+    return None
+
+
 def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
     c = _lib.ControllerConfig()
     c.kind = _lib.CONTROLLER_KINDS[ctrl["kind"]]
@@ -295,6 +353,12 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
     c.theta0[:] = ctrl["theta0"]
     c.robust_term = ctrl["robust_term"]
     _fill_sine(c.open_loop_input, ctrl["open_loop_input"])
+    c.torque_limit = math.inf if ctrl["torque_limit"] is None else ctrl["torque_limit"]
+    bounds = effective_theta_bounds(ctrl)
+    for i in range(4):
+        c.theta_min[i] = -math.inf if bounds is None else bounds[i][0]
+        c.theta_max[i] = math.inf if bounds is None else bounds[i][1]
+    c.kfilter_init = _lib.KFILTER_INITS[ctrl["kfilter_init"]]
     return c
 
 
@@ -310,6 +374,13 @@ def to_c_struct(data: dict) -> _lib.Config:
     cfg.plant.stiffness, cfg.plant.gravity_torque = plant["K"], plant["Mgl"]
     cfg.x0[:] = plant["x0"]
     _fill_sine(cfg.reference, data["reference"])
+    cfg.reference_transition_time = data["reference"]["transition_time"]
+    cfg.encoder_counts_per_rev = plant["encoder_counts_per_rev"]
+    cfg.measurement_noise_std = plant["measurement_noise_std"]
+    if not 0 <= plant["noise_seed"] < 2 ** 64:
+        raise ConfigError(f"plant.noise_seed must be 0 .. 2^64 - 1 (got {plant['noise_seed']})")
+    cfg.noise_seed = plant["noise_seed"]
+    cfg.measurement_delay = plant["measurement_delay"]
     dist = data["disturbance"]
     cfg.disturbance.kind = _lib.DISTURBANCE_KINDS[dist["kind"]]
     cfg.disturbance.amplitude = dist["amplitude"]

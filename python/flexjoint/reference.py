@@ -330,8 +330,10 @@ def backstepping_error_matrix(c):
 
 def simulate_backstepping(t_eval, I, J, K, Mgl, x0, c, amplitudes=(1.0,), frequencies=(1.0,),
                           phases=(0.0,), disturbance=None, rtol=DEFAULT_RTOL,
-                          atol=DEFAULT_ATOL, method=DEFAULT_METHOD, blowup=None):
-    """Full-state backstepping with known parameters. Returns dict t, x, u, y_ref, z, e."""
+                          atol=DEFAULT_ATOL, method=DEFAULT_METHOD, blowup=1e6):
+    """Full-state backstepping with known parameters. Returns dict t, x, u, y_ref, z, e
+    (e = [e1..e4] of the error system e' = M e - b0 e4 d), plus solver info.
+    blowup: terminal event on max|x| (default 1e6, None disables)."""
     p = make_backstepping_params(I, J, K, Mgl, c, amplitudes, frequencies, phases, disturbance)
     sol, info = _solve(lambda t, X: backstepping_rhs(t, X, p), t_eval,
                        np.asarray(x0, float), rtol, atol, method, blowup)
@@ -404,9 +406,11 @@ def dsc_initial_state(t0, x0, p):
 
 def simulate_dsc(t_eval, I, J, K, Mgl, x0, c, tau, amplitudes=(1.0,), frequencies=(1.0,),
                  phases=(0.0,), disturbance=None, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL,
-                 method=DEFAULT_METHOD, blowup=None):
+                 method=DEFAULT_METHOD, blowup=1e6):
     """Full-state DSC with known parameters, common filter constant tau [s].
-    Returns dict t, x, u, y_ref, z, e, zd (N,3)."""
+    Returns dict t, x, u, y_ref, z, e, zd (N,3), plus solver info.
+    blowup: terminal event on max|x| (default 1e6, None disables).  Small tau is stiff:
+    prefer method='Radau'."""
     p = make_dsc_params(I, J, K, Mgl, c, tau, amplitudes, frequencies, phases, disturbance)
     t_eval = np.asarray(t_eval, float)
     X0 = dsc_initial_state(t_eval[0], x0, p)
@@ -510,11 +514,13 @@ def _theta_to_params(th, floor=1e-3):
 def simulate_adsc(t_eval, I, J, K, Mgl, x0, k, l, tau, Lambda, eta=0.0, theta0=(0, 0, 0, 0),
                   Delta=0.0, amplitudes=(1.0,), frequencies=(1.0,), phases=(0.0,),
                   disturbance=None, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL,
-                  method=DEFAULT_METHOD, blowup=None, max_step=np.inf):
+                  method=DEFAULT_METHOD, blowup=1e6, max_step=np.inf):
     """Output-feedback ADSC (only q1 measured). tau = (tau2, tau3, tau4) [s],
     Lambda = 4 diagonal gains, eta sigma-modification, theta0 initial estimate,
     Delta constant bias subtracted from u [N m]. blowup: stop (terminal event) when
-    max|x| exceeds it.
+    max|x| exceeds it (default 1e6; None disables); the outputs then end at that time and
+    ``diverged``/``t_blowup`` say so.  For small tau the loop is stiff: method='Radau' is
+    several times faster than the default DOP853 at equal accuracy.
 
     Returns dict t, x (N,4), u (N, recomputed from the state), y_ref (N), theta_hat (N,4),
     z (N,4), z_hat (N,4; estimated params a_i = th_i/max(th4,1e-3), b0 = 1/max(th4,1e-3)),

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from .config import Config
+from .config import Config, effective_theta_bounds
 
 NAN = float("nan")
 
@@ -66,6 +66,89 @@ def sine_sum(table, t, order):
     return d
 
 
+_M64 = (1 << 64) - 1
+
+
+class NoiseSource:
+    """xoshiro256** seeded by splitmix64, Box-Muller (measurement.hpp), bit-for-bit."""
+
+    def __init__(self, seed):
+        self.s = []
+        x = seed & _M64
+        for _ in range(4):
+            x = (x + 0x9E3779B97F4A7C15) & _M64
+            z = x
+            z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _M64
+            z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _M64
+            self.s.append(z ^ (z >> 31))
+        self.spare = None
+
+    @staticmethod
+    def _rotl(x, k):
+        return ((x << k) | (x >> (64 - k))) & _M64
+
+    def _next(self):
+        s = self.s
+        result = (self._rotl((s[1] * 5) & _M64, 7) * 9) & _M64
+        t = (s[1] << 17) & _M64
+        s[2] ^= s[0]
+        s[3] ^= s[1]
+        s[1] ^= s[2]
+        s[0] ^= s[3]
+        s[2] ^= t
+        s[3] = self._rotl(s[3], 45)
+        return result
+
+    def uniform(self):
+        return ((self._next() >> 11) + 0.5) * 2.0 ** -53
+
+    def gaussian(self):
+        if self.spare is not None:
+            v, self.spare = self.spare, None
+            return v
+        r = math.sqrt(-2.0 * math.log(self.uniform()))
+        a = 6.283185307179586 * self.uniform()
+        self.spare = r * math.sin(a)
+        return r * math.cos(a)
+
+
+class _Measurement:
+    def __init__(self, plant):
+        counts = plant["encoder_counts_per_rev"]
+        self.delta = 6.283185307179586 / counts if counts > 0 else 0.0
+        self.inv_delta = 1.0 / self.delta if counts > 0 else 0.0
+        self.std = plant["measurement_noise_std"]
+        self.delay = plant["measurement_delay"]
+        self.noise = NoiseSource(plant["noise_seed"])
+        self.held = None
+
+    def measure(self, q1):
+        a = q1
+        if self.std > 0.0:
+            a += self.std * self.noise.gaussian()
+        if self.delta > 0.0:
+            a = math.floor(a * self.inv_delta + 0.5) * self.delta
+        if self.delay == 0:
+            return a
+        out = a if self.held is None else self.held
+        self.held = a
+        return out
+
+
+def _transition(T, e0, e1, t, order, d):
+    """Start-up transition of the reference (signals.hpp, ReferenceTransition)."""
+    if T <= 0.0:
+        return
+    s = t / T
+    if s > 700.0:
+        return
+    decay = math.exp(-s)
+    scale = 1.0
+    for m in range(order + 1):
+        d[m] += scale * decay * (e0 * (1.0 + s - m) + e1 * T * (s - m))
+        scale *= -1.0 / T
+
+
 class _Lowpass:
     """tau x' + x = w, first-order hold (lowpass.hpp)."""
 
@@ -105,6 +188,15 @@ class _KFilters:
         self.g0e2, self.g1e2, self.g0e4, self.g1e4 = g0[:, 1], g1[:, 1], g0[:, 3], g1[:, 3]
         self.xi = np.zeros((4, 5))
         self.y_prev = self.sin_prev = 0.0
+        a0_inv = np.linalg.inv(a0)
+        self.a0_inv_k, self.a0_inv_e2, self.a0_inv_e4 = a0_inv @ self.k, a0_inv[:, 1], a0_inv[:, 3]
+
+    def reset_at_rest(self, y0):
+        self.reset(y0)
+        self.xi[:, 0] = -self.a0_inv_k * y0
+        self.xi[:, 1] = self.a0_inv_e2 * y0
+        self.xi[:, 2] = self.a0_inv_e2 * self.sin_prev
+        self.xi[:, 3] = self.a0_inv_e4 * self.sin_prev
 
     def reset(self, y0):
         self.xi = np.zeros((4, 5))
@@ -158,7 +250,16 @@ def simulate_sampled(config=None) -> dict:
     x = np.array(data["plant"]["x0"], dtype=float)
     out = {"t": np.full(n, NAN), "x": np.full((n, 4), NAN), "u": np.full(n, NAN), "y_ref": np.full(n, NAN),
            "z_hat": np.full((n, 4), NAN), "z_hat_true_params": np.full((n, 4), NAN),
-           "theta_hat": np.full((n, 4), NAN), "status": np.zeros(n, dtype=np.int32)}
+           "theta_hat": np.full((n, 4), NAN), "status": np.zeros(n, dtype=np.int32),
+           "y_meas": np.full(n, NAN), "flags": np.zeros(n, dtype=np.int32)}
+    meas = _Measurement(data["plant"])
+    T_tr = data["reference"]["transition_time"]
+    tr_e0 = tr_e1 = 0.0
+    limit = math.inf if ctrl["torque_limit"] is None else ctrl["torque_limit"]
+    bounds = effective_theta_bounds(ctrl)
+    th_min = np.array([-math.inf] * 4 if bounds is None else [b[0] for b in bounds])
+    th_max = np.array([math.inf] * 4 if bounds is None else [b[1] for b in bounds])
+    saturated = False
 
     kf = _KFilters(ctrl["observer_gains"], h) if kind in ("open-loop", "adsc") else None
     taus = ctrl["filter_time_constants"]
@@ -187,8 +288,13 @@ def simulate_sampled(config=None) -> dict:
             break
         first = i == 0
         order = 4 if kind == "backstepping" else 1
-        yd = sine_sum(data["reference"], t, order)
-        y = x[0]
+        yd_user = sine_sum(data["reference"], t, order)
+        y = meas.measure(x[0])
+        if first:
+            tr_e0, tr_e1 = y - yd_user[0], -yd_user[1]
+        yd = list(yd_user)
+        _transition(T_tr, tr_e0, tr_e1, t, order, yd)
+        flags = 0
         if kind == "open-loop":
             u = sine_sum(ctrl["open_loop_input"], t, 0)[0]
             if first:
@@ -196,16 +302,25 @@ def simulate_sampled(config=None) -> dict:
             else:
                 kf.update(y, u_prev)
         elif kind == "adsc":
-            if first:
-                kf.reset(y)
-            else:
+            if not first:
                 kf.update(y, u_prev)
+            elif ctrl["kfilter_init"] == "rest":
+                kf.reset_at_rest(y)
+            else:
+                kf.reset(y)
             xi = kf.xi
             s1 = y - yd[0]
             psi = np.array([xi[1, 1], xi[1, 2], xi[1, 3], l[0] * s1 + xi[1, 0] - yd[1]])
             g = psi * s1
             if not first:
-                theta = theta_decay * theta + theta_gain * (g_prev + g)
+                if saturated:
+                    theta = theta_decay * theta
+                else:
+                    theta = theta_decay * theta + theta_gain * (g_prev + g)
+                projected = np.minimum(np.maximum(theta, th_min), th_max)
+                if np.any(projected != theta):
+                    flags |= 2
+                theta = projected
             g_prev = g
             v1, v2, v3, v4 = xi[0, 4], xi[1, 4], xi[2, 4], xi[3, 4]
             v2_bar = -float(theta @ psi)
@@ -249,8 +364,14 @@ def simulate_sampled(config=None) -> dict:
             diverged_at, n_valid = t, i
             out["status"][i:] = 2
             break
+        applied = min(max(u, -limit), limit)
+        if applied != u:
+            flags |= 1
+        saturated = applied != u
+        u = applied
 
-        out["t"][i], out["x"][i], out["u"][i], out["y_ref"][i] = t, x, u, yd[0]
+        out["t"][i], out["x"][i], out["u"][i], out["y_ref"][i] = t, x, u, yd_user[0]
+        out["y_meas"][i], out["flags"][i] = y, flags
         true_c = canonical(p["I"], p["J"], p["K"], p["Mgl"])
         if kind == "open-loop":
             out["z_hat"][i] = out["z_hat_true_params"][i] = kf.estimate(*true_c)

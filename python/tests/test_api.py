@@ -17,7 +17,10 @@ def short(**sections):
 
 def test_defaults_are_the_paper():
     d = flexjoint.defaults()
-    assert d["plant"] == {"I": 1.0, "J": 1.0, "K": 40.0, "Mgl": 5.0, "x0": [0.5, 0.0, 0.0, 0.0]}
+    assert {k: d["plant"][k] for k in ("I", "J", "K", "Mgl", "x0")} == {
+        "I": 1.0, "J": 1.0, "K": 40.0, "Mgl": 5.0, "x0": [0.5, 0.0, 0.0, 0.0]}
+    assert d["plant"]["encoder_counts_per_rev"] == 0 and d["plant"]["measurement_noise_std"] == 0.0
+    assert d["controller"]["torque_limit"] is None and d["controller"]["theta_bounds"] is None
     c = d["controller"]
     assert c["kind"] == "adsc" and c["observer_gains"] == [10, 50, 110, 80]
     assert c["surface_gains"] == [10, 9, 6, 4] and c["adaptation_gains"] == [950, 60, 830, 0.3]

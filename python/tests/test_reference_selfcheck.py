@@ -15,7 +15,7 @@ _PY = pathlib.Path(__file__).resolve().parents[1]
 try:  # package import once python/flexjoint/__init__.py exists
     sys.path.insert(0, str(_PY))
     from flexjoint import reference as R  # noqa: E402
-except ImportError:
+except Exception:  # no package yet (or its __init__ fails): load the file directly
     _spec = importlib.util.spec_from_file_location("flexjoint_reference", _PY / "flexjoint" / "reference.py")
     R = importlib.util.module_from_spec(_spec)
     _spec.loader.exec_module(R)
@@ -167,24 +167,35 @@ def test_dsc_initial_rest():
 
 
 def test_dsc_approaches_backstepping():
-    t = np.linspace(0, 4, 401)
+    """After the start-up transient the DSC trajectory approaches backstepping as O(tau).
+    (During the first ~1 s they differ by ~0.39 rad in q1 for ANY small tau: the at-rest
+    filter start, z_(i+1)d'(0) = 0 instead of alpha_i'(0), is a tau-independent kick.)"""
+    t = np.linspace(0, 6, 601)
     bs = R.simulate_backstepping(t, *PLANT, X0, C)
-    errs = []
+    late, early = t >= 4, t < 1
+    errs, errs_early = [], []
     for tau in (0.004, 0.002):
-        ds = R.simulate_dsc(t, *PLANT, X0, C, tau, rtol=1e-9, atol=1e-11)
-        errs.append(np.abs(ds["x"][:, 0] - bs["x"][:, 0]).max())
-    print(f"\n[dsc vs backstepping] max|q1 diff| tau=0.004: {errs[0]:.3g}, tau=0.002: {errs[1]:.3g}")
-    assert errs[1] < 0.02
-    assert 1.5 < errs[0] / errs[1] < 2.5  # O(tau) convergence
+        ds = R.simulate_dsc(t, *PLANT, X0, C, tau, method="Radau", rtol=1e-9, atol=1e-11)
+        dq = np.abs(ds["x"][:, 0] - bs["x"][:, 0])
+        errs.append(dq[late].max())
+        errs_early.append(dq[early].max())
+    print(f"\n[dsc vs backstepping] max|q1 diff| t>=4: tau=0.004 {errs[0]:.3g}, tau=0.002 {errs[1]:.3g};"
+          f" t<1: {errs_early[0]:.3g}, {errs_early[1]:.3g}")
+    assert errs[1] < 3e-3
+    assert 1.7 < errs[0] / errs[1] < 2.3  # O(tau) convergence
+    # DSC alone: late tracking error O(tau)
+    assert np.abs(ds["x"][late, 0] - np.sin(t[late])).max() < 3e-3
 
 
 # ---------------------------------------------------------------- ADSC
 def test_adsc_initial_rest_and_s1_identity():
     """Filters at rest at t0, and s1' = b0 (v2 + theta^T psi) - l1 s1 + z~2 along a run."""
     t = np.linspace(0, 1, 11)
-    r = R.simulate_adsc(t, *PLANT, X0, KF, L, (0.05,) * 3, LAMBDA, eta=0.01,
-                        theta0=[1.0, 0.1, 3.0, 0.05], rtol=1e-9, atol=1e-11)
-    p = R.make_adsc_params(*PLANT, KF, L, (0.05,) * 3, LAMBDA, eta=0.01)
+    r = R.simulate_adsc(t, *PLANT, X0, KF, L, (0.005,) * 3, LAMBDA, eta=0.01,
+                        theta0=[1.0, 0.1, 3.0, 0.05], method="Radau", rtol=1e-10, atol=1e-12,
+                        blowup=1e3)
+    assert not r["diverged"]
+    p = R.make_adsc_params(*PLANT, KF, L, (0.005,) * 3, LAMBDA, eta=0.01)
     assert np.allclose(R.adsc_rhs(0.0, r["state"][0], p)[28:], 0.0, atol=1e-10)
     th = R.theta_true(*PLANT)
     b0 = R.canonical_params(*PLANT)[3]
@@ -201,18 +212,18 @@ def test_adsc_initial_rest_and_s1_identity():
 
 def test_adsc_frozen_true_theta():
     """Lambda = 0, theta_hat = theta_true, small tau: s1 decays (to an O(tau) residual)."""
-    t = np.linspace(0, 10, 1001)
+    t = np.linspace(0, 8, 801)
     res = {}
     for tau in (0.004, 0.002):
         r = R.simulate_adsc(t, *PLANT, X0, KF, L, (tau,) * 3, np.zeros(4), eta=0.0,
-                            theta0=R.theta_true(*PLANT), rtol=1e-8, atol=1e-10)
+                            theta0=R.theta_true(*PLANT), method="Radau", rtol=1e-8, atol=1e-10)
         assert np.allclose(r["theta_hat"], R.theta_true(*PLANT))
         s1 = r["s"][:, 0]
-        res[tau] = np.abs(s1[t >= 8]).max()
+        res[tau] = np.abs(s1[t >= 7]).max()
         assert np.allclose(r["z_hat"], r["z_hat_true_params"])
-    print(f"\n[adsc frozen] max|s1| t>=8: tau=0.004 {res[0.004]:.3g}, tau=0.002 {res[0.002]:.3g}")
+    print(f"\n[adsc frozen] max|s1| t>=7: tau=0.004 {res[0.004]:.3g}, tau=0.002 {res[0.002]:.3g}")
     assert res[0.002] < 0.01 * 0.5  # initial s1 = 0.5
-    assert res[0.002] < res[0.004]
+    assert 1.7 < res[0.004] / res[0.002] < 2.3  # residual O(tau)
 
 
 # ---------------------------------------------------------------- linearisation
@@ -224,7 +235,7 @@ def test_linearization(tau):
         assert np.abs(f(Xe)).max() == 0.0  # origin is an equilibrium
         Jf = R.linearize_closed_loop(kind, *PLANT, **kw, which="fd")
         Ja = R.linearize_closed_loop(kind, *PLANT, **kw, which="analytic")
-        assert np.abs(Jf - Ja).max() <= 1e-8 * max(1.0, np.abs(Ja).max())
+        assert np.abs(Jf - Ja).max() <= 1e-10 * max(1.0, np.abs(Ja).max())
         eig_fd = np.sort(np.linalg.eigvals(Jf).real)
         eig_an = np.sort(np.linalg.eigvals(Ja).real)
         assert abs(eig_fd[-1] - eig_an[-1]) < 1e-4

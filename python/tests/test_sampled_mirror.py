@@ -20,6 +20,18 @@ CASES = {
         "plant_change": [{"t": 3.0, "Mgl": 7.5}, {"t": 6.0, "K": 35.0, "J": 1.2}],
         "simulation": {"plant_substeps": 3},
     },
+    "adsc-practical": {
+        "controller": {"kind": "adsc", "filter_time_constants": [0.005] * 3, "torque_limit": 20.0,
+                       "theta0": [3.0, 0.1875, 7.5, 0.0375], "kfilter_init": "rest",
+                       "theta_bounds": [[1.0, 4.0], [0.0625, 0.25], [2.5, 10.0], [0.0125, 0.05]]},
+        "plant": {"encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4, "noise_seed": 42,
+                  "measurement_delay": 1},
+        "reference": {"transition_time": 0.3},
+    },
+    "dsc-limited": {"controller": {"kind": "dsc", "filter_time_constants": [0.01] * 3, "torque_limit": 30.0},
+                    "reference": {"transition_time": 0.2}},
+    "backstepping-transition": {"controller": {"kind": "backstepping"}, "reference": {"transition_time": 0.2},
+                                "plant": {"encoder_counts_per_rev": 4096}},
     "dsc-step-disturbance": {"controller": {"kind": "dsc", "filter_time_constants": [0.01] * 3},
                              "disturbance": {"kind": "step", "amplitude": 1.0, "step_time": 2.0005},
                              "simulation": {"dt": 2e-3}},
@@ -35,7 +47,8 @@ def test_numpy_mirror_matches_cpp(name):
     assert a.n_valid == b["n_valid"] == len(a.t)
     # Rounding differences (~1e-16) are amplified by the closed loop's gains;
     # the tolerance is relative to each signal's magnitude.
-    for key in ("x", "u", "z_hat", "z_hat_true_params", "theta_hat"):
+    np.testing.assert_array_equal(a.flags, b["flags"])
+    for key in ("x", "u", "y_meas", "z_hat", "z_hat_true_params", "theta_hat"):
         ca, cb = a[key], b[key]
         if np.isnan(ca).all():
             assert np.isnan(cb).all(), key

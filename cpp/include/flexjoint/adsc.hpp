@@ -19,11 +19,21 @@
 //     g = psi s1, solved for theta_k (Lambda is diagonal);
 //  3. the three surfaces in order, each filter advanced with its input at t_k
 //     (lowpass.hpp), which needs only quantities already known at t_k;
-//  4. u_k, checked finite.
+//  4. u_k, checked finite, clamped to +-torque_limit.
+//
+// Practical extensions (all off with the defaults, which are the paper's):
+//  - torque limit with anti-windup: the K-filter v is driven by the applied
+//    (clamped) torque, so z_hat stays the estimate of the real plant, and the
+//    adaptation pauses (only the leakage acts) for the sample after a clamped
+//    one, so theta_hat does not integrate the error the limit causes;
+//  - projection: after each update theta_hat is clamped to [theta_min,
+//    theta_max] (box projection of the discrete update);
+//  - K-filters started at rest for the first measured y (KFilterInit::rest).
 #pragma once
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
@@ -35,6 +45,9 @@ namespace flexjoint {
 
 class Adsc {
  public:
+  /// Bits of flags().
+  enum : std::int32_t { kFlagSaturated = 1, kFlagProjection = 2 };
+
   /// Smallest theta_hat4 used to turn theta_hat into parameters for the
   /// logged state estimate (b0_hat = 1/max(theta_hat4, floor) <= 1000).
   static constexpr double kTheta4Floor = 1e-3;
@@ -71,6 +84,8 @@ class Adsc {
     first_ = true;
     theta_hat_ = config_.theta0;
     u_prev_ = 0.0;
+    saturated_ = false;
+    flags_ = 0;
     g_prev_.setZero();
     s_.setZero();
   }
@@ -81,18 +96,28 @@ class Adsc {
   Status step(double y, double yd, double yd_dot, double* u) noexcept {
     const Vec4& k = config_.observer.gains;
     const Vec4& l = config_.surface_gains;
-    if (first_) {
-      kfilters_.reset(y);
-    } else {
+    if (!first_) {
       kfilters_.update(y, u_prev_);
+    } else if (config_.kfilter_init == KFilterInit::rest) {
+      kfilters_.reset_at_rest(y);
+    } else {
+      kfilters_.reset(y);
     }
     const Mat45& xi = kfilters_.states();
     // columns: 0 omega, 1 phi1, 2 phi2, 3 phi3, 4 v; row 1 is the "_2" component.
     const double s1 = y - yd;
     const Vec4 psi(xi(1, 1), xi(1, 2), xi(1, 3), l(0) * s1 + xi(1, 0) - yd_dot);
     const Vec4 g = psi * s1;
+    flags_ = 0;
     if (!first_) {
-      theta_hat_ = theta_decay_.cwiseProduct(theta_hat_) + theta_gain_.cwiseProduct(g_prev_ + g);
+      if (saturated_) {
+        theta_hat_ = theta_decay_.cwiseProduct(theta_hat_);  // anti-windup: leakage only
+      } else {
+        theta_hat_ = theta_decay_.cwiseProduct(theta_hat_) + theta_gain_.cwiseProduct(g_prev_ + g);
+      }
+      const Vec4 projected = theta_hat_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
+      if (projected != theta_hat_) flags_ |= kFlagProjection;
+      theta_hat_ = projected;
     }
     g_prev_ = g;
 
@@ -106,20 +131,26 @@ class Adsc {
     const double v4_bar = -l(2) * s3 + k(2) * v1 + filters_[1].rate();
     filters_[2].feed(v4_bar, first_);
     const double s4 = v4 - filters_[2].value();
-    const double out = -l(3) * s4 + k(3) * v1 + filters_[2].rate() - config_.robust_term;
+    const double command = -l(3) * s4 + k(3) * v1 + filters_[2].rate() - config_.robust_term;
     first_ = false;
     s_ = Vec4(s1, s2, s3, s4);
-    if (!std::isfinite(out)) {
+    if (!std::isfinite(command)) {
       u_prev_ = 0.0;
       *u = 0.0;
       return Status::controller_fault;
     }
-    u_prev_ = out;
-    *u = out;
+    const double limit = config_.torque_limit;
+    const double applied = command > limit ? limit : (command < -limit ? -limit : command);
+    saturated_ = applied != command;
+    if (saturated_) flags_ |= kFlagSaturated;
+    u_prev_ = applied;
+    *u = applied;
     return Status::ok;
   }
 
   const Vec4& theta_hat() const noexcept { return theta_hat_; }
+  /// kFlagSaturated | kFlagProjection of the last step.
+  std::int32_t flags() const noexcept { return flags_; }
   /// Surfaces [s1, s2, s3, s4] of the last step.
   const Vec4& surfaces() const noexcept { return s_; }
   const KFilters& kfilters() const noexcept { return kfilters_; }
@@ -143,6 +174,8 @@ class Adsc {
   Vec4 g_prev_ = Vec4::Zero();
   Vec4 s_ = Vec4::Zero();
   double u_prev_ = 0.0;
+  std::int32_t flags_ = 0;
+  bool saturated_ = false;
   bool first_ = true;
 };
 

@@ -1,9 +1,13 @@
 // flexjoint: the sampled-data closed loop. At each sample t_k = k dt:
 //   1. apply the plant changes due (t_change <= t_k);
 //   2. read the state; stop if it is non-finite or max|x_i| > divergence_bound;
-//   3. measure y_k = q1 (the baselines read the full state);
-//   4. compute u_k; stop if it is not finite (it is never applied);
-//   5. log the sample, then integrate the plant over [t_k, t_k + dt) with u_k held.
+//   3. measure y_k (measurement.hpp: noise, encoder quantization, delay; the
+//      baselines read the true full state);
+//   4. the controller's reference: y_d, plus the start-up transition if
+//      configured (signals.hpp); the log keeps the user's y_d;
+//   5. compute u_k; stop if it is not finite (it is never applied); clamp it to
+//      +-torque_limit;
+//   6. log the sample, then integrate the plant over [t_k, t_k + dt) with u_k held.
 // A stopped loop refuses to step until reset().
 #pragma once
 
@@ -16,6 +20,7 @@
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
 #include "flexjoint/kfilters.hpp"
+#include "flexjoint/measurement.hpp"
 #include "flexjoint/plant.hpp"
 #include "flexjoint/signals.hpp"
 #include "flexjoint/types.hpp"
@@ -49,6 +54,8 @@ struct SimConfig {
   PlantParams plant{};
   Vec4 x0 = Vec4(0.5, 0.0, 0.0, 0.0);
   SineSum reference{};             ///< y_d(t) [rad]; default sin t
+  double reference_transition_time = 0.0;  ///< T of the start-up transition [s]; 0: none
+  MeasurementParams measurement{};        ///< what the controller reads of q1
   Disturbance disturbance{};
   int n_plant_changes = 0;
   PlantChange plant_changes[kMaxPlantChanges]{};
@@ -60,6 +67,10 @@ struct SimConfig {
     if (Status s = plant.validate(diag); s != Status::ok) return s;
     if (Status s = check_each(x0.data(), 4, "plant.x0", diag, check_finite); s != Status::ok) return s;
     if (Status s = reference.validate("reference", diag); s != Status::ok) return s;
+    if (Status s = check_non_negative(reference_transition_time, "reference.transition_time", diag);
+        s != Status::ok)
+      return s;
+    if (Status s = measurement.validate(diag); s != Status::ok) return s;
     if (Status s = disturbance.validate(diag); s != Status::ok) return s;
     if (n_plant_changes < 0 || n_plant_changes > kMaxPlantChanges)
       return fail(diag, Status::out_of_range, "plant_change: at most %d changes (got %d)", kMaxPlantChanges,
@@ -86,10 +97,15 @@ struct SimConfig {
 
 /// One logged sample (at t, before the plant integrates).
 struct Sample {
+  /// Bits of `flags`.
+  enum : std::int32_t { kSaturated = 1, kProjection = 2 };
+
   double t = 0.0;
   Vec4 x = Vec4::Zero();
-  double u = 0.0;          ///< torque held over [t, t + dt) [N m]
-  double y_ref = 0.0;
+  double u = 0.0;          ///< torque held over [t, t + dt) [N m] (after the limit)
+  double y_ref = 0.0;      ///< the user's y_d(t) [rad]
+  double y_meas = 0.0;     ///< what the controller read of q1 [rad]
+  std::int32_t flags = 0;  ///< kSaturated: u was clamped; kProjection: theta_hat was clamped
   Vec4 z_hat = Vec4::Zero();              ///< NaN where the controller has no K-filters
   Vec4 z_hat_true_params = Vec4::Zero();  ///< NaN where the controller has no K-filters
   Vec4 theta_hat = Vec4::Zero();          ///< NaN unless ADSC
@@ -115,6 +131,8 @@ class ClosedLoop {
         s != Status::ok)
       return s;
     if (Status s = next.install_controller(config.controller, diag); s != Status::ok) return s;
+    if (Status s = next.measurement_.configure(config.measurement, diag); s != Status::ok) return s;
+    if (Status s = next.transition_.configure(config.reference_transition_time, diag); s != Status::ok) return s;
     *this = next;
     reset();
     return Status::ok;
@@ -127,6 +145,7 @@ class ClosedLoop {
     (void)plant_.set_params(config_.plant, &ignored);
     true_canon_ = CanonicalParams::from_plant(config_.plant);
     plant_.reset(config_.x0);
+    measurement_.reset();
     observer_.reset(config_.x0(0));
     dsc_.reset();
     adsc_.reset();
@@ -178,9 +197,15 @@ class ClosedLoop {
     if (!x.allFinite() || x.cwiseAbs().maxCoeff() > config_.divergence_bound) return stop(Status::diverged, t);
 
     const ControllerKind kind = config_.controller.kind;
+    const int order = kind == ControllerKind::backstepping ? 4 : 1;
+    double yd_user[5];
+    config_.reference.derivatives(t, order, yd_user);
+    const double y = measurement_.measure(x(0));
+    if (first_) transition_.start(y, yd_user);
     double yd[5];
-    config_.reference.derivatives(t, kind == ControllerKind::backstepping ? 4 : 1, yd);
-    const double y = x(0);
+    for (int m = 0; m <= order; ++m) yd[m] = yd_user[m];
+    transition_.apply(t, order, yd);
+
     double u = 0.0;
     Status s = Status::ok;
     switch (kind) {
@@ -195,16 +220,28 @@ class ClosedLoop {
         break;
       case ControllerKind::backstepping: s = backstepping_.step(x, yd, &u); break;
       case ControllerKind::dsc: s = dsc_.step(x, yd, &u); break;
-      case ControllerKind::adsc: s = adsc_.step(y, yd[0], yd[1], &u); break;
+      case ControllerKind::adsc: s = adsc_.step(y, yd[0], yd[1], &u); break;  // clamps itself
     }
     if (s != Status::ok) return stop(s, t);
+    std::int32_t flags = 0;
+    if (kind == ControllerKind::adsc) {
+      flags = adsc_.flags();
+    } else {
+      const double limit = config_.controller.torque_limit;
+      if (u > limit || u < -limit) {
+        u = u > limit ? limit : -limit;
+        flags |= Sample::kSaturated;
+      }
+    }
     first_ = false;
 
     if (out != nullptr) {
       out->t = t;
       out->x = x;
       out->u = u;
-      out->y_ref = yd[0];
+      out->y_ref = yd_user[0];
+      out->y_meas = y;
+      out->flags = flags;
       log_estimates(out);
     }
     plant_.step(t, u, config_.dt);
@@ -266,6 +303,8 @@ class ClosedLoop {
   SimConfig config_{};
   Plant plant_{};
   CanonicalParams true_canon_{};
+  Measurement measurement_{};
+  ReferenceTransition transition_{};
   KFilters observer_{};
   Backstepping backstepping_{};
   Dsc dsc_{};

@@ -1,7 +1,9 @@
 // flexjoint: the gains every controller of the library reads, one plain struct.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "flexjoint/kfilters.hpp"
 #include "flexjoint/signals.hpp"
@@ -11,6 +13,9 @@
 namespace flexjoint {
 
 enum class ControllerKind : std::int32_t { open_loop = 0, backstepping = 1, dsc = 2, adsc = 3 };
+
+/// Initial state of the K-filters: zero (the paper) or at rest for the first measured y.
+enum class KFilterInit : std::int32_t { zero = 0, rest = 1 };
 
 inline const char* controller_kind_name(ControllerKind k) noexcept {
   switch (k) {
@@ -41,20 +46,35 @@ struct ControllerConfig {
   double robust_term = 0.0;
   /// u(t) for ControllerKind::open_loop [N m]; default sin t.
   SineSum open_loop_input{};
+  /// |u| <= torque_limit [N m], > 0; +inf: no limit. The applied (clamped)
+  /// torque drives the K-filter v, and adaptation pauses while u is clamped.
+  double torque_limit = std::numeric_limits<double>::infinity();
+  /// Projection box for theta_hat (eq. 18): theta_min <= theta_hat <= theta_max
+  /// componentwise; infinite bounds = no projection. A finite theta_min(3)
+  /// must be > 0 (theta4 = 1/b0 > 0).
+  Vec4 theta_min = Vec4::Constant(-std::numeric_limits<double>::infinity());
+  Vec4 theta_max = Vec4::Constant(std::numeric_limits<double>::infinity());
+  /// K-filters' initial state.
+  KFilterInit kfilter_init = KFilterInit::zero;
 
   /// Checks the fields the kind uses, against the sample period dt.
   Status validate(double dt, Diagnostic* diag) const noexcept {
     switch (kind) {
       case ControllerKind::open_loop:
         if (Status s = observer.validate(diag); s != Status::ok) return s;
-        return open_loop_input.validate("controller.open_loop_input", diag);
+        if (Status s = open_loop_input.validate("controller.open_loop_input", diag); s != Status::ok) return s;
+        return check_torque_limit(diag);
       case ControllerKind::backstepping:
-        return check_each(surface_gains.data(), 4, "controller.surface_gains", diag, check_non_negative);
+        if (Status s = check_each(surface_gains.data(), 4, "controller.surface_gains", diag, check_non_negative);
+            s != Status::ok)
+          return s;
+        return check_torque_limit(diag);
       case ControllerKind::dsc:
         if (Status s = check_each(surface_gains.data(), 4, "controller.surface_gains", diag, check_non_negative);
             s != Status::ok)
           return s;
-        return check_taus(dt, diag);
+        if (Status s = check_taus(dt, diag); s != Status::ok) return s;
+        return check_torque_limit(diag);
       case ControllerKind::adsc: {
         if (Status s = observer.validate(diag); s != Status::ok) return s;
         if (Status s = check_each(surface_gains.data(), 4, "controller.surface_gains", diag, check_non_negative);
@@ -68,7 +88,12 @@ struct ControllerConfig {
         if (Status s = check_non_negative(leakage, "controller.leakage", diag); s != Status::ok) return s;
         if (Status s = check_each(theta0.data(), 4, "controller.theta0", diag, check_finite); s != Status::ok)
           return s;
-        return check_finite(robust_term, "controller.robust_term", diag);
+        if (Status s = check_finite(robust_term, "controller.robust_term", diag); s != Status::ok) return s;
+        if (Status s = check_bounds(diag); s != Status::ok) return s;
+        if (kfilter_init != KFilterInit::zero && kfilter_init != KFilterInit::rest)
+          return fail(diag, Status::bad_kind, "controller.kfilter_init must be zero or rest (got %d)",
+                      static_cast<int>(kfilter_init));
+        return check_torque_limit(diag);
       }
     }
     return fail(diag, Status::bad_kind, "controller.kind must be open-loop, backstepping, dsc or adsc (got %d)",
@@ -76,6 +101,30 @@ struct ControllerConfig {
   }
 
  private:
+  Status check_torque_limit(Diagnostic* diag) const noexcept {
+    if (std::isnan(torque_limit) || !(torque_limit > 0.0))
+      return fail(diag, std::isnan(torque_limit) ? Status::not_finite : Status::non_positive,
+                  "controller.torque_limit must be > 0 (or inf: no limit) (got %g)", torque_limit);
+    return Status::ok;
+  }
+
+  Status check_bounds(Diagnostic* diag) const noexcept {
+    for (int i = 0; i < 4; ++i) {
+      if (std::isnan(theta_min(i)) || std::isnan(theta_max(i)))
+        return fail(diag, Status::not_finite, "controller.theta_bounds[%d] is NaN", i);
+      if (!(theta_min(i) <= theta_max(i)))
+        return fail(diag, Status::out_of_range, "controller.theta_bounds[%d]: lower %g exceeds upper %g", i,
+                    theta_min(i), theta_max(i));
+      if (theta0(i) < theta_min(i) || theta0(i) > theta_max(i))
+        return fail(diag, Status::out_of_range, "controller.theta0[%d] = %g is outside theta_bounds [%g, %g]", i,
+                    theta0(i), theta_min(i), theta_max(i));
+    }
+    if (std::isfinite(theta_min(3)) && !(theta_min(3) > 0.0))
+      return fail(diag, Status::non_positive,
+                  "controller.theta_bounds[3]: the lower bound of theta4 = 1/b0 must be > 0 (got %g)", theta_min(3));
+    return Status::ok;
+  }
+
   Status check_taus(double dt, Diagnostic* diag) const noexcept {
     static const char* const names[3] = {"controller.filter_time_constants[0]",
                                          "controller.filter_time_constants[1]",

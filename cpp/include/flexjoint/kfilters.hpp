@@ -20,6 +20,7 @@
 #pragma once
 
 #include <cmath>
+#include <Eigen/LU>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "flexjoint/canonical.hpp"
@@ -98,6 +99,10 @@ class KFilters {
     g1_e2_ = g1.col(1);
     g0_e4_ = g0.col(3);
     g1_e4_ = g1.col(3);
+    const Mat4 a0_inv = params.a0().inverse();  // det A0 = k4 > 0
+    a0_inv_k_.noalias() = a0_inv * params.gains;
+    a0_inv_e2_ = a0_inv.col(1);
+    a0_inv_e4_ = a0_inv.col(3);
     return Status::ok;
   }
 
@@ -107,6 +112,17 @@ class KFilters {
     xi_.setZero();
     y_prev_ = y0;
     sin_prev_ = std::sin(y0);
+  }
+
+  /// Filters at rest for a constant y = y0 and u = 0 (xi' = 0, also the fixed
+  /// point of the sampled update): omega = -A0^-1 k y0, phi1 = A0^-1 e2 y0,
+  /// phi2 = A0^-1 e2 sin y0, phi3 = A0^-1 e4 sin y0, v = 0. Real-time safe.
+  void reset_at_rest(double y0) noexcept {
+    reset(y0);
+    xi_.col(0) = -a0_inv_k_ * y0;
+    xi_.col(1) = a0_inv_e2_ * y0;
+    xi_.col(2) = a0_inv_e2_ * sin_prev_;
+    xi_.col(3) = a0_inv_e4_ * sin_prev_;
   }
 
   /// Advance from t_{k-1} to t_k: y = y_k, u_prev = torque held over the
@@ -147,6 +163,7 @@ class KFilters {
   Vec4 g0_k_ = Vec4::Zero(), g1_k_ = Vec4::Zero();
   Vec4 g0_e2_ = Vec4::Zero(), g1_e2_ = Vec4::Zero();
   Vec4 g0_e4_ = Vec4::Zero(), g1_e4_ = Vec4::Zero();
+  Vec4 a0_inv_k_ = Vec4::Zero(), a0_inv_e2_ = Vec4::Zero(), a0_inv_e4_ = Vec4::Zero();
   Mat45 xi_ = Mat45::Zero();
   Mat45 tmp_ = Mat45::Zero();
   double y_prev_ = 0.0;

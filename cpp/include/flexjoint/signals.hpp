@@ -56,6 +56,49 @@ struct SineSum {
   }
 };
 
+/// Start-up transition of the reference from the measured initial angle:
+///   y_r(t) = y_d(t) + e0 phi1(t/T) + e1 T phi2(t/T),
+///   phi1(s) = (1 + s) e^{-s},  phi2(s) = s e^{-s},
+/// with e0 = y(0) - y_d(0) and e1 = 0 - y_d'(0) (the joint is taken to start at
+/// rest), so y_r(0) = y(0), y_r'(0) = 0 and y_r -> y_d with time constant T.
+/// The controller then starts with zero tracking error instead of a 0.5 rad
+/// step, which is what asks for thousands of N m. T = 0 disables it.
+/// d^m/ds^m [(1 + s) e^{-s}] = (-1)^m (1 + s - m) e^{-s},
+/// d^m/ds^m [s e^{-s}]       = (-1)^m (s - m) e^{-s}.
+class ReferenceTransition {
+ public:
+  Status configure(double time_constant, Diagnostic* diag) noexcept {
+    if (Status s = check_non_negative(time_constant, "reference.transition_time", diag); s != Status::ok) return s;
+    time_constant_ = time_constant;
+    return Status::ok;
+  }
+
+  /// Record the start: y0 = the first measured angle, yd = y_d derivatives at t = 0.
+  void start(double y0, const double* yd) noexcept {
+    e0_ = y0 - yd[0];
+    e1_ = -yd[1];
+  }
+
+  /// Add the transition's derivatives 0..order (<= 4) at time t to d. Real-time safe.
+  void apply(double t, int order, double* d) const noexcept {
+    if (time_constant_ <= 0.0) return;
+    const double s = t / time_constant_;
+    if (s > 700.0) return;  // e^{-s} underflows: the transition is over
+    const double decay = std::exp(-s);
+    double scale = 1.0;  // (-1/T)^m
+    for (int m = 0; m <= order; ++m) {
+      d[m] += scale * decay * (e0_ * (1.0 + s - m) + e1_ * time_constant_ * (s - m));
+      scale *= -1.0 / time_constant_;
+    }
+  }
+
+  double time_constant() const noexcept { return time_constant_; }
+
+ private:
+  double time_constant_ = 0.0;
+  double e0_ = 0.0, e1_ = 0.0;
+};
+
 enum class DisturbanceKind : std::int32_t { none = 0, sine = 1, step = 2 };
 
 /// Disturbance torque d(t) [N m] of eq. (1): sine d = A sin(w t), step d = A for t >= t_s.

@@ -41,7 +41,7 @@ extern "C" {
 #endif
 
 /** Bumped whenever a struct layout or a function signature changes. */
-#define FJ_ABI_VERSION 1
+#define FJ_ABI_VERSION 2
 
 /* ---------------------------------------------------------------- status -- */
 /** Status codes. 0 = success; negative = the call was rejected and changed
@@ -135,6 +135,11 @@ typedef struct fj_controller_config {
     double theta0[4];                   /**< theta_hat(0) */
     double robust_term;                 /**< Delta [N m] (eq. 30), subtracted from u */
     fj_sine_sum open_loop_input;        /**< u(t) for FJ_CONTROLLER_OPEN_LOOP [N m] */
+    double torque_limit;                /**< abs(u) <= torque_limit [N m], > 0; INFINITY: none. ADSC: the
+                                             K-filters see the applied torque, adaptation pauses while clamped */
+    double theta_min[4];                /**< projection box of theta_hat (-INFINITY: none) */
+    double theta_max[4];                /**< (INFINITY: none); a finite theta_min[3] must be > 0 */
+    int32_t kfilter_init;               /**< 0: K-filters start at zero (paper); 1: at rest for y(0) */
 } fj_controller_config;
 
 typedef struct fj_config {
@@ -144,6 +149,11 @@ typedef struct fj_config {
     fj_plant_params plant;
     double x0[4];                /**< [q1, q1', q2, q2'] at t = 0 */
     fj_sine_sum reference;       /**< y_d(t) [rad] */
+    double reference_transition_time; /**< start-up transition from the measured q1(0) [s]; 0: none */
+    int32_t encoder_counts_per_rev;   /**< quantization of the measured q1; 0: none */
+    double measurement_noise_std;     /**< additive Gaussian noise on the measured q1 [rad], >= 0 */
+    uint64_t noise_seed;              /**< seed of the (deterministic) noise */
+    int32_t measurement_delay;        /**< 0 or 1 sample */
     fj_disturbance disturbance;
     int32_t n_plant_changes;     /**< 0..FJ_MAX_PLANT_CHANGES */
     fj_plant_change plant_changes[FJ_MAX_PLANT_CHANGES];
@@ -153,7 +163,8 @@ typedef struct fj_config {
 /** Fill *cfg with the paper's scenario: I = J = 1, K = 40, Mgl = 5,
  *  x0 = [0.5, 0, 0, 0], y_d = sin t, dt = 1 ms, ADSC with the printed gains
  *  (k = [10 50 110 80], l = [10 9 6 4], tau = 0.2, Lambda = diag(950 60 830 0.3)),
- *  eta = 0, theta_hat(0) = 0, Delta = 0. cfg_size must be sizeof(fj_config). */
+ *  eta = 0, theta_hat(0) = 0, Delta = 0; no torque limit, no projection, ideal
+ *  measurement, no start-up transition. cfg_size must be sizeof(fj_config). */
 FJ_API int32_t fj_config_default(fj_config* cfg, size_t cfg_size);
 
 /* ------------------------------------------------------- canonical form -- */
@@ -178,10 +189,15 @@ typedef struct fj_sample {
     double x[4];                  /**< [q1, q1', q2, q2'] at t */
     double u;                     /**< torque applied over [t, t + dt) [N m] */
     double y_ref;                 /**< y_d(t) [rad] */
+    double y_meas;                /**< the controller's reading of q1 [rad] */
+    int32_t flags;                /**< FJ_FLAG_SATURATED | FJ_FLAG_PROJECTION */
     double z_hat[4];              /**< K-filter estimate: true params (open loop), estimated (ADSC), else NaN */
     double z_hat_true_params[4];  /**< K-filter estimate with the plant's true parameters (open loop, ADSC), else NaN */
     double theta_hat[4];          /**< ADSC estimate, else NaN */
 } fj_sample;
+
+#define FJ_FLAG_SATURATED 1   /**< u was clamped to the torque limit */
+#define FJ_FLAG_PROJECTION 2  /**< theta_hat was clamped to its bounds */
 
 /** Caller-owned output arrays for fj_sim_run; a NULL pointer with length 0
  *  skips that signal. Row-major: x is n x 4. A non-NULL array must hold at
@@ -196,6 +212,8 @@ typedef struct fj_run_buffers {
     double* z_hat_true_params;  size_t z_hat_true_params_len;
     double* theta_hat;          size_t theta_hat_len;
     int32_t* status;            size_t status_len;
+    double* y_meas;             size_t y_meas_len;
+    int32_t* flags;             size_t flags_len;
 } fj_run_buffers;
 
 /** Validate cfg and create a handle at t = 0 (reset applied). On failure *out
