@@ -16,6 +16,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser("reproduce", help="reproduce the paper: figures, claims report, stability map "
                                      "(see flexjoint reproduce --help)", add_help=False)
+    sub.add_parser("check-gains", help="theorem conditions and linearized stability margin of a configuration "
+                                       "(see flexjoint check-gains --help)", add_help=False)
     sub.add_parser("bench", help="time the core against the alternatives (see flexjoint bench --help)",
                    add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
@@ -62,7 +64,7 @@ def cmd_simulate(args) -> int:
     return 0
 
 
-SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench"}
+SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.theorem"}
 
 
 def main(argv=None) -> int:

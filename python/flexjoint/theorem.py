@@ -66,3 +66,121 @@ def stability_margin(kind: str, controller: dict, plant: dict) -> float:
         return reference.max_real_eigenvalue("adsc", **p, k=controller["observer_gains"],
                                              l=controller["surface_gains"], tau=list(tau))
     raise ValueError(f"no linearization for controller kind {kind!r}")
+
+
+def tau_margin(kind: str, controller: dict, plant: dict, max_factor: float = 1000.0) -> float | None:
+    """Largest common factor by which all filter constants can be multiplied
+    (or, if the loop is unstable, the factor < 1 they must be multiplied by)
+    with the linearized loop still stable; None if no factor in
+    [1/max_factor, max_factor] is stable."""
+    def margin(f):
+        c = dict(controller)
+        c["filter_time_constants"] = [f * t for t in controller["filter_time_constants"]]
+        return stability_margin(kind, c, plant)
+
+    lo, hi = 1.0 / max_factor, max_factor
+    grid = np.geomspace(lo, hi, 61)
+    vals = [margin(f) for f in grid]
+    stable = [f for f, v in zip(grid, vals) if v < 0]
+    if not stable:
+        return None
+    # the stable interval containing the smallest stable factor; refine its upper end
+    i = int(np.nonzero(np.array(vals) < 0)[0][0])
+    while i + 1 < len(grid) and vals[i + 1] < 0:
+        i += 1
+    if i + 1 == len(grid):
+        return float(grid[i])
+    a, b = grid[i], grid[i + 1]
+    for _ in range(40):
+        m = np.sqrt(a * b)
+        a, b = (m, b) if margin(m) < 0 else (a, m)
+    return float(a)
+
+
+def check_gains(config) -> dict:
+    """Theorem conditions and linearized stability of a configuration, with
+    words for each result."""
+    from .config import Config, effective_theta_bounds
+    cfg = config if isinstance(config, Config) else Config(config)
+    ctrl, plant = cfg.data["controller"], cfg.data["plant"]
+    kind = ctrl["kind"]
+    out = {"kind": kind, "explanations": []}
+    say = out["explanations"].append
+    b0 = plant["K"] / (plant["I"] * plant["J"])
+    b_max = b0
+    ranges = ctrl.get("parameter_ranges")
+    bounds = effective_theta_bounds(ctrl)
+    if ranges:
+        b_max = ranges["K"][1] / (ranges["I"][0] * ranges["J"][0])
+    elif bounds:
+        b_max = 1.0 / bounds[3][0]
+    out["b_max"] = b_max
+    if kind == "adsc":
+        rows = theorem_conditions(ctrl, plant, b_max)
+        out["theorem_conditions"] = rows
+        failed = [r["condition"] for r in rows if r["holds"] is False]
+        unknown = [r["condition"] for r in rows if r["holds"] is None]
+        say(f"Theorem conditions (b_M = {b_max:.4g}, kappa -> 0+): {len(rows) - len(failed) - len(unknown)} hold, "
+            f"{len(failed)} fail, {len(unknown)} depend on bounds M_i the paper does not give.")
+        for r in rows:
+            state = {True: "holds", False: "FAILS", None: "unknown"}[r["holds"]]
+            say(f"  {r['condition']}: {r['value']:.4g} vs {r['required']:.4g}: {state}"
+                + (f" ({r['note']})" if r["note"] else ""))
+        if failed:
+            say("  The theorem is a sufficient condition: failing it does not prove instability, but the "
+                "paper's guarantee does not apply.")
+    if kind in ("dsc", "adsc"):
+        m = stability_margin(kind, ctrl, plant) if kind == "adsc" or len(set(ctrl["filter_time_constants"])) == 1 \
+            else None
+        out["max_real_eigenvalue"] = m
+        if m is None:
+            say("Linearized stability: the DSC linearization needs one common filter constant.")
+        else:
+            verdict = "stable" if m < 0 else "UNSTABLE"
+            say(f"Linearized closed loop at the origin (y_ref = 0{', theta_hat frozen at theta' if kind == 'adsc' else ''}):"
+                f" max Re(eig) = {m:.4g} 1/s: {verdict}"
+                + (f" (slowest mode time constant {-1 / m:.3g} s)." if m < 0 else
+                   ": the origin is locally unstable, the nonlinear loop diverges from small perturbations."))
+            f = tau_margin(kind, ctrl, plant)
+            out["tau_factor_margin"] = f
+            if f is None:
+                say("  No common scaling of the filter constants makes the linearized loop stable.")
+            elif m < 0:
+                say(f"  The filter constants can grow by a factor {f:.3g} (to "
+                    f"{[round(f * t, 5) for t in ctrl['filter_time_constants']]} s) before the linearized loop "
+                    "turns unstable.")
+            else:
+                say(f"  Scaling all filter constants by {f:.3g} or less makes it stable.")
+            if kind == "adsc":
+                say("  The linearization freezes theta_hat: with adaptation on, the nonlinear loop can diverge "
+                    "for filter constants it calls stable; simulate to confirm.")
+    else:
+        say(f"Controller kind {kind}: no filter constants or adaptation to check (backstepping: e' = M e, "
+            "exponentially stable for any c_i > 0 with exact parameters).")
+    dt = cfg.data["simulation"]["dt"]
+    if kind in ("dsc", "adsc"):
+        tmin = min(ctrl["filter_time_constants"])
+        say(f"Sampling: dt = {dt:g} s, smallest tau = {tmin:g} s ({tmin / dt:.3g} samples); the filters are "
+            "discretized exactly for inputs linear between samples, so any tau >= dt is accurate.")
+    return out
+
+
+def main(argv=None) -> int:
+    import argparse
+    import json
+
+    from .config import Config
+    p = argparse.ArgumentParser(prog="flexjoint check-gains",
+                                description="check a configuration against the paper's theorem conditions and "
+                                            "the linearized stability margin")
+    p.add_argument("config", nargs="?", help="TOML file or shipped name (e.g. recommended); default: the paper")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    args = p.parse_args(argv)
+    result = check_gains(Config.load(args.config, args.overrides))
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print("\n".join(result["explanations"]))
+    m = result.get("max_real_eigenvalue")
+    return 3 if (m is not None and m >= 0) else 0

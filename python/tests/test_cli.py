@@ -53,3 +53,16 @@ def test_bad_configuration_exits_nonzero_naming_the_key(tmp_path):
         assert r.returncode != 0
         assert key in r.stderr, r.stderr
         assert "Traceback" not in r.stderr
+
+
+def test_check_gains_explains_and_flags_instability():
+    r = cli("check-gains")
+    assert r.returncode == 3, r.stdout + r.stderr  # the printed design is linearly unstable
+    assert "l1 >= b_M + 1/2 + kappa: 10 vs 40.5: FAILS" in r.stdout
+    assert "UNSTABLE" in r.stdout
+    r = cli("check-gains", "--set", "controller.filter_time_constants=[0.005,0.005,0.005]", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["max_real_eigenvalue"] < 0 and 7.0 < d["tau_factor_margin"] < 8.0  # critical tau ~0.038 s
+    r = cli("check-gains", "--set", "controller.kind=dsc", "--set", "controller.filter_time_constants=[0.2,0.2,0.2]")
+    assert r.returncode == 3 and "UNSTABLE" in r.stdout
