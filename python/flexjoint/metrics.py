@@ -29,6 +29,13 @@ DEFINITIONS = {
                                          "stays within 5 % of the range of z_i [s]",
     "theta_error_final": "ADSC: abs(theta_hat_i(end) - theta_i)/abs(theta_i), per component",
     "theta_settling_time_10pct": "ADSC: time after which every theta_hat_i stays within 10 % of theta_i [s]",
+    "max_abs_error_after_2_5s": "max of abs(q1 - y_ref) over t >= 2.5 s [rad]",
+    "rms_error_10_20": "RMS of q1 - y_ref over 10 <= t <= 20 s [rad]",
+    "steady_input_peak_10_20": "max of abs(u) over 10 <= t <= 20 s [N m]",
+    "saturated_fraction": "fraction of samples whose u was clamped to the torque limit",
+    "last_saturated_at": "time of the last clamped sample [s]",
+    "projection_active_fraction": "fraction of samples at which the projection clamped theta_hat",
+    "recovered_at": "payload change: time after which abs(q1 - y_ref) stays <= 0.01 rad again [s]",
 }
 
 
@@ -88,6 +95,34 @@ def chatter_rms(t: np.ndarray, u: np.ndarray, window: float = 0.02, t_from: floa
     if not m.any():
         return None
     return float(np.sqrt(np.mean(hf[m] ** 2)))
+
+
+def practical_metrics(run, t_track: float = 2.5, recover_from: float | None = None) -> dict:
+    """Metrics of the recommended-configuration targets (issue 4)."""
+    n = int(run["n_valid"])
+    t, e, u = run["t"][:n], run["x"][:n, 0] - run["y_ref"][:n], run["u"][:n]
+    stopped = n < len(run["t"])
+    flags = run["flags"][:n]
+    late = t >= t_track
+    window = (t >= 10.0) & (t <= 20.0)
+    m = {
+        "max_abs_error_after_2_5s": float(np.abs(e[late]).max()) if late.any() and not stopped else None,
+        "rms_error_10_20": float(np.sqrt(np.mean(e[window] ** 2))) if window.any() and not stopped else None,
+        "max_abs_u": float(np.abs(u).max()) if n else None,
+        "steady_input_peak_10_20": float(np.abs(u[window]).max()) if window.any() else None,
+        "u_chatter_rms": chatter_rms(t, u),
+        "saturated_fraction": float(np.mean((flags & 1) != 0)) if n else None,
+        "saturated_fraction_after_1s": float(np.mean((flags[t >= 1.0] & 1) != 0)) if (t >= 1.0).any() else None,
+        "last_saturated_at": float(t[np.nonzero(flags & 1)[0][-1]]) if np.any(flags & 1) else None,
+        "projection_active_fraction": float(np.mean((flags & 2) != 0)) if n else None,
+        "nonfinite_u": int(np.sum(~np.isfinite(u))),
+        "diverged_at": float(run["diverged_at"]) if stopped else None,
+    }
+    if recover_from is not None and not stopped:
+        after = t >= recover_from
+        s = settling_time(t[after], e[after], 0.01)
+        m["recovered_at"] = s
+    return m
 
 
 def _none_if_nan(v):

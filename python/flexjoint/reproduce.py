@@ -33,7 +33,7 @@ from . import __version__
 from .api import canonical_params, simulate, x_to_z
 from .claims import TOLERANCE, build_claims
 from .config import Config, defaults
-from .metrics import DEFINITIONS, scenario_metrics
+from .metrics import DEFINITIONS, practical_metrics, scenario_metrics, settling_time_all
 from .theorem import theorem_conditions
 
 TAU_LADDER = (0.2, 0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001)
@@ -112,6 +112,127 @@ def stability_map(dt: float, n: int = 90) -> dict:
     return out
 
 
+PE_REFERENCE = {"amplitudes": [1.0, 0.5], "frequencies": [1.0, 2.3], "phases": [0.0, 0.0]}
+
+
+def recommended_scenarios(base: dict) -> dict:
+    """(description, configuration, payload-change time) of each recommended_* scenario."""
+    def variant(**changes):
+        d = copy.deepcopy(base)
+        for path, value in changes.items():
+            section, key = path.split("__")
+            d[section][key] = value
+        return d
+
+    nominal = {k: base["plant"][k] for k in ("I", "J", "K", "Mgl")}
+    theta0 = base["controller"]["theta0"]
+    theta = theta_of(nominal)
+    other = [2 * th - t0 for th, t0 in zip(theta, theta0)]  # 1.5x <-> 0.5x
+    out = {
+        "recommended_nominal": ("sin t, quantized noisy q1, limit 20 N m, theta_hat(0) as shipped", base, None),
+        "recommended_theta0_other_side": ("theta_hat(0) mirrored to the other side of theta",
+                                          variant(controller__theta0=other), None),
+        "recommended_pe": ("y_d = sin t + 0.5 sin 2.3 t (persistent excitation)",
+                           variant(reference__amplitudes=PE_REFERENCE["amplitudes"],
+                                   reference__frequencies=PE_REFERENCE["frequencies"],
+                                   reference__phases=PE_REFERENCE["phases"]), None),
+        "recommended_disturbance": ("disturbance 0.5 sin 3t N m",
+                                    variant(disturbance__kind="sine", disturbance__amplitude=0.5,
+                                            disturbance__frequency=3.0), None),
+        "recommended_payload": ("payload change Mgl 5 -> 7.5 at t = 10 s",
+                                {**copy.deepcopy(base), "plant_change": [{"t": 10.0, "Mgl": 7.5}]}, 10.0),
+        "recommended_params_heavy_soft": ("true plant I, J, Mgl +30 %, K -30 % (bounds from nominal)",
+                                          variant(plant__I=1.3 * nominal["I"], plant__J=1.3 * nominal["J"],
+                                                  plant__K=0.7 * nominal["K"], plant__Mgl=1.3 * nominal["Mgl"]),
+                                          None),
+        "recommended_params_light_stiff": ("true plant I, J, Mgl -30 %, K +30 % (bounds from nominal)",
+                                           variant(plant__I=0.7 * nominal["I"], plant__J=0.7 * nominal["J"],
+                                                   plant__K=1.3 * nominal["K"], plant__Mgl=0.7 * nominal["Mgl"]),
+                                           None),
+        "recommended_500hz": ("sampling at 500 Hz (dt = 2 ms)", variant(simulation__dt=2e-3), None),
+        "recommended_2khz": ("sampling at 2 kHz (dt = 0.5 ms)", variant(simulation__dt=5e-4), None),
+    }
+    return out
+
+
+def _recommended_targets(m: dict) -> list[dict]:
+    def row(target, threshold, measured, ok, scenario):
+        return dict(target=target, threshold=threshold, measured=measured,
+                    met=None if ok is None else bool(ok), scenario=scenario)
+
+    def le(v, lim):
+        return v is not None and v <= lim
+
+    n, pe = m["recommended_nominal"], m["recommended_pe"]
+    rows = [
+        row("abs(q1 - y_ref) <= 0.01 rad for t >= 2.5 s", 0.01, n["max_abs_error_after_2_5s"],
+            le(n["max_abs_error_after_2_5s"], 0.01), "recommended_nominal"),
+        row("RMS(q1 - y_ref) over 10..20 s <= 0.002 rad", 0.002, n["rms_error_10_20"], le(n["rms_error_10_20"], 0.002),
+            "recommended_nominal"),
+        row("abs(u) <= 20 N m always, no non-finite value", 20.0, n["max_abs_u"],
+            le(n["max_abs_u"], 20.0) and n["nonfinite_u"] == 0, "recommended_nominal"),
+        row("steady input (10..20 s) close to the physical need (2.16 N m peak)", 2.16, n["steady_input_peak_10_20"],
+            n["steady_input_peak_10_20"] is not None and abs(n["steady_input_peak_10_20"] - 2.16) <= 0.25 * 2.16,
+            "recommended_nominal"),
+        row("input high-frequency RMS (reported)", None, n["u_chatter_rms"], None, "recommended_nominal"),
+        row("theta_hat within 10 % of theta by 10 s (PE reference)", 10.0, pe.get("theta_settling_time_10pct"),
+            le(pe.get("theta_settling_time_10pct"), 10.0), "recommended_pe"),
+        row("z_hat (estimated parameters) within 5 % of the range of z after 4 s", 4.0,
+            n.get("state_estimate_settling_time_5pct"), le(n.get("state_estimate_settling_time_5pct"), 4.0),
+            "recommended_nominal"),
+        row("same, PE reference", 4.0, pe.get("state_estimate_settling_time_5pct"),
+            le(pe.get("state_estimate_settling_time_5pct"), 4.0), "recommended_pe"),
+        row("theta_hat(0) on the other side: within 0.01 rad for t >= 2.5 s", 0.01,
+            m["recommended_theta0_other_side"]["max_abs_error_after_2_5s"],
+            le(m["recommended_theta0_other_side"]["max_abs_error_after_2_5s"], 0.01), "recommended_theta0_other_side"),
+        row("disturbance 0.5 sin 3t: within 0.01 rad for t >= 2.5 s", 0.01,
+            m["recommended_disturbance"]["max_abs_error_after_2_5s"],
+            le(m["recommended_disturbance"]["max_abs_error_after_2_5s"], 0.01), "recommended_disturbance"),
+        row("payload Mgl 5 -> 7.5 at 10 s: back within 0.01 rad by 12 s", 12.0,
+            m["recommended_payload"].get("recovered_at"), le(m["recommended_payload"].get("recovered_at"), 12.0),
+            "recommended_payload"),
+    ]
+    for sid, what in (("recommended_params_heavy_soft", "plant 30 % off (heavy, soft)"),
+                      ("recommended_params_light_stiff", "plant 30 % off (light, stiff)"),
+                      ("recommended_500hz", "500 Hz"), ("recommended_2khz", "2 kHz")):
+        v = m[sid]["max_abs_error_after_2_5s"]
+        rows.append(row(f"{what}: within 0.01 rad for t >= 2.5 s", 0.01, v, le(v, 0.01), sid))
+    return rows
+
+
+def run_recommended(duration: float, log=print, config_path=None) -> dict | None:
+    """The recommended_* scenarios and their targets; None if the shipped
+    configuration is missing."""
+    from .config import SHIPPED
+    path = Path(config_path) if config_path else SHIPPED / "recommended.toml"
+    if not path.exists():
+        log("no shipped recommended configuration: section skipped")
+        return None
+    base = Config.load(path).data
+    base["simulation"]["duration"] = duration
+    scen = recommended_scenarios(base)
+    metrics, runs = {}, {}
+    for i, (sid, (what, cfg, recover)) in enumerate(scen.items(), 1):
+        t0 = time.perf_counter()
+        c = Config(cfg)
+        run = simulate(c)
+        runs[sid] = run
+        p = c.data["plant"]
+        n = max(run["n_valid"], 1)
+        z = x_to_z(run["x"][:n], p["I"], p["J"], p["K"], p["Mgl"])
+        z_full = np.full_like(run["x"], np.nan)
+        z_full[:n] = z
+        m = practical_metrics(run, recover_from=recover)
+        full = scenario_metrics(run, theta_true=theta_of(p), z_true=z_full)
+        for key in ("theta_settling_time_10pct", "theta_error_final", "state_estimate_settling_time_5pct",
+                    "settling_time_position_0.01"):
+            m[key] = full.get(key)
+        m["description"] = what
+        metrics[sid] = m
+        _progress(i, len(scen), sid, what, run, time.perf_counter() - t0, log)
+    return {"scenarios": metrics, "targets": _recommended_targets(metrics), "config": base, "runs": runs}
+
+
 def _progress(i, total, sid, what, run, seconds, log):
     d = float(run["diverged_at"])
     status = f"diverged at t = {d:.3f} s" if np.isfinite(d) else "ran to the end"
@@ -165,6 +286,8 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
     stab["adsc_diverged_at_printed"] = metrics["fig8_adsc_paper"]["diverged_at"]
     stab["ladder"] = {"dsc": dsc_ladder, "adsc": adsc_ladder}
     theorem = theorem_conditions(defaults()["controller"], plant)
+    log("recommended configuration ...")
+    recommended = run_recommended(duration, log)
 
     result = {
         "scenarios": metrics,
@@ -176,6 +299,9 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
         "definitions": DEFINITIONS,
         "verdict_tolerance": TOLERANCE,
     }
+    if recommended is not None:
+        result["recommended"] = {"targets": recommended["targets"], "config": recommended["config"]}
+        metrics.update(recommended["scenarios"])
     result["claims"] = build_claims(result)
 
     log("figures ...")
@@ -208,6 +334,14 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
                              stab["critical"], PRINTED_TAU, dt, out_dir / "stability_map.png",
                              caption="Printed gains (c = l = [10 9 6 4], k = [10 50 110 80]); the three filter "
                                      "constants equal. Positive: the origin is unstable.")
+
+    if recommended is not None:
+        cap = ("Recommended configuration: quantized noisy q1, torque limit 20 N m, theta_hat(0) 50 % off, "
+               "projection on 0.5x..2x theta; see docs/recommended.md.")
+        figures.tracking_figure(recommended["runs"]["recommended_nominal"], out_dir / "fig8_recommended.png",
+                                "Recommended ADSC: tracking and input (y_d = sin t)", caption=cap, velocity=False)
+        figures.theta_figure(recommended["runs"]["recommended_pe"], theta, out_dir / "fig9_recommended_pe.png",
+                             "Recommended ADSC: estimates with y_d = sin t + 0.5 sin 2.3 t", caption=cap)
 
     result["generated"] = {"flexjoint": __version__, "python": platform.python_version(),
                            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "duration_s": duration,
@@ -313,6 +447,24 @@ def render_report(r: dict) -> str:
     for c in r["theorem_conditions"]:
         holds = {True: "yes", False: "**no**", None: "unknown"}[c["holds"]]
         out.append(f"| {c['condition']} | {_f(c['value'])} | {_f(c['required'])} | {holds} | {c['note']} |")
+    if "recommended" in r:
+        out += ["", "## Recommended configuration", "",
+                "`flexjoint simulate --config recommended` (python/flexjoint/configs/recommended.toml; the reasoning "
+                "for each gain is in docs/recommended.md). Paper plant, x(0) = [0.5, 0, 0, 0], controller at 1 kHz "
+                "reading only the quantized (65536 counts/rev) noisy (std 1e-4 rad) q1, torque limit 20 N m, "
+                "theta_hat(0) 50 % off theta, bounds 0.5x..2x of theta.", "",
+                "| target | measured | met | scenario |", "|---|---|---|---|"]
+        for t in r["recommended"]["targets"]:
+            met = {True: "yes", False: "**no**", None: "reported"}[t["met"]]
+            out.append(f"| {t['target']} | {_f(t['measured'], digits=4)} | {met} | `{t['scenario']}` |")
+        cols = ("max_abs_error_after_2_5s", "rms_error_10_20", "max_abs_u", "steady_input_peak_10_20", "u_chatter_rms",
+                "saturated_fraction", "last_saturated_at", "projection_active_fraction", "theta_settling_time_10pct",
+                "state_estimate_settling_time_5pct", "recovered_at", "diverged_at")
+        out += ["", "| scenario | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+        for sid, m in s.items():
+            if sid.startswith("recommended_"):
+                out.append(f"| `{sid}` ({m['description']}) | " + " | ".join(_f(m.get(c)) for c in cols) + " |")
+        out += ["", "![recommended](fig8_recommended.png)", "", "![recommended, PE](fig9_recommended_pe.png)"]
     out += ["", "## Figures", ""]
     for name, caption in (("fig4_observer", "Fig. 4: observer states"), ("fig5_observer_error", "Fig. 5: observer errors"),
                           ("fig6_backstepping", "Fig. 6: backstepping"), ("fig7_dsc_paper", "Fig. 7: DSC, printed tau"),
