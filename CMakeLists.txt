@@ -12,12 +12,18 @@ endif()
 option(FLEXJOINT_BUILD_TESTS "Build the GoogleTest suite and the C example" ${_fj_default_extras})
 option(FLEXJOINT_BUILD_BENCH "Build the Google Benchmark programs" OFF)
 option(FLEXJOINT_WERROR "Treat warnings as errors" OFF)
+set(FLEXJOINT_SANITIZE "" CACHE STRING "Sanitizers for tests and library, e.g. address,undefined")
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+if(FLEXJOINT_SANITIZE)
+  add_compile_options(-fsanitize=${FLEXJOINT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${FLEXJOINT_SANITIZE})
+endif()
 
 # ---- the header library ----------------------------------------------------
 add_library(flexjoint_core INTERFACE)
