@@ -6,6 +6,23 @@
 #include <cstdlib>
 #include <new>
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define FLEXJOINT_NO_ALLOC_HOOKS 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define FLEXJOINT_NO_ALLOC_HOOKS 1
+#endif
+#endif
+
+#if defined(FLEXJOINT_NO_ALLOC_HOOKS)
+// The sanitizer runtime replaces malloc itself: no counting in these builds.
+namespace flexjoint::testing {
+bool allocation_counting_available() noexcept { return false; }
+std::size_t allocation_count() noexcept { return 0; }
+void set_counting(bool) noexcept {}
+}  // namespace flexjoint::testing
+#else
+
 extern "C" {
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
@@ -23,6 +40,7 @@ inline void note() noexcept {
 }  // namespace
 
 namespace flexjoint::testing {
+bool allocation_counting_available() noexcept { return true; }
 std::size_t allocation_count() noexcept { return g_count.load(); }
 void set_counting(bool on) noexcept { g_on.store(on); }
 }  // namespace flexjoint::testing
@@ -68,3 +86,4 @@ void operator delete(void* p) noexcept { free(p); }
 void operator delete[](void* p) noexcept { free(p); }
 void operator delete(void* p, std::size_t) noexcept { free(p); }
 void operator delete[](void* p, std::size_t) noexcept { free(p); }
+#endif  // FLEXJOINT_NO_ALLOC_HOOKS

@@ -6,6 +6,8 @@
 
 namespace flexjoint::testing {
 
+/// False in sanitizer builds, whose runtime owns malloc: counting is off there.
+bool allocation_counting_available() noexcept;
 /// Number of allocations seen since the process started counting.
 std::size_t allocation_count() noexcept;
 void set_counting(bool on) noexcept;

@@ -252,6 +252,7 @@ TEST(CApi, DivergenceStopsTheRunWithNanTail) {
 }
 
 TEST(CApi, RunDoesNotAllocate) {
+  if (!flexjoint::testing::allocation_counting_available()) GTEST_SKIP() << "no allocation counting under sanitizers";
   Handle h(defaults());
   RunBuffers r(100000);
   size_t n = 0;

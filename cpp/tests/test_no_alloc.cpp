@@ -9,6 +9,7 @@ using namespace flexjoint;
 using flexjoint::testing::AllocationGuard;
 
 TEST(NoAllocation, CounterSeesAllocations) {
+  if (!flexjoint::testing::allocation_counting_available()) GTEST_SKIP() << "no allocation counting under sanitizers";
   // The guard must be able to fail: a vector allocation is counted.
   AllocationGuard guard;
   auto* p = new std::vector<double>(100);
@@ -20,6 +21,7 @@ TEST(NoAllocation, CounterSeesAllocations) {
 class NoAllocationPerKind : public ::testing::TestWithParam<ControllerKind> {};
 
 TEST_P(NoAllocationPerKind, HundredThousandClosedLoopSteps) {
+  if (!flexjoint::testing::allocation_counting_available()) GTEST_SKIP() << "no allocation counting under sanitizers";
   SimConfig cfg;
   cfg.controller.kind = GetParam();
   cfg.controller.filter_time_constants = Vec3::Constant(0.005);
