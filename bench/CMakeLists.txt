@@ -25,6 +25,20 @@ add_executable(fj_bench_jitter bench_jitter.cpp ${PROJECT_SOURCE_DIR}/cpp/tests/
 target_include_directories(fj_bench_jitter PRIVATE ${CMAKE_CURRENT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/cpp/tests)
 target_link_libraries(fj_bench_jitter PRIVATE flexjoint_core flexjoint_warnings)
 
+# The paired before/after comparison: before_after.sh compiles before_after/
+# against an older revision's headers; built here against the working tree on
+# both sides, so that it cannot rot.
+foreach(side before after)
+  add_library(fj_ba_${side} OBJECT before_after/side.cpp)
+  target_compile_definitions(fj_ba_${side} PRIVATE FJ_SIDE=${side})
+  target_include_directories(fj_ba_${side} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(fj_ba_${side} PRIVATE flexjoint_core flexjoint_warnings)
+endforeach()
+target_compile_definitions(fj_ba_before PRIVATE flexjoint=flexjoint_before fjbench=fjbench_before)
+add_executable(fj_bench_before_after before_after/main.cpp $<TARGET_OBJECTS:fj_ba_before>
+                                     $<TARGET_OBJECTS:fj_ba_after>)
+target_link_libraries(fj_bench_before_after PRIVATE flexjoint_warnings)
+
 # Smoke tests: each benchmark runs briefly so that none can rot. No timing
 # assertion; the jitter smoke asserts zero heap allocations (a correctness
 # property of the loop).
@@ -35,4 +49,7 @@ if(FLEXJOINT_BUILD_TESTS)
            COMMAND fj_bench_jitter --samples 2000 --warmup 100 --controller all --assert-no-alloc
                    --json ${CMAKE_CURRENT_BINARY_DIR}/jitter_smoke.json)
   set_tests_properties(bench_jitter_smoke PROPERTIES PASS_REGULAR_EXPRESSION "p99\\.9")
+  add_test(NAME bench_before_after_smoke COMMAND fj_bench_before_after --rounds 2 --block 200)
+  set_tests_properties(bench_before_after_smoke PROPERTIES PASS_REGULAR_EXPRESSION "closed_loop_adsc"
+                                                           FAIL_REGULAR_EXPRESSION " NO\n")
 endif()

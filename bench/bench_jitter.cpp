@@ -230,6 +230,8 @@ void write_json(std::FILE* f, const Options& o, const std::vector<Result>& rs, d
   std::fprintf(f, "  \"samples\": %ld,\n  \"warmup\": %ld,\n  \"logging\": %s,\n", o.samples, o.warmup,
                o.log ? "true" : "false");
   std::fprintf(f, "  \"pinned_cpu\": %d,\n  \"mlock\": %s,\n", pinned ? o.pin : -1, o.mlock ? "true" : "false");
+  std::fprintf(f, "  \"allocation_counting\": %s,\n",
+               flexjoint::testing::allocation_counting_available() ? "true" : "false");
   std::fprintf(f, "  \"sizeof\": {");
   print_sizes(f, "");
   std::fprintf(f, "},\n  \"runs\": [\n");
@@ -304,6 +306,8 @@ int main(int argc, char** argv) {
     write_json(f, o, results, overhead, pinned);
     std::fclose(f);
   }
+  if (!flexjoint::testing::allocation_counting_available())
+    std::printf("(allocation counting is off in this build: the sanitizer runtime owns malloc)\n");
   if (o.assert_no_alloc && alloc_fail) {
     std::fprintf(stderr, "fj_bench_jitter: FAIL: the closed loop allocated on the heap\n");
     return 1;

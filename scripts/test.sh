@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 bash scripts/bootstrap.sh
 
 echo "== C++: configure, build (warnings are errors), ctest"
-cmake -S . -B build/ci -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_BENCH=OFF >/dev/null
+cmake -S . -B build/ci -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_BENCH=ON >/dev/null
 cmake --build build/ci --parallel 2
 ctest --test-dir build/ci --output-on-failure --parallel 2
 

@@ -34,6 +34,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
@@ -68,6 +69,8 @@ class Adsc {
         return s;
     }
     next.config_ = c;
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    next.bounded_ = (c.theta_min.array() > -inf).any() || (c.theta_max.array() < inf).any();
     const double h = dt;
     for (int i = 0; i < 4; ++i) {
       const double le = 0.5 * h * c.adaptation_gains(i) * c.leakage;
@@ -115,9 +118,11 @@ class Adsc {
       } else {
         theta_hat_ = theta_decay_.cwiseProduct(theta_hat_) + theta_gain_.cwiseProduct(g_prev_ + g);
       }
-      const Vec4 projected = theta_hat_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
-      if (projected != theta_hat_) flags_ |= kFlagProjection;
-      theta_hat_ = projected;
+      if (bounded_) {  // an unbounded box (the default) changes no finite theta_hat
+        const Vec4 projected = theta_hat_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
+        if (projected != theta_hat_) flags_ |= kFlagProjection;
+        theta_hat_ = projected;
+      }
     }
     g_prev_ = g;
 
@@ -176,6 +181,7 @@ class Adsc {
   double u_prev_ = 0.0;
   std::int32_t flags_ = 0;
   bool saturated_ = false;
+  bool bounded_ = false;  ///< some bound of the projection box is finite
   bool first_ = true;
 };
 

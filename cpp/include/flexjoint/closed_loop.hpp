@@ -244,7 +244,16 @@ class ClosedLoop {
       out->flags = flags;
       log_estimates(out);
     }
-    plant_.step(t, u, config_.dt);
+    // The K-filters have just computed sin y; when y is q1 itself (ideal
+    // measurement) the plant's first RK4 stage reuses it (bit-identical).
+    const KFilters* kf = kind == ControllerKind::adsc        ? &adsc_.kfilters()
+                         : kind == ControllerKind::open_loop ? &observer_
+                                                             : nullptr;
+    if (kf != nullptr && kf->last_y() == x(0)) {
+      plant_.step(t, u, config_.dt, kf->last_sin_y());
+    } else {
+      plant_.step(t, u, config_.dt);
+    }
     u_prev_ = u;
     ++k_;
     return Status::ok;

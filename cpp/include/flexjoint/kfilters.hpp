@@ -131,13 +131,13 @@ class KFilters {
     const double s = std::sin(y);
     const double dy = y - y_prev_;
     const double ds = s - sin_prev_;
-    tmp_.noalias() = phi_ * xi_;
-    tmp_.col(0) += g0_k_ * y_prev_ + g1_k_ * dy;
-    tmp_.col(1) -= g0_e2_ * y_prev_ + g1_e2_ * dy;
-    tmp_.col(2) -= g0_e2_ * sin_prev_ + g1_e2_ * ds;
-    tmp_.col(3) -= g0_e4_ * sin_prev_ + g1_e4_ * ds;
-    tmp_.col(4) += g0_e4_ * u_prev;
-    xi_ = tmp_;
+    // Column j of Phi xi needs column j of xi only: each column is updated in
+    // place through a 4-vector temporary (registers), no 4x5 temporary and copy.
+    xi_.col(0) = (phi_ * xi_.col(0)).eval() + (g0_k_ * y_prev_ + g1_k_ * dy);
+    xi_.col(1) = (phi_ * xi_.col(1)).eval() - (g0_e2_ * y_prev_ + g1_e2_ * dy);
+    xi_.col(2) = (phi_ * xi_.col(2)).eval() - (g0_e2_ * sin_prev_ + g1_e2_ * ds);
+    xi_.col(3) = (phi_ * xi_.col(3)).eval() - (g0_e4_ * sin_prev_ + g1_e4_ * ds);
+    xi_.col(4) = (phi_ * xi_.col(4)).eval() + g0_e4_ * u_prev;
     y_prev_ = y;
     sin_prev_ = s;
   }
@@ -154,6 +154,9 @@ class KFilters {
   /// All states [omega, phi1, phi2, phi3, v].
   const Mat45& states() const noexcept { return xi_; }
   const KFilterParams& params() const noexcept { return params_; }
+  /// y of the last reset/update, and sin y as computed there.
+  double last_y() const noexcept { return y_prev_; }
+  double last_sin_y() const noexcept { return sin_prev_; }
   /// Phi = e^{A0 h}.
   const Mat4& transition() const noexcept { return phi_; }
 
@@ -165,7 +168,6 @@ class KFilters {
   Vec4 g0_e4_ = Vec4::Zero(), g1_e4_ = Vec4::Zero();
   Vec4 a0_inv_k_ = Vec4::Zero(), a0_inv_e2_ = Vec4::Zero(), a0_inv_e4_ = Vec4::Zero();
   Mat45 xi_ = Mat45::Zero();
-  Mat45 tmp_ = Mat45::Zero();
   double y_prev_ = 0.0;
   double sin_prev_ = 0.0;
 };
