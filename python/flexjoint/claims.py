@@ -70,22 +70,25 @@ Measure = Callable[[dict], "tuple[Any, str]"]
 
 def _observer_time(m):
     v = _get(m, "fig4_observer", "observer_settling_time_1pct")
-    return v, f"every z~i within 1 % of its peak from t = {_fmt(v, 's')} (slowest pole of A0: -1.42 1/s)"
+    pole = m.get("physics", {}).get("observer_slowest_pole")
+    return v, f"every z~i within 1 % of its peak from t = {_fmt(v, 's')} (slowest pole of A0: {_fmt(pole, '1/s')})"
 
 
 def _observer_unit(m):
     whole = _get(m, "fig4_observer", "observer_max_abs_error") or [None] * 4
     late = _get(m, "fig4_observer", "observer_max_abs_error_after_1s") or [None] * 4
     v = None if whole[1] is None else max(whole[1], whole[2])
-    return v, (f"the K-filters start at zero while z3(0) = K q1(0)/J = 20, so z~3(0) = 20; max abs(z~2), "
+    return v, (f"the K-filters start at zero while z3(0) = K q1(0)/J, so z~3(0) = z3(0); max abs(z~2), "
                f"abs(z~3) over the run {_fmt(whole[1])}, {_fmt(whole[2])}; after t = 1 s {_fmt(late[1])}, "
                f"{_fmt(late[2])}")
 
 
 def _bs_time(m):
     v = _get(m, "fig6_backstepping", "settling_time_position_0.01")
-    return v, ("with e' = M e exactly, the slowest error mode is -4.6 1/s; 0.12 s would need gains about "
-               "40x larger (c = [10 9 6 4] is all the paper gives)")
+    mode = m.get("physics", {}).get("backstepping_slowest_mode")
+    return v, (f"with e' = M e exactly, the slowest error mode is {_fmt(mode, '1/s')} for the printed "
+               "c = [10 9 6 4] (the paper gives no other gains); settling from 0.5 rad to 0.01 rad takes "
+               "several of its time constants")
 
 
 def _bs_vel(m):

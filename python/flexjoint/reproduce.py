@@ -64,6 +64,21 @@ def steady_input_peak(plant: dict, amplitude: float = 1.0, omega: float = 1.0) -
     return float(np.abs(u).max())
 
 
+def _a0(k) -> np.ndarray:
+    a = np.diag([1.0, 1.0, 1.0], 1)
+    a[:, 0] = -np.asarray(k, dtype=float)
+    return a
+
+
+def _error_matrix(c) -> np.ndarray:
+    """M of backstepping's e' = M e: -c on the diagonal, +1 above, -1 below."""
+    return -np.diag(np.asarray(c, dtype=float)) + np.diag([1.0] * 3, 1) - np.diag([1.0] * 3, -1)
+
+
+def _slowest(m: np.ndarray) -> float:
+    return float(np.max(np.linalg.eigvals(m).real))
+
+
 def _works(run) -> tuple[bool, dict]:
     m = scenario_metrics(run)
     settle = m["settling_time_position_0.01"]
@@ -294,7 +309,9 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
         "stability": stab,
         "corrected": {"dsc_tau": dsc_tau, "adsc_tau": adsc_tau, "ladder": list(TAU_LADDER),
                       "rule": "largest tau of the ladder whose run does not diverge and settles within 0.01 rad in the first half of the run"},
-        "physics": {"steady_input_peak": steady_input_peak(plant), "theta_true": theta},
+        "physics": {"steady_input_peak": steady_input_peak(plant), "theta_true": theta,
+                    "observer_slowest_pole": _slowest(_a0(defaults()["controller"]["observer_gains"])),
+                    "backstepping_slowest_mode": _slowest(_error_matrix(defaults()["controller"]["surface_gains"]))},
         "theorem_conditions": theorem,
         "definitions": DEFINITIONS,
         "verdict_tolerance": TOLERANCE,
