@@ -67,26 +67,22 @@ def cmd_simulate(args) -> int:
 SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.theorem"}
 
 
-def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in SUBCOMMANDS:
-        import importlib
-        try:
-            return importlib.import_module(SUBCOMMANDS[argv[0]]).main(argv[1:])
-        except ConfigError as exc:
-            print(f"flexjoint: configuration error: {exc}", file=sys.stderr)
-            return 2
-        except _lib.FlexjointError as exc:
-            print(f"flexjoint: error ({exc.status_name}): {exc}", file=sys.stderr)
-            return 2
-    args = _parser().parse_args(argv)
+def _guarded(fn, *args) -> int:
+    """Run a command; configuration and library errors become exit status 2 with the message."""
     try:
-        if args.command == "simulate":
-            return cmd_simulate(args)
+        return fn(*args)
     except ConfigError as exc:
         print(f"flexjoint: configuration error: {exc}", file=sys.stderr)
         return 2
     except _lib.FlexjointError as exc:
         print(f"flexjoint: error ({exc.status_name}): {exc}", file=sys.stderr)
         return 2
-    return 1  # pragma: no cover
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in SUBCOMMANDS:
+        import importlib
+        return _guarded(lambda rest: importlib.import_module(SUBCOMMANDS[argv[0]]).main(rest), argv[1:])
+    args = _parser().parse_args(argv)
+    return _guarded(cmd_simulate, args)
