@@ -239,7 +239,10 @@ def scenario_penalty(name: str, m: dict) -> float:
 
 
 def score_vector(x, scenarios=SEARCH_SCENARIOS, seed=1, detail=False):
-    gains = gains_from_vector(x)
+    return score_gains(gains_from_vector(x), scenarios, seed, detail)
+
+
+def score_gains(gains: dict, scenarios=SEARCH_SCENARIOS, seed=1, detail=False):
     try:
         mr = margin(gains)
     except Exception:
@@ -298,16 +301,25 @@ SEEDS = [
 ]
 
 
+NOMINAL_SCENARIOS = [("nom", 0.5), ("nom", 1.5)]
+
+
+def _score_nominal(x):
+    return score_vector(x, scenarios=NOMINAL_SCENARIOS)
+
+
 def cmd_search(args):
     from scipy.optimize import differential_evolution
     rng = np.random.default_rng(args.seed)
     npop = args.popsize * len(BOUNDS)
-    init = _initial_population(npop, rng, SEEDS)
+    seeds = [json.loads(Path(p).read_text())["x"] for p in args.init] + SEEDS
+    init = _initial_population(npop, rng, seeds)
+    f_score = score_vector if args.scenarios == "all" else _score_nominal
     best = {"f": math.inf}
     t0 = time.time()
 
     def cb(xk, convergence=None):
-        f = score_vector(xk)
+        f = f_score(xk)
         if f < best["f"]:
             best.update(f=f, x=list(map(float, xk)))
             Path(args.out).write_text(json.dumps({"x": best["x"], "score": f,
@@ -315,7 +327,7 @@ def cmd_search(args):
         print(f"[{time.time() - t0:7.1f} s] best score {f:.3f}", flush=True)
 
     with mp.Pool(args.workers) as pool:
-        res = differential_evolution(score_vector, BOUNDS, init=init, maxiter=args.generations,
+        res = differential_evolution(f_score, BOUNDS, init=init, maxiter=args.generations,
                                      workers=pool.map, updating="deferred", seed=args.seed, polish=False,
                                      tol=1e-9, mutation=(0.5, 1.0), recombination=0.7, callback=cb)
     cb(res.x)
@@ -618,10 +630,10 @@ def cmd_sensitivity(args):
 def cmd_score(args):
     """Score breakdown of a configuration or a search result (debugging)."""
     if args.config.endswith(".json"):
-        x = json.loads(Path(args.config).read_text())["x"]
+        gains = gains_from_vector(json.loads(Path(args.config).read_text())["x"])
     else:
-        x = vector_from_gains(config_gains(args.config)[1])
-    d = score_vector(x, detail=True)
+        gains = config_gains(args.config)[1]
+    d = score_gains(gains, detail=True)
     print(f"margin {d['margin']:.3f}, score {d['score']:.3f}")
     for k, (pen, m) in d.get("parts", {}).items():
         brief = {q: m.get(q) for q in ("emax_after_2_5", "rms_10_20", "umax_10_20", "u_hf_rms",
@@ -641,6 +653,9 @@ def main(argv=None):
     s.add_argument("--seed", type=int, default=1)
     s.add_argument("--workers", type=int, default=2)
     s.add_argument("--out", default="tune_search.json")
+    s.add_argument("--scenarios", choices=("all", "nominal"), default="all",
+                   help="all: SEARCH_SCENARIOS; nominal: y_ref = sin t with both theta0 signs only")
+    s.add_argument("--init", nargs="*", default=[], help="search JSON files whose x seed the population")
     r = sub.add_parser("refine", help="coordinate descent from a search result")
     r.add_argument("--start", required=True)
     r.add_argument("--out", default="tune_refined.json")
