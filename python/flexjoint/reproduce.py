@@ -325,7 +325,7 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
     z4 = x_to_z(runs["fig4_observer"]["x"], plant["I"], plant["J"], plant["K"], plant["Mgl"])
     figures.observer_figures(runs["fig4_observer"], z4, out_dir / "fig4_observer.png", out_dir / "fig5_observer_error.png",
                              caption="K-filters k = [10 50 110 80] started at zero, true parameters, u = sin t held over "
-                                     "each 1 ms sample. Dashed: the true canonical state z = T x.")
+                                     "each 1 ms sample. Fig. 4: dashed = the true canonical state z = T x; Fig. 5: dashed = zero.")
     figures.tracking_figure(runs["fig6_backstepping"], out_dir / "fig6_backstepping.png",
                             "Fig. 6: backstepping (inversion control), no uncertainty",
                             caption="Full state, known parameters, c = [10 9 6 4], analytic virtual-control "
