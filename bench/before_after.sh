@@ -93,3 +93,9 @@ with open(f"{root}/bench/results/before_after.json", "w") as f:
     f.write("\n")
 print(f"before_after: wrote {root}/bench/results/before_after.json")
 PYEOF
+
+# Refresh the report if a full run's results exist (no measurement).
+if [ -f "$root/bench/results/latest.json" ]; then
+  PYTHONPATH="$root/python" FLEXJOINT_LIBRARY="$work/after/libflexjoint.so" "$PYTHON" -m flexjoint bench --render-only \
+    || echo "before_after: could not regenerate bench/RESULTS.md (run python -m flexjoint bench --render-only)"
+fi

@@ -826,7 +826,26 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--pin", type=int, default=None, help="pin the C++ jitter harness to this CPU")
     p.add_argument("--no-control", action="store_true", help="skip python-control")
     p.add_argument("--no-scipy", action="store_true", help="skip the SciPy continuous reference")
+    p.add_argument("--render-only", action="store_true",
+                   help="measure nothing: regenerate the report from <out-dir>/<name>.json (e.g. after "
+                        "bench/before_after.sh or an edit of bench/findings.md)")
     return p
+
+
+def _write_report(result: dict, out_dir: Path, md_path: Path) -> None:
+    root = repo_root()
+    findings = None
+    if root is not None and (root / "bench" / "findings.md").is_file():
+        findings = (root / "bench" / "findings.md").read_text()
+    before_after = None
+    ba_path = out_dir / "before_after.json"
+    if ba_path.is_file():
+        try:
+            before_after = json.loads(ba_path.read_text())
+        except (OSError, ValueError):
+            before_after = None
+    md_path.parent.mkdir(parents=True, exist_ok=True)
+    md_path.write_text(render_markdown(result, findings, before_after))
 
 
 def _describe_scenario(cfg) -> dict:
@@ -858,6 +877,15 @@ def main(argv=None) -> int:
         md_path = root / "bench" / "RESULTS.md"
     else:
         md_path = out_dir / "RESULTS.md"
+
+    if args.render_only:
+        json_path = out_dir / f"{name}.json"
+        if not json_path.is_file():
+            print(f"flexjoint bench: {json_path} does not exist", file=sys.stderr)
+            return 2
+        _write_report(json.loads(json_path.read_text()), out_dir, md_path)
+        print(f"wrote {md_path} from {json_path}")
+        return 0
 
     scenario = json.loads(json.dumps(SCENARIO))
     if args.quick:
@@ -896,18 +924,7 @@ def main(argv=None) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     json_path = out_dir / f"{name}.json"
     json_path.write_text(json.dumps(result, indent=1, default=float) + "\n")
-    findings = None
-    if root is not None and (root / "bench" / "findings.md").is_file():
-        findings = (root / "bench" / "findings.md").read_text()
-    before_after = None
-    ba_path = out_dir / "before_after.json"
-    if ba_path.is_file():
-        try:
-            before_after = json.loads(ba_path.read_text())
-        except (OSError, ValueError):
-            before_after = None
-    md_path.parent.mkdir(parents=True, exist_ok=True)
-    md_path.write_text(render_markdown(result, findings, before_after))
+    _write_report(result, out_dir, md_path)
 
     py = result["python"]["peers"]
     print("\n" + f"{'implementation':58s} {'median':>10s} {'ratio':>9s}")
