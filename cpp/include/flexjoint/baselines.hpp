@@ -100,11 +100,8 @@ class Dsc {
     if (Status s = c.validate(dt, diag); s != Status::ok) return s;
     if (Status s = model.validate(diag); s != Status::ok) return s;
     Dsc next = *this;
-    static const char* const names[3] = {"controller.filter_time_constants[0]",
-                                         "controller.filter_time_constants[1]",
-                                         "controller.filter_time_constants[2]"};
     for (int i = 0; i < 3; ++i) {
-      if (Status s = next.filters_[i].configure(c.filter_time_constants(i), dt, names[i], diag); s != Status::ok)
+      if (Status s = next.filters_[i].configure(c.filter_time_constants(i), dt, kFilterTimeConstantNames[i], diag); s != Status::ok)
         return s;
     }
     next.gains_ = c.surface_gains;

@@ -27,6 +27,11 @@ inline const char* controller_kind_name(ControllerKind k) noexcept {
   return "unknown";
 }
 
+/// Configuration keys of the three filter constants, for messages.
+inline constexpr const char* kFilterTimeConstantNames[3] = {"controller.filter_time_constants[0]",
+                                                            "controller.filter_time_constants[1]",
+                                                            "controller.filter_time_constants[2]"};
+
 /// Defaults: the paper's printed gains (section 4.2).
 struct ControllerConfig {
   ControllerKind kind = ControllerKind::adsc;
@@ -126,14 +131,11 @@ struct ControllerConfig {
   }
 
   Status check_taus(double dt, Diagnostic* diag) const noexcept {
-    static const char* const names[3] = {"controller.filter_time_constants[0]",
-                                         "controller.filter_time_constants[1]",
-                                         "controller.filter_time_constants[2]"};
     for (int i = 0; i < 3; ++i) {
       const double tau = filter_time_constants(i);
-      if (Status s = check_positive(tau, names[i], diag); s != Status::ok) return s;
+      if (Status s = check_positive(tau, kFilterTimeConstantNames[i], diag); s != Status::ok) return s;
       if (tau < dt)
-        return fail(diag, Status::tau_below_dt, "%s = %g s is below the sample period dt = %g s", names[i], tau,
+        return fail(diag, Status::tau_below_dt, "%s = %g s is below the sample period dt = %g s", kFilterTimeConstantNames[i], tau,
                     dt);
     }
     return Status::ok;
