@@ -36,6 +36,10 @@ DEFINITIONS = {
     "last_saturated_at": "time of the last clamped sample [s]",
     "projection_active_fraction": "fraction of samples at which the projection clamped theta_hat",
     "recovered_at": "payload change: time after which abs(q1 - y_ref) stays <= 0.01 rad again [s]",
+    "u_hf_rms": "RMS over a window (default 10 <= t <= 19.5 s) of u minus its zero-phase low-pass (a 2nd-order "
+                "Butterworth at 20 rad/s applied forward and backward), the input's noise band [N m]",
+    "rms_error_window": "RMS of q1 - y_ref over a window [t0, t1] [rad]",
+    "max_abs_error_after": "max of abs(q1 - y_ref) for t >= t0 [rad]",
 }
 
 
@@ -95,6 +99,46 @@ def chatter_rms(t: np.ndarray, u: np.ndarray, window: float = 0.02, t_from: floa
     if not m.any():
         return None
     return float(np.sqrt(np.mean(hf[m] ** 2)))
+
+
+def u_hf_rms(t: np.ndarray, u: np.ndarray, t0: float = 10.0, t1: float = 19.5, wc: float = 20.0) -> float | None:
+    """RMS over [t0, t1] of u minus its zero-phase low-pass: a 2nd-order Butterworth at wc [rad/s], run
+    forward and backward over the whole signal (scipy.signal.sosfiltfilt), so the slow part of u (what
+    tracking needs) is removed without delay and what remains is the noise band the controller adds."""
+    from scipy import signal
+
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(u, dtype=float)
+    if len(t) < 16 or not np.all(np.isfinite(u)):
+        return None
+    dt = float(t[1] - t[0])
+    fc = wc / (2.0 * math.pi)
+    if fc >= 0.5 / dt:
+        return None
+    sos = signal.butter(2, fc, btype="low", fs=1.0 / dt, output="sos")
+    hf = u - signal.sosfiltfilt(sos, u)
+    m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
+    if not m.any():
+        return None
+    return float(np.sqrt(np.mean(hf[m] ** 2)))
+
+
+def rms_error_window(t: np.ndarray, e: np.ndarray, t0: float, t1: float) -> float | None:
+    """RMS of e over t0 <= t <= t1 (None if the window is empty)."""
+    t = np.asarray(t, dtype=float)
+    m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
+    if not m.any():
+        return None
+    return float(np.sqrt(np.mean(np.asarray(e, dtype=float)[m] ** 2)))
+
+
+def max_abs_error_after(t: np.ndarray, e: np.ndarray, t0: float) -> float | None:
+    """max abs(e) for t >= t0 (None if no sample is that late)."""
+    t = np.asarray(t, dtype=float)
+    m = t >= t0 - 1e-12
+    if not m.any():
+        return None
+    return float(np.abs(np.asarray(e, dtype=float)[m]).max())
 
 
 def practical_metrics(run, t_track: float = 2.5, recover_from: float | None = None) -> dict:

@@ -82,3 +82,27 @@ def test_stopped_run_has_no_settling():
     run = _fake_run(0 * T, np.sin(T), stop=3.0)
     m = scenario_metrics(run)
     assert m["settling_time_position_0.01"] is None and m["diverged_at"] == 3.0
+
+
+def test_u_hf_rms_removes_the_slow_part_and_keeps_white_noise():
+    import numpy as np
+    from flexjoint import metrics
+    t = np.arange(0, 20.001, 1e-3)
+    slow = 2.16 * np.sin(t)
+    assert metrics.u_hf_rms(t, slow) < 1e-4          # 1 rad/s is far below the 20 rad/s corner
+    rng = np.random.default_rng(3)
+    noise = 0.1 * rng.standard_normal(len(t))
+    # white noise of std 0.1: the low-pass keeps only ~sqrt(20/(pi*1000)) of it, so the HF part is ~0.1
+    assert abs(metrics.u_hf_rms(t, slow + noise) - 0.1) < 0.01
+    fast = 0.5 * np.sin(200.0 * t)                   # 10x above the corner: passes almost unchanged
+    assert abs(metrics.u_hf_rms(t, slow + fast) - 0.5 / np.sqrt(2)) < 0.01
+
+
+def test_window_metrics():
+    import numpy as np
+    from flexjoint import metrics
+    t = np.arange(0, 20.001, 1e-3)
+    e = np.where(t < 5, 1.0, 1e-3 * np.sin(t))
+    assert abs(metrics.rms_error_window(t, e, 10, 20) - 1e-3 / np.sqrt(2)) < 5e-5
+    assert metrics.max_abs_error_after(t, e, 5.0) <= 1e-3
+    assert metrics.max_abs_error_after(t, e, 30.0) is None
