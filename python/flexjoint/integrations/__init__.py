@@ -1,0 +1,10 @@
+"""Optional integrations with other tools. Each module imports its tool on
+use and raises ImportError naming the extra to install when it is missing:
+
+- ``flexjoint.integrations.mujoco`` (extra ``flexjoint[mujoco]``): an MJCF
+  model of the paper's plant generated from a configuration, a sampled
+  MuJoCo plant, and a closed loop with ``flexjoint.Controller``.
+- ``flexjoint.integrations.control`` (extra ``flexjoint[control]``, public
+  name ``flexjoint.control``): python-control ``NonlinearIOSystem`` s of the
+  controller and of the sampled plant.
+"""
