@@ -15,7 +15,7 @@ for name in ("control", "mujoco"):
 PYEOF
 )
 echo "== integ: pip install ${reqs[*]}"
-"$PY" -m pip install -q "${reqs[@]}" 2>&1 | grep -v "^WARNING: Location" || true
+"$PY" -m pip install -q "${reqs[@]}"
 "$PY" -c "import control, mujoco; print('integ: control', control.__version__, '/ mujoco', mujoco.__version__)"
 echo "== integ: examples/mujoco/flexjoint_mujoco.py (headless)"
 out=$(mktemp -d)
