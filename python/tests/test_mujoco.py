@@ -92,3 +92,32 @@ def test_model_xml_rejects_bad_input_naming_the_key():
     with pytest.raises(ValueError, match="not finite"):
         plant.step(float("nan"))
     assert plant.x.tolist() == x.tolist()
+
+
+CORRECTED_ADSC = {"controller": {"kind": "adsc", "filter_time_constants": [0.005] * 3}}
+
+
+@pytest.mark.parametrize("config", ["recommended", "corrected"])
+def test_adsc_tracks_the_mujoco_joint(config):
+    """flexjoint.Controller (ADSC, only q1 measured, parameters unknown) in the
+    loop with the MuJoCo model at 1 kHz: within 0.01 rad of y_ref after 3 s,
+    every u finite. 'recommended' is the shipped practical configuration
+    (torque limit 20 N m, theta_hat(0) 50 % off; its measurement noise and
+    quantization are simulate's, the MuJoCo loop reads q1 exactly), 'corrected'
+    the paper's gains with tau = 5 ms."""
+    cfg = flexjoint.Config.load("recommended") if config == "recommended" else flexjoint.Config(CORRECTED_ADSC)
+    run = fjm.run_closed_loop(cfg, duration=10.0)
+    assert np.all(np.isfinite(run["u"])) and np.all(np.isfinite(run["x"]))
+    e = np.abs(run["x"][:, 0] - run["y_ref"])
+    assert e[run["t"] >= 3.0].max() < 0.01, e[run["t"] >= 3.0].max()
+
+
+def test_closed_loop_matches_simulate():
+    """The same closed loop through flexjoint.simulate (its own RK4 plant) and
+    through MuJoCo's RK4: the same trajectory to rounding (the controller is the
+    same C code, the plants the same scheme); tolerance 1e-9."""
+    cfg = flexjoint.Config({**CORRECTED_ADSC, "simulation": {"duration": 5.0}})
+    run = flexjoint.simulate(cfg)
+    mj = fjm.run_closed_loop(cfg)
+    np.testing.assert_allclose(mj["x"], run.x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(mj["u"], run.u, rtol=0, atol=1e-9)
