@@ -86,69 +86,67 @@ def _equilibrium(loop, n_refs):
 
 
 def _matched(eig_d, s_ref, dt):
-    """Map the discrete eigenvalues to continuous ones, s = log(lambda)/dt, and
-    pair each reference eigenvalue with its nearest; return the pairs and the
-    discrete eigenvalues left over."""
-    s_d = list(np.log(eig_d.astype(complex)) / dt)
+    """Pair each continuous reference eigenvalue s with the nearest discrete
+    eigenvalue to exp(s dt) and map that one back, s_d = log(lambda)/dt; return
+    the pairs (s, s_d) and the discrete eigenvalues left over."""
+    left = list(eig_d.astype(complex))
     pairs = []
     for s in sorted(s_ref, key=lambda v: -v.real):
-        j = int(np.argmin([abs(v - s) for v in s_d]))
-        pairs.append((s, s_d.pop(j)))
-    return pairs, np.exp(np.array(s_d) * dt)
+        j = int(np.argmin([abs(lam - np.exp(s * dt)) for lam in left]))
+        pairs.append((s, np.log(left.pop(j)) / dt))
+    return pairs, np.array(left)
 
 
-@pytest.mark.parametrize("tau", [0.005, 0.02, 0.2])
-def test_linearized_adsc_loop_matches_stability_map(tau):
-    """linearize(closed loop) about y_ref = 0 (theta_hat(0) = theta, so the
-    estimate sits at the truth as in the stability map): the discrete
-    eigenvalues lambda, mapped by s = log(lambda)/dt, contain the 27 eigenvalues
-    of reference.linearize_closed_loop (the continuous loop with theta_hat frozen);
-    the rest are the adaptation's 4 eigenvalues at 1 and the sampled
-    controller's memory. The sampling moves each mode by O(dt): tolerance
-    0.02 abs(s) + 0.05 1/s; the dominant mode (the stability map's max Re(eig):
-    stable at 5 and 20 ms, unstable at 0.2 s) within 2 % + 0.02 1/s."""
-    theta = reference.theta_true(**P).tolist()
-    cfg = _with({"controller": {"kind": "adsc", "filter_time_constants": [tau] * 3, "theta0": theta}}, 1.0)
-    dt = 1e-3
+def _modes(kind, tau, dt):
+    """(pairs, rest) of the linearized sampled closed loop about y_ref = 0 at
+    sample period dt against the continuous stability-map Jacobian
+    (reference.linearize_closed_loop). ADSC: theta_hat(0) = theta, so the
+    estimate sits at the truth as the stability map assumes (theta_hat frozen)."""
     c = flexjoint.defaults()["controller"]
-    Jc = reference.linearize_closed_loop("adsc", **P, k=c["observer_gains"], l=c["surface_gains"], tau=[tau] * 3,
-                                         which="analytic")
-    s_ref = np.linalg.eigvals(Jc)
-    loop = fjc.closed_loop_system(cfg)
-    op = _equilibrium(loop, 2)
+    if kind == "adsc":
+        ctrl = {"kind": "adsc", "filter_time_constants": [tau] * 3, "theta0": reference.theta_true(**P).tolist()}
+        jac = reference.linearize_closed_loop("adsc", **P, k=c["observer_gains"], l=c["surface_gains"],
+                                              tau=[tau] * 3, which="analytic")
+        n_refs = 2
+    else:
+        ctrl = {"kind": "dsc", "filter_time_constants": [tau] * 3}
+        jac = reference.linearize_closed_loop("dsc", **P, c=c["surface_gains"], tau=tau, which="analytic")
+        n_refs = 5
+    loop = fjc.closed_loop_system({"controller": ctrl, "simulation": {"duration": 1.0, "dt": dt}})
+    op = _equilibrium(loop, n_refs)
     lin = ct.linearize(loop, op.states, op.inputs, eps=1e-7)
     assert lin.isdtime() and lin.dt == dt
-    eig_d = np.linalg.eigvals(lin.A)
-    pairs, rest = _matched(eig_d, s_ref, dt)
-    for s, sd in pairs:
-        assert abs(sd - s) <= 0.02 * abs(s) + 0.05, (s, sd)
-    assert np.sum(np.abs(rest - 1.0) < 1e-6) >= 4       # theta_hat: integrators, frozen to first order
-    s_max, sd_max = max(pairs, key=lambda p: p[0].real)
-    assert abs(sd_max.real - s_max.real) <= 0.02 * abs(s_max.real) + 0.02
-    assert (sd_max.real > 0) == (s_max.real > 0) == (tau == 0.2)
-    others = rest[np.abs(rest - 1.0) >= 1e-6]
-    assert np.all(np.abs(others) < 1.0)                  # the controller's memory is stable
+    return _matched(np.linalg.eigvals(lin.A), np.linalg.eigvals(jac), dt)
 
 
-@pytest.mark.parametrize("tau", [0.01, 0.2])
-def test_linearized_dsc_loop_matches_stability_map(tau):
-    """Same for DSC (full state): its 7 continuous eigenvalues
-    (reference.linearize_closed_loop('dsc')) within O(dt) of log(eig)/dt of the
-    linearized sampled loop; unstable at the printed tau = 0.2 s, stable at 10 ms."""
-    cfg = _with({"controller": {"kind": "dsc", "filter_time_constants": [tau] * 3}}, 1.0)
-    dt = 1e-3
-    c = flexjoint.defaults()["controller"]
-    s_ref = np.linalg.eigvals(reference.linearize_closed_loop("dsc", **P, c=c["surface_gains"], tau=tau,
-                                                              which="analytic"))
-    loop = fjc.closed_loop_system(cfg)
-    op = _equilibrium(loop, 5)
-    lin = ct.linearize(loop, op.states, op.inputs, eps=1e-7)
-    pairs, rest = _matched(np.linalg.eigvals(lin.A), s_ref, dt)
-    for s, sd in pairs:
-        assert abs(sd - s) <= 0.02 * abs(s) + 0.05, (s, sd)
+@pytest.mark.parametrize("kind,tau", [("adsc", 0.005), ("adsc", 0.02), ("adsc", 0.2),
+                                      ("dsc", 0.01), ("dsc", 0.2)])
+def test_linearized_loop_matches_stability_map(kind, tau):
+    """control.linearize of the closed loop (find_operating_point at y_ref = 0,
+    then finite differences of the discrete update) against the stability map's
+    continuous Jacobian (reference.linearize_closed_loop: ADSC 27 states with
+    theta_hat frozen at theta, DSC 7). The discrete eigenvalues lambda, mapped by
+    s_d = log(lambda)/dt, contain every continuous eigenvalue s; the rest are
+    the adaptation's 4 integrators (lambda = 1: theta_hat enters u through
+    theta_hat^T psi, psi = 0 at the origin) and the sampled controller's memory
+    (previous inputs of the hold-based filters: abs(lambda) < 1). Sampling at dt
+    moves each mode by O(dt): measured for DSC at 1 ms up to 2.2 % of abs(s),
+    halving at 0.5 ms (ratios 1.94-2.07). Asserted: abs(s_d - s) <= 4 % of
+    abs(s) at 1 ms, the error ratio 1 ms / 0.5 ms in [1.8, 2.3] for every
+    mode, and the sign of the dominant mode (unstable only at the printed tau =
+    0.2 s) the map's."""
+    pairs, rest = _modes(kind, tau, 1e-3)
+    half, _ = _modes(kind, tau, 5e-4)
+    for (s, sd), (s2, sd2) in zip(pairs, half):
+        assert s == s2
+        err, err2 = abs(sd - s), abs(sd2 - s)
+        assert err <= 0.04 * abs(s), (s, sd)
+        assert 1.8 <= err / err2 <= 2.3, (s, err, err2)
     s_max, sd_max = max(pairs, key=lambda p: p[0].real)
     assert (sd_max.real > 0) == (s_max.real > 0) == (tau == 0.2)
-    assert np.all(np.abs(rest) < 1.0)
+    at_one = np.abs(rest - 1.0) < 1e-6
+    assert np.sum(at_one) == (4 if kind == "adsc" else 0)
+    assert np.all(np.abs(rest[~at_one]) < 1.0)
 
 
 def test_bad_input():
