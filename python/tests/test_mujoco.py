@@ -102,9 +102,9 @@ def test_adsc_tracks_the_mujoco_joint(config):
     """flexjoint.Controller (ADSC, only q1 measured, parameters unknown) in the
     loop with the MuJoCo model at 1 kHz: within 0.01 rad of y_ref after 3 s,
     every u finite. 'recommended' is the shipped practical configuration
-    (torque limit 20 N m, theta_hat(0) 50 % off; its measurement noise and
-    quantization are simulate's, the MuJoCo loop reads q1 exactly), 'corrected'
-    the paper's gains with tau = 5 ms."""
+    (torque limit 20 N m, theta_hat(0) 50 % off, encoder quantization and
+    measurement noise applied to the q1 read from MuJoCo), 'corrected' the
+    paper's gains with tau = 5 ms."""
     cfg = flexjoint.Config.load("recommended") if config == "recommended" else flexjoint.Config(CORRECTED_ADSC)
     run = fjm.run_closed_loop(cfg, duration=10.0)
     assert np.all(np.isfinite(run["u"])) and np.all(np.isfinite(run["x"]))

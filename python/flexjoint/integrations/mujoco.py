@@ -23,10 +23,10 @@ How each term is made exact:
 - no damping, friction, armature, joint limits or contacts.
 
 ``plant.x0`` is the keyframe "x0" (qpos = [q1, q2], qvel = [q1', q2']).
-Not modelled: ``disturbance`` (apply it as ``data.qfrc_applied[1] = -d``),
-``plant_change`` (change ``model.body_mass`` etc.), and the measurement
-effects of the plant section (quantization, noise, delay: the loop here reads
-q1 exactly).
+Not modelled by the MJCF: ``disturbance`` (apply it as
+``data.qfrc_applied[1] = -d``), ``plant_change`` (change ``model.body_mass``
+etc.) and the measurement effects of the plant section (quantization, noise,
+delay), which :func:`run_closed_loop` applies to the q1 it reads.
 
 :class:`MujocoPlant` steps the model with u held over each sample period
 ``simulation.dt`` (zero-order hold) in ``round(dt / timestep)`` MuJoCo steps;
@@ -273,13 +273,18 @@ def run_open_loop(config: Mapping | Config | None, u, *, timestep: float | None 
 
 
 def run_closed_loop(config: Mapping | Config | None = None, *, duration: float | None = None,
-                    timestep: float | None = None, integrator: str = "RK4") -> dict:
+                    timestep: float | None = None, integrator: str = "RK4", measurement: bool = True) -> dict:
     """The controller of the configuration (``flexjoint.Controller``) in the
     loop with the MuJoCo plant at simulation.dt: per sample, read q1 (the full
     state for the baselines), step the controller with the reference, hold u
-    over the sample. Returns numpy arrays t, x (N, 4), u, y_ref, status,
-    theta_hat (N, 4) (NaN unless adsc)."""
+    over the sample. measurement: pass q1 through the plant section's
+    measurement model (``plant.measurement_noise_std`` with the library's
+    seeded noise sequence, ``encoder_counts_per_rev``, ``measurement_delay``:
+    the same readings flexjoint.simulate makes); False reads q1 exactly.
+    Returns numpy arrays t, x (N, 4), u, y_ref, y_meas, status, theta_hat
+    (N, 4) (NaN unless adsc)."""
     from ..controller import Controller
+    from ..sampled import _Measurement
 
     cfg = _config(config)
     dt = float(cfg.data["simulation"]["dt"])
@@ -289,8 +294,9 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
     yd = reference_signal(cfg, t)
     kind = cfg.data["controller"]["kind"]
     plant = MujocoPlant(cfg, timestep=timestep, integrator=integrator)
-    out = {"t": t, "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": yd[0], "status": np.empty(n, dtype=np.int32),
-           "theta_hat": np.full((n, 4), np.nan)}
+    out = {"t": t, "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": yd[0], "y_meas": np.full(n, np.nan),
+           "status": np.empty(n, dtype=np.int32), "theta_hat": np.full((n, 4), np.nan)}
+    sensor = _Measurement(cfg.data["plant"]) if measurement else None
     with Controller(cfg) as ctrl:
         for k in range(n):
             x = plant.x
@@ -298,7 +304,9 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
             if kind in ("backstepping", "dsc"):
                 u = ctrl.step_state(x, [d[k] for d in yd])
             else:
-                u = ctrl.step(x[0], yd[0][k], yd[1][k])
+                y = sensor.measure(x[0]) if sensor is not None else x[0]
+                out["y_meas"][k] = y
+                u = ctrl.step(y, yd[0][k], yd[1][k])
                 if kind == "adsc":
                     out["theta_hat"][k] = ctrl.theta_hat
             out["u"][k] = u
