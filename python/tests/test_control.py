@@ -79,9 +79,9 @@ def _equilibrium(loop, n_refs):
     confirm with find_operating_point."""
     x = np.concatenate([np.zeros(4), loop.x0[4:]])
     for _ in range(3):
-        x = loop._rhs(0.0, x, np.zeros(n_refs))
+        x = loop.dynamics(0.0, x, np.zeros(n_refs))
     op = ct.find_operating_point(loop, x, np.zeros(n_refs))
-    assert np.abs(loop._rhs(0.0, op.states, np.zeros(n_refs)) - op.states).max() < 1e-12
+    assert np.abs(loop.dynamics(0.0, op.states, np.zeros(n_refs)) - op.states).max() < 1e-12
     return op
 
 
