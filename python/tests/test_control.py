@@ -107,13 +107,11 @@ def _modes(kind, tau, dt):
         ctrl = {"kind": "adsc", "filter_time_constants": [tau] * 3, "theta0": reference.theta_true(**P).tolist()}
         jac = reference.linearize_closed_loop("adsc", **P, k=c["observer_gains"], l=c["surface_gains"],
                                               tau=[tau] * 3, which="analytic")
-        n_refs = 2
     else:
         ctrl = {"kind": "dsc", "filter_time_constants": [tau] * 3}
         jac = reference.linearize_closed_loop("dsc", **P, c=c["surface_gains"], tau=tau, which="analytic")
-        n_refs = 5
     loop = fjc.closed_loop_system({"controller": ctrl, "simulation": {"duration": 1.0, "dt": dt}})
-    op = _equilibrium(loop, n_refs)
+    op = _equilibrium(loop, loop.ninputs)
     lin = ct.linearize(loop, op.states, op.inputs, eps=1e-7)
     assert lin.isdtime() and lin.dt == dt
     return _matched(np.linalg.eigvals(lin.A), np.linalg.eigvals(jac), dt)

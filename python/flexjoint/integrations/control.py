@@ -7,9 +7,10 @@
   vector), so ``input_output_response``, ``interconnect``,
   ``find_operating_point`` and ``linearize`` work on it. Inputs: ADSC (and the
   other output-feedback kinds) ``y`` (= q1 measured) [rad], ``y_ref`` [rad],
-  ``y_ref_dot`` [rad/s]; the full-state baselines (backstepping, dsc)
-  ``q1, q1_dot, q2, q2_dot`` and ``y_ref, y_ref_d1 .. y_ref_d4`` (y_d and its
-  first four derivatives; DSC reads y_d and y_d' only, backstepping all five).
+  ``y_ref_dot`` [rad/s]; the full-state baselines ``q1, q1_dot, q2, q2_dot``
+  and the reference up to the derivative the kind reads: DSC ``y_ref,
+  y_ref_dot``, backstepping ``y_ref, y_ref_dot, y_ref_d2, y_ref_d3, y_ref_d4``
+  (y_d and its first four derivatives, for its analytic alpha_i').
   Output ``u`` [N m]. The output has direct feedthrough (u[k] depends on the
   reading at k), exactly as ``flexjoint.simulate`` samples its loop.
 - :func:`plant_system` (config): the sampled plant, eq. (1), as the library
@@ -46,33 +47,37 @@ try:
 except ImportError as _exc:  # pragma: no cover - exercised only without the extra
     raise ImportError("flexjoint.control needs python-control: pip install 'flexjoint[control]'") from _exc
 
-__all__ = ["FULL_STATE_KINDS", "STATE_NAMES", "controller_inputs", "reference_names", "controller_system",
+__all__ = ["STATE_NAMES", "REFERENCE_NAMES", "controller_inputs", "reference_names", "controller_system",
            "plant_system", "closed_loop_system", "reference_inputs", "sample_times"]
 
-FULL_STATE_KINDS = ("backstepping", "dsc")
 STATE_NAMES = ["q1", "q1_dot", "q2", "q2_dot"]
-REFERENCE_FULL = ["y_ref", "y_ref_d1", "y_ref_d2", "y_ref_d3", "y_ref_d4"]
-REFERENCE_OUTPUT_FEEDBACK = ["y_ref", "y_ref_dot"]
+REFERENCE_NAMES = ["y_ref", "y_ref_dot", "y_ref_d2", "y_ref_d3", "y_ref_d4"]
 
 
 def _config(config) -> Config:
     return config if isinstance(config, Config) else Config(config)
 
 
-def _kind(cfg: Config) -> str:
-    return cfg.data["controller"]["kind"]
+def _describe(cfg: Config) -> tuple[bool, int]:
+    """(reads the full state, highest reference derivative it reads) of the
+    configuration's controller, as the library reports them."""
+    from ..controller import Controller
+    with Controller(cfg) as c:
+        return bool(c.reads_full_state), max(1, int(c.reference_order))
 
 
 def reference_names(config: Mapping | Config | None = None) -> list[str]:
-    """The reference input names of the configuration's controller."""
-    return list(REFERENCE_FULL if _kind(_config(config)) in FULL_STATE_KINDS else REFERENCE_OUTPUT_FEEDBACK)
+    """The reference input names of the configuration's controller: y_ref and
+    its derivatives up to the order the kind reads (1 for adsc and dsc, 4 for
+    backstepping)."""
+    return REFERENCE_NAMES[:_describe(_config(config))[1] + 1]
 
 
 def controller_inputs(config: Mapping | Config | None = None) -> list[str]:
     """Input names of :func:`controller_system` for the configuration."""
     cfg = _config(config)
-    meas = STATE_NAMES if _kind(cfg) in FULL_STATE_KINDS else ["y"]
-    return meas + reference_names(cfg)
+    full, order = _describe(cfg)
+    return (STATE_NAMES if full else ["y"]) + REFERENCE_NAMES[:order + 1]
 
 
 class _Stepper:
@@ -84,7 +89,7 @@ class _Stepper:
     def __init__(self, cfg: Config):
         from ..controller import Controller
         self.ctrl = Controller(cfg)
-        self.full_state = _kind(cfg) in FULL_STATE_KINDS
+        self.full_state = bool(self.ctrl.reads_full_state)
         self.state0 = np.array(self.ctrl.state, dtype=float)
         self._key = None
         self._val = None
@@ -97,7 +102,7 @@ class _Stepper:
             c = self.ctrl
             c.state = x
             if self.full_state:
-                uk = c.step_state(u[:4], u[4:9])
+                uk = c.step_state(u[:4], u[4:])
             else:
                 uk = c.step(u[0], u[1], u[2])
             self._val = (float(uk), np.array(c.state, dtype=float))
@@ -192,7 +197,7 @@ def plant_system(config: Mapping | Config | None = None, *, name: str = "plant")
 def closed_loop_system(config: Mapping | Config | None = None, *, name: str = "closed_loop"):
     """``control.interconnect`` of :func:`controller_system` and
     :func:`plant_system`: external inputs = the reference names of the kind
-    (``y_ref, y_ref_dot``, or ``y_ref, y_ref_d1..d4`` for the baselines),
+    (:func:`reference_names`),
     outputs ``q1, q1_dot, q2, q2_dot, u``; state = plant state then controller
     state, initial state ``sys.x0``. The measurement is q1 (the full state for
     the baselines), read exactly."""
@@ -200,7 +205,7 @@ def closed_loop_system(config: Mapping | Config | None = None, *, name: str = "c
     ctrl = controller_system(cfg)
     plant = plant_system(cfg)
     refs = reference_names(cfg)
-    if _kind(cfg) in FULL_STATE_KINDS:
+    if _describe(cfg)[0]:
         conns = [[f"controller.{s}", f"plant.{s}"] for s in STATE_NAMES]
     else:
         conns = [["controller.y", "plant.q1"]]
@@ -227,7 +232,7 @@ def reference_inputs(config: Mapping | Config | None, t) -> np.ndarray:
     cfg = _config(config)
     ref = cfg.data["reference"]
     t = np.asarray(t, dtype=float)
-    order = 4 if _kind(cfg) in FULL_STATE_KINDS else 1
+    order = len(reference_names(cfg)) - 1
     out = np.zeros((order + 1, t.size))
     for a, w, p in zip(ref["amplitudes"], ref["frequencies"], ref["phases"]):
         arg = w * t + p

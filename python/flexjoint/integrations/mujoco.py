@@ -301,7 +301,7 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
         for k in range(n):
             x = plant.x
             out["x"][k] = x
-            if kind in ("backstepping", "dsc"):
+            if ctrl.reads_full_state:
                 u = ctrl.step_state(x, [d[k] for d in yd])
             else:
                 y = sensor.measure(x[0]) if sensor is not None else x[0]
