@@ -101,7 +101,8 @@ CORRECTED_ADSC = {"controller": {"kind": "adsc", "filter_time_constants": [0.005
 def test_adsc_tracks_the_mujoco_joint(config):
     """flexjoint.Controller (ADSC, only q1 measured, parameters unknown) in the
     loop with the MuJoCo model at 1 kHz: within 0.01 rad of y_ref after 3 s,
-    every u finite. 'recommended' is the shipped practical configuration
+    every u finite (measured over 10 s: 7.6e-3 rad recommended, 1.9e-3
+    corrected). 'recommended' is the shipped practical configuration
     (torque limit 20 N m, theta_hat(0) 50 % off, encoder quantization and
     measurement noise applied to the q1 read from MuJoCo), 'corrected' the
     paper's gains with tau = 5 ms."""
@@ -112,12 +113,23 @@ def test_adsc_tracks_the_mujoco_joint(config):
     assert e[run["t"] >= 3.0].max() < 0.01, e[run["t"] >= 3.0].max()
 
 
-def test_closed_loop_matches_simulate():
+@pytest.mark.parametrize("config", ["recommended", "corrected"])
+def test_closed_loop_matches_simulate(config):
     """The same closed loop through flexjoint.simulate (its own RK4 plant) and
-    through MuJoCo's RK4: the same trajectory to rounding (the controller is the
-    same C code, the plants the same scheme); tolerance 1e-9."""
-    cfg = flexjoint.Config({**CORRECTED_ADSC, "simulation": {"duration": 5.0}})
+    through MuJoCo's RK4 with the controller's reference and the measurement
+    model applied by run_closed_loop (recommended: encoder quantization, noise,
+    start-up transition, torque limit): the same trajectory to rounding, since the
+    controller is the same C code and the plants the same scheme. Measured over
+    5 s: x 2.8e-14 (recommended), 6.1e-12 (corrected, whose first samples
+    command 2.4e4 N m); u 1.4e-13 / 8.1e-14 of max abs(u). Tolerance: x 1e-9,
+    u 1e-12 max abs(u)."""
+    cfg = flexjoint.Config.load("recommended") if config == "recommended" else flexjoint.Config(CORRECTED_ADSC)
+    data = cfg.to_dict()
+    data["simulation"]["duration"] = 5.0
+    cfg = flexjoint.Config(data)
     run = flexjoint.simulate(cfg)
     mj = fjm.run_closed_loop(cfg)
     np.testing.assert_allclose(mj["x"], run.x, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(mj["u"], run.u, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(mj["u"], run.u, rtol=0, atol=1e-12 * np.abs(run.u).max())
+    np.testing.assert_allclose(mj["y_meas"], run.y_meas, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(mj["y_ref"], run.y_ref, rtol=0, atol=1e-15)

@@ -44,6 +44,7 @@ from typing import Mapping
 import numpy as np
 
 from ..config import Config, ConfigError
+from ._reference import reference_derivatives
 
 try:
     import mujoco as _mujoco
@@ -241,21 +242,12 @@ class MujocoPlant:
         return self.x
 
 
-def reference_signal(config: Mapping | Config | None, t) -> tuple[np.ndarray, ...]:
-    """y_d(t) and its first four derivatives, the configuration's reference
-    sum of sines, at times t (array): returns (y_d, y_d', y_d'', y_d''', y_d'''')."""
-    ref = _config(config).data["reference"]
-    t = np.asarray(t, dtype=float)
-    out = [np.zeros_like(t) for _ in range(5)]
-    for a, w, p in zip(ref["amplitudes"], ref["frequencies"], ref["phases"]):
-        arg = w * t + p
-        s, c = a * np.sin(arg), a * np.cos(arg)
-        out[0] += s
-        out[1] += w * c
-        out[2] -= w ** 2 * s
-        out[3] -= w ** 3 * c
-        out[4] += w ** 4 * s
-    return tuple(out)
+def reference_signal(config: Mapping | Config | None, t, y0: float | None = None) -> tuple[np.ndarray, ...]:
+    """The controller's reference at times t (scalar or array): (y_d, y_d',
+    y_d'', y_d''', y_d''''), the configuration's sum of sines; with y0 (the
+    first measured q1) and reference.transition_time > 0, plus the start-up
+    transition flexjoint.simulate applies (from y0 at rest, time constant T)."""
+    return tuple(reference_derivatives(_config(config), t, 4, y0))
 
 
 def run_open_loop(config: Mapping | Config | None, u, *, timestep: float | None = None,
@@ -277,7 +269,9 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
     """The controller of the configuration (``flexjoint.Controller``) in the
     loop with the MuJoCo plant at simulation.dt: per sample, read q1 (the full
     state for the baselines), step the controller with the reference, hold u
-    over the sample. measurement: pass q1 through the plant section's
+    over the sample. The reference is the configuration's, with the start-up
+    transition (reference.transition_time) from the first reading, as in
+    flexjoint.simulate; y_ref in the result is the user's y_d. measurement: pass q1 through the plant section's
     measurement model (``plant.measurement_noise_std`` with the library's
     seeded noise sequence, ``encoder_counts_per_rev``, ``measurement_delay``:
     the same readings flexjoint.simulate makes); False reads q1 exactly.
@@ -291,22 +285,24 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
     T = float(cfg.data["simulation"]["duration"] if duration is None else duration)
     n = int(round(T / dt)) + 1
     t = np.arange(n) * dt
-    yd = reference_signal(cfg, t)
     kind = cfg.data["controller"]["kind"]
     plant = MujocoPlant(cfg, timestep=timestep, integrator=integrator)
-    out = {"t": t, "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": yd[0], "y_meas": np.full(n, np.nan),
-           "status": np.empty(n, dtype=np.int32), "theta_hat": np.full((n, 4), np.nan)}
+    out = {"t": t, "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": reference_derivatives(cfg, t, 0)[0],
+           "y_meas": np.empty(n), "status": np.empty(n, dtype=np.int32), "theta_hat": np.full((n, 4), np.nan)}
     sensor = _Measurement(cfg.data["plant"]) if measurement else None
+    yd = None
     with Controller(cfg) as ctrl:
         for k in range(n):
             x = plant.x
             out["x"][k] = x
+            y = sensor.measure(x[0]) if sensor is not None else x[0]
+            out["y_meas"][k] = y
+            if yd is None:      # the controller's reference, with the start-up transition from y(0)
+                yd = reference_derivatives(cfg, t, 4, y0=y)
             if ctrl.reads_full_state:
-                u = ctrl.step_state(x, [d[k] for d in yd])
+                u = ctrl.step_state(x, yd[:, k])
             else:
-                y = sensor.measure(x[0]) if sensor is not None else x[0]
-                out["y_meas"][k] = y
-                u = ctrl.step(y, yd[0][k], yd[1][k])
+                u = ctrl.step(y, yd[0, k], yd[1, k])
                 if kind == "adsc":
                     out["theta_hat"][k] = ctrl.theta_hat
             out["u"][k] = u
