@@ -18,8 +18,8 @@ BACKSTEPPING = {"controller": {"kind": "backstepping"}}
 
 
 def _with(cfg, duration, **extra):
-    out = {k: dict(v) for k, v in cfg.items()}
-    out["simulation"] = {"duration": duration}
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in cfg.items()}
+    out["simulation"] = {**out.get("simulation", {}), "duration": duration}
     out.update(extra)
     return out
 
@@ -39,13 +39,25 @@ def test_plant_system_is_the_library_plant():
     np.testing.assert_allclose(resp.outputs.T, run.x, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("cfg", [ADSC, DSC, BACKSTEPPING], ids=["adsc", "dsc", "backstepping"])
+def _recommended_exact():
+    """The shipped recommended configuration (torque limit, theta bounds,
+    K-filters at rest, start-up transition) without its measurement noise and
+    quantization, which the adapter does not model."""
+    cfg = flexjoint.Config.load("recommended").to_dict()
+    cfg["plant"].update(encoder_counts_per_rev=0, measurement_noise_std=0.0)
+    return cfg
+
+
+@pytest.mark.parametrize("cfg", [ADSC, DSC, BACKSTEPPING, _recommended_exact()],
+                         ids=["adsc", "dsc", "backstepping", "recommended"])
 def test_interconnect_reproduces_simulate(cfg):
     """control.interconnect(plant_system, controller_system) run by
     input_output_response over 4 s = flexjoint.simulate of the same config. The
-    controller is the same C code; the plant RK4 is evaluated in NumPy instead of
-    C++, so the two differ by rounding, which a stable loop does not amplify:
-    tolerance 1e-9 (rad, rad/s, N m), measured below 1e-12."""
+    controller is the same C code; the plant RK4 (and the start-up transition of
+    the reference) are evaluated in NumPy instead of C++, so the two may differ
+    by rounding, which a stable loop does not amplify. Measured: bit-identical
+    for adsc, dsc and backstepping; 3.1e-13 rad and 2.0e-11 N m (of 20) for
+    recommended. Tolerance 1e-9 (rad, rad/s, N m)."""
     cfg = _with(cfg, 4.0)
     run = flexjoint.simulate(cfg)
     loop = fjc.closed_loop_system(cfg)
@@ -127,24 +139,40 @@ def test_linearized_loop_matches_stability_map(kind, tau):
     s_d = log(lambda)/dt, contain every continuous eigenvalue s; the rest are
     the adaptation's 4 integrators (lambda = 1: theta_hat enters u through
     theta_hat^T psi, psi = 0 at the origin) and the sampled controller's memory
-    (previous inputs of the hold-based filters: abs(lambda) < 1). Sampling at dt
-    moves each mode by O(dt): measured for DSC at 1 ms up to 2.2 % of abs(s),
-    halving at 0.5 ms (ratios 1.94-2.07). Asserted: abs(s_d - s) <= 4 % of
-    abs(s) at 1 ms, the error ratio 1 ms / 0.5 ms in [1.8, 2.3] for every
-    mode, and the sign of the dominant mode (unstable only at the printed tau =
-    0.2 s) the map's."""
+    and discrete entries (abs(lambda) < 1e-15).
+
+    Measured at dt = 1 ms against 0.5 ms: ADSC's 16 K-filter modes (the
+    eigenvalues of A0) are exact to 1e-7 relative (the K-filters are an exact
+    discretization); every other mode moves by the sampling's O(dt): DSC up to
+    2.2 % of abs(s), halving at 0.5 ms (ratios 1.94-2.07); ADSC up to 5.7 %
+    (ratios 1.98-2.32), except at tau = 5 ms the near-double pair -4, -4.58 1/s,
+    which splits as sqrt(dt) (8 % and 11 %, ratio 1.37 = sqrt 2). The dominant
+    mode, the stability map's max Re(eig): within 6.3e-4 relative for ADSC, 1.5 %
+    for DSC at tau = 10 ms (a first-order mode as the others). Asserted:
+    exact modes within 1e-6 relative (16 for ADSC, none for DSC); every other one
+    within 15 % of abs(s) and converging (error ratio >= 1.3; DSC in [1.8, 2.3]);
+    the dominant mode within 2 % and of the map's sign (unstable only at the
+    printed tau = 0.2 s)."""
     pairs, rest = _modes(kind, tau, 1e-3)
     half, _ = _modes(kind, tau, 5e-4)
+    exact = 0
     for (s, sd), (s2, sd2) in zip(pairs, half):
         assert s == s2
         err, err2 = abs(sd - s), abs(sd2 - s)
-        assert err <= 0.04 * abs(s), (s, sd)
-        assert 1.8 <= err / err2 <= 2.3, (s, err, err2)
+        if err <= 1e-6 * abs(s):
+            exact += 1
+            continue
+        assert err <= 0.15 * abs(s), (s, sd)
+        assert err / err2 >= 1.3, (s, err, err2)
+        if kind == "dsc":
+            assert 1.8 <= err / err2 <= 2.3, (s, err, err2)
+    assert exact == (16 if kind == "adsc" else 0)
     s_max, sd_max = max(pairs, key=lambda p: p[0].real)
+    assert abs(sd_max - s_max) <= 0.02 * abs(s_max)
     assert (sd_max.real > 0) == (s_max.real > 0) == (tau == 0.2)
     at_one = np.abs(rest - 1.0) < 1e-6
     assert np.sum(at_one) == (4 if kind == "adsc" else 0)
-    assert np.all(np.abs(rest[~at_one]) < 1.0)
+    assert np.all(np.abs(rest[~at_one]) < 1e-12)
 
 
 def test_bad_input():

@@ -12,7 +12,10 @@
   y_ref_dot``, backstepping ``y_ref, y_ref_dot, y_ref_d2, y_ref_d3, y_ref_d4``
   (y_d and its first four derivatives, for its analytic alpha_i').
   Output ``u`` [N m]. The output has direct feedthrough (u[k] depends on the
-  reading at k), exactly as ``flexjoint.simulate`` samples its loop.
+  reading at k), exactly as ``flexjoint.simulate`` samples its loop. The
+  state's discrete entries (kind, booleans, counters, flags, status; mask
+  ``sys.discrete_states``) are rounded before each step, so finite
+  differences see them as piecewise constant.
 - :func:`plant_system` (config): the sampled plant, eq. (1), as the library
   integrates it (classic RK4 with u held over the sample, simulation.plant_substeps
   sub-steps, the configured disturbance d(t) at the stage times and the timed
@@ -21,12 +24,13 @@
   (``control.interconnect``), external inputs the reference signals,
   outputs the plant state and u.
 - :func:`reference_inputs` (config, t): the reference input array of a
-  configuration for ``input_output_response``; :func:`sample_times` the
+  configuration for ``input_output_response`` (with the start-up transition
+  of reference.transition_time, as simulate); :func:`sample_times` the
   sample times of ``flexjoint.simulate``.
 
-Not modelled by the plant system (they are ``flexjoint.simulate``'s
-simulation features): the measurement effects of the plant section
-(quantization, noise, delay) and ``reference.transition_time``.
+Not modelled by the plant system: the measurement effects of the plant
+section (quantization, noise, delay are ``flexjoint.simulate``'s simulation
+features): the controller reads q1 exactly.
 
 A step of the controller that fails (a negative status, e.g. a controller
 fault) raises ``FlexjointError`` from the update/output function with the C
@@ -41,6 +45,7 @@ from typing import Mapping
 import numpy as np
 
 from ..config import Config
+from ._reference import reference_derivatives
 
 try:
     import control as _ct
@@ -80,26 +85,50 @@ def controller_inputs(config: Mapping | Config | None = None) -> list[str]:
     return (STATE_NAMES if full else ["y"]) + REFERENCE_NAMES[:order + 1]
 
 
+def _discrete_entries(ctrl) -> np.ndarray:
+    """Which entries of the controller's flat state are discrete (the kind,
+    booleans, counters, flags, status): the ones the library's own validation
+    (fj_ctrl_set_state) refuses to take half-way between valid values."""
+    from .._lib import FlexjointError
+    s0 = np.array(ctrl.state, dtype=float)
+    out = np.zeros(s0.size, dtype=bool)
+    for i in range(s0.size):
+        v = s0.copy()
+        v[i] += 0.5
+        try:
+            ctrl.state = v
+        except FlexjointError:
+            out[i] = True
+    ctrl.state = s0
+    return out
+
+
 class _Stepper:
     """Pure functions (state, inputs) -> (u, next state) over one Controller
-    handle: set the state, step, read u and the state back. The last call is
-    cached, since python-control evaluates the update and the output (and the
-    output repeatedly while it resolves the interconnection) at the same point."""
+    handle: set the state, step, read u and the state back. The discrete
+    entries of the state are rounded to the nearest integer first, so that
+    finite differences (linearize) and root finding (find_operating_point)
+    may move them by a small amount: their Jacobian is then zero, as it is for
+    a piecewise-constant quantity. The last call is cached, since python-control
+    evaluates the update and the output (and the output repeatedly while it
+    resolves the interconnection) at the same point."""
 
     def __init__(self, cfg: Config):
         from ..controller import Controller
         self.ctrl = Controller(cfg)
         self.full_state = bool(self.ctrl.reads_full_state)
         self.state0 = np.array(self.ctrl.state, dtype=float)
+        self.discrete = _discrete_entries(self.ctrl)
         self._key = None
         self._val = None
 
     def __call__(self, x, u):
-        x = np.asarray(x, dtype=float)
+        x = np.array(x, dtype=float)
         u = np.asarray(u, dtype=float)
         key = (x.tobytes(), u.tobytes())
         if key != self._key:
             c = self.ctrl
+            x[self.discrete] = np.round(x[self.discrete])
             c.state = x
             if self.full_state:
                 uk = c.step_state(u[:4], u[4:])
@@ -137,6 +166,7 @@ def controller_system(config: Mapping | Config | None = None, *, name: str = "co
                     dt=float(cfg.data["simulation"]["dt"]), name=name)
     sys.x0 = stepper.state0.copy()
     sys.controller = stepper.ctrl   # the handle behind it (diagnostics: theta_hat, status after a call)
+    sys.discrete_states = stepper.discrete.copy()   # mask of the state's discrete entries
     return sys
 
 
@@ -225,18 +255,14 @@ def sample_times(config: Mapping | Config | None = None) -> np.ndarray:
     return np.arange(cfg.n_samples) * float(cfg.data["simulation"]["dt"])
 
 
-def reference_inputs(config: Mapping | Config | None, t) -> np.ndarray:
-    """The reference inputs (rows in the order of :func:`reference_names`) of
-    the configuration's reference (sum of sines) at times t, for
-    ``control.input_output_response(sys, t, reference_inputs(cfg, t), sys.x0)``."""
+def reference_inputs(config: Mapping | Config | None, t, y0: float | None = None) -> np.ndarray:
+    """The reference inputs (rows in the order of :func:`reference_names`) at
+    times t, for ``control.input_output_response(sys, t, reference_inputs(cfg,
+    t), sys.x0)``: the configuration's sum of sines, with the start-up
+    transition (reference.transition_time > 0) from y0 as flexjoint.simulate
+    applies it (default y0 = plant.x0[0], the exact first reading)."""
     cfg = _config(config)
-    ref = cfg.data["reference"]
-    t = np.asarray(t, dtype=float)
     order = len(reference_names(cfg)) - 1
-    out = np.zeros((order + 1, t.size))
-    for a, w, p in zip(ref["amplitudes"], ref["frequencies"], ref["phases"]):
-        arg = w * t + p
-        s, c = a * np.sin(arg), a * np.cos(arg)
-        for j in range(order + 1):
-            out[j] += (w ** j) * (s, c, -s, -c)[j % 4]
-    return out
+    if y0 is None:
+        y0 = float(cfg.data["plant"]["x0"][0])
+    return reference_derivatives(cfg, t, order, y0)
