@@ -67,7 +67,8 @@ def test_interconnect_reproduces_simulate(cfg):
     y = resp.outputs
     np.testing.assert_allclose(y[:4].T, run.x, rtol=0, atol=1e-9)
     np.testing.assert_allclose(y[4], run.u, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(fjc.reference_inputs(cfg, t)[0], run.y_ref, rtol=0, atol=1e-15)
+    plain = {**cfg, "reference": {**cfg.get("reference", {}), "transition_time": 0.0}}   # run.y_ref is y_d
+    np.testing.assert_allclose(fjc.reference_inputs(plain, t)[0], run.y_ref, rtol=0, atol=1e-15)
 
 
 def test_controller_system_replays_a_logged_run():
