@@ -69,12 +69,15 @@ def main(argv=None) -> int:
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     ax[0].plot(t, yd, "k--", lw=1, label="y_ref")
+    if np.any(run["y_ref_controller"] != yd):
+        ax[0].plot(t, run["y_ref_controller"], "g:", lw=1, label="controller's reference (start-up transition)")
     ax[0].plot(t, q1, lw=1.2, label="q1 (MuJoCo)")
     ax[0].set_ylabel("rad")
     ax[0].legend(loc="upper right")
     ax[0].set_title("flexjoint.Controller on the MuJoCo flexible joint")
     ax[1].semilogy(t, np.maximum(np.abs(e), 1e-9), lw=1)
     ax[1].axhline(0.01, color="r", lw=0.8, ls=":", label="0.01 rad")
+    ax[1].axvline(3.0, color="0.5", lw=0.8, ls=":")
     ax[1].set_ylabel("abs(q1 - y_ref) [rad]")
     ax[1].legend(loc="upper right")
     ax[2].plot(t, u, lw=1)

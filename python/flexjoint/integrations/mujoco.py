@@ -275,8 +275,9 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
     measurement model (``plant.measurement_noise_std`` with the library's
     seeded noise sequence, ``encoder_counts_per_rev``, ``measurement_delay``:
     the same readings flexjoint.simulate makes); False reads q1 exactly.
-    Returns numpy arrays t, x (N, 4), u, y_ref, y_meas, status, theta_hat
-    (N, 4) (NaN unless adsc)."""
+    Returns numpy arrays t, x (N, 4), u, y_ref (y_d), y_ref_controller (the
+    reference the controller was given), y_meas, status, theta_hat (N, 4)
+    (NaN unless adsc)."""
     from ..controller import Controller
     from ..sampled import _Measurement
 
@@ -289,6 +290,7 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
     plant = MujocoPlant(cfg, timestep=timestep, integrator=integrator)
     out = {"t": t, "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": reference_derivatives(cfg, t, 0)[0],
            "y_meas": np.empty(n), "status": np.empty(n, dtype=np.int32), "theta_hat": np.full((n, 4), np.nan)}
+    # the controller's reference, with the start-up transition from the first reading (set at k = 0)
     sensor = _Measurement(cfg.data["plant"]) if measurement else None
     yd = None
     with Controller(cfg) as ctrl:
@@ -297,8 +299,9 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
             out["x"][k] = x
             y = sensor.measure(x[0]) if sensor is not None else x[0]
             out["y_meas"][k] = y
-            if yd is None:      # the controller's reference, with the start-up transition from y(0)
+            if yd is None:
                 yd = reference_derivatives(cfg, t, 4, y0=y)
+                out["y_ref_controller"] = yd[0]
             if ctrl.reads_full_state:
                 u = ctrl.step_state(x, yd[:, k])
             else:
