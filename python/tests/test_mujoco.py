@@ -133,3 +133,23 @@ def test_closed_loop_matches_simulate(config):
     np.testing.assert_allclose(mj["u"], run.u, rtol=0, atol=1e-12 * np.abs(run.u).max())
     np.testing.assert_allclose(mj["y_meas"], run.y_meas, rtol=0, atol=1e-9)
     np.testing.assert_allclose(mj["y_ref"], run.y_ref, rtol=0, atol=1e-15)
+
+
+EXAMPLE = __import__("pathlib").Path(__file__).resolve().parents[2] / "examples" / "mujoco" / "flexjoint_mujoco.py"
+
+
+def test_example_writes_the_model_and_rejects_bad_input(tmp_path):
+    """The example script: --xml writes an MJCF that MuJoCo loads; a bad key is
+    one line on stderr and exit status 2, no traceback."""
+    import subprocess
+    import sys
+    xml = tmp_path / "flexjoint.xml"
+    ok = subprocess.run([sys.executable, str(EXAMPLE), "--xml", str(xml), "--set", "plant.K=55"],
+                        capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    assert model.tendon_stiffness[0] == 55.0 and model.nu == 1
+    bad = subprocess.run([sys.executable, str(EXAMPLE), "--set", "controller.kind=pid", "--out", str(tmp_path / "x.png")],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "controller.kind" in bad.stderr
+    assert "Traceback" not in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
