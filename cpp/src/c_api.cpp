@@ -4,6 +4,8 @@
 #include "flexjoint/c/flexjoint.h"
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <new>
@@ -23,12 +25,19 @@ using flexjoint::Status;
 static_assert(FJ_FLAG_SATURATED == flexjoint::Sample::kSaturated &&
                   FJ_FLAG_PROJECTION == flexjoint::Sample::kProjection &&
                   FJ_FLAG_SATURATED == flexjoint::Adsc::kFlagSaturated &&
-                  FJ_FLAG_PROJECTION == flexjoint::Adsc::kFlagProjection,
+                  FJ_FLAG_PROJECTION == flexjoint::Adsc::kFlagProjection &&
+                  FJ_FLAG_SATURATED == flexjoint::Controller::kFlagSaturated &&
+                  FJ_FLAG_PROJECTION == flexjoint::Controller::kFlagProjection &&
+                  FJ_FLAG_REJECTED == flexjoint::Controller::kFlagRejected &&
+                  FJ_FLAG_REACQUIRED == flexjoint::Controller::kFlagReacquired &&
+                  FJ_FLAG_REJECTED == flexjoint::Sample::kRejected &&
+                  FJ_FLAG_REACQUIRED == flexjoint::Sample::kReacquired,
               "flag bits differ");
 static_assert(FJ_MAX_SINE_TERMS == flexjoint::kMaxSineTerms, "sine-term capacity differs");
 static_assert(FJ_MAX_PLANT_CHANGES == flexjoint::kMaxPlantChanges, "plant-change capacity differs");
 static_assert(FJ_OK == static_cast<int>(Status::ok) && FJ_DIVERGED == static_cast<int>(Status::diverged) &&
                   FJ_CONTROLLER_FAULT == static_cast<int>(Status::controller_fault) &&
+                  FJ_MEASUREMENT_REJECTED == static_cast<int>(Status::measurement_rejected) &&
                   FJ_ERR_NULL_POINTER == static_cast<int>(Status::null_pointer) &&
                   FJ_ERR_BAD_LENGTH == static_cast<int>(Status::bad_length) &&
                   FJ_ERR_NOT_FINITE == static_cast<int>(Status::not_finite) &&
@@ -57,6 +66,20 @@ struct fj_sim {
   ClosedLoop loop;
   Diagnostic last_error;
 };
+
+// The controller component's handle. `magic` marks a live controller (cleared
+// by fj_ctrl_destroy), so a destroyed or never-initialized buffer is refused.
+struct fj_ctrl {
+  static constexpr std::uint32_t kMagic = 0x666a6374u;  // "fjct"
+  std::uint32_t magic = kMagic;
+  bool owned = false;  // from fj_ctrl_create: destroy frees it
+  flexjoint::Controller controller;
+  Diagnostic last_error;
+};
+
+static_assert(sizeof(fj_ctrl) <= FJ_CTRL_STORAGE_BYTES, "FJ_CTRL_STORAGE_BYTES is too small");
+static_assert(alignof(fj_ctrl) <= FJ_CTRL_STORAGE_ALIGN, "FJ_CTRL_STORAGE_ALIGN is too small");
+static_assert(flexjoint::Controller::kMaxStateSize <= FJ_CTRL_MAX_STATE, "FJ_CTRL_MAX_STATE is too small");
 
 namespace {
 
@@ -131,6 +154,9 @@ ControllerConfig to_cpp(const fj_controller_config& c) {
   copy_in(r.theta_min, c.theta_min);
   copy_in(r.theta_max, c.theta_max);
   r.kfilter_init = static_cast<flexjoint::KFilterInit>(c.kfilter_init);
+  r.max_velocity = c.max_velocity;
+  r.max_measurement_step = c.max_measurement_step;
+  r.max_rejections = c.max_rejections;
   return r;
 }
 
@@ -150,6 +176,9 @@ fj_controller_config to_c(const ControllerConfig& c) {
   copy_out(r.theta_min, c.theta_min);
   copy_out(r.theta_max, c.theta_max);
   r.kfilter_init = static_cast<int32_t>(c.kfilter_init);
+  r.max_velocity = c.max_velocity;
+  r.max_measurement_step = c.max_measurement_step;
+  r.max_rejections = c.max_rejections;
   return r;
 }
 
@@ -302,13 +331,37 @@ extern "C" {
 
 const char* fj_status_string(int32_t status) {
   switch (status) {
-    case FJ_OK: case FJ_DIVERGED: case FJ_CONTROLLER_FAULT: case FJ_ERR_NULL_POINTER: case FJ_ERR_BAD_LENGTH:
+    case FJ_OK: case FJ_DIVERGED: case FJ_CONTROLLER_FAULT: case FJ_MEASUREMENT_REJECTED:
+    case FJ_ERR_NULL_POINTER: case FJ_ERR_BAD_LENGTH:
     case FJ_ERR_NOT_FINITE: case FJ_ERR_NON_POSITIVE: case FJ_ERR_NOT_HURWITZ: case FJ_ERR_TAU_BELOW_DT:
     case FJ_ERR_NEGATIVE: case FJ_ERR_BAD_KIND: case FJ_ERR_OUT_OF_RANGE: case FJ_ERR_ALLOCATION:
     case FJ_ERR_INTERNAL: case FJ_ERR_ABI_MISMATCH: case FJ_ERR_STOPPED:
       return flexjoint::status_string(static_cast<Status>(status));
     default:
       return "unknown status code";
+  }
+}
+
+const char* fj_status_name(int32_t status) {
+  switch (status) {
+    case FJ_OK: return "ok";
+    case FJ_DIVERGED: return "diverged";
+    case FJ_CONTROLLER_FAULT: return "controller_fault";
+    case FJ_MEASUREMENT_REJECTED: return "measurement_rejected";
+    case FJ_ERR_NULL_POINTER: return "null_pointer";
+    case FJ_ERR_BAD_LENGTH: return "bad_length";
+    case FJ_ERR_NOT_FINITE: return "not_finite";
+    case FJ_ERR_NON_POSITIVE: return "non_positive";
+    case FJ_ERR_NOT_HURWITZ: return "not_hurwitz";
+    case FJ_ERR_TAU_BELOW_DT: return "tau_below_dt";
+    case FJ_ERR_NEGATIVE: return "negative";
+    case FJ_ERR_BAD_KIND: return "bad_kind";
+    case FJ_ERR_OUT_OF_RANGE: return "out_of_range";
+    case FJ_ERR_ALLOCATION: return "allocation";
+    case FJ_ERR_INTERNAL: return "internal";
+    case FJ_ERR_ABI_MISMATCH: return "abi_mismatch";
+    case FJ_ERR_STOPPED: return "stopped";
+    default: return nullptr;
   }
 }
 
@@ -545,4 +598,328 @@ const char* fj_sim_last_error(const fj_sim* sim) {
   return sim->last_error.message;
 }
 
+
 }  // extern "C"
+
+// ---- controller component ---------------------------------------------------
+// (declared extern "C" in flexjoint.h, so these definitions have C linkage)
+
+namespace {
+
+// The magic word is read and cleared through volatile: its clearing happens
+// as the object's lifetime ends, a store the compiler could otherwise drop.
+bool live(const fj_ctrl* c) {
+  return c != nullptr && *static_cast<const volatile std::uint32_t*>(&c->magic) == fj_ctrl::kMagic;
+}
+
+void end(fj_ctrl* c) {
+  volatile std::uint32_t* magic = &c->magic;
+  c->~fj_ctrl();
+  *magic = 0;
+}
+
+int32_t record(fj_ctrl* c, const Diagnostic& d) {
+  c->last_error = d;
+  return code(d.status);
+}
+
+int32_t record(fj_ctrl* c, Status s, const char* message) {
+  c->last_error.status = s;
+  std::snprintf(c->last_error.message, sizeof(c->last_error.message), "%s", message);
+  return code(s);
+}
+
+flexjoint::ControllerSetup to_cpp(const fj_ctrl_config& c) {
+  flexjoint::ControllerSetup r;
+  r.dt = c.dt;
+  r.model = to_cpp(c.model);
+  r.controller = to_cpp(c.controller);
+  return r;
+}
+
+fj_ctrl_config to_c(const flexjoint::ControllerSetup& s) {
+  fj_ctrl_config r;
+  std::memset(&r, 0, sizeof(r));
+  r.dt = s.dt;
+  r.model = to_c(s.model);
+  r.controller = to_c(s.controller);
+  return r;
+}
+
+void write_output(const flexjoint::Controller& c, const flexjoint::ControllerOutput& o, fj_ctrl_output* out) {
+  flexjoint::ControllerOutput full = o;
+  c.fill_diagnostics(&full);
+  out->u = o.u;
+  out->flags = o.flags;
+  out->status = code(o.status);
+  copy_out(out->theta_hat, full.theta_hat);
+  copy_out(out->z_hat, full.z_hat);
+  copy_out(out->surfaces, full.surfaces);
+}
+
+
+}  // namespace
+
+int32_t fj_ctrl_config_default(fj_ctrl_config* cfg, size_t cfg_size) {
+  if (cfg == nullptr) return FJ_ERR_NULL_POINTER;
+  if (cfg_size != sizeof(fj_ctrl_config)) return FJ_ERR_ABI_MISMATCH;
+  return guard(nullptr, [&]() -> int32_t {
+    *cfg = to_c(flexjoint::ControllerSetup{});
+    return FJ_OK;
+  });
+}
+
+int32_t fj_ctrl_size(size_t* bytes, size_t* align) {
+  if (bytes != nullptr) *bytes = sizeof(fj_ctrl);
+  if (align != nullptr) *align = alignof(fj_ctrl);
+  return FJ_OK;
+}
+
+int32_t fj_ctrl_init(void* mem, size_t mem_len, const fj_ctrl_config* cfg, size_t cfg_size, fj_ctrl** out,
+                     char* err, size_t err_len) {
+  auto say = [&](int32_t status, const char* msg) {
+    if (err != nullptr && err_len > 0) std::snprintf(err, err_len, "%s", msg);
+    return status;
+  };
+  if (out == nullptr) return say(FJ_ERR_NULL_POINTER, "fj_ctrl_init: out is NULL");
+  *out = nullptr;
+  if (mem == nullptr) return say(FJ_ERR_NULL_POINTER, "fj_ctrl_init: mem is NULL");
+  if (cfg == nullptr) return say(FJ_ERR_NULL_POINTER, "fj_ctrl_init: cfg is NULL");
+  if (cfg_size != sizeof(fj_ctrl_config))
+    return say(FJ_ERR_ABI_MISMATCH, "fj_ctrl_init: cfg_size differs from sizeof(fj_ctrl_config) of the library");
+  if (mem_len < sizeof(fj_ctrl)) {
+    char msg[160];
+    std::snprintf(msg, sizeof(msg), "fj_ctrl_init: mem_len = %zu bytes, the controller needs %zu (fj_ctrl_size)",
+                  mem_len, sizeof(fj_ctrl));
+    return say(FJ_ERR_BAD_LENGTH, msg);
+  }
+  if (reinterpret_cast<std::uintptr_t>(mem) % alignof(fj_ctrl) != 0) {
+    char msg[160];
+    std::snprintf(msg, sizeof(msg), "fj_ctrl_init: mem is not aligned to %zu bytes (fj_ctrl_size)",
+                  alignof(fj_ctrl));
+    return say(FJ_ERR_OUT_OF_RANGE, msg);
+  }
+  return guard(nullptr, [&]() -> int32_t {
+    const flexjoint::ControllerSetup setup = to_cpp(*cfg);
+    Diagnostic d;
+    if (const Status s = setup.validate(&d); s != Status::ok) return say(code(s), d.message);
+    fj_ctrl* c = new (mem) fj_ctrl();
+    const Status s = c->controller.configure(setup, &d);
+    if (s != Status::ok) {
+      end(c);
+      return say(code(s), d.message);
+    }
+    c->owned = false;
+    *out = c;
+    return FJ_OK;
+  });
+}
+
+int32_t fj_ctrl_create(const fj_ctrl_config* cfg, size_t cfg_size, fj_ctrl** out, char* err, size_t err_len) {
+  auto say = [&](int32_t status, const char* msg) {
+    if (err != nullptr && err_len > 0) std::snprintf(err, err_len, "%s", msg);
+    return status;
+  };
+  if (out == nullptr) return say(FJ_ERR_NULL_POINTER, "fj_ctrl_create: out is NULL");
+  *out = nullptr;
+  if (cfg == nullptr) return say(FJ_ERR_NULL_POINTER, "fj_ctrl_create: cfg is NULL");
+  if (cfg_size != sizeof(fj_ctrl_config))
+    return say(FJ_ERR_ABI_MISMATCH, "fj_ctrl_create: cfg_size differs from sizeof(fj_ctrl_config) of the library");
+  return guard(nullptr, [&]() -> int32_t {
+    void* mem = ::operator new(sizeof(fj_ctrl), std::align_val_t(alignof(fj_ctrl)), std::nothrow);
+    if (mem == nullptr) return say(FJ_ERR_ALLOCATION, "fj_ctrl_create: out of memory");
+    fj_ctrl* c = nullptr;
+    const int32_t s = fj_ctrl_init(mem, sizeof(fj_ctrl), cfg, cfg_size, &c, err, err_len);
+    if (s != FJ_OK) {
+      ::operator delete(mem, std::align_val_t(alignof(fj_ctrl)));
+      return s;
+    }
+    c->owned = true;
+    *out = c;
+    return FJ_OK;
+  });
+}
+
+int32_t fj_ctrl_destroy(fj_ctrl* ctrl) {
+  if (ctrl == nullptr) return FJ_OK;
+  if (!live(ctrl)) return FJ_ERR_NULL_POINTER;
+  const bool owned = ctrl->owned;
+  end(ctrl);
+  if (owned) ::operator delete(static_cast<void*>(ctrl), std::align_val_t(alignof(fj_ctrl)));
+  return FJ_OK;
+}
+
+int32_t fj_ctrl_configure(fj_ctrl* ctrl, const fj_ctrl_config* cfg, size_t cfg_size) {
+  if (!live(ctrl)) return FJ_ERR_NULL_POINTER;
+  if (cfg == nullptr) return record(ctrl, Status::null_pointer, "fj_ctrl_configure: cfg is NULL");
+  if (cfg_size != sizeof(fj_ctrl_config))
+    return record(ctrl, Status::abi_mismatch, "fj_ctrl_configure: cfg_size differs from sizeof(fj_ctrl_config)");
+  return guard(nullptr, [&]() -> int32_t {
+    Diagnostic d;
+    if (ctrl->controller.configure(to_cpp(*cfg), &d) != Status::ok) return record(ctrl, d);
+    ctrl->last_error.clear();
+    return FJ_OK;
+  });
+}
+
+int32_t fj_ctrl_get_config(const fj_ctrl* ctrl, fj_ctrl_config* cfg, size_t cfg_size) {
+  if (!live(ctrl) || cfg == nullptr) return FJ_ERR_NULL_POINTER;
+  if (cfg_size != sizeof(fj_ctrl_config)) return FJ_ERR_ABI_MISMATCH;
+  *cfg = to_c(ctrl->controller.setup());
+  return FJ_OK;
+}
+
+int32_t fj_ctrl_reset(fj_ctrl* ctrl) {
+  if (!live(ctrl)) return FJ_ERR_NULL_POINTER;
+  ctrl->controller.reset();
+  ctrl->last_error.clear();
+  return FJ_OK;
+}
+
+int32_t fj_ctrl_step(fj_ctrl* ctrl, const fj_ctrl_input* in, size_t in_size, fj_ctrl_output* out,
+                     size_t out_size) {
+  if (!live(ctrl)) return FJ_ERR_NULL_POINTER;
+  if (in == nullptr || out == nullptr)
+    return record(ctrl, Status::null_pointer, "fj_ctrl_step: in and out must not be NULL");
+  if (in_size != sizeof(fj_ctrl_input) || out_size != sizeof(fj_ctrl_output))
+    return record(ctrl, Status::abi_mismatch,
+                  "fj_ctrl_step: in_size / out_size differ from sizeof(fj_ctrl_input) / sizeof(fj_ctrl_output)");
+  flexjoint::ControllerInput ci;
+  ci.y = in->y;
+  copy_in(ci.x, in->x);
+  for (int m = 0; m < 5; ++m) ci.yd[m] = in->y_ref[m];
+  flexjoint::ControllerOutput co;
+  const Status s = ctrl->controller.step(ci, &co);
+  write_output(ctrl->controller, co, out);
+  if (s == Status::not_finite) {
+    Diagnostic d;
+    flexjoint::fail(&d, s, "fj_ctrl_step: a reference value y_ref[0..%d] is not finite",
+                    ctrl->controller.reference_order());
+    return record(ctrl, d);
+  }
+  if (s == Status::controller_fault)
+    return record(ctrl, s, "fj_ctrl_step: the controller produced a non-finite u (u = 0); call fj_ctrl_reset");
+  return code(s);
+}
+
+int32_t fj_ctrl_run(fj_ctrl* ctrl, size_t n, const fj_ctrl_run_buffers* b, size_t buffers_size, size_t* n_done) {
+  if (!live(ctrl)) return FJ_ERR_NULL_POINTER;
+  if (n_done != nullptr) *n_done = 0;
+  if (b == nullptr) return record(ctrl, Status::null_pointer, "fj_ctrl_run: buffers is NULL");
+  if (buffers_size != sizeof(fj_ctrl_run_buffers))
+    return record(ctrl, Status::abi_mismatch, "fj_ctrl_run: buffers_size differs from sizeof(fj_ctrl_run_buffers)");
+  flexjoint::Controller& c = ctrl->controller;
+  const bool full = c.reads_full_state();
+  const int order = c.reference_order();
+  Diagnostic d;
+  if (b->y_ref_order < order || b->y_ref_order > 4) {
+    flexjoint::fail(&d, Status::out_of_range, "fj_ctrl_run: y_ref_order = %d, kind %s needs %d..4",
+                    static_cast<int>(b->y_ref_order), flexjoint::controller_kind_name(c.kind()), order);
+    return record(ctrl, d);
+  }
+  const size_t width = static_cast<size_t>(b->y_ref_order) + 1;
+  struct Field {
+    const void* ptr;
+    size_t len;
+    size_t per_sample;
+    bool required;
+    const char* name;
+  };
+  const Field fields[] = {{b->y, b->y_len, 1, !full, "y"},
+                          {b->x, b->x_len, 4, full, "x"},
+                          {b->y_ref, b->y_ref_len, width, true, "y_ref"},
+                          {b->u, b->u_len, 1, false, "u"},
+                          {b->status, b->status_len, 1, false, "status"},
+                          {b->flags, b->flags_len, 1, false, "flags"},
+                          {b->theta_hat, b->theta_hat_len, 4, false, "theta_hat"},
+                          {b->z_hat, b->z_hat_len, 4, false, "z_hat"},
+                          {b->surfaces, b->surfaces_len, 4, false, "surfaces"}};
+  for (const Field& f : fields) {
+    if (f.ptr == nullptr && (f.len != 0 || (f.required && n > 0))) {
+      flexjoint::fail(&d, Status::null_pointer, "fj_ctrl_run: %s is NULL%s", f.name,
+                      f.required ? " (the kind reads it)" : " but its length is not 0");
+      return record(ctrl, d);
+    }
+    if (f.ptr != nullptr && n > f.len / f.per_sample) {
+      flexjoint::fail(&d, Status::bad_length, "fj_ctrl_run: %s holds %zu values, %zu samples need %zu", f.name,
+                      f.len, n, n * f.per_sample);
+      return record(ctrl, d);
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    for (int m = 0; m <= order; ++m) {
+      if (!std::isfinite(b->y_ref[i * width + static_cast<size_t>(m)])) {
+        flexjoint::fail(&d, Status::not_finite, "fj_ctrl_run: y_ref[%zu][%d] is not finite", i, m);
+        return record(ctrl, d);
+      }
+    }
+  }
+  bool faulted = false, rejected = false;
+  flexjoint::ControllerInput ci;
+  flexjoint::ControllerOutput co;
+  const bool diagnostics = b->theta_hat != nullptr || b->z_hat != nullptr || b->surfaces != nullptr;
+  for (size_t i = 0; i < n; ++i) {
+    if (full) {
+      for (int j = 0; j < 4; ++j) ci.x(j) = b->x[4 * i + static_cast<size_t>(j)];
+    } else {
+      ci.y = b->y[i];
+    }
+    for (int m = 0; m <= order; ++m) ci.yd[m] = b->y_ref[i * width + static_cast<size_t>(m)];
+    const Status s = c.step(ci, &co);
+    faulted = faulted || s == Status::controller_fault;
+    rejected = rejected || s == Status::measurement_rejected;
+    if (b->u) b->u[i] = co.u;
+    if (b->status) b->status[i] = code(s);
+    if (b->flags) b->flags[i] = co.flags;
+    if (diagnostics) {
+      c.fill_diagnostics(&co);
+      if (b->theta_hat) copy_out(b->theta_hat + 4 * i, co.theta_hat);
+      if (b->z_hat) copy_out(b->z_hat + 4 * i, co.z_hat);
+      if (b->surfaces) copy_out(b->surfaces + 4 * i, co.surfaces);
+    }
+  }
+  if (n_done != nullptr) *n_done = n;
+  if (faulted)
+    return record(ctrl, Status::controller_fault,
+                  "fj_ctrl_run: the controller produced a non-finite u at some sample (see status[])");
+  return rejected ? FJ_MEASUREMENT_REJECTED : FJ_OK;
+}
+
+int32_t fj_ctrl_reference_order(const fj_ctrl* ctrl, int32_t* order) {
+  if (!live(ctrl) || order == nullptr) return FJ_ERR_NULL_POINTER;
+  *order = ctrl->controller.reference_order();
+  return FJ_OK;
+}
+
+int32_t fj_ctrl_state_size(const fj_ctrl* ctrl, size_t* n) {
+  if (!live(ctrl) || n == nullptr) return FJ_ERR_NULL_POINTER;
+  *n = static_cast<size_t>(ctrl->controller.state_size());
+  return FJ_OK;
+}
+
+int32_t fj_ctrl_get_state(const fj_ctrl* ctrl, double* state, size_t len) {
+  if (!live(ctrl) || state == nullptr) return FJ_ERR_NULL_POINTER;
+  if (len != static_cast<size_t>(ctrl->controller.state_size())) return FJ_ERR_BAD_LENGTH;
+  ctrl->controller.get_state(state);
+  return FJ_OK;
+}
+
+int32_t fj_ctrl_set_state(fj_ctrl* ctrl, const double* state, size_t len) {
+  if (!live(ctrl)) return FJ_ERR_NULL_POINTER;
+  if (state == nullptr) return record(ctrl, Status::null_pointer, "fj_ctrl_set_state: state is NULL");
+  if (len > static_cast<size_t>(FJ_CTRL_MAX_STATE) * 1024u) {
+    Diagnostic d;
+    flexjoint::fail(&d, Status::bad_length, "controller state: expected %d values (got %zu)",
+                    ctrl->controller.state_size(), len);
+    return record(ctrl, d);
+  }
+  Diagnostic d;
+  if (ctrl->controller.set_state(state, static_cast<int>(len), &d) != Status::ok) return record(ctrl, d);
+  return FJ_OK;
+}
+
+const char* fj_ctrl_last_error(const fj_ctrl* ctrl) {
+  if (ctrl == nullptr) return "NULL handle";
+  if (!live(ctrl)) return "not a live controller (destroyed or never initialized)";
+  return ctrl->last_error.message;
+}

@@ -15,7 +15,7 @@ import os
 from ctypes import POINTER, c_char_p, c_double, c_int32, c_size_t, c_uint32, c_void_p
 from pathlib import Path
 
-ABI_VERSION = 2
+ABI_VERSION = 3
 MAX_SINE_TERMS = 8
 MAX_PLANT_CHANGES = 16
 
@@ -23,6 +23,7 @@ MAX_PLANT_CHANGES = 16
 OK = 0
 DIVERGED = 1
 CONTROLLER_FAULT = 2
+MEASUREMENT_REJECTED = 3
 ERR_NULL_POINTER = -1
 ERR_BAD_LENGTH = -2
 ERR_NOT_FINITE = -3
@@ -39,6 +40,7 @@ ERR_STOPPED = -13
 
 STATUS_NAMES = {
     OK: "ok", DIVERGED: "diverged", CONTROLLER_FAULT: "controller_fault",
+    MEASUREMENT_REJECTED: "measurement_rejected",
     ERR_NULL_POINTER: "null_pointer", ERR_BAD_LENGTH: "bad_length", ERR_NOT_FINITE: "not_finite",
     ERR_NON_POSITIVE: "non_positive", ERR_NOT_HURWITZ: "not_hurwitz", ERR_TAU_BELOW_DT: "tau_below_dt",
     ERR_NEGATIVE: "negative", ERR_BAD_KIND: "bad_kind", ERR_OUT_OF_RANGE: "out_of_range",
@@ -50,6 +52,8 @@ CONTROLLER_KINDS = {"open-loop": 0, "backstepping": 1, "dsc": 2, "adsc": 3}
 KFILTER_INITS = {"zero": 0, "rest": 1}
 FLAG_SATURATED = 1
 FLAG_PROJECTION = 2
+FLAG_REJECTED = 4
+FLAG_REACQUIRED = 8
 DISTURBANCE_KINDS = {"none": 0, "sine": 1, "step": 2}
 
 
@@ -90,7 +94,8 @@ class ControllerConfig(ctypes.Structure):
                 ("filter_time_constants", c_double * 3), ("adaptation_gains", c_double * 4),
                 ("leakage", c_double), ("theta0", c_double * 4), ("robust_term", c_double),
                 ("open_loop_input", SineSum), ("torque_limit", c_double), ("theta_min", c_double * 4),
-                ("theta_max", c_double * 4), ("kfilter_init", c_int32)]
+                ("theta_max", c_double * 4), ("kfilter_init", c_int32),
+                ("max_velocity", c_double), ("max_measurement_step", c_double), ("max_rejections", c_int32)]
 
 
 class Config(ctypes.Structure):
@@ -119,6 +124,28 @@ class RunBuffers(ctypes.Structure):
                 ("status", POINTER(c_int32)), ("status_len", c_size_t),
                 ("y_meas", _DP), ("y_meas_len", c_size_t),
                 ("flags", POINTER(c_int32)), ("flags_len", c_size_t)]
+
+
+class CtrlConfig(ctypes.Structure):
+    _fields_ = [("dt", c_double), ("model", PlantParams), ("controller", ControllerConfig)]
+
+
+class CtrlInput(ctypes.Structure):
+    _fields_ = [("y", c_double), ("x", c_double * 4), ("y_ref", c_double * 5)]
+
+
+class CtrlOutput(ctypes.Structure):
+    _fields_ = [("u", c_double), ("flags", c_int32), ("status", c_int32), ("theta_hat", c_double * 4),
+                ("z_hat", c_double * 4), ("surfaces", c_double * 4)]
+
+
+class CtrlRunBuffers(ctypes.Structure):
+    _fields_ = [("y", _DP), ("y_len", c_size_t), ("x", _DP), ("x_len", c_size_t),
+                ("y_ref", _DP), ("y_ref_len", c_size_t), ("y_ref_order", c_int32),
+                ("u", _DP), ("u_len", c_size_t), ("status", POINTER(c_int32)), ("status_len", c_size_t),
+                ("flags", POINTER(c_int32)), ("flags_len", c_size_t),
+                ("theta_hat", _DP), ("theta_hat_len", c_size_t), ("z_hat", _DP), ("z_hat_len", c_size_t),
+                ("surfaces", _DP), ("surfaces_len", c_size_t)]
 
 
 # ---- loading -------------------------------------------------------------------
@@ -181,6 +208,28 @@ fj_sim_run = _proto("fj_sim_run", c_int32, SimHandle, c_size_t, POINTER(RunBuffe
 fj_sim_time = _proto("fj_sim_time", c_int32, SimHandle, _DP)
 fj_sim_stopped_at = _proto("fj_sim_stopped_at", c_int32, SimHandle, _DP)
 fj_sim_last_error = _proto("fj_sim_last_error", c_char_p, SimHandle)
+fj_status_name = _proto("fj_status_name", c_char_p, c_int32)
+
+CtrlHandle = c_void_p
+fj_ctrl_config_default = _proto("fj_ctrl_config_default", c_int32, POINTER(CtrlConfig), c_size_t)
+fj_ctrl_size = _proto("fj_ctrl_size", c_int32, POINTER(c_size_t), POINTER(c_size_t))
+fj_ctrl_init = _proto("fj_ctrl_init", c_int32, c_void_p, c_size_t, POINTER(CtrlConfig), c_size_t,
+                      POINTER(CtrlHandle), c_char_p, c_size_t)
+fj_ctrl_create = _proto("fj_ctrl_create", c_int32, POINTER(CtrlConfig), c_size_t, POINTER(CtrlHandle),
+                        c_char_p, c_size_t)
+fj_ctrl_destroy = _proto("fj_ctrl_destroy", c_int32, CtrlHandle)
+fj_ctrl_configure = _proto("fj_ctrl_configure", c_int32, CtrlHandle, POINTER(CtrlConfig), c_size_t)
+fj_ctrl_get_config = _proto("fj_ctrl_get_config", c_int32, CtrlHandle, POINTER(CtrlConfig), c_size_t)
+fj_ctrl_reset = _proto("fj_ctrl_reset", c_int32, CtrlHandle)
+fj_ctrl_step = _proto("fj_ctrl_step", c_int32, CtrlHandle, POINTER(CtrlInput), c_size_t, POINTER(CtrlOutput),
+                      c_size_t)
+fj_ctrl_run = _proto("fj_ctrl_run", c_int32, CtrlHandle, c_size_t, POINTER(CtrlRunBuffers), c_size_t,
+                     POINTER(c_size_t))
+fj_ctrl_reference_order = _proto("fj_ctrl_reference_order", c_int32, CtrlHandle, POINTER(c_int32))
+fj_ctrl_state_size = _proto("fj_ctrl_state_size", c_int32, CtrlHandle, POINTER(c_size_t))
+fj_ctrl_get_state = _proto("fj_ctrl_get_state", c_int32, CtrlHandle, _DP, c_size_t)
+fj_ctrl_set_state = _proto("fj_ctrl_set_state", c_int32, CtrlHandle, _DP, c_size_t)
+fj_ctrl_last_error = _proto("fj_ctrl_last_error", c_char_p, CtrlHandle)
 
 if fj_abi_version() != ABI_VERSION:
     raise ImportError(f"flexjoint: library ABI {fj_abi_version()} differs from the Python side's "
@@ -188,6 +237,9 @@ if fj_abi_version() != ABI_VERSION:
 _probe = Config()
 if fj_config_default(ctypes.byref(_probe), ctypes.sizeof(Config)) != OK:
     raise ImportError("flexjoint: struct layout of fj_config differs between C and Python")
+_probe = CtrlConfig()
+if fj_ctrl_config_default(ctypes.byref(_probe), ctypes.sizeof(CtrlConfig)) != OK:
+    raise ImportError("flexjoint: struct layout of fj_ctrl_config differs between C and Python")
 del _probe
 
 
@@ -195,13 +247,14 @@ def status_string(status: int) -> str:
     return fj_status_string(status).decode()
 
 
-def check(status: int, handle=None, what: str = "") -> int:
-    """Raise FlexjointError for any non-zero status, with the handle's message."""
+def check(status: int, handle=None, what: str = "", last_error=None) -> int:
+    """Raise FlexjointError for any non-zero status, with the handle's message
+    (`last_error`: the handle's message function, default fj_sim_last_error)."""
     if status == OK:
         return status
     message = ""
     if handle is not None:
-        message = (fj_sim_last_error(handle) or b"").decode()
+        message = ((last_error or fj_sim_last_error)(handle) or b"").decode()
     if not message:
         message = status_string(status)
     if what:

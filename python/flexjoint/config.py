@@ -70,6 +70,9 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "theta_bounds": (None, "bounds?"),                                # [[lo, hi] x 4]; none
         "parameter_ranges": (None, "ranges?"),                            # {I=[lo,hi], J, K, Mgl} -> bounds
         "kfilter_init": ("zero", "str:zero,rest"),                        # K-filters' initial state
+        "max_velocity": (100.0, "float"),                                 # measured-position speed bound [rad/s]
+        "max_measurement_step": (0.0, "float"),                           # jump bound per sample [rad]; 0: max_velocity dt
+        "max_rejections": (100, "int"),                                   # re-acquire after this many rejections
     },
 }
 PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
@@ -359,6 +362,11 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
         c.theta_min[i] = -math.inf if bounds is None else bounds[i][0]
         c.theta_max[i] = math.inf if bounds is None else bounds[i][1]
     c.kfilter_init = _lib.KFILTER_INITS[ctrl["kfilter_init"]]
+    c.max_velocity = ctrl["max_velocity"]
+    c.max_measurement_step = ctrl["max_measurement_step"]
+    if not -2 ** 31 <= ctrl["max_rejections"] < 2 ** 31:
+        raise ConfigError(f"controller.max_rejections must be >= 1 (got {ctrl['max_rejections']})")
+    c.max_rejections = ctrl["max_rejections"]
     return c
 
 

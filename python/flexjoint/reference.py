@@ -43,7 +43,7 @@ from scipy.integrate import solve_ivp
 
 __all__ = [
     "canonical_params", "theta_true", "x_to_z_matrix", "x_to_z", "z_to_x",
-    "plant_rhs", "canonical_rhs", "desired", "A_shift", "A0_matrix",
+    "plant_rhs", "plant_step_zoh", "canonical_rhs", "desired", "A_shift", "A0_matrix",
     "kfilter_rhs", "z_hat_from_filters",
     "simulate_observer",
     "make_backstepping_params", "backstepping_control", "backstepping_rhs",
@@ -124,6 +124,34 @@ def plant_rhs(t, x, u, d, I, J, K, Mgl):
         w2,
         (u - d - K * (q2 - q1)) / J,
     ])
+
+
+def plant_step_zoh(x, u, dt, I, J, K, Mgl, d=None, t=0.0, substeps=1):
+    """The plant over one sample period with the torque u held (zero-order
+    hold): `substeps` classic fourth-order Runge-Kutta steps of eq. (2),
+    d(t) [N m] (a function of t, or None for 0) evaluated at the stage times.
+    Returns the state at t + dt as a list [q1, q1', q2, q2']. Plain floats, so
+    a Python loop around it (a user's own plant with flexjoint.Controller) is
+    cheap; written from the plant equation, independent of the C++."""
+    h = dt / substeps
+    q1, w1, q2, w2 = (float(v) for v in x)
+    u = float(u)
+
+    def f(tt, a, b, c, e):
+        dd = 0.0 if d is None else float(d(tt))
+        return (b, -(Mgl * math.sin(a) + K * (a - c)) / I, e, (u - dd - K * (c - a)) / J)
+
+    for n in range(substeps):
+        t0 = t + n * h
+        k1 = f(t0, q1, w1, q2, w2)
+        k2 = f(t0 + h / 2, q1 + h / 2 * k1[0], w1 + h / 2 * k1[1], q2 + h / 2 * k1[2], w2 + h / 2 * k1[3])
+        k3 = f(t0 + h / 2, q1 + h / 2 * k2[0], w1 + h / 2 * k2[1], q2 + h / 2 * k2[2], w2 + h / 2 * k2[3])
+        k4 = f(t0 + h, q1 + h * k3[0], w1 + h * k3[1], q2 + h * k3[2], w2 + h * k3[3])
+        q1 += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        w1 += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        q2 += h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+        w2 += h / 6 * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])
+    return [q1, w1, q2, w2]
 
 
 def A_shift():

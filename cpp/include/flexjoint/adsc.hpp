@@ -150,6 +150,57 @@ class Adsc {
     return Status::ok;
   }
 
+  /// A sample without a usable measurement (the caller rejected y_k): the
+  /// K-filters advance one period with y held at the last accepted sample
+  /// (zero-order extrapolation, so their time stays on the sample grid) and
+  /// the torque held over the period; theta_hat, the surface filters and the
+  /// surfaces keep their values. Returns the held torque (the last applied
+  /// u). Before the first accepted sample nothing moves. Real-time safe.
+  double hold() noexcept {
+    if (!first_) kfilters_.update(kfilters_.last_y(), u_prev_);
+    flags_ = 0;
+    return u_prev_;
+  }
+
+  /// Size of the flat state of get_state / set_state.
+  static constexpr int kStateSize = 43;
+  /// Every changing quantity (not the configuration) as doubles:
+  /// [xi (20, column-major: omega, phi1, phi2, phi3, v), y_prev, theta_hat (4),
+  ///  g_prev (4), s (4), u_prev, flags, saturated, first, 3 x (filter value, filter input)].
+  void get_state(double* v) const noexcept {
+    for (int i = 0; i < 20; ++i) v[i] = kfilters_.states()(i);
+    v[20] = kfilters_.last_y();
+    for (int i = 0; i < 4; ++i) {
+      v[21 + i] = theta_hat_(i);
+      v[25 + i] = g_prev_(i);
+      v[29 + i] = s_(i);
+    }
+    v[33] = u_prev_;
+    v[34] = static_cast<double>(flags_);
+    v[35] = saturated_ ? 1.0 : 0.0;
+    v[36] = first_ ? 1.0 : 0.0;
+    for (int i = 0; i < 3; ++i) {
+      v[37 + 2 * i] = filters_[i].value();
+      v[38 + 2 * i] = filters_[i].last_input();
+    }
+  }
+  /// Inverse of get_state (validated by the caller). Real-time safe.
+  void set_state(const double* v) noexcept {
+    Mat45 xi;
+    for (int i = 0; i < 20; ++i) xi(i) = v[i];
+    kfilters_.set_state(xi, v[20]);
+    for (int i = 0; i < 4; ++i) {
+      theta_hat_(i) = v[21 + i];
+      g_prev_(i) = v[25 + i];
+      s_(i) = v[29 + i];
+    }
+    u_prev_ = v[33];
+    flags_ = static_cast<std::int32_t>(v[34]);
+    saturated_ = v[35] != 0.0;
+    first_ = v[36] != 0.0;
+    for (int i = 0; i < 3; ++i) filters_[i].set_state(v[37 + 2 * i], v[38 + 2 * i]);
+  }
+
   const Vec4& theta_hat() const noexcept { return theta_hat_; }
   /// kFlagSaturated | kFlagProjection of the last step.
   std::int32_t flags() const noexcept { return flags_; }

@@ -41,8 +41,11 @@ class Backstepping {
   void reset() noexcept {}
 
   /// u from the full state x and yd[m] = d^m y_d/dt^m, m = 0..4. Real-time safe.
-  Status step(const Vec4& x, const double* yd, double* u) const noexcept {
-    const double out = law(x, yd, nullptr);
+  Status step(const Vec4& x, const double* yd, double* u) const noexcept { return step(x, yd, u, nullptr); }
+
+  /// The same, also writing the errors [e1, e2, e3, e4] (if errors != nullptr).
+  Status step(const Vec4& x, const double* yd, double* u, Vec4* errors) const noexcept {
+    const double out = law(x, yd, errors);
     if (!std::isfinite(out)) {
       *u = 0.0;
       return Status::controller_fault;
@@ -131,6 +134,7 @@ class Dsc {
     const double e4 = z(3) - filters_[2].value();
     const double out = (canon_.a3 * sn + filters_[2].rate() - e3 - c4 * e4) / canon_.b0;
     first_ = false;
+    e_ = Vec4(e1, e2, e3, e4);
     if (!std::isfinite(out)) {
       *u = 0.0;
       return Status::controller_fault;
@@ -139,11 +143,32 @@ class Dsc {
     return Status::ok;
   }
 
+  /// Errors [e1, e2, e3, e4] of the last step.
+  const Vec4& errors() const noexcept { return e_; }
+
+  /// Size of the flat state of get_state / set_state:
+  /// [first, 3 x (filter value, filter input), e (4)].
+  static constexpr int kStateSize = 11;
+  void get_state(double* v) const noexcept {
+    v[0] = first_ ? 1.0 : 0.0;
+    for (int i = 0; i < 3; ++i) {
+      v[1 + 2 * i] = filters_[i].value();
+      v[2 + 2 * i] = filters_[i].last_input();
+    }
+    for (int i = 0; i < 4; ++i) v[7 + i] = e_(i);
+  }
+  void set_state(const double* v) noexcept {
+    first_ = v[0] != 0.0;
+    for (int i = 0; i < 3; ++i) filters_[i].set_state(v[1 + 2 * i], v[2 + 2 * i]);
+    for (int i = 0; i < 4; ++i) e_(i) = v[7 + i];
+  }
+
  private:
   Vec4 gains_ = Vec4(10.0, 9.0, 6.0, 4.0);
   PlantParams model_{};
   CanonicalParams canon_ = CanonicalParams::from_plant(PlantParams{});
   FirstOrderFilter filters_[3]{};
+  Vec4 e_ = Vec4::Zero();
   bool first_ = true;
 };
 

@@ -5,8 +5,12 @@
 //      baselines read the true full state);
 //   4. the controller's reference: y_d, plus the start-up transition if
 //      configured (signals.hpp); the log keeps the user's y_d;
-//   5. compute u_k; stop if it is not finite (it is never applied); clamp it to
-//      +-torque_limit;
+//   5. compute u_k (open loop here; every controller kind through the
+//      Controller component, controller.hpp, which also clamps it to
+//      +-torque_limit); stop if it is not finite (it is never applied). A
+//      reading the controller rejects (non-finite, implausible jump) is not a
+//      stop: u is held and the sample carries the rejected flag (the baselines
+//      read the plant's exact state: only its finiteness is checked);
 //   6. log the sample, then integrate the plant over [t_k, t_k + dt) with u_k held.
 // A stopped loop refuses to step until reset().
 #pragma once
@@ -18,6 +22,7 @@
 #include "flexjoint/adsc.hpp"
 #include "flexjoint/baselines.hpp"
 #include "flexjoint/canonical.hpp"
+#include "flexjoint/controller.hpp"
 #include "flexjoint/controller_config.hpp"
 #include "flexjoint/kfilters.hpp"
 #include "flexjoint/measurement.hpp"
@@ -98,14 +103,14 @@ struct SimConfig {
 /// One logged sample (at t, before the plant integrates).
 struct Sample {
   /// Bits of `flags`.
-  enum : std::int32_t { kSaturated = 1, kProjection = 2 };
+  enum : std::int32_t { kSaturated = 1, kProjection = 2, kRejected = 4, kReacquired = 8 };
 
   double t = 0.0;
   Vec4 x = Vec4::Zero();
   double u = 0.0;          ///< torque held over [t, t + dt) [N m] (after the limit)
   double y_ref = 0.0;      ///< the user's y_d(t) [rad]
   double y_meas = 0.0;     ///< what the controller read of q1 [rad]
-  std::int32_t flags = 0;  ///< kSaturated: u was clamped; kProjection: theta_hat was clamped
+  std::int32_t flags = 0;  ///< kSaturated: u clamped; kProjection: theta_hat clamped; kRejected: reading rejected (u held); kReacquired
   Vec4 z_hat = Vec4::Zero();              ///< NaN where the controller has no K-filters
   Vec4 z_hat_true_params = Vec4::Zero();  ///< NaN where the controller has no K-filters
   Vec4 theta_hat = Vec4::Zero();          ///< NaN unless ADSC
@@ -147,8 +152,7 @@ class ClosedLoop {
     plant_.reset(config_.x0);
     measurement_.reset();
     observer_.reset(config_.x0(0));
-    dsc_.reset();
-    adsc_.reset();
+    controller_.reset();
     first_ = true;
     k_ = 0;
     next_change_ = 0;
@@ -174,8 +178,7 @@ class ClosedLoop {
     *this = next;
     if (!same_kind) {
       observer_.reset(plant_.state()(0));
-      dsc_.reset();
-      adsc_.reset();
+      controller_.reset();
       first_ = true;
     }
     return Status::ok;
@@ -208,31 +211,33 @@ class ClosedLoop {
 
     double u = 0.0;
     Status s = Status::ok;
-    switch (kind) {
-      case ControllerKind::open_loop:
-        u = config_.controller.open_loop_input.value(t);
-        if (first_) {
-          observer_.reset(y);
-        } else {
-          observer_.update(y, u_prev_);
-        }
-        if (!std::isfinite(u)) s = Status::controller_fault;
-        break;
-      case ControllerKind::backstepping: s = backstepping_.step(x, yd, &u); break;
-      case ControllerKind::dsc: s = dsc_.step(x, yd, &u); break;
-      case ControllerKind::adsc: s = adsc_.step(y, yd[0], yd[1], &u); break;  // clamps itself
-    }
-    if (s != Status::ok) return stop(s, t);
     std::int32_t flags = 0;
-    if (kind == ControllerKind::adsc) {
-      flags = adsc_.flags();
-    } else {
+    if (kind == ControllerKind::open_loop) {
+      u = config_.controller.open_loop_input.value(t);
+      if (first_) {
+        observer_.reset(y);
+      } else {
+        observer_.update(y, u_prev_);
+      }
+      if (!std::isfinite(u)) s = Status::controller_fault;
       const double limit = config_.controller.torque_limit;
       if (u > limit || u < -limit) {
         u = u > limit ? limit : -limit;
         flags |= Sample::kSaturated;
       }
+    } else {
+      // The baselines read the true full state, the ADSC the measured q1.
+      ControllerInput in;
+      in.y = y;
+      in.x = x;
+      for (int m = 0; m <= order; ++m) in.yd[m] = yd[m];
+      ControllerOutput co;
+      s = controller_.step(in, &co);
+      u = co.u;
+      flags = co.flags;
+      if (s == Status::measurement_rejected) s = Status::ok;  // u held: not a stop
     }
+    if (s != Status::ok) return stop(s, t);
     first_ = false;
 
     if (out != nullptr) {
@@ -246,7 +251,7 @@ class ClosedLoop {
     }
     // The K-filters have just computed sin y; when y is q1 itself (ideal
     // measurement) the plant's first RK4 stage reuses it (bit-identical).
-    const KFilters* kf = kind == ControllerKind::adsc        ? &adsc_.kfilters()
+    const KFilters* kf = kind == ControllerKind::adsc        ? &controller_.adsc().kfilters()
                          : kind == ControllerKind::open_loop ? &observer_
                                                              : nullptr;
     if (kf != nullptr && kf->last_y() == x(0)) {
@@ -267,19 +272,24 @@ class ClosedLoop {
   double stopped_at() const noexcept { return stopped_at_; }
   const SimConfig& config() const noexcept { return config_; }
   const Plant& plant() const noexcept { return plant_; }
-  const Adsc& adsc() const noexcept { return adsc_; }
+  const Adsc& adsc() const noexcept { return controller_.adsc(); }
+  const Controller& controller() const noexcept { return controller_; }
   const KFilters& observer() const noexcept { return observer_; }
 
  private:
   Status install_controller(const ControllerConfig& c, Diagnostic* diag) noexcept {
     switch (c.kind) {
       case ControllerKind::open_loop: return observer_.configure(c.observer, config_.dt, diag);
-      // The baselines know the parameters the run starts with (nominal model).
-      case ControllerKind::backstepping: return backstepping_.configure(c, config_.plant, diag);
-      case ControllerKind::dsc: return dsc_.configure(c, config_.plant, config_.dt, diag);
-      case ControllerKind::adsc: return adsc_.configure(c, config_.dt, diag);
+      default: {
+        // The baselines know the parameters the run starts with (nominal model).
+        ControllerSetup setup;
+        setup.dt = config_.dt;
+        setup.model = config_.plant;
+        setup.controller = c;
+        setup.full_state_is_exact = true;  // the baselines read the plant's state itself
+        return controller_.configure(setup, diag);
+      }
     }
-    return fail(diag, Status::bad_kind, "controller.kind %d is unknown", static_cast<int>(c.kind));
   }
 
   void log_estimates(Sample* out) const noexcept {
@@ -291,9 +301,9 @@ class ClosedLoop {
         out->theta_hat.setConstant(nan);
         break;
       case ControllerKind::adsc:
-        out->z_hat = adsc_.state_estimate();
-        out->z_hat_true_params = adsc_.kfilters().estimate(true_canon_);
-        out->theta_hat = adsc_.theta_hat();
+        out->z_hat = controller_.adsc().state_estimate();
+        out->z_hat_true_params = controller_.adsc().kfilters().estimate(true_canon_);
+        out->theta_hat = controller_.adsc().theta_hat();
         break;
       default:
         out->z_hat.setConstant(nan);
@@ -315,9 +325,7 @@ class ClosedLoop {
   Measurement measurement_{};
   ReferenceTransition transition_{};
   KFilters observer_{};
-  Backstepping backstepping_{};
-  Dsc dsc_{};
-  Adsc adsc_{};
+  Controller controller_{};
   double u_prev_ = 0.0;
   std::int64_t k_ = 0;
   int next_change_ = 0;

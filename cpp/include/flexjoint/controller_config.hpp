@@ -61,9 +61,30 @@ struct ControllerConfig {
   Vec4 theta_max = Vec4::Constant(std::numeric_limits<double>::infinity());
   /// K-filters' initial state.
   KFilterInit kfilter_init = KFilterInit::zero;
+  /// Measurement plausibility (controller.hpp): a physical bound on the speed of
+  /// the measured positions [rad/s], > 0 (+inf: no jump check). With the
+  /// default max_measurement_step it gives the jump bound max_velocity dt.
+  double max_velocity = kDefaultMaxVelocity;
+  /// Largest accepted change of a measured position per sample [rad], > 0;
+  /// 0 (default): max_velocity dt; +inf: no jump check (non-finite readings
+  /// are always rejected).
+  double max_measurement_step = 0.0;
+  /// After this many consecutive rejected samples (>= 1) the next finite
+  /// reading is accepted whatever its jump (re-acquisition).
+  std::int32_t max_rejections = 100;
+
+  /// 100 rad/s: far above what a flexible-joint link does (the paper's runs
+  /// stay below 10 rad/s), 0.1 rad per sample at 1 kHz.
+  static constexpr double kDefaultMaxVelocity = 100.0;
+
+  /// The jump bound per sample for the sample period dt.
+  double measurement_step_bound(double dt) const noexcept {
+    return max_measurement_step > 0.0 ? max_measurement_step : max_velocity * dt;
+  }
 
   /// Checks the fields the kind uses, against the sample period dt.
   Status validate(double dt, Diagnostic* diag) const noexcept {
+    if (Status s = check_measurement_guard(diag); s != Status::ok) return s;
     switch (kind) {
       case ControllerKind::open_loop:
         if (Status s = observer.validate(diag); s != Status::ok) return s;
@@ -106,6 +127,20 @@ struct ControllerConfig {
   }
 
  private:
+  Status check_measurement_guard(Diagnostic* diag) const noexcept {
+    if (std::isnan(max_velocity) || !(max_velocity > 0.0))
+      return fail(diag, std::isnan(max_velocity) ? Status::not_finite : Status::non_positive,
+                  "controller.max_velocity must be > 0 (or inf: no jump check) (got %g)", max_velocity);
+    if (std::isnan(max_measurement_step) || max_measurement_step < 0.0)
+      return fail(diag, std::isnan(max_measurement_step) ? Status::not_finite : Status::negative,
+                  "controller.max_measurement_step must be > 0, or 0 for max_velocity dt (got %g)",
+                  max_measurement_step);
+    if (max_rejections < 1)
+      return fail(diag, Status::out_of_range, "controller.max_rejections must be >= 1 (got %d)",
+                  static_cast<int>(max_rejections));
+    return Status::ok;
+  }
+
   Status check_torque_limit(Diagnostic* diag) const noexcept {
     if (std::isnan(torque_limit) || !(torque_limit > 0.0))
       return fail(diag, std::isnan(torque_limit) ? Status::not_finite : Status::non_positive,

@@ -5,6 +5,7 @@
 #include "flexjoint/baselines.hpp"
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/closed_loop.hpp"
+#include "flexjoint/controller.hpp"
 #include "flexjoint/controller_config.hpp"
 #include "flexjoint/kfilters.hpp"
 #include "flexjoint/lowpass.hpp"

@@ -21,9 +21,9 @@
 
 #include <cmath>
 #include <Eigen/LU>
-#include <unsupported/Eigen/MatrixFunctions>
 
 #include "flexjoint/canonical.hpp"
+#include "flexjoint/expm.hpp"
 #include "flexjoint/types.hpp"
 #include "flexjoint/validation.hpp"
 
@@ -82,7 +82,7 @@ class KFilters {
     m.block<4, 4>(0, 0) = params.a0() * dt;
     m.block<4, 4>(0, 4) = Mat4::Identity() * dt;
     m.block<4, 4>(4, 8) = Mat4::Identity();
-    const Eigen::Matrix<double, 12, 12> e = m.exp();
+    const Eigen::Matrix<double, 12, 12> e = expm(m);  // expm.hpp: heap-free
     // In normalized time sigma = t/h the state [xi, w, w1 - w0] has generator
     // M, so the first block row of e^M is [Phi, G0, G1]:
     // xi(h) = Phi xi0 + G0 w0 + G1 (w1 - w0).
@@ -157,6 +157,13 @@ class KFilters {
   /// y of the last reset/update, and sin y as computed there.
   double last_y() const noexcept { return y_prev_; }
   double last_sin_y() const noexcept { return sin_prev_; }
+  /// Restore the filter states and the last sample y_prev (sin y_prev is
+  /// recomputed, bit-identical to the value update() stored). Real-time safe.
+  void set_state(const Mat45& xi, double y_prev) noexcept {
+    xi_ = xi;
+    y_prev_ = y_prev;
+    sin_prev_ = std::sin(y_prev);
+  }
   /// Phi = e^{A0 h}.
   const Mat4& transition() const noexcept { return phi_; }
 

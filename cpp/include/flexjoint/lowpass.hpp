@@ -62,6 +62,13 @@ class FirstOrderFilter {
   double value() const noexcept { return x_; }
   /// x' = (w - x)/tau for the current input w.
   double rate() const noexcept { return (w_prev_ - x_) * inv_tau_; }
+  /// The last input w_{k-1}; with value() the filter's whole state.
+  double last_input() const noexcept { return w_prev_; }
+  /// Restore a state saved from value() and last_input(). Real-time safe.
+  void set_state(double x, double w_prev) noexcept {
+    x_ = x;
+    w_prev_ = w_prev;
+  }
 
  private:
   double a_ = 0.0, c0_ = 1.0, c1_ = 1.0, inv_tau_ = 1.0;

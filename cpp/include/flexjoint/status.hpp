@@ -13,6 +13,7 @@ enum class Status : std::int32_t {
   ok = 0,
   diverged = 1,
   controller_fault = 2,
+  measurement_rejected = 3,
   null_pointer = -1,
   bad_length = -2,
   not_finite = -3,
@@ -36,6 +37,8 @@ inline const char* status_string(Status s) noexcept {
     case Status::ok: return "ok";
     case Status::diverged: return "diverged: state non-finite or beyond the divergence bound";
     case Status::controller_fault: return "controller fault: non-finite control input";
+    case Status::measurement_rejected:
+      return "measurement rejected (non-finite or implausible jump): u held, estimates not updated";
     case Status::null_pointer: return "null pointer";
     case Status::bad_length: return "wrong array length or struct size";
     case Status::not_finite: return "value is not finite";

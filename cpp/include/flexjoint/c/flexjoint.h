@@ -1,10 +1,15 @@
 /*
  * flexjoint C API (plain C99; no C++ types cross this header).
  *
- * A closed-loop simulation handle (`fj_sim`) runs the flexible-joint plant of
- * eq. (1) under one of the controllers (open loop, backstepping, DSC, ADSC with
- * K-filters) as a sampled-data loop at period dt: read the measurement, compute
- * u, hold u while the plant integrates.
+ * Two handles:
+ *  - `fj_ctrl`, the controller alone (backstepping, DSC, ADSC with K-filters):
+ *    the caller reads its sensor, calls fj_ctrl_step once per sample and
+ *    applies u. It can live in caller-owned memory (fj_ctrl_size, fj_ctrl_init)
+ *    for firmware without malloc. See "controller component" below.
+ *  - `fj_sim`, a closed-loop simulation: runs the flexible-joint plant of
+ *    eq. (1) under one of the controllers (or open loop) as a sampled-data loop
+ *    at period dt: read the measurement, compute u, hold u while the plant
+ *    integrates.
  *
  * Rules
  *  - Every function returns an int32_t status (FJ_OK = 0, negative = error,
@@ -41,7 +46,7 @@ extern "C" {
 #endif
 
 /** Bumped whenever a struct layout or a function signature changes. */
-#define FJ_ABI_VERSION 2
+#define FJ_ABI_VERSION 3
 
 /* ---------------------------------------------------------------- status -- */
 /** Status codes. 0 = success; negative = the call was rejected and changed
@@ -50,7 +55,10 @@ enum fj_status {
     FJ_OK = 0,
     /* events (positive) */
     FJ_DIVERGED = 1,          /**< state non-finite or beyond divergence_bound: run stopped */
-    FJ_CONTROLLER_FAULT = 2,  /**< controller produced a non-finite u: run stopped, u not applied */
+    FJ_CONTROLLER_FAULT = 2,  /**< controller produced a non-finite u: run stopped, u not applied
+                                   (fj_ctrl_step: u = 0; call fj_ctrl_reset) */
+    FJ_MEASUREMENT_REJECTED = 3, /**< fj_ctrl_step / fj_sim_step: the reading was non-finite or jumped
+                                      implausibly: u held, estimates not updated; not a stop */
     /* errors (negative) */
     FJ_ERR_NULL_POINTER = -1,   /**< a required pointer is NULL */
     FJ_ERR_BAD_LENGTH = -2,     /**< an array length or struct size does not match */
@@ -69,6 +77,10 @@ enum fj_status {
 
 /** Static English name and meaning of a status code; never NULL. */
 FJ_API const char* fj_status_string(int32_t status);
+/** The code's identifier without the prefix, lower case (FJ_ERR_NOT_FINITE ->
+ *  "not_finite", FJ_MEASUREMENT_REJECTED -> "measurement_rejected"); NULL for
+ *  a code that is not in enum fj_status. The one table both languages read. */
+FJ_API const char* fj_status_name(int32_t status);
 
 /** Library version string, e.g. "0.1.0". */
 FJ_API const char* fj_version(void);
@@ -85,6 +97,7 @@ enum fj_controller_kind {
     FJ_CONTROLLER_BACKSTEPPING = 1,  /**< full state, known parameters, analytic derivatives */
     FJ_CONTROLLER_DSC = 2,           /**< full state, known parameters, first-order filters */
     FJ_CONTROLLER_ADSC = 3           /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
+    /* 4: reserved (LQG); 5: reserved (adaptive output feedback) */
 };
 
 /** Disturbance kinds: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
@@ -140,6 +153,13 @@ typedef struct fj_controller_config {
     double theta_min[4];                /**< projection box of theta_hat (-INFINITY: none) */
     double theta_max[4];                /**< (INFINITY: none); a finite theta_min[3] must be > 0 */
     int32_t kfilter_init;               /**< 0: K-filters start at zero (paper); 1: at rest for y(0) */
+    /* measurement plausibility (fj_ctrl_step; also in the simulation loop) */
+    double max_velocity;                /**< bound on the measured positions' speed [rad/s] > 0 (default 100;
+                                             INFINITY: no jump check) */
+    double max_measurement_step;        /**< largest accepted jump per sample [rad] > 0; 0 (default):
+                                             max_velocity dt; INFINITY: no jump check */
+    int32_t max_rejections;             /**< after this many consecutive rejections (>= 1, default 100) the
+                                             next finite reading is accepted (re-acquired) */
 } fj_controller_config;
 
 typedef struct fj_config {
@@ -198,6 +218,8 @@ typedef struct fj_sample {
 
 #define FJ_FLAG_SATURATED 1   /**< u was clamped to the torque limit */
 #define FJ_FLAG_PROJECTION 2  /**< theta_hat was clamped to its bounds */
+#define FJ_FLAG_REJECTED 4    /**< the reading was rejected: u held (status FJ_MEASUREMENT_REJECTED) */
+#define FJ_FLAG_REACQUIRED 8  /**< accepted after max_rejections rejections despite its jump */
 
 /** Caller-owned output arrays for fj_sim_run; a NULL pointer with length 0
  *  skips that signal. Row-major: x is n x 4. A non-NULL array must hold at
@@ -256,6 +278,139 @@ FJ_API int32_t fj_sim_stopped_at(const fj_sim* sim, double* t);
 /** Message of the handle's last failed call ("" if none); valid until the
  *  next call on the handle. NULL handle gives a static message. */
 FJ_API const char* fj_sim_last_error(const fj_sim* sim);
+
+/* ------------------------------------------------- controller component -- */
+/*
+ * The controller alone, for a loop that owns the plant (firmware, a robot, a
+ * simulator of your own). One sample:
+ *
+ *     in.y = encoder_q1();  in.y_ref[0] = yd;  in.y_ref[1] = yd_dot;
+ *     status = fj_ctrl_step(ctrl, &in, sizeof in, &out, sizeof out);
+ *     apply_torque(out.u);            (always finite)
+ *
+ * Input: ADSC reads y = q1 only; backstepping and DSC read the full state
+ * x = [q1, q1', q2, q2'] (they need it) and use `model` as the plant's known
+ * parameters. y_ref[m] = d^m y_d/dt^m at the sample: ADSC and DSC read m <= 1,
+ * backstepping m <= 4 (fj_ctrl_reference_order).
+ *
+ * Status of a step: FJ_OK; FJ_MEASUREMENT_REJECTED (a positive event: the
+ * reading was non-finite or moved a position by more than
+ * max_measurement_step (n + 1), n = rejections just before: u = the last
+ * applied torque, held; the K-filters advance with y held at the last accepted
+ * reading; theta_hat and the surface filters are frozen; after max_rejections
+ * rejections in a row the next finite reading is accepted: never locked out);
+ * FJ_CONTROLLER_FAULT (the law produced a non-finite u: u = 0; call
+ * fj_ctrl_reset); FJ_ERR_NOT_FINITE (a reference value the kind reads is not
+ * finite: the call is rejected, nothing changes, out->u = the held u).
+ *
+ * Memory: fj_ctrl_init places the controller in caller memory (at least
+ * fj_ctrl_size bytes, aligned; no heap anywhere: init, configure, reset, step
+ * and run never allocate). fj_ctrl_create allocates it instead. fj_ctrl_destroy
+ * ends either: it frees a created controller and only invalidates a placed one
+ * (the memory stays the caller's; it may be reused by fj_ctrl_init).
+ * Every call checks that the handle is a live controller (FJ_ERR_NULL_POINTER
+ * otherwise).
+ */
+typedef struct fj_ctrl fj_ctrl;
+
+/** A controller's whole configuration. */
+typedef struct fj_ctrl_config {
+    double dt;                        /**< sample period [s] > 0 */
+    fj_plant_params model;            /**< nominal plant parameters (backstepping, DSC; ADSC ignores them) */
+    fj_controller_config controller;  /**< kind FJ_CONTROLLER_BACKSTEPPING, _DSC or _ADSC */
+} fj_ctrl_config;
+
+/** One sample's input (see above for which fields each kind reads). */
+typedef struct fj_ctrl_input {
+    double y;          /**< measured q1 [rad] (ADSC) */
+    double x[4];       /**< measured [q1, q1', q2, q2'] (backstepping, DSC) */
+    double y_ref[5];   /**< y_d^(m), m = 0..4, at the sample [rad/s^m] */
+} fj_ctrl_input;
+
+/** One sample's output. */
+typedef struct fj_ctrl_output {
+    double u;             /**< torque to hold until the next sample [N m]; finite */
+    int32_t flags;        /**< FJ_FLAG_SATURATED | _PROJECTION | _REJECTED | _REACQUIRED */
+    int32_t status;       /**< the step's status (as returned) */
+    double theta_hat[4];  /**< ADSC parameter estimate, else NaN */
+    double z_hat[4];      /**< ADSC K-filter state estimate (estimated parameters), else NaN */
+    double surfaces[4];   /**< ADSC s1..s4; backstepping / DSC e1..e4 */
+} fj_ctrl_output;
+
+/** Upper bounds of fj_ctrl_size for a static buffer (checked when the
+ *  library is built; fj_ctrl_init still checks the real size and alignment). */
+#define FJ_CTRL_STORAGE_BYTES 4096
+#define FJ_CTRL_STORAGE_ALIGN 64
+/** Largest fj_ctrl_state_size of the kinds of this version. */
+#define FJ_CTRL_MAX_STATE 64
+
+/** Caller arrays of fj_ctrl_run (n samples). Inputs: y (n; ADSC) or x (4 n,
+ *  row-major; backstepping, DSC), y_ref (n (y_ref_order + 1), row-major rows
+ *  [y_d, y_d', ...]; y_ref_order >= fj_ctrl_reference_order). An input the
+ *  kind does not read may be NULL with length 0. Outputs: NULL with length 0
+ *  skips one; theta_hat, z_hat, surfaces are 4 n. */
+typedef struct fj_ctrl_run_buffers {
+    const double* y;      size_t y_len;
+    const double* x;      size_t x_len;
+    const double* y_ref;  size_t y_ref_len;
+    int32_t y_ref_order;
+    double* u;            size_t u_len;
+    int32_t* status;      size_t status_len;
+    int32_t* flags;       size_t flags_len;
+    double* theta_hat;    size_t theta_hat_len;
+    double* z_hat;        size_t z_hat_len;
+    double* surfaces;     size_t surfaces_len;
+} fj_ctrl_run_buffers;
+
+/** Defaults: dt = 1 ms, model I = J = 1, K = 40, Mgl = 5, the controller of
+ *  fj_config_default (ADSC, printed gains). cfg_size = sizeof(fj_ctrl_config). */
+FJ_API int32_t fj_ctrl_config_default(fj_ctrl_config* cfg, size_t cfg_size);
+/** Bytes and alignment fj_ctrl_init needs (either pointer may be NULL). */
+FJ_API int32_t fj_ctrl_size(size_t* bytes, size_t* align);
+/** Validate cfg and place a controller at rest in mem (mem_len >= the size,
+ *  mem aligned). On failure *out is NULL, mem is not a controller, and err
+ *  (if non-NULL) says why. No allocation. */
+FJ_API int32_t fj_ctrl_init(void* mem, size_t mem_len, const fj_ctrl_config* cfg, size_t cfg_size,
+                            fj_ctrl** out, char* err, size_t err_len);
+/** As fj_ctrl_init in memory from the heap (the only allocating call). */
+FJ_API int32_t fj_ctrl_create(const fj_ctrl_config* cfg, size_t cfg_size, fj_ctrl** out, char* err,
+                              size_t err_len);
+/** End a controller: frees one from fj_ctrl_create, invalidates one from
+ *  fj_ctrl_init (its memory is not touched otherwise). NULL: FJ_OK. */
+FJ_API int32_t fj_ctrl_destroy(fj_ctrl* ctrl);
+/** Replace the configuration (validated first; on failure nothing changes).
+ *  Same kind: states kept (gains, limits, dt changed at run time); another
+ *  kind: the new controller starts at rest. No allocation; not for every
+ *  sample (ADSC: one 12x12 matrix exponential). */
+FJ_API int32_t fj_ctrl_configure(fj_ctrl* ctrl, const fj_ctrl_config* cfg, size_t cfg_size);
+/** Copy the active configuration. */
+FJ_API int32_t fj_ctrl_get_config(const fj_ctrl* ctrl, fj_ctrl_config* cfg, size_t cfg_size);
+/** Back to rest (no reading accepted yet, u = 0, the kind's initial state). */
+FJ_API int32_t fj_ctrl_reset(fj_ctrl* ctrl);
+/** One sample (see above). Real-time safe: no allocation, O(1). */
+FJ_API int32_t fj_ctrl_step(fj_ctrl* ctrl, const fj_ctrl_input* in, size_t in_size, fj_ctrl_output* out,
+                            size_t out_size);
+/** n samples in one call (offline replay of logged data). All arrays are
+ *  checked first (lengths, finite reference): on an error nothing changes.
+ *  Then every sample is stepped (rejections and faults do not stop it; their
+ *  codes are in status[]). Returns FJ_OK, FJ_CONTROLLER_FAULT if a sample
+ *  faulted, else FJ_MEASUREMENT_REJECTED if one was rejected. *n_done (may be
+ *  NULL) = samples stepped. */
+FJ_API int32_t fj_ctrl_run(fj_ctrl* ctrl, size_t n, const fj_ctrl_run_buffers* buffers, size_t buffers_size,
+                           size_t* n_done);
+/** Highest derivative of y_d the configured kind reads (ADSC, DSC 1; backstepping 4). */
+FJ_API int32_t fj_ctrl_reference_order(const fj_ctrl* ctrl, int32_t* order);
+/** Number of doubles of the flat state of the configured kind. */
+FJ_API int32_t fj_ctrl_state_size(const fj_ctrl* ctrl, size_t* n);
+/** The whole changing state (not the configuration) as len = state_size
+ *  doubles; fj_ctrl_set_state of it continues bit-identically. */
+FJ_API int32_t fj_ctrl_get_state(const fj_ctrl* ctrl, double* state, size_t len);
+/** Install a state from fj_ctrl_get_state of a controller of the same kind
+ *  (validated: length, finite, flags and counters in range; on failure nothing
+ *  changes). Real-time safe. */
+FJ_API int32_t fj_ctrl_set_state(fj_ctrl* ctrl, const double* state, size_t len);
+/** Message of the handle's last failed call ("" if none). */
+FJ_API const char* fj_ctrl_last_error(const fj_ctrl* ctrl);
 
 #ifdef __cplusplus
 } /* extern "C" */

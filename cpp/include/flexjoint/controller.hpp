@@ -1,0 +1,451 @@
+// flexjoint: the controller as a component. One object owns one controller
+// of any kind behind one interface, for a loop that reads a real sensor:
+//
+//   Controller c;  c.configure(setup, &diag);      // may be slow; no heap
+//   each tick:     c.step(input, &output);         // noexcept, O(1), no heap
+//
+// Kinds (ControllerKind): backstepping (1), dsc (2), adsc (3). Open-loop (0)
+// is a simulation mode of ClosedLoop, not a controller. Values 4 (lqg) and 5
+// (adaptive output feedback) are reserved for kinds to come.
+//
+// Input (ControllerInput), all at the sample time t_k:
+//   - the measurement: y = q1 [rad] for ADSC (it reads nothing else); the full
+//     state x = [q1, q1', q2, q2'] for backstepping and DSC (they need it);
+//   - the reference yd[m] = d^m y_d / dt^m, m = 0..4: ADSC and DSC read y_d,
+//     y_d' (m <= 1); backstepping reads up to y_d'''' (m <= 4, its analytic
+//     virtual-control derivatives). reference_order(kind) says how many.
+// Output (ControllerOutput): u [N m] (after the torque limit), flags, status;
+// theta_hat, z_hat, surfaces through fill_diagnostics().
+//
+// Measurement faults, checked before anything touches a state. A reading is
+// rejected when a component the kind reads is non-finite, or when a measured
+// position (q1; q1 and q2 for the full state) moved by more than
+//   bound (n + 1),   bound = controller.max_measurement_step
+//                    (default controller.max_velocity dt, 100 rad/s x dt),
+// from the last accepted reading, n = the number of consecutive rejections
+// before this sample (a gap of n samples lets the joint travel n + 1 periods).
+// A rejected sample returns Status::measurement_rejected (a positive event,
+// not an error) with flag kFlagRejected and:
+//   - u = the last applied torque, held (zero before the first accepted
+//     reading): the zero-order hold the actuator applies anyway, and the input
+//     the K-filters' v channel assumed;
+//   - ADSC: the K-filters advance one period with y held at the last accepted
+//     reading (their time stays on the sample grid; when readings return, the
+//     usual first-order hold joins the held y to the new one); theta_hat, the
+//     surface filters and the surfaces are frozen; DSC: its filters are frozen;
+//     backstepping is stateless.
+// Re-acquisition: after controller.max_rejections (default 100) consecutive
+// rejections, the next finite reading is accepted whatever its jump (flag
+// kFlagReacquired) and becomes the new reference for the jump check; the
+// filters continue from their held state. Non-finite readings are never
+// accepted, but the growing bound and the re-acquisition mean a controller
+// is never locked out: the first finite reading after at most max_rejections
+// samples is used.
+//
+// Adding a kind: one adapter below (configure / reset / step / hold / state)
+// and one case in Controller::dispatch.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include "flexjoint/adsc.hpp"
+#include "flexjoint/baselines.hpp"
+#include "flexjoint/canonical.hpp"
+#include "flexjoint/controller_config.hpp"
+#include "flexjoint/params.hpp"
+#include "flexjoint/types.hpp"
+#include "flexjoint/validation.hpp"
+
+namespace flexjoint {
+
+/// What a controller needs besides its gains: the sample period and the
+/// nominal plant model (the baselines' known parameters; ADSC ignores it).
+struct ControllerSetup {
+  double dt = 1e-3;         ///< sample period [s] > 0
+  PlantParams model{};      ///< nominal I, J, K, Mgl
+  ControllerConfig controller{};
+  /// The full-state input is the plant's exact state (a simulation feeding
+  /// its own state), not a sensor: the jump check is skipped for it (the
+  /// non-finite check stays). ClosedLoop sets it; the C API never does.
+  bool full_state_is_exact = false;
+
+  Status validate(Diagnostic* diag) const noexcept {
+    if (Status s = check_positive(dt, "simulation.dt", diag); s != Status::ok) return s;
+    if (Status s = model.validate(diag); s != Status::ok) return s;
+    return controller.validate(dt, diag);
+  }
+};
+
+struct ControllerInput {
+  double y = 0.0;              ///< measured q1 [rad] (ADSC)
+  Vec4 x = Vec4::Zero();       ///< measured [q1, q1', q2, q2'] (backstepping, DSC)
+  double yd[5] = {0, 0, 0, 0, 0};  ///< y_d and its derivatives at t_k
+};
+
+struct ControllerOutput {
+  double u = 0.0;               ///< torque to hold over [t_k, t_k + dt) [N m]
+  std::int32_t flags = 0;       ///< Controller::kFlag* bits
+  Status status = Status::ok;   ///< ok, measurement_rejected, controller_fault
+  Vec4 theta_hat = Vec4::Zero();  ///< ADSC, else NaN
+  Vec4 z_hat = Vec4::Zero();      ///< ADSC: K-filter estimate with theta_hat's parameters, else NaN
+  Vec4 surfaces = Vec4::Zero();   ///< ADSC s1..s4; baselines e1..e4
+};
+
+namespace detail {
+
+/// Kind adapters: the one interface the Controller dispatches to.
+struct BacksteppingKind {
+  static constexpr bool kFullState = true;
+  static constexpr bool kClampsItself = false;  // the Controller applies the torque limit
+  static constexpr int kReferenceOrder = 4;
+  static constexpr int kStateSize = 4;  // e (diagnostic only)
+  Backstepping law{};
+  Vec4 e = Vec4::Zero();
+
+  Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
+    return law.configure(s.controller, s.model, diag);
+  }
+  void reset() noexcept { e.setZero(); }
+  Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.x, in.yd, u, &e); }
+  void hold() noexcept {}
+  std::int32_t flags() const noexcept { return 0; }
+  void diagnostics(ControllerOutput* out) const noexcept {
+    out->theta_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
+    out->z_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
+    out->surfaces = e;
+  }
+  void get_state(double* v) const noexcept {
+    for (int i = 0; i < 4; ++i) v[i] = e(i);
+  }
+  void set_state(const double* v) noexcept {
+    for (int i = 0; i < 4; ++i) e(i) = v[i];
+  }
+  static bool state_valid(const double*) noexcept { return true; }
+};
+
+struct DscKind {
+  static constexpr bool kFullState = true;
+  static constexpr bool kClampsItself = false;
+  static constexpr int kReferenceOrder = 1;
+  static constexpr int kStateSize = Dsc::kStateSize;
+  Dsc law{};
+
+  Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
+    return law.configure(s.controller, s.model, s.dt, diag);
+  }
+  void reset() noexcept { law.reset(); }
+  Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.x, in.yd, u); }
+  void hold() noexcept {}
+  std::int32_t flags() const noexcept { return 0; }
+  void diagnostics(ControllerOutput* out) const noexcept {
+    out->theta_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
+    out->z_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
+    out->surfaces = law.errors();
+  }
+  void get_state(double* v) const noexcept { law.get_state(v); }
+  void set_state(const double* v) noexcept { law.set_state(v); }
+  static bool state_valid(const double* v) noexcept { return v[0] == 0.0 || v[0] == 1.0; }
+};
+
+struct AdscKind {
+  static constexpr bool kFullState = false;
+  static constexpr bool kClampsItself = true;  // anti-windup needs the limit inside the law
+  static constexpr int kReferenceOrder = 1;
+  static constexpr int kStateSize = Adsc::kStateSize;
+  Adsc law{};
+
+  Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
+    return law.configure(s.controller, s.dt, diag);
+  }
+  void reset() noexcept { law.reset(); }
+  Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.y, in.yd[0], in.yd[1], u); }
+  void hold() noexcept { (void)law.hold(); }
+  std::int32_t flags() const noexcept { return law.flags(); }
+  void diagnostics(ControllerOutput* out) const noexcept {
+    out->theta_hat = law.theta_hat();
+    out->z_hat = law.state_estimate();
+    out->surfaces = law.surfaces();
+  }
+  void get_state(double* v) const noexcept { law.get_state(v); }
+  void set_state(const double* v) noexcept { law.set_state(v); }
+  static bool state_valid(const double* v) noexcept {
+    const double flags = v[34];
+    return (v[35] == 0.0 || v[35] == 1.0) && (v[36] == 0.0 || v[36] == 1.0) && flags >= 0.0 && flags <= 3.0 &&
+           flags == std::floor(flags);
+  }
+};
+
+/// Stands for a kind the component does not run: configure rejects it.
+struct UnsupportedKind {
+  static constexpr bool kFullState = false;
+  static constexpr bool kClampsItself = false;
+  static constexpr int kReferenceOrder = 0;
+  static constexpr int kStateSize = 0;
+  Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
+    if (s.controller.kind == ControllerKind::open_loop)
+      return fail(diag, Status::bad_kind,
+                  "controller.kind open-loop is a simulation mode, not a controller (use backstepping, dsc or adsc)");
+    return fail(diag, Status::bad_kind, "controller.kind %d is not a controller kind of this library",
+                static_cast<int>(s.controller.kind));
+  }
+  void reset() noexcept {}
+  Status step(const ControllerInput&, double* u) noexcept {
+    *u = 0.0;
+    return Status::controller_fault;
+  }
+  void hold() noexcept {}
+  std::int32_t flags() const noexcept { return 0; }
+  void diagnostics(ControllerOutput* out) const noexcept {
+    out->theta_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
+    out->z_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
+    out->surfaces.setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
+  void get_state(double*) const noexcept {}
+  void set_state(const double*) noexcept {}
+  static bool state_valid(const double*) noexcept { return true; }
+};
+
+}  // namespace detail
+
+class Controller {
+ private:
+  // The one place that maps a kind to its adapter. Adding a kind: a member
+  // below and one case here.
+  template <typename Self, typename F>
+  static decltype(auto) dispatch(Self& self, ControllerKind k, F&& f) noexcept {
+    switch (k) {
+      case ControllerKind::backstepping: return f(self.backstepping_);
+      case ControllerKind::dsc: return f(self.dsc_);
+      case ControllerKind::adsc: return f(self.adsc_);
+      default: return f(self.unsupported_);
+    }
+  }
+
+ public:
+  /// Bits of ControllerOutput::flags (1 and 2 equal Adsc's and Sample's).
+  enum : std::int32_t { kFlagSaturated = 1, kFlagProjection = 2, kFlagRejected = 4, kFlagReacquired = 8 };
+
+  /// Doubles of the common part of the flat state (see get_state).
+  static constexpr int kCommonStateSize = 10;
+  /// Largest state_size() of any kind.
+  static constexpr int kMaxStateSize = kCommonStateSize + detail::AdscKind::kStateSize;
+
+  /// A default-constructed controller is the default configuration (ADSC,
+  /// the paper's printed gains, dt = 1 ms).
+  Controller() noexcept {
+    Diagnostic ignored;
+    (void)configure(ControllerSetup{}, &ignored);
+  }
+
+  /// Validates everything, then installs it. On failure nothing changes.
+  /// A running controller (stepped since the last reset) of the same kind
+  /// keeps its states (filter discretizations recomputed: gains or limits
+  /// changed at run time); otherwise it starts at rest with the new
+  /// configuration (reset: theta0 etc. apply). No heap use; not meant for
+  /// every sample (one 12x12 matrix exponential for ADSC).
+  Status configure(const ControllerSetup& setup, Diagnostic* diag) noexcept {
+    if (Status s = setup.validate(diag); s != Status::ok) return s;
+    Controller next = *this;
+    const Status s = dispatch(next, setup.controller.kind,
+                              [&](auto& impl) noexcept -> Status { return impl.configure(setup, diag); });
+    if (s != Status::ok) return s;
+    const bool running = have_last_ || rejections_ > 0;  // stepped since the last reset
+    const bool keep = setup.controller.kind == setup_.controller.kind && configured_ && running;
+    next.setup_ = setup;
+    next.bound_ = setup.controller.measurement_step_bound(setup.dt);
+    next.configured_ = true;
+    *this = next;
+    if (!keep) reset();
+    return Status::ok;
+  }
+
+  /// Back to rest: no measurement accepted yet, u = 0, the kind's initial
+  /// state. Real-time safe.
+  void reset() noexcept {
+    dispatch(*this, kind(), [](auto& impl) noexcept { impl.reset(); });
+    have_last_ = false;
+    last_.setZero();
+    rejections_ = 0;
+    u_ = 0.0;
+    flags_ = 0;
+    status_ = Status::ok;
+  }
+
+  /// One sample (see top of file). Returns ok, measurement_rejected (u held),
+  /// controller_fault (the law gave a non-finite u: u = 0, reset to recover),
+  /// or not_finite when a reference value the kind reads is not finite (the
+  /// call is rejected: nothing changes, out->u = the held u). out may be null.
+  /// Real-time safe: noexcept, no allocation, O(1).
+  Status step(const ControllerInput& in, ControllerOutput* out) noexcept {
+    const ControllerKind k = kind();
+    const int order = reference_order();
+    for (int m = 0; m <= order; ++m) {
+      if (!std::isfinite(in.yd[m])) {
+        if (out != nullptr) {
+          out->u = u_;
+          out->flags = 0;
+          out->status = Status::not_finite;
+        }
+        return Status::not_finite;
+      }
+    }
+    const bool full = reads_full_state();
+    const Vec4 m = full ? in.x : Vec4(in.y, 0.0, 0.0, 0.0);
+    const bool finite = full ? m.allFinite() : std::isfinite(in.y);
+    bool plausible = true;
+    if (finite && have_last_ && !(full && setup_.full_state_is_exact)) {
+      const double allowed = bound_ * (static_cast<double>(rejections_) + 1.0);
+      plausible = std::fabs(m(0) - last_(0)) <= allowed && (!full || std::fabs(m(2) - last_(2)) <= allowed);
+    }
+    if (!finite || (!plausible && rejections_ < setup_.controller.max_rejections)) {
+      if (rejections_ < std::numeric_limits<std::int32_t>::max()) ++rejections_;
+      if (have_last_) dispatch(*this, k, [](auto& impl) noexcept { impl.hold(); });
+      flags_ = kFlagRejected;
+      status_ = Status::measurement_rejected;
+      write(out);
+      return status_;
+    }
+    std::int32_t flags = plausible ? 0 : kFlagReacquired;
+    rejections_ = 0;
+    last_ = m;
+    have_last_ = true;
+    double u = 0.0;
+    bool clamps_itself = false;
+    Status s = dispatch(*this, k, [&](auto& impl) noexcept -> Status {
+      clamps_itself = std::remove_reference_t<decltype(impl)>::kClampsItself;
+      return impl.step(in, &u);
+    });
+    if (s == Status::ok) {
+      if (clamps_itself) {
+        flags |= dispatch(*this, k, [](auto& impl) noexcept { return impl.flags(); });
+      } else {
+        const double limit = setup_.controller.torque_limit;
+        if (u > limit || u < -limit) {
+          u = u > limit ? limit : -limit;
+          flags |= kFlagSaturated;
+        }
+      }
+    } else {
+      u = 0.0;
+    }
+    u_ = u;
+    flags_ = flags;
+    status_ = s;
+    write(out);
+    return s;
+  }
+
+  /// theta_hat, z_hat and the surfaces of the last step into *out.
+  void fill_diagnostics(ControllerOutput* out) const noexcept {
+    dispatch(*this, kind(), [&](const auto& impl) noexcept { impl.diagnostics(out); });
+  }
+
+  /// Number of doubles of get_state / set_state for the configured kind.
+  int state_size() const noexcept {
+    return kCommonStateSize + dispatch(*this, kind(), [](const auto& impl) noexcept {
+             return std::remove_reference_t<decltype(impl)>::kStateSize;
+           });
+  }
+
+  /// The whole changing state (not the configuration) as doubles:
+  /// [kind, have_last, last measurement (4), rejections, u, flags, status,
+  ///  the kind's state]. set_state(get_state()) continues bit-identically.
+  void get_state(double* v) const noexcept {
+    v[0] = static_cast<double>(kind());
+    v[1] = have_last_ ? 1.0 : 0.0;
+    for (int i = 0; i < 4; ++i) v[2 + i] = last_(i);
+    v[6] = static_cast<double>(rejections_);
+    v[7] = u_;
+    v[8] = static_cast<double>(flags_);
+    v[9] = static_cast<double>(status_);
+    dispatch(*this, kind(), [&](const auto& impl) noexcept { impl.get_state(v + kCommonStateSize); });
+  }
+
+  /// Installs a state from get_state of a controller of the same kind: n must
+  /// be state_size(), every value finite, the counters and booleans in range.
+  /// On failure nothing changes. Real-time safe.
+  Status set_state(const double* v, int n, Diagnostic* diag) noexcept {
+    if (n != state_size())
+      return fail(diag, Status::bad_length, "controller state: expected %d values for kind %s (got %d)",
+                  state_size(), controller_kind_name(kind()), n);
+    for (int i = 0; i < n; ++i) {
+      if (!std::isfinite(v[i]))
+        return fail(diag, Status::not_finite, "controller state[%d] is not finite (got %g)", i, v[i]);
+    }
+    if (v[0] != static_cast<double>(kind()))
+      return fail(diag, Status::bad_kind, "controller state: saved for kind %g, the controller is %s", v[0],
+                  controller_kind_name(kind()));
+    const bool common_ok = (v[1] == 0.0 || v[1] == 1.0) && v[6] >= 0.0 && v[6] == std::floor(v[6]) &&
+                           v[6] <= static_cast<double>(std::numeric_limits<std::int32_t>::max()) &&
+                           v[8] >= 0.0 && v[8] <= 15.0 && v[8] == std::floor(v[8]) &&
+                           (v[9] == 0.0 || v[9] == static_cast<double>(Status::measurement_rejected) ||
+                            v[9] == static_cast<double>(Status::controller_fault));
+    const bool kind_ok = dispatch(*this, kind(), [&](const auto& impl) noexcept {
+      return std::remove_reference_t<decltype(impl)>::state_valid(v + kCommonStateSize);
+    });
+    if (!common_ok || !kind_ok)
+      return fail(diag, Status::out_of_range,
+                  "controller state: a flag, counter or boolean entry is out of range (not from get_state?)");
+    have_last_ = v[1] != 0.0;
+    for (int i = 0; i < 4; ++i) last_(i) = v[2 + i];
+    rejections_ = static_cast<std::int32_t>(v[6]);
+    u_ = v[7];
+    flags_ = static_cast<std::int32_t>(v[8]);
+    status_ = static_cast<Status>(static_cast<std::int32_t>(v[9]));
+    dispatch(*this, kind(), [&](auto& impl) noexcept { impl.set_state(v + kCommonStateSize); });
+    return Status::ok;
+  }
+
+  ControllerKind kind() const noexcept { return setup_.controller.kind; }
+  const ControllerSetup& setup() const noexcept { return setup_; }
+  /// u, flags and status of the last step.
+  double u() const noexcept { return u_; }
+  std::int32_t flags() const noexcept { return flags_; }
+  Status status() const noexcept { return status_; }
+  /// Consecutive rejected samples so far.
+  std::int32_t rejections() const noexcept { return rejections_; }
+  /// The jump bound per sample in use [rad].
+  double measurement_step_bound() const noexcept { return bound_; }
+  /// The ADSC law (valid when kind() == adsc).
+  const Adsc& adsc() const noexcept { return adsc_.law; }
+
+  /// Which derivatives of y_d the configured kind reads (yd[0..order]).
+  int reference_order() const noexcept {
+    return dispatch(*this, kind(), [](const auto& impl) noexcept {
+      return std::remove_reference_t<decltype(impl)>::kReferenceOrder;
+    });
+  }
+  /// True if the configured kind reads the full state x, false if y = q1.
+  bool reads_full_state() const noexcept {
+    return dispatch(*this, kind(), [](const auto& impl) noexcept {
+      return std::remove_reference_t<decltype(impl)>::kFullState;
+    });
+  }
+
+ private:
+  void write(ControllerOutput* out) const noexcept {
+    if (out == nullptr) return;
+    out->u = u_;
+    out->flags = flags_;
+    out->status = status_;
+  }
+
+  ControllerSetup setup_{};
+  detail::BacksteppingKind backstepping_{};
+  detail::DscKind dsc_{};
+  detail::AdscKind adsc_{};
+  detail::UnsupportedKind unsupported_{};
+  double bound_ = 0.0;
+  Vec4 last_ = Vec4::Zero();
+  double u_ = 0.0;
+  std::int32_t rejections_ = 0;
+  std::int32_t flags_ = 0;
+  Status status_ = Status::ok;
+  bool have_last_ = false;
+  bool configured_ = false;
+};
+
+}  // namespace flexjoint
