@@ -40,6 +40,19 @@ def test_keyframe_is_x0():
     assert plant.x.tolist() == [0.3, -0.2, 0.1, 0.4] and plant.time == 0.0
 
 
+def test_reference_signal():
+    """y_d = sin t and its derivatives; scalars for a scalar t; the start-up
+    transition starts at y0 with zero slope."""
+    yd = fjm.reference_signal(None, 0.5)
+    assert all(isinstance(v, float) for v in yd)
+    np.testing.assert_allclose(yd, [np.sin(0.5), np.cos(0.5), -np.sin(0.5), -np.cos(0.5), np.sin(0.5)], atol=1e-15)
+    cfg = {"reference": {"transition_time": 0.3}}
+    y0, y0_dot = fjm.reference_signal(cfg, 0.0, y0=0.5)[:2]
+    assert abs(y0 - 0.5) < 1e-15 and abs(y0_dot) < 1e-15
+    late = fjm.reference_signal(cfg, np.array([20.0]), y0=0.5)[0]
+    assert abs(late[0] - np.sin(20.0)) < 1e-12
+
+
 def _open_loop(p, duration=10.0, substeps=1):
     return {"plant": dict(p), "simulation": {"duration": duration, "plant_substeps": substeps},
             "controller": {"kind": "open-loop",

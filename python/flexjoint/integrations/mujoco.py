@@ -247,7 +247,10 @@ def reference_signal(config: Mapping | Config | None, t, y0: float | None = None
     y_d'', y_d''', y_d''''), the configuration's sum of sines; with y0 (the
     first measured q1) and reference.transition_time > 0, plus the start-up
     transition flexjoint.simulate applies (from y0 at rest, time constant T)."""
-    return tuple(reference_derivatives(_config(config), t, 4, y0))
+    d = reference_derivatives(_config(config), t, 4, y0)
+    if np.ndim(t) == 0:
+        return tuple(float(v[0]) for v in d)
+    return tuple(d)
 
 
 def run_open_loop(config: Mapping | Config | None, u, *, timestep: float | None = None,
