@@ -25,7 +25,7 @@ class MinimalAdscLoop {
     m.block<4, 4>(0, 0) = c.controller.observer.a0() * c.dt;
     m.block<4, 4>(0, 4) = flexjoint::Mat4::Identity() * c.dt;
     m.block<4, 4>(4, 8) = flexjoint::Mat4::Identity();
-    const Eigen::Matrix<double, 12, 12> e = m.exp();
+    const Eigen::Matrix<double, 12, 12> e = flexjoint::expm(m);  // as KFilters (expm.hpp)
     const flexjoint::Mat4 g0 = e.block<4, 4>(0, 4), g1 = e.block<4, 4>(0, 8);
     const flexjoint::Vec4 g0k = g0 * c.controller.observer.gains, g1k = g1 * c.controller.observer.gains;
     for (int i = 0; i < 4; ++i) {
