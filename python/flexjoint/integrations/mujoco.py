@@ -154,7 +154,7 @@ def model_xml(config: Mapping | Config | None = None, *, timestep: float | None 
   </worldbody>
   <tendon>
     <!-- length q1 - q2, passive force -K (q1 - q2) -->
-    <fixed name="spring" stiffness="{_g(K)}" springlength="0 0" damping="0">
+    <fixed name="spring" stiffness="{_g(K)}" springlength="0" damping="0">
       <joint joint="q1" coef="1"/>
       <joint joint="q2" coef="-1"/>
     </fixed>
