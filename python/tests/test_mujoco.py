@@ -91,6 +91,23 @@ def test_open_loop_euler_converges_first_order():
     assert np.all((ratios > 1.8) & (ratios < 2.2)), (errs, ratios)
 
 
+def test_disturbance_second_order():
+    """A sine disturbance d = 2 sin(5 t) on the motor: MujocoPlant applies it as
+    qfrc_applied = -d at the middle of each MuJoCo step (MuJoCo holds it over
+    the step), simulate at the RK4 stage times: measured max abs(x - x_simulate)
+    over 5 s 1.26e-6 at 1 ms, 3.15e-7 at 0.5 ms, 7.9e-8 at 0.25 ms (ratio 4.0,
+    O(h^2)). Asserted: below 2e-6 and ratios in [3.5, 4.5]."""
+    errs = []
+    for substeps in (1, 2, 4):
+        cfg = {"controller": {"kind": "open-loop"}, "simulation": {"duration": 5.0, "plant_substeps": substeps},
+               "disturbance": {"kind": "sine", "amplitude": 2.0, "frequency": 5.0}}
+        run = flexjoint.simulate(cfg)
+        errs.append(np.abs(fjm.run_open_loop(cfg, run.u) - run.x).max())
+    assert errs[0] < 2e-6
+    ratios = np.array(errs[:-1]) / np.array(errs[1:])
+    assert np.all((ratios > 3.5) & (ratios < 4.5)), (errs, ratios)
+
+
 def test_model_xml_rejects_bad_input_naming_the_key():
     with pytest.raises(ConfigError, match=r"plant\.K"):
         fjm.model_xml({"plant": {"K": -1.0}})

@@ -23,10 +23,11 @@ How each term is made exact:
 - no damping, friction, armature, joint limits or contacts.
 
 ``plant.x0`` is the keyframe "x0" (qpos = [q1, q2], qvel = [q1', q2']).
-Not modelled by the MJCF: ``disturbance`` (apply it as
-``data.qfrc_applied[1] = -d``), ``plant_change`` (change ``model.body_mass``
-etc.) and the measurement effects of the plant section (quantization, noise,
-delay), which :func:`run_closed_loop` applies to the q1 it reads.
+The MJCF does not contain ``disturbance`` (:class:`MujocoPlant` applies it as
+``data.qfrc_applied[1] = -d``), ``plant_change`` (not modelled: change
+``model.body_mass`` etc. yourself) and the measurement effects of the plant
+section (quantization, noise, delay), which :func:`run_closed_loop` applies to
+the q1 it reads.
 
 :class:`MujocoPlant` steps the model with u held over each sample period
 ``simulation.dt`` (zero-order hold) in ``round(dt / timestep)`` MuJoCo steps;
@@ -188,7 +189,11 @@ def load_model(config: Mapping | Config | None = None, *, timestep: float | None
 
 class MujocoPlant:
     """The MuJoCo model sampled at simulation.dt: :meth:`step` holds u for one
-    sample period (zero-order hold) over ``substeps`` MuJoCo steps.
+    sample period (zero-order hold) over ``substeps`` MuJoCo steps. The
+    configuration's ``disturbance`` d(t) acts on the motor as
+    ``qfrc_applied[1] = -d`` evaluated at the middle of each MuJoCo step
+    (MuJoCo holds applied forces over a step; flexjoint.simulate evaluates d at
+    the RK4 stage times, so with a disturbance the two differ by O(h^2)).
 
     >>> plant = MujocoPlant({"plant": {"x0": [0.5, 0, 0, 0]}})
     >>> x1 = plant.step(0.0)          # [q1, q1', q2, q2'] one sample later
@@ -201,6 +206,8 @@ class MujocoPlant:
         self.timestep, self.substeps = _timestep(self.config, timestep)
         self.integrator = integrator
         self.model, self.data = load_model(self.config, timestep=timestep, integrator=integrator)
+        dist = self.config.data["disturbance"]
+        self._dist = None if dist["kind"] == "none" else dict(dist)
 
     def reset(self, x=None) -> None:
         """Back to the keyframe x0 (or to the state x = [q1, q1', q2, q2']), t = 0."""
@@ -238,8 +245,23 @@ class MujocoPlant:
         if not math.isfinite(u):
             raise ValueError(f"MujocoPlant.step: u = {u!r} is not finite")
         self.data.ctrl[0] = u
-        _mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+        if self._dist is None:
+            _mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+        else:
+            for _ in range(self.substeps):
+                self.data.qfrc_applied[1] = -self.disturbance(self.data.time + 0.5 * self.timestep)
+                _mujoco.mj_step(self.model, self.data)
         return self.x
+
+    def disturbance(self, t: float) -> float:
+        """d(t) [N m] of the configuration (none: 0, sine: A sin(w t), step:
+        A for t >= step_time)."""
+        d = self._dist
+        if d is None:
+            return 0.0
+        if d["kind"] == "sine":
+            return d["amplitude"] * math.sin(d["frequency"] * t)
+        return d["amplitude"] if t >= d["step_time"] else 0.0
 
 
 def reference_signal(config: Mapping | Config | None, t, y0: float | None = None) -> tuple[np.ndarray, ...]:
