@@ -86,6 +86,50 @@ def test_controller_system_replays_a_logged_run():
     np.testing.assert_allclose(resp.outputs[0], run.u, rtol=0, atol=1e-12)
 
 
+def test_controller_system_with_rejected_readings_is_replay():
+    """A logged measurement with a +10 rad glitch (input_output_response) and
+    with a NaN as well (stepped through the system's public dynamics/output,
+    since input_output_response interpolates its inputs linearly and 0 * NaN
+    spreads a NaN sample to the next one): the controller system does not raise
+    (a rejection is a status, kept in the state), and its u equals
+    Controller.replay of the same arrays bit for bit: the flat state, set and
+    read back at every sample, carries the rejection logic too."""
+    cfg = _with(ADSC, 2.0)
+    run = flexjoint.simulate(cfg)
+    t = fjc.sample_times(cfg)
+    refs = fjc.reference_inputs(cfg, t)
+    csys = fjc.controller_system(cfg)
+    y = run.y_meas.copy()
+    y[1200] += 10.0
+    resp = ct.input_output_response(csys, t, np.vstack([y, refs]), csys.x0)
+    with flexjoint.Controller(cfg) as ctrl:
+        replay = ctrl.replay(y, refs[0], refs[1])
+    np.testing.assert_array_equal(resp.outputs[0], replay["u"])
+    assert replay["status"][1200] == flexjoint._lib.MEASUREMENT_REJECTED
+
+    y[700] = np.nan
+    x, u = csys.x0, np.empty(t.size)
+    for k, tk in enumerate(t):
+        inp = np.array([y[k], refs[0, k], refs[1, k]])
+        u[k] = csys.output(tk, x, inp)[0]
+        x = csys.dynamics(tk, x, inp)
+    with flexjoint.Controller(cfg) as ctrl:
+        replay = ctrl.replay(y, refs[0], refs[1])
+    assert np.isfinite(u).all()
+    np.testing.assert_array_equal(u, replay["u"])
+    assert replay["status"][700] == replay["status"][1200] == flexjoint._lib.MEASUREMENT_REJECTED
+
+
+def test_bad_reference_raises_with_the_c_message():
+    cfg = _with(ADSC, 0.1)
+    t = fjc.sample_times(cfg)
+    refs = fjc.reference_inputs(cfg, t)
+    refs[0, 10] = np.inf
+    csys = fjc.controller_system(cfg)
+    with pytest.raises(flexjoint.FlexjointError, match="not finite"):
+        ct.input_output_response(csys, t, np.vstack([np.zeros_like(t), refs]), csys.x0)
+
+
 def _equilibrium(loop, n_refs):
     """Closed-loop state at rest at the origin (plant x = 0, y_ref = 0): run
     from x = 0 for a few samples (the controller's filters start at rest), then

@@ -32,10 +32,12 @@ Not modelled by the plant system: the measurement effects of the plant
 section (quantization, noise, delay are ``flexjoint.simulate``'s simulation
 features): the controller reads q1 exactly.
 
-A step of the controller that fails (a negative status, e.g. a controller
-fault) raises ``FlexjointError`` from the update/output function with the C
-library's message; a rejected measurement is not an error (the controller holds
-its safe u, see ``flexjoint.Controller``).
+A call the library refuses (a negative status: a non-finite reference, a
+state that is not one) raises ``FlexjointError`` with the C library's message
+from the update/output function. The step's own events are not exceptions, as
+in ``flexjoint.Controller``: a rejected measurement holds the safe u, a
+controller fault (non-finite law) gives u = 0; both are in the state's status
+entry and in ``sys.controller.status`` after the call.
 """
 from __future__ import annotations
 
