@@ -187,11 +187,12 @@ def test_linearized_loop_matches_stability_map(kind, tau):
     and discrete entries (abs(lambda) < 1e-15).
 
     Measured at dt = 1 ms against 0.5 ms: ADSC's 16 K-filter modes (the
-    eigenvalues of A0) are exact to 1e-7 relative (the K-filters are an exact
+    eigenvalues of A0) are exact to 4e-7 relative (the K-filters are an exact
     discretization); every other mode moves by the sampling's O(dt): DSC up to
     2.2 % of abs(s), halving at 0.5 ms (ratios 1.94-2.07); ADSC up to 5.7 %
-    (ratios 1.98-2.32), except at tau = 5 ms the near-double pair -4, -4.58 1/s,
-    which splits as sqrt(dt) (8 % and 11 %, ratio 1.37 = sqrt 2). The dominant
+    (ratios 1.76-2.32), except at tau = 5 ms the dominant mode -1.245 1/s (4.7e-5,
+    ratio 7.5) and the near-double pair -4, -4.58 1/s, which splits as sqrt(dt)
+    (8 % and 11 %, ratio 1.37 = sqrt 2). The dominant
     mode, the stability map's max Re(eig): within 6.3e-4 relative for ADSC, 1.5 %
     for DSC at tau = 10 ms (a first-order mode as the others). Asserted:
     exact modes within 1e-6 relative (16 for ADSC, none for DSC); every other one
