@@ -5,17 +5,23 @@ from __future__ import annotations
 import ctypes
 import json
 import math
+import numbers
+import os
+import tempfile
 import weakref
+from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
 from . import _lib
 from ._lib import FlexjointError
-from .config import Config, controller_to_c, resolve
+from .config import Config, check_output_size, controller_to_c, output_rows, resolve
 
 RUN_FIELDS = ("t", "x", "u", "y_ref", "z_hat", "z_hat_true_params", "theta_hat", "status", "y_meas", "flags")
 _INT_FIELDS = ("status", "flags")
+_WIDTH = {"x": 4, "z_hat": 4, "z_hat_true_params": 4, "theta_hat": 4}
+CHUNK_SAMPLES = 65536  # scratch of a run with simulation.log_every > 1 (about 11 MB)
 
 
 class Run(dict):
@@ -33,8 +39,27 @@ class Run(dict):
 
     __getattr__ = dict.__getitem__
 
-    def save(self, path) -> None:
-        np.savez(path, **{k: v for k, v in self.items()})
+    def save(self, path) -> Path:
+        """Write the run as .npz (the suffix is added if missing), atomically:
+        a temporary file in the same directory, then a rename, so an
+        interrupted run never leaves a partial file. Returns the path."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **{k: v for k, v in self.items()})
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+            raise
+        return path
 
     @property
     def diverged(self) -> bool:
@@ -134,14 +159,37 @@ class Simulation:
     def run(self, n_steps: int) -> Run:
         """n_steps samples in one batch call. A stop (divergence, controller
         fault) does not raise: the rows from the stop on are NaN, `status`
-        holds the code and `diverged_at` the time."""
+        holds the code and `diverged_at` the time.
+
+        With simulation.log_every = L > 1 only every L-th sample is kept
+        (samples 0, L, 2L, ...; the loop still runs every sample), stepped in
+        chunks of CHUNK_SAMPLES so memory stays bounded. The output size is
+        checked against simulation.max_output_bytes before anything is
+        allocated; `n_valid` counts the kept rows before the stop."""
+        if isinstance(n_steps, float) and n_steps.is_integer():
+            n_steps = int(n_steps)
+        if not isinstance(n_steps, numbers.Integral) or isinstance(n_steps, bool):
+            raise FlexjointError(f"run: n_steps must be an integer (got {n_steps!r})", _lib.ERR_OUT_OF_RANGE)
         n = int(n_steps)
         if n < 0:
             raise FlexjointError(f"run: n_steps must be >= 0 (got {n_steps})", _lib.ERR_OUT_OF_RANGE)
-        out = {"t": np.empty(n), "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": np.empty(n),
-               "z_hat": np.empty((n, 4)), "z_hat_true_params": np.empty((n, 4)),
-               "theta_hat": np.empty((n, 4)), "status": np.empty(n, dtype=np.int32),
-               "y_meas": np.empty(n), "flags": np.empty(n, dtype=np.int32)}
+        check_output_size(self.config.data, n)
+        every = self.config.data["simulation"]["log_every"]
+        rows = output_rows(n, every)
+        out = _alloc(rows)
+        if every == 1:
+            status, n_valid = self._batch(out, n)
+        else:
+            status, n_valid = self._strided(out, n, every)
+        run = Run(out)
+        run["n_valid"] = n_valid
+        run["diverged_at"] = float(self.stopped_at)
+        run["stop_message"] = (_lib.fj_sim_last_error(self.handle) or b"").decode() if status else ""
+        run["config"] = self.config.to_json()
+        return run
+
+
+    def _batch(self, out: dict, n: int) -> tuple[int, int]:
         b = _lib.RunBuffers()
         for name in RUN_FIELDS:
             a = out[name]
@@ -151,12 +199,47 @@ class Simulation:
         status = _lib.fj_sim_run(self.handle, n, ctypes.byref(b), ctypes.sizeof(b), ctypes.byref(n_valid))
         if status < 0:
             _lib.check(status, self.handle, "run")
-        run = Run(out)
-        run["n_valid"] = int(n_valid.value)
-        run["diverged_at"] = float(self.stopped_at)
-        run["stop_message"] = (_lib.fj_sim_last_error(self.handle) or b"").decode() if status else ""
-        run["config"] = self.config.to_json()
-        return run
+        return status, int(n_valid.value)
+
+    def _strided(self, out: dict, n: int, every: int) -> tuple[int, int]:
+        """Keep samples 0, every, 2 every, ... of n, stepping CHUNK_SAMPLES at a time."""
+        scratch = _alloc(min(n, CHUNK_SAMPLES))
+        dt = self.config.data["simulation"]["dt"]
+        k = 0  # samples done
+        while k < n:
+            m = min(CHUNK_SAMPLES, n - k)
+            status, nv = self._batch(scratch, m)
+            j0 = (-k) % every  # first kept sample in this chunk
+            if j0 < m:
+                src = slice(j0, m, every)
+                dst = slice((k + j0) // every, (k + m - 1) // every + 1)
+                for name in RUN_FIELDS:
+                    out[name][dst] = scratch[name][src]
+            if status != _lib.OK:
+                stop = k + nv  # sample index of the stop
+                first = -(-(k + m) // every)  # kept rows after this chunk: stopped too
+                if first < len(out["t"]):
+                    t_stop = float(scratch["t"][nv])
+                    idx = np.arange(first, len(out["t"])) * every
+                    out["t"][first:] = t_stop + (idx - stop) * dt
+                    for name in RUN_FIELDS:
+                        if name == "t":
+                            continue
+                        out[name][first:] = status if name == "status" else (0 if name == "flags" else np.nan)
+                return status, -(-stop // every)
+            k += m
+        return _lib.OK, len(out["t"])
+
+
+def _alloc(rows: int) -> dict:
+    return {name: np.empty((rows, _WIDTH[name]) if name in _WIDTH else rows,
+                           dtype=np.int32 if name in _INT_FIELDS else np.float64) for name in RUN_FIELDS}
+
+
+def validate(config: Mapping | Config | None = None) -> Config:
+    """The resolved configuration, validated by the C library (as a run
+    would be); raises ConfigError naming the key."""
+    return config if isinstance(config, Config) else Config(config)
 
 
 def _params_array(I, J, K, Mgl):

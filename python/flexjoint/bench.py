@@ -869,6 +869,10 @@ def main(argv=None) -> int:
         return 2
     root = repo_root()
     default_out = (root / "bench" / "results") if root is not None else Path("bench-results")
+    if args.quick and not args.render_only:
+        # A --quick run is not representative: it never replaces the tracked
+        # bench/results/latest.json or bench/RESULTS.md unless asked (--out-dir, --markdown).
+        default_out = (root / "build" / "bench-quick") if root is not None else Path("bench-quick")
     out_dir = Path(args.out_dir) if args.out_dir else default_out
     name = args.name or ("quick" if args.quick else "latest")
     if args.markdown:

@@ -10,6 +10,8 @@ Verdict rules (TOLERANCE = 25 %):
   with a model 30 % off does not settle within 0.01 rad;
 - chatter: reproduced if the input's high-frequency RMS exceeds CHATTER_FRACTION of
   its steady amplitude;
+- a run shorter than a claim's window (`needs`, s: e.g. the 5-10 s steady
+  input needs 10 s) makes it "not measurable", whatever the numbers say;
 - a measurement that does not exist (the run diverged, the quantity never
   settles) is "not reproduced"; a claim the paper states too vaguely to
   measure, or that no simulation can test, is "not measurable".
@@ -203,33 +205,33 @@ def _baselines_fail(m):
 
 
 CLAIMS: list[dict] = [
-    dict(id="observer_tracking_time", figure="Fig. 4-5", claim="K-state observer tracks the state by about 4 s",
+    dict(id="observer_tracking_time", needs=8, figure="Fig. 4-5", claim="K-state observer tracks the state by about 4 s",
          paper=4.0, unit="s", rule="at_most", measure=_observer_time),
-    dict(id="observer_error_one_unit", figure="Fig. 5", claim="observer errors of z2, z3 within one unit",
+    dict(id="observer_error_one_unit", needs=2, figure="Fig. 5", claim="observer errors of z2, z3 within one unit",
          paper=1.0, unit="", rule="at_most", measure=_observer_unit),
-    dict(id="backstepping_tracking_time", figure="Fig. 6", claim="backstepping tracks by 0.12 s",
+    dict(id="backstepping_tracking_time", needs=1, figure="Fig. 6", claim="backstepping tracks by 0.12 s",
          paper=0.12, unit="s", rule="at_most", measure=_bs_time),
-    dict(id="backstepping_velocity_error", figure="Fig. 6", claim="backstepping velocity error reaches 7 rad/s",
+    dict(id="backstepping_velocity_error", needs=1, figure="Fig. 6", claim="backstepping velocity error reaches 7 rad/s",
          paper=7.0, unit="rad/s", rule="about", measure=_bs_vel),
-    dict(id="backstepping_chatter", figure="Fig. 6b", claim="backstepping input has large chattering",
+    dict(id="backstepping_chatter", needs=10, figure="Fig. 6b", claim="backstepping input has large chattering",
          paper=None, unit="N m", rule="chatter", measure=_bs_chatter),
-    dict(id="dsc_velocity_error", figure="Fig. 7", claim="DSC velocity error within 3 rad/s",
+    dict(id="dsc_velocity_error", needs=2, figure="Fig. 7", claim="DSC velocity error within 3 rad/s",
          paper=3.0, unit="rad/s", rule="at_most", measure=_dsc_vel),
-    dict(id="dsc_velocity_ratio", figure="Fig. 6-7", claim="velocity error 1.3 times smaller with DSC",
+    dict(id="dsc_velocity_ratio", needs=2, figure="Fig. 6-7", claim="velocity error 1.3 times smaller with DSC",
          paper=1.3, unit="", rule="about", measure=_dsc_vel_ratio),
-    dict(id="dsc_steady_input", figure="Fig. 7c", claim="DSC steady input within 180 N m",
+    dict(id="dsc_steady_input", needs=10, figure="Fig. 7c", claim="DSC steady input within 180 N m",
          paper=180.0, unit="N m", rule="at_most", measure=_dsc_steady),
-    dict(id="dsc_steady_input_ratio", figure="Fig. 6-7", claim="steady-state input reduced 550 times by DSC",
+    dict(id="dsc_steady_input_ratio", needs=10, figure="Fig. 6-7", claim="steady-state input reduced 550 times by DSC",
          paper=550.0, unit="", rule="about", measure=_dsc_550),
-    dict(id="adsc_tracking_time", figure="Fig. 8", claim="ADSC high-precision tracking by 2.5 s",
+    dict(id="adsc_tracking_time", needs=5, figure="Fig. 8", claim="ADSC high-precision tracking by 2.5 s",
          paper=2.5, unit="s", rule="at_most", measure=_adsc_time),
-    dict(id="adsc_parameter_convergence", figure="Fig. 9", claim="parameter estimates converge by 2.5 s",
+    dict(id="adsc_parameter_convergence", needs=5, figure="Fig. 9", claim="parameter estimates converge by 2.5 s",
          paper=2.5, unit="s", rule="at_most", measure=_adsc_theta),
-    dict(id="adsc_state_estimation_time", figure="Fig. 8", claim="state estimates converge by 4 s",
+    dict(id="adsc_state_estimation_time", needs=8, figure="Fig. 8", claim="state estimates converge by 4 s",
          paper=4.0, unit="s", rule="at_most", measure=_adsc_state),
-    dict(id="adsc_steady_input_ratio", figure="Fig. 8b", claim="ADSC steady-state input 1/18",
+    dict(id="adsc_steady_input_ratio", needs=10, figure="Fig. 8b", claim="ADSC steady-state input 1/18",
          paper=1.0 / 18.0, unit="", rule="not_measurable", measure=_adsc_18),
-    dict(id="baselines_fail_without_state", figure="sec. 4.2",
+    dict(id="baselines_fail_without_state", needs=10, figure="sec. 4.2",
          claim="backstepping and DSC cannot control with unknown parameters and only q1",
          paper=None, unit="rad", rule="model_error", measure=_baselines_fail),
 ]
@@ -238,10 +240,15 @@ CLAIMS: list[dict] = [
 def build_claims(metrics: dict) -> list[dict]:
     """The claims table: id, figure, claim, paper, measured, unit, verdict, why."""
     rows = []
+    duration = metrics.get("duration_s")
     for c in CLAIMS:
         result = c["measure"](metrics)
         measured, why = result[0], result[1]
         verdict = result[2] if len(result) == 3 else judge(c["rule"], c["paper"], measured)
+        if duration is not None and duration < c["needs"]:
+            # A run shorter than the claim's window cannot show it either way.
+            verdict = "not measurable"
+            why = f"the runs last {duration:g} s; this claim needs at least {c['needs']:g} s. " + why
         rows.append(dict(id=c["id"], figure=c["figure"], claim=c["claim"], paper=c["paper"], measured=measured,
                          unit=c["unit"], verdict=verdict, why=why))
     return rows

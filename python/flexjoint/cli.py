@@ -1,18 +1,47 @@
-"""Command line: ``flexjoint simulate`` (also ``python -m flexjoint simulate``)."""
+"""Command line: ``flexjoint simulate`` (also ``python -m flexjoint simulate``).
+
+Every subcommand runs inside one guard (`_guarded`): a failure is one line on
+stderr naming the key or file, with a documented exit status (EXIT_STATUSES),
+never a traceback; a closed stdout (``| head -1``) is handled quietly.
+"""
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import warnings
+from pathlib import Path
 
 import numpy as np
 
 from . import _lib
-from .config import Config, ConfigError
+from .config import Config, ConfigError, shipped_names
+
+EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_UNSTABLE, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
+EXIT_STATUSES = (
+    (EXIT_OK, "success"),
+    (EXIT_INTERNAL, "internal error (a bug: please report it; FLEXJOINT_DEBUG=1 shows the traceback)"),
+    (EXIT_BAD_INPUT, "bad input: configuration, option, file or output path (one line on stderr names it)"),
+    (EXIT_UNSTABLE, "check-gains: the linearized closed loop is unstable"),
+    (EXIT_STOPPED, "simulate: the run stopped (divergence or controller fault); --allow-stop makes it 0"),
+    (EXIT_INTERRUPTED, "interrupted (Ctrl-C)"),
+)
+
+
+def exit_status_help() -> str:
+    return "exit status:\n" + "\n".join(f"  {code:<4d} {what}" for code, what in EXIT_STATUSES)
+
+
+class CliError(Exception):
+    """A bad command-line input found before anything runs (exit 2)."""
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="flexjoint", description="flexible-joint robot control core")
+    p = argparse.ArgumentParser(prog="flexjoint", description="flexible-joint robot control core",
+                                epilog=exit_status_help(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"flexjoint {_lib.version()} (C ABI {_lib.ABI_VERSION}, "
+                                                          f"library {_lib.lib._name})")
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser("reproduce", help="reproduce the paper: figures, claims report, stability map "
                                      "(see flexjoint reproduce --help)", add_help=False)
@@ -22,14 +51,44 @@ def _parser() -> argparse.ArgumentParser:
                    add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
                        description="Run one closed-loop configuration. Without --config the paper's "
-                                   "scenario with the printed ADSC gains is used.")
-    s.add_argument("--config", help="TOML file, or the name of a shipped configuration")
+                                   "scenario with the printed ADSC gains is used (it diverges at t = 0.7 s: "
+                                   "try --config recommended).",
+                       epilog=f"shipped configurations (--config NAME): {', '.join(shipped_names())}\n\n"
+                              + exit_status_help(),
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    s.add_argument("--config", help="TOML file, or the name of a shipped configuration: "
+                                    + ", ".join(shipped_names()))
     s.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override one key; the value is parsed as TOML (bare words are strings); repeatable")
-    s.add_argument("--out", help="write the run as .npz")
-    s.add_argument("--plot", help="write a figure of the run (.png)")
+    s.add_argument("--out", help="write the run as .npz (atomically: a temporary file, then a rename)")
+    s.add_argument("--plot", help="write a figure of the run (.png, .pdf, .svg, ...: any matplotlib format)")
     s.add_argument("--print-config", action="store_true", help="print the resolved configuration (JSON)")
+    s.add_argument("--allow-stop", action="store_true",
+                   help="exit 0 even if the run stops (divergence, controller fault); default exit 4")
     return p
+
+
+def check_output_path(path: str, what: str, suffixes=None) -> Path:
+    """Fail before the run if `path` cannot be written: its directory must
+    exist and be writable, it must not be a directory, and its suffix must be
+    one of `suffixes` (if given)."""
+    p = Path(path)
+    if p.is_dir():
+        raise CliError(f"{what} {path!r} is a directory")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise CliError(f"{what} {path!r}: directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise CliError(f"{what} {path!r}: directory {str(parent)!r} is not writable")
+    if suffixes is not None and p.suffix.lower().lstrip(".") not in suffixes:
+        raise CliError(f"{what} {path!r}: unsupported format {p.suffix or '(none)'!r} "
+                       f"(supported: {', '.join(sorted(suffixes))})")
+    return p
+
+
+def plot_formats() -> set[str]:
+    from matplotlib.figure import Figure
+    return set(Figure().canvas.get_supported_filetypes())
 
 
 def _summary(run) -> str:
@@ -38,7 +97,10 @@ def _summary(run) -> str:
     cfg = json.loads(run["config"])
     lines = [f"controller {cfg['controller']['kind']}: {n} samples, t = 0 .. {t[-1] if n else 0:.3f} s"]
     if np.isfinite(run["diverged_at"]):
-        lines.append(f"STOPPED at t = {run['diverged_at']:.4f} s: {run['stop_message']}")
+        why = run["stop_message"]
+        if why.startswith("run stopped at t = "):
+            why = why.split(": ", 1)[-1]
+        lines.append(f"STOPPED at t = {float(run['diverged_at']):.6g} s: {why}")
     if n:
         lines.append(f"max |q1 - y_ref| = {np.abs(e).max():.4g} rad, final = {e[-1]:.3e} rad")
         lines.append(f"max |u| = {np.abs(u).max():.4g} N m")
@@ -49,34 +111,119 @@ def _summary(run) -> str:
 
 def cmd_simulate(args) -> int:
     from .api import simulate
+    from .config import check_output_size
     cfg = Config.load(args.config, args.overrides)
+    # Everything that can be checked is checked before the run.
+    if args.out:
+        check_output_path(args.out if args.out.endswith(".npz") else args.out + ".npz", "--out")
+    if args.plot:
+        check_output_path(args.plot, "--plot", plot_formats())
+    check_output_size(cfg.data, cfg.n_samples)
     if args.print_config:
         print(json.dumps(cfg.data, indent=2))
     run = simulate(cfg)
-    print(_summary(run))
+    # Files first: a closed stdout or an interrupt during the printing cannot lose them.
+    wrote = []
     if args.out:
-        run.save(args.out)
-        print(f"wrote {args.out}")
+        wrote.append(run.save(args.out))
     if args.plot:
         from .plots import plot_run
         plot_run(run, args.plot)
-        print(f"wrote {args.plot}")
-    return 0
+        wrote.append(args.plot)
+    print(_summary(run))
+    for path in wrote:
+        print(f"wrote {path}")
+    if run.diverged and not args.allow_stop:
+        return EXIT_STOPPED
+    return EXIT_OK
 
 
 SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.theorem"}
 
 
+class _QuietStdout:
+    """sys.stdout that turns a closed pipe (``| head -1``) into silence: the
+    command goes on (its files are written) and exits with its own status."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.broken = False
+
+    def _closed(self):
+        self.broken = True
+        try:  # later writes and the interpreter's final flush go nowhere
+            fd = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(fd, self._stream.fileno())
+            os.close(fd)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def write(self, text):
+        if not self.broken:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._closed()
+        return len(text)
+
+    def flush(self):
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._closed()
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _one_line(text) -> str:
+    return " ".join(str(text).split())
+
+
 def _guarded(fn, *args) -> int:
-    """Run a command; configuration and library errors become exit status 2 with the message."""
+    """Run a command: every failure becomes one line on stderr and an exit
+    status of EXIT_STATUSES, never a traceback."""
+    stdout = sys.stdout
+    sys.stdout = _QuietStdout(stdout)
+    show = warnings.showwarning
+    warnings.showwarning = lambda message, category, *rest, **kw: print(
+        f"flexjoint: warning: {_one_line(message)}", file=sys.stderr)
     try:
-        return fn(*args)
+        status = fn(*args)
+        sys.stdout.flush()
+        return status
     except ConfigError as exc:
-        print(f"flexjoint: configuration error: {exc}", file=sys.stderr)
-        return 2
+        print(f"flexjoint: configuration error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except _lib.FlexjointError as exc:
-        print(f"flexjoint: error ({exc.status_name}): {exc}", file=sys.stderr)
-        return 2
+        print(f"flexjoint: error ({exc.status_name}): {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except CliError as exc:
+        print(f"flexjoint: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError:
+        print("flexjoint: out of memory: shorten simulation.duration or raise simulation.log_every",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        print(f"flexjoint: cannot access{where}: {_one_line(exc.strerror or exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("flexjoint: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except SystemExit:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the last line of defence: never a traceback
+        if os.environ.get("FLEXJOINT_DEBUG"):
+            raise
+        print(f"flexjoint: internal error ({type(exc).__name__}: {_one_line(exc)}); please report it "
+              "(FLEXJOINT_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
+    finally:
+        sys.stdout = stdout
+        warnings.showwarning = show
 
 
 def main(argv=None) -> int:
@@ -84,5 +231,4 @@ def main(argv=None) -> int:
     if argv and argv[0] in SUBCOMMANDS:
         import importlib
         return _guarded(lambda rest: importlib.import_module(SUBCOMMANDS[argv[0]]).main(rest), argv[1:])
-    args = _parser().parse_args(argv)
-    return _guarded(cmd_simulate, args)
+    return _guarded(lambda: cmd_simulate(_parser().parse_args(argv)))

@@ -13,9 +13,13 @@ import copy
 import ctypes
 import json
 import math
+import numbers
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Any, Iterable, Mapping
+
+import numpy as np
 
 from . import _lib
 from ._lib import FlexjointError
@@ -28,6 +32,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "dt": (1e-3, "float"),                # sample period [s]
         "plant_substeps": (1, "int"),         # RK4 sub-steps per sample
         "divergence_bound": (1e3, "float"),   # stop when max|x_i| exceeds it
+        "log_every": (1, "int"),              # keep every n-th sample in the output (bounded memory)
+        "max_output_bytes": (2 ** 31, "int"), # refuse a run whose output arrays would exceed this
     },
     "plant": {
         "I": (1.0, "float"),                  # link inertia [kg m^2]
@@ -73,6 +79,23 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
     },
 }
 PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
+
+# Integer keys: the range of the C field they are packed into (fj_config), or
+# for the Python-only keys their own range. Checked before packing: a value is
+# never truncated to the field's width. The meaning (e.g. plant_substeps
+# 1..1000) is the C validation's.
+_INT32 = (-2 ** 31, 2 ** 31 - 1, "the int32 C field")
+INT_RANGES = {
+    "simulation.plant_substeps": _INT32,
+    "plant.encoder_counts_per_rev": _INT32,
+    "plant.measurement_delay": _INT32,
+    "plant.noise_seed": (0, 2 ** 64 - 1, "the uint64 C field"),
+    "simulation.log_every": (1, 2 ** 62, "a sample stride"),
+    "simulation.max_output_bytes": (0, 2 ** 62, "a byte count"),
+}
+# Bytes of one logged row of a run (api.RUN_FIELDS): t, x(4), u, y_ref, z_hat(4),
+# z_hat_true_params(4), theta_hat(4), y_meas as float64; status, flags as int32.
+ROW_BYTES = 8 * (1 + 4 + 1 + 1 + 4 + 4 + 4 + 1) + 4 * 2
 _PARAM_BITS = {"I": 1, "J": 2, "K": 4, "Mgl": 8}
 
 
@@ -81,6 +104,10 @@ class ConfigError(FlexjointError, ValueError):
 
     def __init__(self, message: str, status: int = _lib.ERR_OUT_OF_RANGE):
         super().__init__(message, status)
+
+
+class ConfigWarning(UserWarning):
+    """A valid but probably unintended configuration (e.g. a plant change after the run's end)."""
 
 
 def _defaults(schema) -> dict:
@@ -98,21 +125,45 @@ def defaults() -> dict:
 
 
 def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
+def _plain(v):
+    """NumPy scalars and arrays (and tuples) as plain Python numbers and lists."""
+    if isinstance(v, np.ndarray):
+        return _plain(v.tolist())
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    return v
+
+
+def _float(key: str, value) -> float:
+    try:
+        return float(value)
+    except OverflowError:
+        raise ConfigError(f"{key}: {value} is too large for a double", _lib.ERR_OUT_OF_RANGE) from None
 
 
 def _coerce(key: str, value, kind):
+    value = _plain(value)
     if kind == "float":
         if not _is_number(value):
             raise ConfigError(f"{key}: expected a number, got {value!r}", _lib.ERR_NOT_FINITE
                               if isinstance(value, str) and value.lower() in ("nan", "inf") else
                               _lib.ERR_OUT_OF_RANGE)
-        return float(value)
+        return _float(key, value)
     if kind == "int":
         if isinstance(value, float) and value.is_integer():
             value = int(value)
-        if not isinstance(value, int) or isinstance(value, bool):
+        if not isinstance(value, numbers.Integral) or isinstance(value, bool):
             raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        value = int(value)
+        lo, hi, what = INT_RANGES.get(key, _INT32)
+        if not lo <= value <= hi:
+            raise ConfigError(f"{key} = {value} is outside the range of {what} ({lo} .. {hi}); "
+                              "it would not be used as given", _lib.ERR_OUT_OF_RANGE)
         return value
     if kind == "float?":
         return None if value is None else _coerce(key, value, "float")
@@ -124,7 +175,7 @@ def _coerce(key: str, value, kind):
                         for p in value)):
             raise ConfigError(f"{key}: expected 4 pairs [[lo, hi], [lo, hi], [lo, hi], [lo, hi]], got {value!r}",
                               _lib.ERR_BAD_LENGTH)
-        return [[float(lo), float(hi)] for lo, hi in value]
+        return [[_float(key, lo), _float(key, hi)] for lo, hi in value]
     if kind == "ranges?":
         if value is None:
             return None
@@ -134,10 +185,10 @@ def _coerce(key: str, value, kind):
         for name in ("I", "J", "K", "Mgl"):
             if name not in value:
                 raise ConfigError(f"{key}.{name}: missing (a [lo, hi] range)")
-            pair = value[name]
+            pair = _plain(value[name])
             if not (isinstance(pair, (list, tuple)) and len(pair) == 2 and all(_is_number(v) for v in pair)):
                 raise ConfigError(f"{key}.{name}: expected [lo, hi], got {pair!r}")
-            lo, hi = float(pair[0]), float(pair[1])
+            lo, hi = _float(f"{key}.{name}", pair[0]), _float(f"{key}.{name}", pair[1])
             if not (0 < lo <= hi) and not (name == "Mgl" and 0 <= lo <= hi):
                 raise ConfigError(f"{key}.{name}: need 0 < lo <= hi, got [{lo}, {hi}]", _lib.ERR_OUT_OF_RANGE)
             out[name] = [lo, hi]
@@ -162,7 +213,7 @@ def _coerce(key: str, value, kind):
         if n is None and not 0 <= len(value) <= _lib.MAX_SINE_TERMS:
             raise ConfigError(f"{key}: at most {_lib.MAX_SINE_TERMS} terms, got {len(value)}",
                               _lib.ERR_BAD_LENGTH)
-        return [float(v) for v in value]
+        return [_float(key, v) for v in value]
     raise AssertionError(kind)  # pragma: no cover
 
 
@@ -182,6 +233,7 @@ def _merge(prefix: str, schema: dict, target: dict, source: Mapping):
 
 
 def _plant_changes(value) -> list[dict]:
+    value = _plain(value)
     if isinstance(value, Mapping):
         value = [value]
     if not isinstance(value, (list, tuple)):
@@ -227,7 +279,59 @@ def resolve(config: Mapping | None = None) -> dict:
     if not math.isfinite(duration) or duration < 0:
         raise ConfigError(f"simulation.duration must be finite and >= 0 (got {duration})",
                           _lib.ERR_NON_POSITIVE)
+    sample_count(out)
+    for i, change in enumerate(out["plant_change"]):
+        # A change after the end never happens in a run of `duration`: said, not
+        # rejected (a shortened run of a longer scenario is legitimate; a
+        # Simulation can also be stepped past the duration). t < 0 is rejected by C.
+        if math.isfinite(change["t"]) and change["t"] > duration:
+            warnings.warn(f"plant_change[{i}].t = {change['t']:g} s is after the end of the run "
+                          f"(simulation.duration = {duration:g} s): it does not happen in simulate()",
+                          ConfigWarning, stacklevel=2)
     return out
+
+
+def sample_count(data: dict) -> int:
+    """Samples of a run from t = 0 to simulation.duration (both ends)."""
+    sim = data["simulation"]
+    duration, dt = sim["duration"], sim["dt"]
+    if not (math.isfinite(dt) and dt > 0):
+        raise ConfigError(f"simulation.dt must be finite and > 0 (got {dt})",
+                          _lib.ERR_NOT_FINITE if not math.isfinite(dt) else _lib.ERR_NON_POSITIVE)
+    n = duration / dt
+    if not math.isfinite(n) or n > 2 ** 53:
+        raise ConfigError(f"simulation.duration / simulation.dt = {duration:g} s / {dt:g} s is too many "
+                          "samples to count (more than 2^53)", _lib.ERR_OUT_OF_RANGE)
+    return int(round(n)) + 1
+
+
+def _human_bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024
+    return f"{n} B"  # pragma: no cover
+
+
+def output_rows(n_steps: int, log_every: int) -> int:
+    """Rows kept of n_steps samples when every log_every-th is kept (the first always)."""
+    return -(-n_steps // log_every)
+
+
+def check_output_size(data: dict, n_steps: int) -> int:
+    """Bytes the output arrays of n_steps samples take; ConfigError above
+    simulation.max_output_bytes (before anything is allocated)."""
+    sim = data["simulation"]
+    rows = output_rows(n_steps, sim["log_every"])
+    need = rows * ROW_BYTES
+    if need > sim["max_output_bytes"]:
+        shrink = -(-need // max(sim["max_output_bytes"], 1))
+        raise ConfigError(
+            f"the run's output would take {_human_bytes(need)} ({rows} rows of {ROW_BYTES} B; "
+            f"simulation.max_output_bytes = {_human_bytes(sim['max_output_bytes'])}): keep fewer samples with "
+            f"simulation.log_every = {sim['log_every'] * shrink} or more, shorten simulation.duration, "
+            "or raise simulation.max_output_bytes", _lib.ERR_OUT_OF_RANGE)
+    return need
 
 
 def _check_sine_lengths(section: str, table: dict):
@@ -241,10 +345,17 @@ def _check_sine_lengths(section: str, table: dict):
 def parse_value(text: str):
     """A --set value: any TOML value (number, string, list, inline table);
     a bare word that is not valid TOML is taken as a string."""
+    if "\n" in text or "\r" in text:
+        raise ConfigError(f"--set value {text!r}: must be on one line")
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        doc = tomllib.loads(f"v = {text}")
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise ConfigError(f"--set value {text[:40]!r}...: nested too deeply") from None
+    if set(doc) != {"v"}:  # pragma: no cover - a single line cannot define another key
+        raise ConfigError(f"--set value {text!r}: not one TOML value")
+    return doc["v"]
 
 
 def apply_override(data: dict, assignment: str) -> None:
@@ -274,6 +385,7 @@ class Config:
 
     def __init__(self, data: Mapping | None = None):
         self.data = resolve(data)
+        validate_c(self.data)
 
     @classmethod
     def load(cls, path: str | Path | None = None, overrides: Iterable[str] = ()) -> "Config":
@@ -294,8 +406,7 @@ class Config:
 
     @property
     def n_samples(self) -> int:
-        sim = self.data["simulation"]
-        return int(round(sim["duration"] / sim["dt"])) + 1
+        return sample_count(self.data)
 
     def to_c(self) -> _lib.Config:
         return to_c_struct(self.data)
@@ -307,6 +418,11 @@ class Config:
 SHIPPED = Path(__file__).resolve().parent / "configs"
 
 
+def shipped_names() -> list[str]:
+    """Names of the configurations shipped with the package (--config NAME)."""
+    return sorted(q.stem for q in SHIPPED.glob("*.toml"))
+
+
 def load_toml(path: str | Path) -> dict:
     p = Path(path)
     if not p.exists() and (SHIPPED / f"{path}.toml").exists():
@@ -315,10 +431,21 @@ def load_toml(path: str | Path) -> dict:
         with open(p, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError:
-        shipped = ", ".join(sorted(q.stem for q in SHIPPED.glob("*.toml")))
+        shipped = ", ".join(shipped_names())
         raise ConfigError(f"configuration file {str(path)!r} not found (shipped: {shipped})") from None
+    except IsADirectoryError:
+        raise ConfigError(f"configuration file {str(path)!r} is a directory, not a TOML file") from None
+    except PermissionError:
+        raise ConfigError(f"configuration file {str(path)!r}: permission denied") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"configuration file {str(path)!r} is not UTF-8 text (byte {exc.start}): "
+                          "not a TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: invalid TOML: nested too deeply") from None
+    except OSError as exc:
+        raise ConfigError(f"configuration file {str(path)!r}: {exc.strerror or exc}") from None
 
 
 def _fill_sine(dst: _lib.SineSum, table: dict):
@@ -362,25 +489,43 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
     return c
 
 
+def validate_c(data: dict) -> None:
+    """The C library's validation of a resolved configuration (create a
+    handle, destroy it): ConfigError with the C message and status."""
+    cfg = to_c_struct(data)
+    handle = _lib.SimHandle()
+    err = ctypes.create_string_buffer(512)
+    status = _lib.fj_sim_create(ctypes.byref(cfg), ctypes.sizeof(cfg), ctypes.byref(handle), err, len(err))
+    if status != _lib.OK:
+        raise ConfigError(err.value.decode(errors="replace") or _lib.status_string(status), status)
+    _lib.fj_sim_destroy(handle)
+
+
+def _set_int(struct, field: str, value: int, key: str) -> None:
+    setattr(struct, field, value)
+    if getattr(struct, field) != value:  # belt and braces: INT_RANGES is checked first
+        raise ConfigError(f"{key} = {value} does not fit its C field", _lib.ERR_OUT_OF_RANGE)
+
+
 def to_c_struct(data: dict) -> _lib.Config:
     """The C fj_config for a resolved configuration."""
     cfg = _lib.Config()
     _lib.check(_lib.fj_config_default(ctypes.byref(cfg), ctypes.sizeof(cfg)), what="fj_config_default")
     sim, plant = data["simulation"], data["plant"]
     cfg.dt = sim["dt"]
-    cfg.plant_substeps = sim["plant_substeps"]
+    _set_int(cfg, "plant_substeps", sim["plant_substeps"], "simulation.plant_substeps")
     cfg.divergence_bound = sim["divergence_bound"]
     cfg.plant.link_inertia, cfg.plant.motor_inertia = plant["I"], plant["J"]
     cfg.plant.stiffness, cfg.plant.gravity_torque = plant["K"], plant["Mgl"]
     cfg.x0[:] = plant["x0"]
     _fill_sine(cfg.reference, data["reference"])
     cfg.reference_transition_time = data["reference"]["transition_time"]
-    cfg.encoder_counts_per_rev = plant["encoder_counts_per_rev"]
+    _set_int(cfg, "encoder_counts_per_rev", plant["encoder_counts_per_rev"], "plant.encoder_counts_per_rev")
     cfg.measurement_noise_std = plant["measurement_noise_std"]
     if not 0 <= plant["noise_seed"] < 2 ** 64:
         raise ConfigError(f"plant.noise_seed must be 0 .. 2^64 - 1 (got {plant['noise_seed']})")
-    cfg.noise_seed = plant["noise_seed"]
-    cfg.measurement_delay = plant["measurement_delay"]
+    _set_int(cfg, "noise_seed", plant["noise_seed"], "plant.noise_seed")
+    _set_int(cfg, "measurement_delay", plant["measurement_delay"], "plant.measurement_delay")
     dist = data["disturbance"]
     cfg.disturbance.kind = _lib.DISTURBANCE_KINDS[dist["kind"]]
     cfg.disturbance.amplitude = dist["amplitude"]

@@ -319,6 +319,7 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
     if recommended is not None:
         result["recommended"] = {"targets": recommended["targets"], "config": recommended["config"]}
         metrics.update(recommended["scenarios"])
+    result["duration_s"] = duration
     result["claims"] = build_claims(result)
 
     log("figures ...")
@@ -528,7 +529,13 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=20.0, help="run length [s] (default 20, as the paper)")
     p.add_argument("--readme", help="also update this README's reproduction section (and docs/figures)")
     args = p.parse_args(argv)
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        from .config import ConfigError
+        raise ConfigError(f"--duration must be a finite number of seconds > 0 (got {args.duration:g})")
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        from .cli import CliError
+        raise CliError(f"--out {str(out)!r} exists and is not a directory")
     result = run_reproduction(out, duration=args.duration, log=lambda s: print(s, flush=True))
     if args.readme:
         readme = Path(args.readme)

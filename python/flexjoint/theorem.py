@@ -170,11 +170,20 @@ def main(argv=None) -> int:
     import json
 
     from .config import Config
+    from .cli import exit_status_help
+    from .config import shipped_names
     p = argparse.ArgumentParser(prog="flexjoint check-gains",
                                 description="check a configuration against the paper's theorem conditions and "
-                                            "the linearized stability margin")
-    p.add_argument("config", nargs="?", help="TOML file or shipped name (e.g. recommended); default: the paper")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
+                                            "the linearized stability margin. The configuration is validated by "
+                                            "the C library first (dt, tau >= dt, K > 0, Hurwitz observer gains, "
+                                            "...), exactly as `flexjoint simulate` would: a rejected one exits 2.",
+                                epilog=exit_status_help(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("config", nargs="?", help="TOML file or shipped name (" + ", ".join(shipped_names())
+                   + "); default: the paper")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override one key of the configuration, e.g. --set controller.filter_time_constants="
+                        "[0.005,0.005,0.005] or --set plant.K=30; the value is parsed as TOML (bare words are "
+                        "strings); repeatable, applied in order")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     args = p.parse_args(argv)
     result = check_gains(Config.load(args.config, args.overrides))

@@ -37,8 +37,10 @@ def test_quoted_and_bare_strings_and_toml_file(tmp_path):
 def test_divergence_is_reported_not_a_crash(tmp_path):
     out = tmp_path / "d.npz"
     r = cli("simulate", "--set", "simulation.duration=3", "--out", str(out))
+    assert r.returncode == 4, r.stderr  # the run stopped: exit 4 (documented), the npz is still written
+    assert "STOPPED at t = 0.704 s: state non-finite" in r.stdout  # printed with %.6g, not 0.7040000000000001
+    r = cli("simulate", "--set", "simulation.duration=3", "--allow-stop")
     assert r.returncode == 0, r.stderr
-    assert "STOPPED at t =" in r.stdout
     d = np.load(out)
     assert 0 < float(d["diverged_at"]) < 3
 

@@ -67,6 +67,13 @@ struct SimConfig {
     if (Status s = plant.validate(diag); s != Status::ok) return s;
     if (Status s = check_each(x0.data(), 4, "plant.x0", diag, check_finite); s != Status::ok) return s;
     if (Status s = reference.validate("reference", diag); s != Status::ok) return s;
+    if (Status s = reference.validate_nyquist("reference", dt, diag); s != Status::ok) return s;
+    if (disturbance.kind == DisturbanceKind::sine && std::isfinite(disturbance.frequency) &&
+        std::fabs(disturbance.frequency) > 3.14159265358979323846 / dt)
+      return fail(diag, Status::out_of_range,
+                  "disturbance.frequency = %g rad/s is above the Nyquist frequency pi/dt = %g rad/s of "
+                  "simulation.dt = %g s",
+                  disturbance.frequency, 3.14159265358979323846 / dt, dt);
     if (Status s = check_non_negative(reference_transition_time, "reference.transition_time", diag);
         s != Status::ok)
       return s;
@@ -80,6 +87,8 @@ struct SimConfig {
       const PlantChange& c = plant_changes[i];
       if (!std::isfinite(c.time))
         return fail(diag, Status::not_finite, "plant_change[%d].t must be finite (got %g)", i, c.time);
+      if (c.time < 0.0)
+        return fail(diag, Status::negative, "plant_change[%d].t must be >= 0 (got %g)", i, c.time);
       if (i > 0 && c.time < plant_changes[i - 1].time)
         return fail(diag, Status::out_of_range, "plant_change[%d].t = %g is before plant_change[%d].t = %g", i,
                     c.time, i - 1, plant_changes[i - 1].time);

@@ -68,6 +68,8 @@ struct ControllerConfig {
       case ControllerKind::open_loop:
         if (Status s = observer.validate(diag); s != Status::ok) return s;
         if (Status s = open_loop_input.validate("controller.open_loop_input", diag); s != Status::ok) return s;
+        if (Status s = open_loop_input.validate_nyquist("controller.open_loop_input", dt, diag); s != Status::ok)
+          return s;
         return check_torque_limit(diag);
       case ControllerKind::backstepping:
         if (Status s = check_each(surface_gains.data(), 4, "controller.surface_gains", diag, check_non_negative);

@@ -29,6 +29,20 @@ struct SineSum {
     return Status::ok;
   }
 
+  /// Every |frequency| at most the Nyquist frequency pi/dt of the sample
+  /// period (a faster term aliases: the sampled loop cannot represent it).
+  Status validate_nyquist(const char* name, double dt, Diagnostic* diag) const noexcept {
+    const double nyquist = 3.14159265358979323846 / dt;
+    for (int j = 0; j < n_terms && j < kMaxSineTerms; ++j) {
+      if (std::fabs(frequency[j]) > nyquist)
+        return fail(diag, Status::out_of_range,
+                    "%s.frequencies[%d] = %g rad/s is above the Nyquist frequency pi/dt = %g rad/s of "
+                    "simulation.dt = %g s",
+                    name, j, frequency[j], nyquist, dt);
+    }
+    return Status::ok;
+  }
+
   /// s(t). Real-time safe.
   double value(double t) const noexcept {
     double s = 0.0;
