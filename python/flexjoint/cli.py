@@ -115,7 +115,9 @@ def cmd_simulate(args) -> int:
     cfg = Config.load(args.config, args.overrides)
     # Everything that can be checked is checked before the run.
     if args.out:
-        check_output_path(args.out if args.out.endswith(".npz") else args.out + ".npz", "--out")
+        check_output_path(args.out, "--out")
+        if not args.out.endswith(".npz"):  # Run.save adds the suffix
+            check_output_path(args.out + ".npz", "--out")
     if args.plot:
         check_output_path(args.plot, "--plot", plot_formats())
     check_output_size(cfg.data, cfg.n_samples)

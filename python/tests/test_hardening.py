@@ -1,0 +1,234 @@
+"""Issue 10: one validation path, no truncation, NumPy values, the memory
+guard and log_every, atomic output, plausibility checks, first contact."""
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import warnings
+
+import numpy as np
+import pytest
+
+import flexjoint
+from flexjoint import _lib, api
+from flexjoint.claims import build_claims
+from flexjoint.config import ROW_BYTES, Config, ConfigError, ConfigWarning, resolve
+
+STABLE = {"controller": {"kind": "adsc", "filter_time_constants": [0.005] * 3}, "simulation": {"duration": 1.0}}
+
+
+def cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "flexjoint", *args], capture_output=True, text=True, timeout=300,
+                          **kw)
+
+
+def _same(a, b):
+    """Bit-identical arrays (NaN equal to NaN)."""
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+# ---- one validation path ------------------------------------------------------------
+@pytest.mark.parametrize("key,value", [("plant.encoder_counts_per_rev", 4294968320),
+                                       ("plant.encoder_counts_per_rev", 2 ** 31),
+                                       ("plant.encoder_counts_per_rev", 2 ** 32 - 1),
+                                       ("simulation.plant_substeps", 4294967297),
+                                       ("plant.measurement_delay", -2 ** 31 - 1),
+                                       ("plant.noise_seed", 2 ** 64),
+                                       ("plant.noise_seed", -1)])
+def test_integers_are_range_checked_never_truncated(key, value):
+    section, name = key.split(".")
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")) as exc:
+        Config({section: {name: value}})
+    assert exc.value.status == _lib.ERR_OUT_OF_RANGE
+
+
+def test_integer_limits_that_fit_reach_the_c_validation():
+    c = Config({"plant": {"noise_seed": 2 ** 64 - 1}}).to_c()
+    assert c.noise_seed == 2 ** 64 - 1
+    with pytest.raises(ConfigError, match="plant_substeps") as exc:  # fits int32: the C range check speaks
+        Config({"simulation": {"plant_substeps": 2 ** 31 - 1}})
+    assert exc.value.status == _lib.ERR_OUT_OF_RANGE
+
+
+def test_numpy_scalars_and_arrays_are_accepted_and_equal_to_plain_values():
+    plain = flexjoint.simulate(STABLE)
+    np_cfg = {"controller": {"kind": np.str_("adsc"), "filter_time_constants": np.full(3, 0.005)},
+              "simulation": {"duration": np.float32(1.0), "plant_substeps": np.int64(1), "log_every": np.uint8(1)},
+              "plant": {"x0": np.array([0.5, 0, 0, 0], dtype=np.float32), "K": np.int16(40)},
+              "reference": {"amplitudes": np.array(1.0), "frequencies": [np.float16(1.0)], "phases": (0.0,)}}
+    run = flexjoint.simulate(np_cfg)
+    for name in api.RUN_FIELDS:
+        assert _same(plain[name], run[name]), name
+    with pytest.raises(ConfigError, match="plant.K"):
+        Config({"plant": {"K": np.bool_(True)}})
+
+
+def test_huge_values_are_config_errors_not_overflow():
+    with pytest.raises(ConfigError, match="plant.K"):
+        Config({"plant": {"K": 10 ** 400}})
+    with pytest.raises(ConfigError, match="simulation.dt"):
+        Config({"simulation": {"dt": 1e-320}})
+
+
+def test_every_number_reaches_the_c_validation():
+    # Python has no value checks of its own for these: the C messages come through Config.
+    for cfg, key, status in (({"controller": {"filter_time_constants": [1e-4, 0.2, 0.2]}}, "filter_time_constants[0]",
+                              _lib.ERR_TAU_BELOW_DT),
+                             ({"plant": {"K": -40}}, "plant.K", _lib.ERR_NON_POSITIVE),
+                             ({"plant": {"I": 0}}, "plant.I", _lib.ERR_NON_POSITIVE),
+                             ({"controller": {"observer_gains": [1, -2, 3, 4]}}, "observer_gains", _lib.ERR_NOT_HURWITZ)):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.").replace("[", r"\[")) as exc:
+            Config(cfg)
+        assert exc.value.status == status
+
+
+def test_plausibility_nyquist_and_plant_change_times():
+    for cfg, key in (({"reference": {"frequencies": [3200.0]}}, "reference.frequencies[0]"),
+                     ({"disturbance": {"kind": "sine", "amplitude": 1.0, "frequency": -3200.0}}, "disturbance.frequency"),
+                     ({"controller": {"kind": "open-loop", "open_loop_input": {"frequencies": [1e4]}}},
+                      "controller.open_loop_input.frequencies[0]")):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.").replace("[", r"\[")) as exc:
+            Config(cfg)
+        assert "Nyquist" in str(exc.value) and exc.value.status == _lib.ERR_OUT_OF_RANGE
+    Config({"reference": {"frequencies": [3141.0]}})  # just below pi/dt: accepted
+    Config({"simulation": {"dt": 1e-4}, "reference": {"frequencies": [3200.0]}})  # same, faster sampling
+    with pytest.raises(ConfigError, match=r"plant_change\[0\]\.t must be >= 0"):
+        Config({"plant_change": [{"t": -1.0, "K": 30.0}]})
+    with pytest.warns(ConfigWarning, match=r"plant_change\[0\]\.t = 30 s is after the end"):
+        Config({"plant_change": [{"t": 30.0, "K": 30.0}]})
+
+
+# ---- memory guard and log_every ----------------------------------------------------------
+def test_output_size_is_refused_before_allocation_with_advice():
+    with pytest.raises(ConfigError, match="log_every") as exc:
+        flexjoint.simulate({"simulation": {"dt": 1e-9}})
+    assert "TiB" in str(exc.value) and "max_output_bytes" in str(exc.value)
+    with api.Simulation(STABLE) as sim:
+        with pytest.raises(ConfigError, match="max_output_bytes"):
+            sim.run(10 ** 12)
+        assert sim.time == 0.0  # nothing ran
+    small = {"simulation": {"duration": 1.0, "max_output_bytes": 1000 * ROW_BYTES}}
+    with pytest.raises(ConfigError, match="log_every = 2 or more"):
+        flexjoint.simulate(small)
+    small["simulation"]["log_every"] = 2
+    assert flexjoint.simulate(small).t.size == 501
+
+
+@pytest.mark.parametrize("every,chunk", [(1, 65536), (10, 65536), (7, 37), (1000, 999), (3, 3), (5000, 7)])
+def test_log_every_keeps_every_nth_sample_bit_identically(monkeypatch, every, chunk):
+    monkeypatch.setattr(api, "CHUNK_SAMPLES", chunk)
+    full = flexjoint.simulate(STABLE)
+    cfg = json.loads(json.dumps(STABLE))
+    cfg["simulation"]["log_every"] = every
+    kept = flexjoint.simulate(cfg)
+    for name in api.RUN_FIELDS:
+        assert _same(full[name][::every], kept[name]), name
+    assert kept.n_valid == kept.t.size == -(-full.t.size // every)
+
+
+@pytest.mark.parametrize("every,chunk", [(7, 37), (10, 65536), (1, 65536), (100, 50), (3000, 64)])
+def test_log_every_after_a_stop_matches_the_full_run(monkeypatch, every, chunk):
+    monkeypatch.setattr(api, "CHUNK_SAMPLES", chunk)
+    diverging = {"simulation": {"duration": 3.0}}
+    full = flexjoint.simulate(diverging)
+    assert full.diverged
+    cfg = {"simulation": {"duration": 3.0, "log_every": every}}
+    kept = flexjoint.simulate(cfg)
+    for name in api.RUN_FIELDS:
+        assert _same(full[name][::every], kept[name]), name
+    assert kept.n_valid == -(-full.n_valid // every)
+    assert kept.diverged_at == full.diverged_at
+
+
+def test_long_run_with_log_every_has_bounded_peak_rss(tmp_path):
+    # 2e6 samples: the full log would take 2e6 * 168 B = 336 MB; with log_every = 1000
+    # the run must stay under 200 MB peak (the whole interpreter, NumPy included).
+    script = textwrap.dedent("""
+        import resource, flexjoint
+        run = flexjoint.simulate({"simulation": {"duration": 2000.0, "log_every": 1000},
+                                  "controller": {"kind": "dsc", "filter_time_constants": [0.005] * 3}})
+        assert run.t.size == 2001 and not run.diverged, (run.t.size, run.diverged_at)
+        print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+    """)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    peak_mb = int(r.stdout.split()[-1]) / 1024
+    assert peak_mb < 200, f"peak RSS {peak_mb:.0f} MB"
+
+
+# ---- output files --------------------------------------------------------------------
+def test_save_is_atomic_and_adds_the_suffix(tmp_path):
+    run = flexjoint.simulate({"simulation": {"duration": 0.1}})
+    path = run.save(tmp_path / "r")
+    assert path == tmp_path / "r.npz" and np.load(path)["t"].size == 101
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.npz"]  # no temporary left
+    with pytest.raises(FileNotFoundError):
+        run.save(tmp_path / "missing" / "r.npz")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.npz"]
+
+
+def test_closed_stdout_is_quiet_and_keeps_the_file(tmp_path):
+    out = tmp_path / "p.npz"
+    cmd = (f"{sys.executable} -m flexjoint simulate --config recommended --set simulation.duration=0.5 "
+           f"--print-config --out {out} | head -1; exit ${{PIPESTATUS[0]}}")
+    r = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and r.stdout.strip() == "{" and r.stderr == "", (r.returncode, r.stderr)
+    assert np.load(out)["t"].size == 501
+
+
+def test_outputs_are_checked_before_the_run(tmp_path):
+    for args, words in ((["--plot", str(tmp_path / "x.foo")], "unsupported format '.foo'"),
+                        (["--out", "/nonexistent/x.npz"], "'/nonexistent' does not exist"),
+                        (["--out", str(tmp_path)], "is a directory"),
+                        (["--set", "simulation.duration=1e9"], "log_every")):
+        r = cli("simulate", *args)
+        assert r.returncode == 2 and words in r.stderr and r.stdout == "", (args, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1
+
+
+# ---- reproduce, check-gains, first contact ----------------------------------------------
+def test_short_runs_make_claims_not_measurable():
+    rows = build_claims({"duration_s": 0.001, "scenarios": {}})
+    assert {r["verdict"] for r in rows} == {"not measurable"}
+    assert "needs at least" in rows[0]["why"]
+
+
+def test_reproduce_rejects_a_non_positive_duration(tmp_path):
+    r = cli("reproduce", "--duration", "0", "--out", str(tmp_path / "r"))
+    assert r.returncode == 2 and "--duration" in r.stderr and not (tmp_path / "r").exists()
+
+
+def test_check_gains_validates_through_c_first():
+    for s, key in (("plant.I=0", "plant.I"), ("plant.K=nan", "plant.K"), ("plant.K=-40", "plant.K"),
+                   ("controller.filter_time_constants=[1e-4,1e-4,1e-4]", "filter_time_constants[0]"),
+                   ("controller.observer_gains=[1,1,1,-1]", "observer_gains")):
+        r = cli("check-gains", "--set", s)
+        assert r.returncode == 2 and key in r.stderr and "Traceback" not in r.stderr, (s, r.stderr)
+
+
+def test_first_contact():
+    r = cli("--version")
+    assert r.returncode == 0 and r.stdout.startswith(f"flexjoint {flexjoint.__version__}")
+    r = cli("simulate", "--help")
+    assert r.returncode == 0 and "recommended" in r.stdout and "exit status" in r.stdout and "4" in r.stdout
+    r = cli("check-gains", "--help")
+    assert r.returncode == 0 and "override one key" in r.stdout and "exit status" in r.stdout
+
+
+def test_internal_errors_are_one_line(monkeypatch, capsys):
+    from flexjoint import cli as cli_mod
+
+    def boom(args):
+        raise RuntimeError("unexpected\nsecond line")
+    monkeypatch.setattr(cli_mod, "cmd_simulate", boom)
+    assert cli_mod.main(["simulate"]) == cli_mod.EXIT_INTERNAL
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error (RuntimeError: unexpected second line)" in err
+
+
+def test_resolve_does_not_warn_for_a_plain_config():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        resolve({"plant_change": [{"t": 10.0, "Mgl": 7.5}]})
+    assert os.environ.get("MPLBACKEND") == "Agg"
