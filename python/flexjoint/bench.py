@@ -845,7 +845,37 @@ def _write_report(result: dict, out_dir: Path, md_path: Path) -> None:
         except (OSError, ValueError):
             before_after = None
     md_path.parent.mkdir(parents=True, exist_ok=True)
-    md_path.write_text(render_markdown(result, findings, before_after))
+    text = render_markdown(result, findings, before_after)
+    soak_path = out_dir / "soak.json"  # scripts/soak.sh (issue 10)
+    if soak_path.is_file():
+        try:
+            text = text.rstrip("\n") + "\n\n" + render_soak(json.loads(soak_path.read_text()))
+        except (OSError, ValueError, KeyError):
+            pass
+    md_path.write_text(text)
+
+
+def render_soak(rows: list[dict]) -> str:
+    """The soak section of RESULTS.md from bench/results/soak.json."""
+    L = ["## Soak (scripts/soak.sh)", "",
+         "Closed-loop samples per controller through the C API, one `fj_sim_step` per sample (dt = 1 ms, "
+         "y_d = sin t; open loop, backstepping and DSC with tau = 5 ms on the paper's plant, ADSC = the shipped "
+         "`recommended` configuration with encoder quantization and noise). Must hold: no non-finite value, no "
+         "stop, flat RSS (start = after the create, 1 % = after the first 1 % of the samples, end). "
+         "ns/sample is the whole loop (plant RK4 + controller + logging into fj_sample) on this shared machine.",
+         "",
+         "| controller | samples | simulated time | non-finite | stops | RSS start / 1 % / end [KiB] | "
+         "theta_hat range (ADSC) | max abs u [N m] | ns/sample |",
+         "|---|---:|---:|---:|---:|---|---|---:|---:|"]
+    for r in rows:
+        th = ("[" + ", ".join(f"{lo:.4g} .. {hi:.4g}" for lo, hi in zip(r["theta_hat_min"], r["theta_hat_max"]))
+              + "]") if "theta_hat_min" in r else "-"
+        L.append(f"| {r['label']} | {r['samples']:.3g} | {r['t_end_s']:.6g} s | {r['non_finite']} | {r['stops']} | "
+                 f"{r['rss_kib_start']} / {r['rss_kib_1pct']} / {r['rss_kib_end']} | {th} | {r['max_abs_u']:.4g} | "
+                 f"{r['ns_per_sample']:.0f} |")
+    L += ["", "Rerun: `bash scripts/soak.sh [--samples N]` (about 1 min per controller for 1e8 samples), then "
+              "`python -m flexjoint bench --render-only`.", ""]
+    return "\n".join(L)
 
 
 def _describe_scenario(cfg) -> dict:

@@ -22,9 +22,13 @@ struct SineSum {
       return fail(diag, Status::out_of_range, "%s: number of terms must be 0..%d (got %d)", name,
                   kMaxSineTerms, n_terms);
     for (int j = 0; j < n_terms; ++j) {
-      if (!std::isfinite(amplitude[j]) || !std::isfinite(frequency[j]) || !std::isfinite(phase[j]))
-        return fail(diag, Status::not_finite, "%s: term %d has a non-finite amplitude, frequency or phase",
-                    name, j);
+      const double* fields[3] = {amplitude, frequency, phase};
+      const char* names[3] = {"amplitudes", "frequencies", "phases"};
+      for (int f = 0; f < 3; ++f) {
+        if (!std::isfinite(fields[f][j]))
+          return fail(diag, Status::not_finite, "%s.%s[%d] must be finite (got %g)", name, names[f], j,
+                      fields[f][j]);
+      }
     }
     return Status::ok;
   }
