@@ -1,0 +1,45 @@
+"""Writes the seed corpora of the fuzzers (fuzz/seeds/): valid configurations
+of every controller kind as raw fj_config bytes (+ a tail of plant
+parameters, a state and a controller config), and TOML / --set texts.
+Run: PYTHONPATH=python python fuzz/make_seeds.py"""
+import ctypes
+import struct
+from pathlib import Path
+
+from flexjoint.config import Config, load_toml
+
+HERE = Path(__file__).resolve().parent
+
+
+def raw(obj) -> bytes:
+    return ctypes.string_at(ctypes.addressof(obj), ctypes.sizeof(obj))
+
+
+def main():
+    out = HERE / "seeds" / "c_api"
+    out.mkdir(parents=True, exist_ok=True)
+    cases = {"paper_adsc": {}, "open_loop": {"controller": {"kind": "open-loop"}},
+             "backstepping": {"controller": {"kind": "backstepping", "torque_limit": 50.0}},
+             "dsc": {"controller": {"kind": "dsc", "filter_time_constants": [0.005] * 3}},
+             "recommended": load_toml("recommended"),
+             "changes": {"plant_change": [{"t": 0.05, "K": 30.0}, {"t": 0.1, "Mgl": 7.5}],
+                         "disturbance": {"kind": "sine", "amplitude": 1.0, "frequency": 3.0},
+                         "plant": {"measurement_delay": 1, "encoder_counts_per_rev": 4096}}}
+    tail = struct.pack("4d", 1.2, 0.9, 35.0, 6.0) + struct.pack("4d", 0.1, -0.2, 0.3, 0.0)
+    for name, data in cases.items():
+        cfg = Config(data).to_c()
+        (out / f"{name}.bin").write_bytes(raw(cfg) + tail + raw(cfg.controller))
+    (out / "short.bin").write_bytes(raw(Config({}).to_c())[:24])
+    txt = HERE / "seeds" / "config"
+    txt.mkdir(parents=True, exist_ok=True)
+    # First byte: the harness's mode (even: a TOML document, odd: --set lines).
+    (txt / "recommended.toml").write_bytes(b"\x00" + (Path(__file__).resolve().parents[1] / "python" / "flexjoint" /
+                                                      "configs" / "recommended.toml").read_bytes())
+    (txt / "sets.txt").write_text("\x01controller.kind=dsc\nsimulation.dt=1e-4\nplant_change=[{t=1.0, K=30.0}]\n"
+                                  "controller.parameter_ranges={I=[0.5,2.0],J=[0.5,2],K=[30,50],Mgl=[2,8]}\n")
+    (txt / "small.toml").write_text('\x00[simulation]\nduration = 1.0\nlog_every = 10\n[controller]\nkind = "dsc"\n'
+                                    'filter_time_constants = [0.02, 0.02, 0.02]\n[[plant_change]]\nt = 0.5\nMgl = 7.5\n')
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,132 @@
+"""Property tests (hypothesis) of the C core through the Python API:
+x -> z -> x round trip, validate-then-commit, bit-identical reruns, and
+"finite inputs inside the validated ranges give a finite u or a named stop"."""
+import ctypes
+
+import numpy as np
+import pytest
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+import flexjoint  # noqa: E402
+from flexjoint import _lib, api  # noqa: E402
+from flexjoint.config import Config  # noqa: E402
+
+SETTINGS = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+pos = st.floats(min_value=1e-2, max_value=1e2, allow_nan=False)
+state = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)
+
+
+@SETTINGS
+@given(I=pos, J=pos, K=pos, Mgl=st.floats(min_value=0.0, max_value=50.0), x=st.lists(state, min_size=4, max_size=4))
+def test_x_to_z_to_x_round_trip(I, J, K, Mgl, x):
+    z = flexjoint.x_to_z(np.array([x]), I, J, K, Mgl)
+    back = flexjoint.z_to_x(z, I, J, K, Mgl)
+    scale = max(1.0, np.abs(x).max()) * max(I, J, 1.0 / I, 1.0 / J)
+    assert np.all(np.isfinite(z))
+    np.testing.assert_allclose(back[0], x, rtol=0, atol=1e-11 * scale)
+
+
+@st.composite
+def valid_configs(draw):
+    """Configurations inside the validated ranges (any kind, any gains)."""
+    kind = draw(st.sampled_from(["open-loop", "backstepping", "dsc", "adsc"]))
+    dt = draw(st.sampled_from([1e-3, 5e-4, 2e-3]))
+    ks = draw(st.lists(st.floats(0.5, 20.0), min_size=4, max_size=4))
+    # Hurwitz observer polynomial: (s + p1)...(s + p4) with p_i > 0.
+    poly = np.poly(-np.array(ks))[1:]
+    cfg = {
+        "simulation": {"duration": 0.5, "dt": dt, "plant_substeps": draw(st.integers(1, 4)),
+                       "divergence_bound": draw(st.sampled_from([1e2, 1e3, 1e6]))},
+        "plant": {"I": draw(st.floats(0.1, 10.0)), "J": draw(st.floats(0.1, 10.0)), "K": draw(st.floats(1.0, 500.0)),
+                  "Mgl": draw(st.floats(0.0, 20.0)), "x0": draw(st.lists(st.floats(-2.0, 2.0), min_size=4, max_size=4)),
+                  "encoder_counts_per_rev": draw(st.sampled_from([0, 1024, 65536])),
+                  "measurement_noise_std": draw(st.sampled_from([0.0, 1e-4, 1e-2])),
+                  "noise_seed": draw(st.integers(0, 2 ** 64 - 1)), "measurement_delay": draw(st.integers(0, 1))},
+        "reference": {"amplitudes": [draw(st.floats(-2.0, 2.0))], "frequencies": [draw(st.floats(0.0, 50.0))],
+                      "phases": [draw(st.floats(-3.0, 3.0))], "transition_time": draw(st.sampled_from([0.0, 0.3]))},
+        "controller": {
+            "kind": kind, "observer_gains": [float(v) for v in poly],
+            "surface_gains": draw(st.lists(st.floats(0.0, 50.0), min_size=4, max_size=4)),
+            "filter_time_constants": draw(st.lists(st.floats(dt, 0.5), min_size=3, max_size=3)),
+            "adaptation_gains": draw(st.lists(st.floats(0.0, 1e4), min_size=4, max_size=4)),
+            "leakage": draw(st.floats(0.0, 1.0)), "theta0": draw(st.lists(st.floats(-5.0, 5.0), min_size=4, max_size=4)),
+            "robust_term": draw(st.floats(-1.0, 1.0)),
+            "torque_limit": draw(st.sampled_from([None, 10.0, 1e3])),
+            "kfilter_init": draw(st.sampled_from(["zero", "rest"]))},
+    }
+    return cfg
+
+
+def _raw(run):
+    return {k: run[k].tobytes() for k in api.RUN_FIELDS}
+
+
+@SETTINGS
+@given(cfg=valid_configs())
+def test_finite_inputs_give_finite_u_or_a_named_stop(cfg):
+    run = flexjoint.simulate(cfg)
+    n = run.n_valid
+    assert np.all(np.isfinite(run.u[:n])) and np.all(np.isfinite(run.x[:n]))
+    assert np.all(run.status[:n] == _lib.OK)
+    if n < run.t.size:
+        code = int(run.status[n])
+        assert code in (_lib.DIVERGED, _lib.CONTROLLER_FAULT)
+        assert np.all(run.status[n:] == code) and np.all(np.isnan(run.u[n:]))
+        assert run.stop_message and np.isfinite(run.diverged_at)
+    else:
+        assert np.isnan(run.diverged_at)
+
+
+@SETTINGS
+@given(cfg=valid_configs())
+def test_reruns_and_reset_are_bit_identical(cfg):
+    a, b = flexjoint.simulate(cfg), flexjoint.simulate(cfg)
+    assert _raw(a) == _raw(b)
+    with api.Simulation(cfg) as sim:
+        first = _raw(sim.run(100))
+        sim.reset()
+        assert _raw(sim.run(100)) == first
+
+
+BAD_FIELDS = [  # (setter on the C struct, what it breaks)
+    (lambda c: setattr(c, "dt", -1.0), "dt"),
+    (lambda c: setattr(c, "plant_substeps", 0), "plant_substeps"),
+    (lambda c: setattr(c.plant, "stiffness", float("nan")), "K"),
+    (lambda c: setattr(c.plant, "link_inertia", 0.0), "I"),
+    (lambda c: c.controller.observer_gains.__setitem__(2, -1.0), "observer_gains"),
+    (lambda c: c.controller.filter_time_constants.__setitem__(0, 1e-9), "tau"),
+    (lambda c: setattr(c.controller, "kind", 17), "kind"),
+    (lambda c: setattr(c.reference, "n_terms", 99), "n_terms"),
+    (lambda c: setattr(c, "n_plant_changes", -3), "n_plant_changes"),
+    (lambda c: setattr(c.disturbance, "kind", -1), "disturbance"),
+    (lambda c: c.reference.frequency.__setitem__(0, 1e6), "nyquist"),
+]
+
+
+@SETTINGS
+@given(cfg=valid_configs(), bad=st.sampled_from(BAD_FIELDS), warmup=st.integers(0, 50))
+def test_rejected_configure_changes_nothing(cfg, bad, warmup):
+    """A configure (or setter) that fails validation leaves the next 100 steps
+    bit-identical to never having called it."""
+    kind = cfg["controller"]["kind"]
+    # Each kind validates the fields it uses: k is unused by the baselines, tau by backstepping and open loop.
+    assume(not (bad[1] == "observer_gains" and kind in ("backstepping", "dsc")))
+    assume(not (bad[1] == "tau" and kind in ("backstepping", "open-loop")))
+    with api.Simulation(cfg) as a, api.Simulation(cfg) as b:
+        a.run(warmup)
+        b.run(warmup)
+        assume(np.isnan(a.stopped_at))  # a stopped run refuses to run: nothing to compare
+        broken = Config(cfg).to_c()
+        bad[0](broken)
+        status = _lib.fj_sim_configure(a.handle, ctypes.byref(broken), ctypes.sizeof(broken))
+        assert status < 0, bad[1]
+        assert _lib.fj_sim_last_error(a.handle)
+        params = np.array([1.0, -1.0, 40.0, 5.0])
+        assert _lib.fj_sim_set_plant_params(a.handle, api._ptr(params), 4) < 0
+        ctrl = broken.controller
+        if bad[1] in ("observer_gains", "tau", "kind"):  # the same controller error through set_controller
+            assert _lib.fj_sim_set_controller(a.handle, ctypes.byref(ctrl), ctypes.sizeof(ctrl)) < 0
+        assert _raw(a.run(100)) == _raw(b.run(100))

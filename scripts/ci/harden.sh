@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# CI jobs of issue 10 (hardening), called once from scripts/test.sh after the
+# main suites. Installs what it needs (idempotent), then:
+#   1. ASan+UBSan build of the C++ suite (FLEXJOINT_SANITIZE=address,undefined), ctest with leak checks;
+#   2. the pytest suite against that ASan library (LD_PRELOAD of libasan, detect_leaks=0 for Python);
+#   3. valgrind memcheck of the C example (--error-exitcode);
+#   4. ThreadSanitizer: two handles stepped in two threads (cpp/harden/tsan_two_handles.cpp);
+#   5. the fuzzers, ~60 s each (scripts/fuzz.sh; FUZZ_SECONDS overrides).
+# The bad-input corpus (python/tests/corpus) runs in step 2 and in the main pytest.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+T0=$SECONDS
+step() { echo "== harden: $1 (t = $((SECONDS - T0)) s)"; }
+
+# ---- install -------------------------------------------------------------------
+pkgs=(clang-14 libclang-rt-14-dev valgrind g++ cmake ninja-build libeigen3-dev libgtest-dev)
+missing=()
+for p in "${pkgs[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "harden: installing Debian packages: ${missing[*]}"
+  sudo=""; [ "$(id -u)" -ne 0 ] && sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+[ -x .venv/bin/python ] || bash scripts/bootstrap.sh
+.venv/bin/python -c "import hypothesis, atheris" 2>/dev/null || .venv/bin/python -m pip install -q ".[harden]"
+
+# ---- 1. ASan + UBSan C++ suite -------------------------------------------------------
+step "ASan+UBSan build of the C++ suite (g++, -O1)"
+A=build/asan
+cmake -S . -B $A -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g" -DCMAKE_C_FLAGS="-O1 -g" \
+  -DFLEXJOINT_WERROR=ON -DFLEXJOINT_SANITIZE=address,undefined -DFLEXJOINT_BUILD_BENCH=OFF >/dev/null
+cmake --build $A --parallel 2
+step "ctest under ASan+UBSan (leaks checked)"
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+  ctest --test-dir $A --output-on-failure --parallel 2
+
+# ---- 2. pytest against the ASan library ---------------------------------------------
+step "pytest against the ASan+UBSan library"
+LIBASAN=$(g++ -print-file-name=libasan.so)
+(cd python/tests && env LD_PRELOAD="$LIBASAN" ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
+   UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 FLEXJOINT_LIBRARY="$PWD/../../$A/libflexjoint.so" \
+   ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. -x .)
+
+# ---- 3. valgrind on the C example ------------------------------------------------------
+step "valgrind memcheck of the C example"
+V=build/valgrind
+cmake -S . -B $V -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLEXJOINT_WERROR=ON >/dev/null
+cmake --build $V --parallel 2 --target fj_example_loop
+valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect \
+  --show-leak-kinds=definite,indirect $V/examples/c/fj_example_loop
+
+# ---- 4. ThreadSanitizer --------------------------------------------------------------
+step "ThreadSanitizer: two handles in two threads"
+mkdir -p build/tsan
+clang++-14 -std=c++17 -O1 -g -fsanitize=thread -Icpp/include -I/usr/include/eigen3 -DEIGEN_NO_DEBUG \
+  cpp/harden/tsan_two_handles.cpp cpp/src/c_api.cpp -o build/tsan/tsan_two_handles -pthread
+TSAN_OPTIONS=halt_on_error=1 build/tsan/tsan_two_handles
+
+# ---- 5. fuzzers ------------------------------------------------------------------------
+step "fuzzers (${FUZZ_SECONDS:-60} s each)"
+bash scripts/fuzz.sh --seconds "${FUZZ_SECONDS:-60}"
+
+step "done"
