@@ -29,5 +29,6 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip
-echo "bootstrap: pip install .[test,bench] (builds the C++ core)"
+echo "bootstrap: pip install .[test,bench]: builds the C++ core (CMake + Ninja, about 1-2 min on 2 cores;" \
+     "pip prints nothing until it is done)"
 .venv/bin/python -m pip install -q ".[test,bench]"

@@ -15,3 +15,5 @@ echo "== Python: pytest"
 # Run from a neutral directory so the installed package (not the source tree) is tested.
 cd python/tests
 env -u FLEXJOINT_LIBRARY ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. .
+
+(cd ../.. && bash scripts/ci/harden.sh)  # issue 10: sanitizers, valgrind, TSan, fuzzers (cwd is python/tests here)
