@@ -141,6 +141,8 @@ def test_log_every_after_a_stop_matches_the_full_run(monkeypatch, every, chunk):
     assert kept.diverged_at == full.diverged_at
 
 
+@pytest.mark.skipif("libasan" in os.environ.get("LD_PRELOAD", ""),
+                    reason="peak RSS is meaningless under AddressSanitizer (shadow memory, quarantine)")
 def test_long_run_with_log_every_has_bounded_peak_rss(tmp_path):
     # 2e6 samples: the full log would take 2e6 * 168 B = 336 MB; with log_every = 1000
     # the run must stay under 200 MB peak (the whole interpreter, NumPy included).

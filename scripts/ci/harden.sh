@@ -37,8 +37,11 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print
 
 # ---- 2. pytest against the ASan library ---------------------------------------------
 step "pytest against the ASan+UBSan library"
+# libstdc++ preloaded too: otherwise ASan's __cxa_throw interceptor finds no real function (CPython does not
+# link libstdc++) and the first C++ exception of an extension module (matplotlib) aborts.
 LIBASAN=$(g++ -print-file-name=libasan.so)
-(cd python/tests && env LD_PRELOAD="$LIBASAN" ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
+LIBSTDCXX=$(g++ -print-file-name=libstdc++.so)
+(cd python/tests && env LD_PRELOAD="$LIBASAN $LIBSTDCXX" ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
    UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 FLEXJOINT_LIBRARY="$PWD/../../$A/libflexjoint.so" \
    ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. -x .)
 
