@@ -6,7 +6,10 @@
 // doubles for fj_sim_set_plant_params, an fj_controller_config for
 // fj_sim_set_controller, 4 doubles of a state for fj_x_to_z / fj_z_to_x.
 // Sequence: create, configure (an existing handle), 200 steps, a batch run,
-// set_plant_params, set_controller, more steps, reset.
+// set_plant_params, set_controller, more steps, reset; then the controller
+// alone (fj_ctrl_*) with the fuzzed dt, plant (as the model) and controller:
+// init in caller memory and create on the heap (twins), 200 steps with
+// readings from the bytes, get/set_state, a fuzzed state, a batch run.
 // Invariants checked (abort = a finding):
 //  - every status is a known code and fj_status_string names it;
 //  - a rejected create leaves *out NULL; a rejected configure or setter
@@ -45,7 +48,7 @@ bool known(int32_t st) { return std::strcmp(fj_status_string(st), "unknown statu
 
 void check_status(int32_t st) {
   require(known(st), "unknown status code returned");
-  require(st >= FJ_ERR_STOPPED && st <= FJ_CONTROLLER_FAULT, "status outside the enum");
+  require(st >= FJ_ERR_STOPPED && st <= FJ_MEASUREMENT_REJECTED, "status outside the enum");
 }
 
 // Steps two handles that must behave identically; returns false once stopped.
@@ -61,6 +64,7 @@ bool step_both(fj_sim* a, fj_sim* b, int n) {
       require(std::isfinite(sa.u), "FJ_OK with a non-finite u");
       for (double v : sa.x) require(std::isfinite(v), "FJ_OK with a non-finite state");
     } else {
+      if (x == FJ_MEASUREMENT_REJECTED) continue;  // an event, not a stop: u held
       require(x == FJ_DIVERGED || x == FJ_CONTROLLER_FAULT || x == FJ_ERR_STOPPED, "unexpected step status");
       require(fj_sim_step(a, nullptr, 0) == FJ_ERR_STOPPED, "a stopped run must refuse to step");
       require(fj_sim_step(b, nullptr, 0) == FJ_ERR_STOPPED, "a stopped run must refuse to step");
@@ -68,6 +72,131 @@ bool step_both(fj_sim* a, fj_sim* b, int n) {
     }
   }
   return true;
+}
+
+bool same_output(const fj_ctrl_output& a, const fj_ctrl_output& b) {
+  auto same = [](const double* x, const double* y, int n) { return std::memcmp(x, y, sizeof(double) * n) == 0; };
+  return same(&a.u, &b.u, 1) && a.flags == b.flags && a.status == b.status && same(a.theta_hat, b.theta_hat, 4) &&
+         same(a.z_hat, b.z_hat, 4) && same(a.surfaces, b.surfaces, 4);
+}
+
+// The controller-only API (fj_ctrl_*) with the fuzzed controller, dt and model: placement and heap
+// twins, steps with readings taken from the bytes (NaN, jumps, anything), state round trip, run.
+void fuzz_ctrl(const fj_config& cfg, const uint8_t* tail, size_t tail_len) {
+  fj_ctrl_config cc;
+  require(fj_ctrl_config_default(&cc, sizeof cc) == FJ_OK, "ctrl default");
+  cc.dt = cfg.dt;
+  cc.model = cfg.plant;
+  cc.controller = cfg.controller;
+  size_t bytes = 0, align = 0;
+  require(fj_ctrl_size(&bytes, &align) == FJ_OK, "ctrl size");
+  require(bytes <= FJ_CTRL_STORAGE_BYTES && align <= FJ_CTRL_STORAGE_ALIGN, "ctrl storage bounds");
+  alignas(FJ_CTRL_STORAGE_ALIGN) static unsigned char mem[FJ_CTRL_STORAGE_BYTES];
+  char err[256];
+  fj_ctrl* a = reinterpret_cast<fj_ctrl*>(&cc);  // poison: must be overwritten
+  fj_ctrl* b = nullptr;
+  const int32_t sa = fj_ctrl_init(mem, sizeof mem, &cc, sizeof cc, &a, err, sizeof err);
+  const int32_t sb = fj_ctrl_create(&cc, sizeof cc, &b, nullptr, 0);
+  check_status(sa);
+  require(sa == sb, "fj_ctrl_init and fj_ctrl_create disagree");
+  if (sa != FJ_OK) {
+    require(a == nullptr && b == nullptr, "failed ctrl init/create must set *out = NULL");
+    // configure of a live default controller with the same config: rejected, nothing changes.
+    fj_ctrl_config def;
+    fj_ctrl_config_default(&def, sizeof def);
+    fj_ctrl* c = nullptr;
+    require(fj_ctrl_create(&def, sizeof def, &c, nullptr, 0) == FJ_OK, "default ctrl create");
+    fj_ctrl_config before, after;
+    fj_ctrl_get_config(c, &before, sizeof before);
+    require(fj_ctrl_configure(c, &cc, sizeof cc) < 0, "configure accepted what init rejected");
+    fj_ctrl_get_config(c, &after, sizeof after);
+    require(std::memcmp(&before, &after, sizeof before) == 0, "rejected ctrl configure changed the config");
+    fj_ctrl_destroy(c);
+    return;
+  }
+  int32_t order = -1;
+  require(fj_ctrl_reference_order(a, &order) == FJ_OK && order >= 0 && order <= 4, "reference order");
+  size_t n_state = 0;
+  require(fj_ctrl_state_size(a, &n_state) == FJ_OK && n_state <= FJ_CTRL_MAX_STATE, "state size");
+  fj_ctrl_input in;
+  fj_ctrl_output oa, ob;
+  for (int k = 0; k < 200; ++k) {
+    const double t = k * (std::isfinite(cc.dt) ? cc.dt : 1e-3);
+    in.y = 0.5 * std::sin(t);
+    for (int i = 0; i < 4; ++i) in.x[i] = 0.5 * std::sin(t + i);
+    for (int m = 0; m < 5; ++m) in.y_ref[m] = std::sin(t + m * 1.5707963267948966);
+    if (tail_len >= sizeof(double) && (k % 7) == 3) {  // a reading from the bytes: NaN, inf, a jump
+      std::memcpy(&in.y, tail, sizeof(double));
+      std::memcpy(&in.x[k % 4], tail, sizeof(double));
+      tail += sizeof(double);
+      tail_len -= sizeof(double);
+    }
+    const int32_t ra = fj_ctrl_step(a, &in, sizeof in, &oa, sizeof oa);
+    const int32_t rb = fj_ctrl_step(b, &in, sizeof in, &ob, sizeof ob);
+    check_status(ra);
+    require(ra == rb && same_output(oa, ob), "placed and heap controllers disagree");
+    require(std::isfinite(oa.u), "fj_ctrl_step gave a non-finite u");
+    if (ra == FJ_CONTROLLER_FAULT) {
+      require(oa.u == 0.0, "fault: u must be 0");
+      fj_ctrl_reset(a);
+      fj_ctrl_reset(b);
+    }
+  }
+  // State round trip: b continues from a's state bit-identically.
+  double state[FJ_CTRL_MAX_STATE];
+  require(fj_ctrl_get_state(a, state, n_state) == FJ_OK, "get_state");
+  require(fj_ctrl_set_state(b, state, n_state) == FJ_OK, "set_state of get_state");
+  // A state from the bytes: validated; on failure nothing changes.
+  if (tail_len >= n_state * sizeof(double)) {
+    double junk[FJ_CTRL_MAX_STATE], again[FJ_CTRL_MAX_STATE];
+    std::memcpy(junk, tail, n_state * sizeof(double));
+    if (fj_ctrl_set_state(b, junk, n_state) != FJ_OK) {
+      require(fj_ctrl_get_state(b, again, n_state) == FJ_OK, "get_state");
+      require(std::memcmp(again, state, n_state * sizeof(double)) == 0, "rejected set_state changed the state");
+    } else {
+      require(fj_ctrl_set_state(b, state, n_state) == FJ_OK, "set_state back");
+    }
+  }
+  for (int k = 0; k < 20; ++k) {
+    require(fj_ctrl_step(a, &in, sizeof in, &oa, sizeof oa) == fj_ctrl_step(b, &in, sizeof in, &ob, sizeof ob) &&
+                same_output(oa, ob), "state round trip is not bit-identical");
+  }
+  // Batch replay of 50 samples.
+  const size_t n = 50;
+  std::vector<double> y(n), x(4 * n), yr(5 * n), u(n), th(4 * n);
+  std::vector<int32_t> stat(n), flags(n);
+  for (size_t k = 0; k < n; ++k) {
+    y[k] = 0.1 * static_cast<double>(k);
+    for (int i = 0; i < 4; ++i) x[4 * k + i] = y[k];
+    for (int m = 0; m < 5; ++m) yr[5 * k + m] = 0.0;
+  }
+  fj_ctrl_run_buffers rb;
+  std::memset(&rb, 0, sizeof rb);
+  rb.y = y.data();
+  rb.y_len = n;
+  rb.x = x.data();
+  rb.x_len = 4 * n;
+  rb.y_ref = yr.data();
+  rb.y_ref_len = 5 * n;
+  rb.y_ref_order = 4;
+  rb.u = u.data();
+  rb.u_len = n;
+  rb.status = stat.data();
+  rb.status_len = n;
+  rb.flags = flags.data();
+  rb.flags_len = n;
+  rb.theta_hat = th.data();
+  rb.theta_hat_len = 4 * n;
+  size_t done = 0;
+  const int32_t rr = fj_ctrl_run(a, n, &rb, sizeof rb, &done);
+  check_status(rr);
+  if (rr >= 0) {
+    require(done == n, "run stepped fewer samples");
+    for (size_t k = 0; k < n; ++k) require(std::isfinite(u[k]), "fj_ctrl_run gave a non-finite u");
+  }
+  rb.u_len = n - 1;
+  require(fj_ctrl_run(a, n, &rb, sizeof rb, &done) < 0, "short ctrl run buffer accepted");
+  require(fj_ctrl_destroy(a) == FJ_OK && fj_ctrl_destroy(b) == FJ_OK, "ctrl destroy");
 }
 
 }  // namespace
@@ -180,5 +309,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fj_sim_destroy(sim);
   fj_sim_destroy(a);
   fj_sim_destroy(b);
+  fuzz_ctrl(cfg, data + n_cfg, size - n_cfg);
   return 0;
 }

@@ -30,6 +30,11 @@ def main():
         cfg = Config(data).to_c()
         (out / f"{name}.bin").write_bytes(raw(cfg) + tail + raw(cfg.controller))
     (out / "short.bin").write_bytes(raw(Config({}).to_c())[:24])
+    # Regression (found by this fuzzer): a denormal reference.transition_time made the reference
+    # derivatives inf and fj_sim_step return -3 (a rejection) for what is a stop.
+    tiny = Config({}).to_c()
+    tiny.reference_transition_time = 5.3e-315
+    (out / "regress_tiny_transition.bin").write_bytes(raw(tiny) + tail)
     txt = HERE / "seeds" / "config"
     txt.mkdir(parents=True, exist_ok=True)
     # First byte: the harness's mode (even: a TOML document, odd: --set lines).

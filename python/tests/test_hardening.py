@@ -234,3 +234,13 @@ def test_resolve_does_not_warn_for_a_plain_config():
         warnings.simplefilter("error")
         resolve({"plant_change": [{"t": 10.0, "Mgl": 7.5}]})
     assert os.environ.get("MPLBACKEND") == "Agg"
+
+
+def test_a_reference_that_overflows_is_a_controller_fault_not_a_rejection():
+    # Found by the C API fuzzer: derivatives of y_d that overflow to inf made fj_sim_step return
+    # FJ_ERR_NOT_FINITE (negative: "rejected, nothing changed") although the run had stopped.
+    run = flexjoint.simulate({"controller": {"kind": "backstepping"}, "simulation": {"duration": 0.01},
+                              "reference": {"amplitudes": [1e300], "frequencies": [3000.0]}})
+    assert run.n_valid == 0 and int(run.status[0]) == _lib.CONTROLLER_FAULT and run.diverged_at == 0.0
+    with pytest.raises(ConfigError, match=r"reference\.transition_time = 1e-05 s must be 0 \(none\) or at least"):
+        Config({"reference": {"transition_time": 1e-5}})

@@ -82,6 +82,10 @@ struct SimConfig {
     if (Status s = check_non_negative(reference_transition_time, "reference.transition_time", diag);
         s != Status::ok)
       return s;
+    if (reference_transition_time > 0.0 && reference_transition_time < dt)
+      return fail(diag, Status::out_of_range,
+                  "reference.transition_time = %g s must be 0 (none) or at least simulation.dt = %g s",
+                  reference_transition_time, dt);
     if (Status s = measurement.validate(diag); s != Status::ok) return s;
     if (Status s = disturbance.validate(diag); s != Status::ok) return s;
     if (n_plant_changes < 0 || n_plant_changes > kMaxPlantChanges)
@@ -246,7 +250,9 @@ class ClosedLoop {
       flags = co.flags;
       if (s == Status::measurement_rejected) s = Status::ok;  // u held: not a stop
     }
-    if (s != Status::ok) return stop(s, t);
+    // A stop is an event (positive status): a controller that rejects its input (e.g. a reference
+    // derivative that overflowed to inf) cannot produce a finite u, so it is a controller fault.
+    if (s != Status::ok) return stop(static_cast<int>(s) > 0 ? s : Status::controller_fault, t);
     first_ = false;
 
     if (out != nullptr) {
