@@ -37,13 +37,18 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print
 
 # ---- 2. pytest against the ASan library ---------------------------------------------
 step "pytest against the ASan+UBSan library"
+# Every test file that drives the C library through ctypes; the rest (reproduction, claims, metrics,
+# bench, the reference self-check) is pure NumPy on top of the same calls and takes most of the
+# time under ASan (the full suite: 12 min on the shared VM). HARDEN_ASAN_PYTEST=. runs everything.
+ASAN_SUBSET="test_api.py test_practical.py test_properties.py test_hardening.py test_corpus.py \
+  test_sampled_mirror.py test_controller.py test_cli.py"
 # libstdc++ preloaded too: otherwise ASan's __cxa_throw interceptor finds no real function (CPython does not
 # link libstdc++) and the first C++ exception of an extension module (matplotlib) aborts.
 LIBASAN=$(g++ -print-file-name=libasan.so)
 LIBSTDCXX=$(g++ -print-file-name=libstdc++.so)
 (cd python/tests && env LD_PRELOAD="$LIBASAN $LIBSTDCXX" ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
    UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 FLEXJOINT_LIBRARY="$PWD/../../$A/libflexjoint.so" \
-   ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. -x .)
+   ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. -x ${HARDEN_ASAN_PYTEST:-$ASAN_SUBSET})
 
 # ---- 3. valgrind on the C example ------------------------------------------------------
 step "valgrind memcheck of the C example"

@@ -22,13 +22,14 @@
  *    (sizeof as the caller compiled it), so a caller built against another
  *    layout gets FJ_ERR_ABI_MISMATCH instead of memory corruption.
  *  - A call that fails validation leaves the handle exactly as it was.
- *  - Threading: distinct handles are fully independent (no shared mutable
- *    state, no locks): each may be driven from its own thread. One handle is
- *    NOT thread-safe: calls on the same handle must not overlap (serialize
- *    them, e.g. own the handle in the control thread). The calls without a
- *    handle (fj_status_string, fj_version, fj_abi_version, fj_config_default,
- *    fj_canonical_params, fj_x_to_z, fj_z_to_x) are safe from any thread.
- *    The string of fj_sim_last_error() belongs to the handle (see there).
+ *  - Threading: distinct handles (fj_sim or fj_ctrl) are fully independent
+ *    (no shared mutable state, no locks): each may be driven from its own
+ *    thread. One handle is NOT thread-safe: calls on the same handle must not
+ *    overlap (serialize them, e.g. own the handle in the control thread). The
+ *    calls without a handle (fj_status_string, fj_version, fj_abi_version,
+ *    fj_config_default, fj_ctrl_config_default, fj_ctrl_size,
+ *    fj_canonical_params, fj_x_to_z, fj_z_to_x) are safe from any thread. The
+ *    string of fj_sim_last_error() / fj_ctrl_last_error() belongs to the handle.
  *    Tested under ThreadSanitizer (cpp/harden/tsan_two_handles.cpp).
  *
  * Units: SI throughout (rad, rad/s, s, N m, kg m^2, N m/rad).
