@@ -183,6 +183,12 @@ def _one_line(text) -> str:
     return " ".join(str(text).split())
 
 
+def _usage_error(parser: argparse.ArgumentParser, message: str):
+    """argparse's error() in one line (the usage is one --help away)."""
+    print(f"{parser.prog}: {_one_line(message)} (see {parser.prog} --help)", file=sys.stderr)
+    raise SystemExit(EXIT_BAD_INPUT)
+
+
 def _guarded(fn, *args) -> int:
     """Run a command: every failure becomes one line on stderr and an exit
     status of EXIT_STATUSES, never a traceback."""
@@ -191,6 +197,8 @@ def _guarded(fn, *args) -> int:
     show = warnings.showwarning
     warnings.showwarning = lambda message, category, *rest, **kw: print(
         f"flexjoint: warning: {_one_line(message)}", file=sys.stderr)
+    usage_error = argparse.ArgumentParser.error
+    argparse.ArgumentParser.error = _usage_error  # every subcommand's parser: one line, exit 2
     try:
         status = fn(*args)
         sys.stdout.flush()
@@ -226,6 +234,7 @@ def _guarded(fn, *args) -> int:
     finally:
         sys.stdout = stdout
         warnings.showwarning = show
+        argparse.ArgumentParser.error = usage_error
 
 
 def main(argv=None) -> int:
