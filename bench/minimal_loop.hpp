@@ -10,6 +10,8 @@
 
 #include <cmath>
 
+#include <unsupported/Eigen/MatrixFunctions>  // m.exp() below (no longer included by the core headers)
+
 #include "flexjoint/flexjoint.hpp"
 
 namespace fjbench {
