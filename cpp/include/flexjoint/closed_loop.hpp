@@ -72,9 +72,20 @@ struct SimConfig {
     if (Status s = plant.validate(diag); s != Status::ok) return s;
     if (Status s = check_each(x0.data(), 4, "plant.x0", diag, check_finite); s != Status::ok) return s;
     if (Status s = reference.validate("reference", diag); s != Status::ok) return s;
+    if (Status s = reference.validate_nyquist("reference", dt, diag); s != Status::ok) return s;
+    if (disturbance.kind == DisturbanceKind::sine && std::isfinite(disturbance.frequency) &&
+        std::fabs(disturbance.frequency) > 3.14159265358979323846 / dt)
+      return fail(diag, Status::out_of_range,
+                  "disturbance.frequency = %g rad/s is above the Nyquist frequency pi/dt = %g rad/s of "
+                  "simulation.dt = %g s",
+                  disturbance.frequency, 3.14159265358979323846 / dt, dt);
     if (Status s = check_non_negative(reference_transition_time, "reference.transition_time", diag);
         s != Status::ok)
       return s;
+    if (reference_transition_time > 0.0 && reference_transition_time < dt)
+      return fail(diag, Status::out_of_range,
+                  "reference.transition_time = %g s must be 0 (none) or at least simulation.dt = %g s",
+                  reference_transition_time, dt);
     if (Status s = measurement.validate(diag); s != Status::ok) return s;
     if (Status s = disturbance.validate(diag); s != Status::ok) return s;
     if (n_plant_changes < 0 || n_plant_changes > kMaxPlantChanges)
@@ -85,6 +96,8 @@ struct SimConfig {
       const PlantChange& c = plant_changes[i];
       if (!std::isfinite(c.time))
         return fail(diag, Status::not_finite, "plant_change[%d].t must be finite (got %g)", i, c.time);
+      if (c.time < 0.0)
+        return fail(diag, Status::negative, "plant_change[%d].t must be >= 0 (got %g)", i, c.time);
       if (i > 0 && c.time < plant_changes[i - 1].time)
         return fail(diag, Status::out_of_range, "plant_change[%d].t = %g is before plant_change[%d].t = %g", i,
                     c.time, i - 1, plant_changes[i - 1].time);
@@ -237,7 +250,9 @@ class ClosedLoop {
       flags = co.flags;
       if (s == Status::measurement_rejected) s = Status::ok;  // u held: not a stop
     }
-    if (s != Status::ok) return stop(s, t);
+    // A stop is an event (positive status): a controller that rejects its input (e.g. a reference
+    // derivative that overflowed to inf) cannot produce a finite u, so it is a controller fault.
+    if (s != Status::ok) return stop(static_cast<int>(s) > 0 ? s : Status::controller_fault, t);
     first_ = false;
 
     if (out != nullptr) {
