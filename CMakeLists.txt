@@ -4,7 +4,9 @@ project(flexjoint VERSION 0.1.0 LANGUAGES C CXX)
 # Standalone build: the library, tests, example and (optionally) benchmarks.
 # Under scikit-build-core (pip install .) only the shared library is built and
 # installed inside the Python package.
-if(DEFINED SKBUILD)
+# Tests are on by default only for the top-level standalone build (not under
+# pip, not as a consumer's add_subdirectory/FetchContent).
+if(DEFINED SKBUILD OR NOT CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   set(_fj_default_extras OFF)
 else()
   set(_fj_default_extras ON)
@@ -28,6 +30,7 @@ endif()
 # ---- the header library ----------------------------------------------------
 add_library(flexjoint_core INTERFACE)
 add_library(flexjoint::core ALIAS flexjoint_core)
+set_target_properties(flexjoint_core PROPERTIES EXPORT_NAME core)
 target_include_directories(flexjoint_core INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
   $<INSTALL_INTERFACE:include>)
@@ -47,6 +50,11 @@ endif()
 # ---- the C API shared library ---------------------------------------------
 add_library(flexjoint SHARED cpp/src/c_api.cpp)
 add_library(flexjoint::c ALIAS flexjoint)
+add_library(flexjoint::flexjoint ALIAS flexjoint)
+# SOVERSION = FJ_ABI_VERSION of the C header (one source of truth): the SONAME
+# changes exactly when the C ABI does.
+file(STRINGS cpp/include/flexjoint/c/flexjoint.h _fj_abi_line REGEX "^#define FJ_ABI_VERSION [0-9]+")
+string(REGEX REPLACE "^#define FJ_ABI_VERSION ([0-9]+).*" "\\1" FLEXJOINT_SOVERSION "${_fj_abi_line}")
 target_link_libraries(flexjoint PRIVATE flexjoint_core flexjoint_warnings)
 target_include_directories(flexjoint PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
@@ -54,16 +62,16 @@ target_include_directories(flexjoint PUBLIC
 target_compile_definitions(flexjoint PRIVATE FLEXJOINT_BUILDING_LIBRARY EIGEN_NO_DEBUG)
 set_target_properties(flexjoint PROPERTIES
   C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
-  VERSION ${PROJECT_VERSION} SOVERSION 1)
+  VERSION ${PROJECT_VERSION} SOVERSION ${FLEXJOINT_SOVERSION} EXPORT_NAME flexjoint)
 
 if(DEFINED SKBUILD)
-  # Inside the wheel: flexjoint/libflexjoint.so next to the Python modules.
-  set_target_properties(flexjoint PROPERTIES VERSION "" SOVERSION "")
-  install(TARGETS flexjoint LIBRARY DESTINATION flexjoint RUNTIME DESTINATION flexjoint)
+  # Inside the wheel: one file flexjoint/libflexjoint.so.<SOVERSION> (its
+  # SONAME; a wheel cannot hold symlinks) and the headers in flexjoint/include.
+  set_target_properties(flexjoint PROPERTIES VERSION ${FLEXJOINT_SOVERSION})
+  install(TARGETS flexjoint LIBRARY DESTINATION flexjoint NAMELINK_SKIP RUNTIME DESTINATION flexjoint)
+  install(DIRECTORY cpp/include/ DESTINATION flexjoint/include)
 else()
-  include(GNUInstallDirs)
-  install(TARGETS flexjoint LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(DIRECTORY cpp/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  include(cmake/flexjointInstall.cmake)
 endif()
 
 # ---- tests, example, benchmarks -------------------------------------------

@@ -11,6 +11,8 @@ cmake -S . -B build/ci -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON
 cmake --build build/ci --parallel 2
 ctest --test-dir build/ci --output-on-failure --parallel 2
 
+bash scripts/ci/interop.sh
+
 echo "== Python: pytest"
 # Run from a neutral directory so the installed package (not the source tree) is tested.
 cd python/tests
