@@ -122,13 +122,16 @@ class RunBuffers(ctypes.Structure):
 
 
 # ---- loading -------------------------------------------------------------------
+LIBRARY_PATH: Path | None = None  # the file _load() opened (flexjoint.get_library())
+
+
 def _candidates() -> list[Path]:
     paths = []
     env = os.environ.get("FLEXJOINT_LIBRARY")
     if env:
         paths.append(Path(env))
     here = Path(__file__).resolve().parent
-    for name in ("libflexjoint.so", "libflexjoint.dylib", "flexjoint.dll"):
+    for name in (f"libflexjoint.so.{ABI_VERSION}", "libflexjoint.so", "libflexjoint.dylib", "flexjoint.dll"):
         paths.append(here / name)
     return paths
 
@@ -138,7 +141,10 @@ def _load() -> ctypes.CDLL:
     for path in _candidates():
         if path.is_file():
             try:
-                return ctypes.CDLL(str(path))
+                lib = ctypes.CDLL(str(path))
+                global LIBRARY_PATH
+                LIBRARY_PATH = path.resolve()
+                return lib
             except OSError as exc:  # pragma: no cover - broken file
                 tried.append(f"{path} ({exc})")
         else:

@@ -50,3 +50,28 @@ cmake -S "$WORK/consumers/subdirectory" -B "$WORK/sub" -G Ninja -DFLEXJOINT_SOUR
 cmake --build "$WORK/sub" --parallel 2 >/dev/null
 "$WORK/sub/consumer_c"
 "$WORK/sub/consumer_cpp"
+
+echo "== interop: wheel (scripts/wheel.sh), checked, installed into a fresh venv, C example built against it"
+whl=$(bash scripts/wheel.sh "$WORK/dist" 2>"$WORK/wheel.log" | tail -1) || { cat "$WORK/wheel.log"; exit 1; }
+grep -A1 "is consistent with" "$WORK/wheel.log" | tr -s ' \n' ' '; echo
+python3 - "$whl" "$abi" <<'PYEOF'
+import re, sys, zipfile
+whl, abi = sys.argv[1], sys.argv[2]
+assert re.search(r"-py3-none-manylinux_\d+_\d+_x86_64\.whl$", whl), f"no manylinux tag: {whl}"
+names = zipfile.ZipFile(whl).namelist()
+libs = [n for n in names if "libflexjoint" in n]
+assert libs == [f"flexjoint/libflexjoint.so.{abi}"], f"expected one library file, got {libs}"
+assert "flexjoint/include/flexjoint/c/flexjoint.h" in names, "C header missing from the wheel"
+print(f"wheel ok: {whl.rsplit('/', 1)[-1]}: {libs[0]} and flexjoint/include/flexjoint/c/flexjoint.h")
+PYEOF
+python3 -m venv "$WORK/venv"
+"$WORK/venv/bin/python" -m pip install -q "$whl" 2>&1 | grep -v "^WARNING: Location" || true
+inc=$(cd "$WORK" && venv/bin/python -c "import flexjoint; print(flexjoint.get_include())")
+wlib=$(cd "$WORK" && venv/bin/python -c "import flexjoint; print(flexjoint.get_library())")
+case "$inc$wlib" in *"$WORK/venv/"*"$WORK/venv/"*) ;; *) echo "get_include/get_library not in the venv: $inc $wlib"; exit 1;; esac
+wsoname=$(objdump -p "$wlib" | awk '/SONAME/ {print $2}')
+[ "$wsoname" = "libflexjoint.so.$abi" ] || { echo "wheel library SONAME $wsoname"; exit 1; }
+cc -std=c99 -Wall -Wextra -Wpedantic -Werror -I"$inc" examples/c/loop.c "$wlib" \
+  -Wl,-rpath,"$(dirname "$wlib")" -lm -o "$WORK/loop_from_wheel"
+objdump -p "$WORK/loop_from_wheel" | grep -q "NEEDED *libflexjoint.so.$abi" || { echo "loop does not need libflexjoint.so.$abi"; exit 1; }
+"$WORK/loop_from_wheel"
