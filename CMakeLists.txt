@@ -74,6 +74,11 @@ else()
   include(cmake/flexjointInstall.cmake)
 endif()
 
+option(FLEXJOINT_BUILD_FMU "Build the FMI 2.0 Co-Simulation binary (flexjoint export-fmu)" ON)
+if(FLEXJOINT_BUILD_FMU)
+  add_subdirectory(cpp/fmi)
+endif()
+
 # ---- tests, example, benchmarks -------------------------------------------
 if(FLEXJOINT_BUILD_TESTS)
   enable_testing()

@@ -29,5 +29,5 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip
-echo "bootstrap: pip install .[test,bench] (builds the C++ core)"
-.venv/bin/python -m pip install -q ".[test,bench]"
+echo "bootstrap: pip install .[test,bench,fmi] (builds the C++ core)"
+.venv/bin/python -m pip install -q ".[test,bench,fmi]"

@@ -20,6 +20,8 @@ def _parser() -> argparse.ArgumentParser:
                                        "(see flexjoint check-gains --help)", add_help=False)
     sub.add_parser("bench", help="time the core against the alternatives (see flexjoint bench --help)",
                    add_help=False)
+    sub.add_parser("export-fmu", help="write an FMI 2.0 Co-Simulation FMU (see flexjoint export-fmu --help)",
+                   add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
                        description="Run one closed-loop configuration. Without --config the paper's "
                                    "scenario with the printed ADSC gains is used.")
@@ -64,7 +66,8 @@ def cmd_simulate(args) -> int:
     return 0
 
 
-SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.theorem"}
+SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.theorem",
+               "export-fmu": "flexjoint.integrations.fmi"}
 
 
 def _guarded(fn, *args) -> int:

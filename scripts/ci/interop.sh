@@ -5,7 +5,9 @@
 #  2. Wheel: scripts/wheel.sh (build once, auditwheel repair), install it into a
 #     fresh venv, compile + run the C consumer against flexjoint.get_include()
 #     and flexjoint.get_library() of that venv (python/tests/test_wheel.py).
-#  3. FMU export (fmpy): run by pytest python/tests/test_fmi.py with the suite.
+#     The installed wheel exports an FMU (flexjoint export-fmu).
+#  3. FMU checks with FMPy (extra flexjoint[fmi], installed by bootstrap) run in
+#     the pytest suite: python/tests/test_fmi.py.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
@@ -62,6 +64,7 @@ names = zipfile.ZipFile(whl).namelist()
 libs = [n for n in names if "libflexjoint" in n]
 assert libs == [f"flexjoint/libflexjoint.so.{abi}"], f"expected one library file, got {libs}"
 assert "flexjoint/include/flexjoint/c/flexjoint.h" in names, "C header missing from the wheel"
+assert "flexjoint/integrations/fmi_binaries/flexjoint_fmu.so" in names, "FMU binary missing from the wheel"
 print(f"wheel ok: {whl.rsplit('/', 1)[-1]}: {libs[0]} and flexjoint/include/flexjoint/c/flexjoint.h")
 PYEOF
 python3 -m venv "$WORK/venv"
@@ -73,5 +76,9 @@ wsoname=$(objdump -p "$wlib" | awk '/SONAME/ {print $2}')
 [ "$wsoname" = "libflexjoint.so.$abi" ] || { echo "wheel library SONAME $wsoname"; exit 1; }
 cc -std=c99 -Wall -Wextra -Wpedantic -Werror -I"$inc" examples/c/loop.c "$wlib" \
   -Wl,-rpath,"$(dirname "$wlib")" -lm -o "$WORK/loop_from_wheel"
+(cd "$WORK" && venv/bin/flexjoint export-fmu --what closed-loop --set "controller.filter_time_constants=[0.005, 0.005, 0.005]" --out "$WORK/loop.fmu")
+python3 -c "import sys, zipfile; n = zipfile.ZipFile(sys.argv[1]).namelist(); assert 'binaries/linux64/flexjoint_closed_loop.so' in n and 'modelDescription.xml' in n, n" "$WORK/loop.fmu"
 objdump -p "$WORK/loop_from_wheel" | grep -q "NEEDED *libflexjoint.so.$abi" || { echo "loop does not need libflexjoint.so.$abi"; exit 1; }
 "$WORK/loop_from_wheel"
+(cd "$WORK" && venv/bin/flexjoint export-fmu --what closed-loop --set "controller.filter_time_constants=[0.005, 0.005, 0.005]" --out "$WORK/loop.fmu")
+python3 -c "import sys, zipfile; n = zipfile.ZipFile(sys.argv[1]).namelist(); assert 'binaries/linux64/flexjoint_closed_loop.so' in n and 'modelDescription.xml' in n, n" "$WORK/loop.fmu"

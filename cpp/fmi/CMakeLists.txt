@@ -1,0 +1,27 @@
+# FMI 2.0 Co-Simulation binary of the FMUs written by `flexjoint export-fmu`:
+# flexjoint_fmu.so, self-contained (the C API compiled in, no dependency on
+# libflexjoint), exporting only the fmi2* functions and flexjoint_fmu_describe.
+# The same sources as libflexjoint (whatever the C API grows into).
+get_target_property(_fj_capi_sources flexjoint SOURCES)
+set(_fj_fmu_sources fmu.cpp)
+foreach(_src IN LISTS _fj_capi_sources)
+  if(NOT IS_ABSOLUTE "${_src}")
+    set(_src "${PROJECT_SOURCE_DIR}/${_src}")
+  endif()
+  list(APPEND _fj_fmu_sources "${_src}")
+endforeach()
+add_library(flexjoint_fmu MODULE ${_fj_fmu_sources})
+target_include_directories(flexjoint_fmu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(flexjoint_fmu PRIVATE flexjoint_core flexjoint_warnings)
+target_compile_definitions(flexjoint_fmu PRIVATE FLEXJOINT_BUILDING_LIBRARY EIGEN_NO_DEBUG)
+set_target_properties(flexjoint_fmu PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND NOT APPLE)
+  target_link_options(flexjoint_fmu PRIVATE "LINKER:--version-script=${CMAKE_CURRENT_SOURCE_DIR}/fmu.map"
+    "LINKER:--no-undefined")
+  set_property(TARGET flexjoint_fmu APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fmu.map)
+endif()
+if(DEFINED SKBUILD)
+  install(TARGETS flexjoint_fmu LIBRARY DESTINATION flexjoint/integrations/fmi_binaries)
+  install(FILES include/LICENSE-FMI.txt DESTINATION flexjoint/integrations/fmi_binaries)
+endif()

@@ -1,0 +1,227 @@
+"""FMI 2.0 Co-Simulation export (flexjoint export-fmu), checked with FMPy:
+the FMU validates, reproduces flexjoint.simulate sample for sample, refuses bad
+parameters in fmi2EnterInitializationMode with the C message in the FMI
+logger, and its variables are the TOML schema's keys."""
+import copy
+import ctypes
+import math
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy.validation import validate_fmu  # noqa: E402
+
+import flexjoint  # noqa: E402
+from flexjoint import config as fjconfig  # noqa: E402
+from flexjoint.integrations import fmi  # noqa: E402
+
+FAST = {"controller": {"filter_time_constants": [0.005] * 3}}  # the printed 0.2 s diverges
+CONFIGS = {
+    "adsc": FAST,
+    "adsc-practical": {"controller": {"filter_time_constants": [0.01] * 3, "torque_limit": 8.0,
+                                      "parameter_ranges": {"I": [0.5, 2], "J": [0.5, 2], "K": [20, 80],
+                                                           "Mgl": [2, 10]},
+                                      "kfilter_init": "rest", "theta0": [1.0, 0.06, 2.5, 0.0125]},
+                       "reference": {"amplitudes": [0.8, 0.2], "frequencies": [1.0, 3.0], "phases": [0.0, 0.5],
+                                     "transition_time": 0.5},
+                       "plant": {"encoder_counts_per_rev": 4096, "measurement_noise_std": 1e-4,
+                                 "noise_seed": 7, "measurement_delay": 1},
+                       "disturbance": {"kind": "step", "amplitude": 0.5, "step_time": 1.0}},
+    "dsc": {"controller": {"kind": "dsc", "filter_time_constants": [0.02] * 3}},
+    "backstepping": {"controller": {"kind": "backstepping"}, "simulation": {"plant_substeps": 4}},
+    "open-loop": {"controller": {"kind": "open-loop"}, "disturbance": {"kind": "sine", "amplitude": 0.3,
+                                                                        "frequency": 2.0}},
+}
+OUTPUTS = ["q1", "q1_dot", "q2", "q2_dot", "u", "y_ref", "y_meas"] + [f"theta_hat[{i}]" for i in range(1, 5)] \
+    + [f"z_hat[{i}]" for i in range(1, 5)]
+# Tolerance of the FMU against flexjoint.simulate: the same C code runs the
+# same samples, so the trajectories agree to the last bit; 1e-12 leaves room
+# for nothing but a different compiler's contraction of the same expressions.
+TOL = 1e-12
+
+
+def _with(cfg, duration=2.0):
+    c = copy.deepcopy(cfg)
+    c.setdefault("simulation", {})["duration"] = duration
+    return c
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("fmu")
+
+
+def _export(fmu_dir, name, cfg):
+    return str(fmi.export_fmu(fmu_dir / f"{name}.fmu", "closed-loop", cfg))
+
+
+def _reference_columns(run, n):
+    cols = {"q1": run["x"][:n, 0], "q1_dot": run["x"][:n, 1], "q2": run["x"][:n, 2], "q2_dot": run["x"][:n, 3],
+            "u": run["u"][:n], "y_ref": run["y_ref"][:n], "y_meas": run["y_meas"][:n]}
+    for i in range(4):
+        cols[f"theta_hat[{i + 1}]"] = run["theta_hat"][:n, i]
+        cols[f"z_hat[{i + 1}]"] = run["z_hat"][:n, i]
+    return cols
+
+
+def _assert_same(result, run):
+    n = len(result)
+    assert n == run["t"].size
+    np.testing.assert_allclose(result["time"], run["t"], rtol=0, atol=1e-9)
+    ref = _reference_columns(run, n)
+    for name in OUTPUTS:
+        a, b = result[name], ref[name]
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        ok = ~np.isnan(a)
+        if ok.any():
+            assert np.max(np.abs(a[ok] - b[ok])) <= TOL * max(1.0, np.max(np.abs(b[ok]))), name
+
+
+@pytest.mark.parametrize("name", sorted(CONFIGS))
+def test_fmu_validates_and_reproduces_simulate(fmu_dir, name):
+    cfg = _with(CONFIGS[name])
+    path = _export(fmu_dir, name, cfg)
+    assert validate_fmu(path) == []
+    # DefaultExperiment: 0 .. duration; every sample (FMPy would thin a long run's output)
+    result = fmpy.simulate_fmu(path, output_interval=cfg.get("simulation", {}).get("dt", 1e-3), output=OUTPUTS)
+    _assert_same(result, flexjoint.simulate(cfg))
+
+
+def test_start_values_set_through_fmi_reproduce_the_changed_config(fmu_dir):
+    path = _export(fmu_dir, "base", _with(FAST))
+    changed = {"plant.Mgl": 7.5, "plant.x0[1]": -0.3, "controller.kind": 2, "controller.torque_limit": 6.0,
+               "reference.amplitudes[2]": 0.25, "reference.frequencies[2]": 2.5,
+               "controller.filter_time_constants[1]": 0.02, "controller.filter_time_constants[2]": 0.02,
+               "controller.filter_time_constants[3]": 0.02}
+    result = fmpy.simulate_fmu(path, start_values=changed, output_interval=1e-3, output=OUTPUTS)
+    cfg = _with({"plant": {"Mgl": 7.5, "x0": [-0.3, 0, 0, 0]},
+                 "controller": {"kind": "dsc", "torque_limit": 6.0, "filter_time_constants": [0.02] * 3},
+                 "reference": {"amplitudes": [1.0, 0.25], "frequencies": [1.0, 2.5], "phases": [0.0, 0.0]}})
+    _assert_same(result, flexjoint.simulate(cfg))
+
+
+def test_coarser_communication_step_samples_the_same_trajectory(fmu_dir):
+    cfg = _with(FAST)
+    path = _export(fmu_dir, "coarse", cfg)
+    result = fmpy.simulate_fmu(path, output_interval=0.05, output=["q1", "u"])
+    run = flexjoint.simulate(cfg)
+    idx = np.rint(result["time"] / 1e-3).astype(int)
+    assert np.max(np.abs(result["q1"] - run["x"][idx, 0])) <= TOL
+    assert np.max(np.abs(result["u"] - run["u"][idx])) <= TOL
+
+
+class _Log:
+    def __init__(self):
+        self.messages = []
+
+    def __call__(self, component, instance, status, category, message):
+        self.messages.append((status, category.decode(), message.decode()))
+
+
+def _instantiate(path, log):
+    md = fmpy.read_model_description(path)
+    unzipped = fmpy.extract(path)
+    fmu = fmpy.fmi2.FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                              instanceName="t")
+    fmu.instantiate(loggingOn=True, callbacks=None)
+    return md, fmu
+
+
+@pytest.mark.parametrize("key, value, words", [
+    ("plant.K", -1.0, "plant.K (stiffness) must be > 0 (got -1)"),
+    ("controller.filter_time_constants[1]", 1e-4, "is below the sample period dt = 0.001 s"),
+    ("simulation.dt", math.nan, "simulation.dt"),
+    ("controller.observer_gains[1]", -10.0, "Hurwitz"),
+])
+def test_bad_parameter_fails_enter_initialization_with_the_c_message(fmu_dir, key, value, words):
+    path = _export(fmu_dir, "bad", _with(FAST))
+    log = _Log()
+    with pytest.raises(Exception) as info:
+        fmpy.simulate_fmu(path, start_values={key: value}, logger=log)
+    assert "fmi2EnterInitializationMode" in str(info.value)
+    errors = [m for s, c, m in log.messages if s == 3]  # fmi2Error
+    assert errors and words.lower() in errors[0].lower(), log.messages
+    # the same words as the C library says through flexjoint.simulate
+    if key == "plant.K":
+        with pytest.raises(flexjoint.FlexjointError, match=r"plant\.K \(stiffness\) must be > 0"):
+            flexjoint.simulate({"plant": {"K": value}})
+
+
+def test_divergence_stops_do_step_with_the_message_not_a_crash(fmu_dir):
+    path = _export(fmu_dir, "diverging", _with({}, duration=5.0))  # the printed tau = 0.2 s diverges
+    log = _Log()
+    with pytest.raises(Exception, match="fmi2DoStep"):
+        fmpy.simulate_fmu(path, logger=log)
+    assert any("the loop stopped at t" in m and "diverged" in m for _, _, m in log.messages), log.messages
+
+
+def test_step_that_is_not_a_whole_number_of_samples_is_refused(fmu_dir):
+    path = _export(fmu_dir, "step", _with(FAST))
+    log = _Log()
+    with pytest.raises(Exception, match="fmi2DoStep"):
+        fmpy.simulate_fmu(path, output_interval=0.0015, logger=log)
+    assert any("whole number of samples" in m for _, _, m in log.messages)
+
+
+def test_foreign_guid_is_refused_at_instantiate(fmu_dir, tmp_path):
+    path = _export(fmu_dir, "guid", _with(FAST))
+    bad = tmp_path / "bad_guid.fmu"
+    with zipfile.ZipFile(path) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'guid="{flexjoint-', b'guid="{other-')
+            zout.writestr(item, data)
+    log = _Log()
+    with pytest.raises(Exception):
+        fmpy.simulate_fmu(str(bad), logger=log, validate=False)
+    assert any("does not match this binary" in m for _, _, m in log.messages)
+
+
+def test_variables_are_the_schema_keys_and_a_drift_is_an_error(monkeypatch, tmp_path):
+    md = fmpy.read_model_description(_export(tmp_path, "md", _with(FAST)))
+    params = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
+    # every schema leaf is there (lists element-wise), with its start value
+    data = flexjoint.Config(_with(FAST)).data
+    for v in fmi.schema_variables(data):
+        assert v["name"] in params
+        start = params[v["name"]].start
+        if v["type"] == "real":
+            assert float(start) == v["start"] or (math.isinf(v["start"]) and float(start) == v["start"])
+        else:
+            assert int(start) == v["start"]
+    assert float(params["controller.filter_time_constants[2]"].start) == 0.005
+    assert md.defaultExperiment.stopTime == "2.0" and md.defaultExperiment.stepSize == "0.001"
+    # a key added to the schema but not to the binary is refused
+    schema = copy.deepcopy(fjconfig.SCHEMA)
+    schema["plant"]["friction"] = (0.0, "float")
+    monkeypatch.setattr(fmi, "SCHEMA", schema)
+    with pytest.raises(fmi.FmuTableMismatch, match="only in the schema: \\['plant.friction'\\]"):
+        fmi.model_description("closed-loop", flexjoint.Config(FAST))
+
+
+def test_binary_exports_only_fmi_and_describe():
+    lib = ctypes.CDLL(str(fmi.binary_path()))
+    assert hasattr(lib, "fmi2DoStep") and hasattr(lib, "flexjoint_fmu_describe")
+    assert not hasattr(lib, "fj_sim_create")  # the embedded C API stays private
+
+
+def test_cli_export_fmu(tmp_path):
+    out = tmp_path / "cli.fmu"
+    cmd = [sys.executable, "-m", "flexjoint", "export-fmu", "--what", "closed-loop", "--set",
+           "controller.kind=\"dsc\"", "--set", "controller.filter_time_constants=[0.02, 0.02, 0.02]",
+           "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "wrote" in r.stdout and validate_fmu(str(out)) == []
+    bad = subprocess.run(cmd[:-2] + ["--set", "plant.K=-1", "--out", str(tmp_path / "x.fmu")],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "plant.K (stiffness) must be > 0" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
+    pc = subprocess.run(cmd[:-2] + ["--set", "plant_change=[{t=1.0, Mgl=7.5}]", "--out", str(tmp_path / "y.fmu")],
+                        capture_output=True, text=True)
+    assert pc.returncode == 2 and "plant_change" in pc.stderr
