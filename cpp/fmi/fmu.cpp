@@ -4,6 +4,11 @@
 // GUID in modelDescription.xml selects which one an instance is:
 //   closed-loop: plant + controller (fj_sim); parameters = the configuration,
 //                outputs q1, q1_dot, q2, q2_dot, u, y_ref, y_meas, theta_hat[1..4], z_hat[1..4].
+//   controller:  the controller alone (fj_ctrl); parameters = simulation.dt, the
+//                nominal plant.I/J/K/Mgl (backstepping, DSC) and every controller key;
+//                inputs y (ADSC) or q1, q1_dot, q2, q2_dot (backstepping, DSC),
+//                y_ref, y_ref_dot, y_ref_ddot, y_ref_d3, y_ref_d4; outputs u,
+//                theta_hat[1..4], z_hat[1..4], surfaces[1..4], flags, status.
 //
 // The variable table below is the binary's side of the model description. The
 // exporter (python/flexjoint/integrations/fmi.py) reads it through
@@ -17,6 +22,10 @@
 // communication point t the outputs are the sample taken at t (the plant state
 // x(t), the torque u(t) applied over [t, t + dt), y_ref(t), the estimates).
 // fmi2DoStep(h) takes round(h / dt) samples; h must be a multiple of dt.
+// The controller FMU has direct feedthrough: its outputs at t are fj_ctrl_step
+// of the inputs set at t (recomputed from the state saved at the start of the
+// sample whenever an input changes, so the state advances exactly once per
+// sample, at fmi2DoStep; inputs are held over a step of several samples).
 #include <cmath>
 #include <cstdarg>
 #include <cstdint>
@@ -32,12 +41,12 @@
 
 namespace {
 
-enum class Model : int { closed_loop = 0 };
-constexpr int kNumModels = 1;
-const char* const kModelNames[kNumModels] = {"closed-loop"};
+enum class Model : int { closed_loop = 0, controller = 1 };
+constexpr int kNumModels = 2;
+const char* const kModelNames[kNumModels] = {"closed-loop", "controller"};
 
 enum class VType { real, integer, enumeration };
-enum class Causality { parameter, output };
+enum class Causality { parameter, input, output };
 
 struct Instance;
 
@@ -49,6 +58,7 @@ struct Var {
   double* (*real)(Instance&);          // real parameter
   int32_t* (*integer)(Instance&);      // integer / enumeration parameter
   double (*output)(const Instance&);   // real output
+  int32_t (*output_int)(const Instance&);  // integer output
   const char* description;
 };
 
@@ -63,6 +73,14 @@ struct Instance {
   std::vector<int32_t> start_int;
   fj_sim* sim = nullptr;
   fj_sample sample{};
+  // controller model
+  fj_ctrl_config ccfg{};
+  fj_ctrl* ctrl = nullptr;
+  fj_ctrl_input in{};
+  fj_ctrl_output out{};
+  double saved[FJ_CTRL_MAX_STATE] = {};  // the controller's state at the start of the current sample
+  size_t saved_n = 0;
+  bool fresh = false;                    // out is fj_ctrl_step of the current inputs
   enum class State { instantiated, initialization, stepping, error, terminated } state = State::instantiated;
   bool dirty = true;           // parameters changed since the handle was built
   int64_t samples = 0;         // samples taken after t = 0
@@ -72,11 +90,18 @@ struct Instance {
 #define FJ_R(expr) [](Instance& m) -> double* { return &(m.expr); }
 #define FJ_I(expr) [](Instance& m) -> int32_t* { return &(m.expr); }
 #define FJ_O(expr) [](const Instance& m) -> double { return m.expr; }
-#define FJ_PR(name, expr, desc) {name, VType::real, Causality::parameter, nullptr, FJ_R(expr), nullptr, nullptr, desc}
-#define FJ_PI(name, expr, desc) {name, VType::integer, Causality::parameter, nullptr, nullptr, FJ_I(expr), nullptr, desc}
+#define FJ_OI(expr) [](const Instance& m) -> int32_t { return m.expr; }
+#define FJ_PR(name, expr, desc) \
+  {name, VType::real, Causality::parameter, nullptr, FJ_R(expr), nullptr, nullptr, nullptr, desc}
+#define FJ_PI(name, expr, desc) \
+  {name, VType::integer, Causality::parameter, nullptr, nullptr, FJ_I(expr), nullptr, nullptr, desc}
 #define FJ_PE(name, choices, expr, desc) \
-  {name, VType::enumeration, Causality::parameter, choices, nullptr, FJ_I(expr), nullptr, desc}
-#define FJ_OUT(name, expr, desc) {name, VType::real, Causality::output, nullptr, nullptr, nullptr, FJ_O(expr), desc}
+  {name, VType::enumeration, Causality::parameter, choices, nullptr, FJ_I(expr), nullptr, nullptr, desc}
+#define FJ_IN(name, expr, desc) {name, VType::real, Causality::input, nullptr, FJ_R(expr), nullptr, nullptr, nullptr, desc}
+#define FJ_OUT(name, expr, desc) \
+  {name, VType::real, Causality::output, nullptr, nullptr, nullptr, FJ_O(expr), nullptr, desc}
+#define FJ_OUTI(name, expr, desc) \
+  {name, VType::integer, Causality::output, nullptr, nullptr, nullptr, nullptr, FJ_OI(expr), desc}
 #define FJ_SINES(prefix, field, what)                                                              \
   FJ_PR(prefix ".amplitudes[1]", field.amplitude[0], what " amplitude 1"),                         \
   FJ_PR(prefix ".amplitudes[2]", field.amplitude[1], what " amplitude 2"),                         \
@@ -128,7 +153,11 @@ struct Instance {
   FJ_PR("controller.theta_bounds[3,2]", c.theta_max[2], "upper bound of theta_hat 3 (INF: none)"),     \
   FJ_PR("controller.theta_bounds[4,1]", c.theta_min[3], "lower bound of theta_hat 4 (-INF: none)"),    \
   FJ_PR("controller.theta_bounds[4,2]", c.theta_max[3], "upper bound of theta_hat 4 (INF: none)"),     \
-  FJ_PE("controller.kfilter_init", "zero,rest", c.kfilter_init, "K-filters' initial state")
+  FJ_PE("controller.kfilter_init", "zero,rest", c.kfilter_init, "K-filters' initial state"),              \
+  FJ_PR("controller.max_velocity", c.max_velocity, "bound on the measured positions' speed [rad/s]"),      \
+  FJ_PR("controller.max_measurement_step", c.max_measurement_step,                                          \
+        "largest accepted jump per sample [rad]; 0: max_velocity dt"),                                      \
+  FJ_PI("controller.max_rejections", c.max_rejections, "re-acquire after this many rejections in a row")
 
 const Var kClosedLoopVars[] = {
     FJ_PR("simulation.dt", cfg.dt, "sample period [s]"),
@@ -170,15 +199,47 @@ const Var kClosedLoopVars[] = {
     FJ_OUT("z_hat[4]", sample.z_hat[3], "K-filter state estimate z_hat 4"),
 };
 
+const Var kControllerVars[] = {
+    FJ_PR("simulation.dt", ccfg.dt, "sample period [s]"),
+    FJ_PR("plant.I", ccfg.model.link_inertia, "nominal link inertia (backstepping, DSC) [kg m^2]"),
+    FJ_PR("plant.J", ccfg.model.motor_inertia, "nominal motor inertia (backstepping, DSC) [kg m^2]"),
+    FJ_PR("plant.K", ccfg.model.stiffness, "nominal joint stiffness (backstepping, DSC) [N m/rad]"),
+    FJ_PR("plant.Mgl", ccfg.model.gravity_torque, "nominal gravity torque (backstepping, DSC) [N m]"),
+    FJ_CONTROLLER_VARS(ccfg.controller),
+    FJ_IN("y", in.y, "measured q1 [rad] (ADSC)"),
+    FJ_IN("q1", in.x[0], "measured q1 [rad] (backstepping, DSC)"),
+    FJ_IN("q1_dot", in.x[1], "measured q1 velocity [rad/s] (backstepping, DSC)"),
+    FJ_IN("q2", in.x[2], "measured q2 [rad] (backstepping, DSC)"),
+    FJ_IN("q2_dot", in.x[3], "measured q2 velocity [rad/s] (backstepping, DSC)"),
+    FJ_IN("y_ref", in.y_ref[0], "reference y_d [rad]"),
+    FJ_IN("y_ref_dot", in.y_ref[1], "first derivative of y_d [rad/s]"),
+    FJ_IN("y_ref_ddot", in.y_ref[2], "second derivative of y_d [rad/s^2] (backstepping)"),
+    FJ_IN("y_ref_d3", in.y_ref[3], "third derivative of y_d [rad/s^3] (backstepping)"),
+    FJ_IN("y_ref_d4", in.y_ref[4], "fourth derivative of y_d [rad/s^4] (backstepping)"),
+    FJ_OUT("u", out.u, "torque to hold until the next sample [N m]"),
+    FJ_OUT("theta_hat[1]", out.theta_hat[0], "ADSC estimate theta_hat 1 (NaN for other controllers)"),
+    FJ_OUT("theta_hat[2]", out.theta_hat[1], "ADSC estimate theta_hat 2"),
+    FJ_OUT("theta_hat[3]", out.theta_hat[2], "ADSC estimate theta_hat 3"),
+    FJ_OUT("theta_hat[4]", out.theta_hat[3], "ADSC estimate theta_hat 4"),
+    FJ_OUT("z_hat[1]", out.z_hat[0], "ADSC K-filter state estimate z_hat 1 (NaN for other controllers)"),
+    FJ_OUT("z_hat[2]", out.z_hat[1], "ADSC K-filter state estimate z_hat 2"),
+    FJ_OUT("z_hat[3]", out.z_hat[2], "ADSC K-filter state estimate z_hat 3"),
+    FJ_OUT("z_hat[4]", out.z_hat[3], "ADSC K-filter state estimate z_hat 4"),
+    FJ_OUT("surfaces[1]", out.surfaces[0], "ADSC s1 / baselines e1"),
+    FJ_OUT("surfaces[2]", out.surfaces[1], "ADSC s2 / baselines e2"),
+    FJ_OUT("surfaces[3]", out.surfaces[2], "ADSC s3 / baselines e3"),
+    FJ_OUT("surfaces[4]", out.surfaces[3], "ADSC s4 / baselines e4"),
+    FJ_OUTI("flags", out.flags, "1 saturated, 2 projection, 4 rejected reading, 8 re-acquired, 16 frozen sensor"),
+    FJ_OUTI("status", out.status, "the step's status: 0 ok, 2 controller fault (u = 0), 3 reading rejected"),
+};
+
 struct Table {
   const Var* vars;
   size_t n;
 };
 
 Table table(Model m) {
-  switch (m) {
-    case Model::closed_loop: break;
-  }
+  if (m == Model::controller) return {kControllerVars, sizeof kControllerVars / sizeof kControllerVars[0]};
   return {kClosedLoopVars, sizeof kClosedLoopVars / sizeof kClosedLoopVars[0]};
 }
 
@@ -208,8 +269,12 @@ void log(const Instance& m, fmi2Status status, const char* category, const char*
   va_start(ap, fmt);
   std::vsnprintf(buf, sizeof buf, fmt, ap);
   va_end(ap);
-  // The logger is variadic and expands % sequences: pass the text as an argument.
-  m.cb.logger(m.cb.componentEnvironment, m.name.c_str(), status, category, "%s", buf);
+  // The logger's message is a printf format: pass the text with '%' doubled, so
+  // that importers that format it and importers that print it as is (ctypes
+  // callbacks cannot read variadic arguments) both show the text.
+  std::string text;
+  for (const char* p = buf; *p; ++p) text += (*p == '%') ? std::string("%%") : std::string(1, *p);
+  m.cb.logger(m.cb.componentEnvironment, m.name.c_str(), status, category, text.c_str());
 }
 
 fmi2Status fail(Instance& m, const std::string& message) {
@@ -307,8 +372,55 @@ fj_config build_config(const Instance& m) {
   return c;
 }
 
+// Controller model: the output of fj_ctrl_step for the current inputs, from the
+// state saved at the start of the sample.
+fmi2Status ensure_fresh(Instance& m) {
+  if (m.model != Model::controller || m.fresh) return fmi2OK;
+  if (m.ctrl == nullptr) return fmi2OK;  // before initialization: outputs stay at rest
+  int32_t st = fj_ctrl_set_state(m.ctrl, m.saved, m.saved_n);
+  if (st == FJ_OK) st = fj_ctrl_step(m.ctrl, &m.in, sizeof m.in, &m.out, sizeof m.out);
+  if (st < 0) {
+    log(m, fmi2Error, "logStatusError", "controller step rejected: %s: %s", fj_status_string(st),
+        fj_ctrl_last_error(m.ctrl));
+    return fmi2Error;
+  }
+  if (st == FJ_CONTROLLER_FAULT)
+    log(m, fmi2Warning, "logStatusWarning", "controller fault at t = %.6g s (u = 0): %s",
+        static_cast<double>(m.samples) * m.ccfg.dt, fj_ctrl_last_error(m.ctrl));
+  m.fresh = true;
+  return fmi2OK;
+}
+
+fmi2Status prepare_controller(Instance& m) {
+  char err[512] = "";
+  int32_t st;
+  if (m.ctrl == nullptr) {
+    st = fj_ctrl_create(&m.ccfg, sizeof m.ccfg, &m.ctrl, err, sizeof err);
+  } else {
+    st = fj_ctrl_configure(m.ctrl, &m.ccfg, sizeof m.ccfg);
+    if (st != FJ_OK) std::snprintf(err, sizeof err, "%s", fj_ctrl_last_error(m.ctrl));
+    if (st == FJ_OK) st = fj_ctrl_reset(m.ctrl);
+  }
+  if (st != FJ_OK) {
+    log(m, fmi2Error, "logStatusError", "invalid parameters: %s (%s)", err, fj_status_string(st));
+    return fmi2Error;
+  }
+  st = fj_ctrl_state_size(m.ctrl, &m.saved_n);
+  if (st == FJ_OK && m.saved_n > FJ_CTRL_MAX_STATE) st = FJ_ERR_OUT_OF_RANGE;
+  if (st == FJ_OK) st = fj_ctrl_get_state(m.ctrl, m.saved, m.saved_n);
+  if (st != FJ_OK) {
+    log(m, fmi2Error, "logStatusError", "controller state: %s", fj_status_string(st));
+    return fmi2Error;
+  }
+  m.samples = 0;
+  m.fresh = false;
+  m.dirty = false;
+  return fmi2OK;
+}
+
 // Validate the parameters and build (or rebuild) the handle; take the sample at t = 0.
 fmi2Status prepare(Instance& m) {
+  if (m.model == Model::controller) return prepare_controller(m);
   if (m.seed < 0) return fail(m, "invalid parameters: plant.noise_seed must be >= 0");
   const fj_config c = build_config(m);
   char err[512] = "";
@@ -356,7 +468,8 @@ const char* flexjoint_fmu_describe(int model) {
     const char* type = v.type == VType::real ? "real" : v.type == VType::integer ? "integer" : "enumeration";
     s += std::string(i ? ", " : "") + "{\"name\": \"" + v.name + "\", \"vr\": " + std::to_string(i) +
          ", \"type\": \"" + type + "\", \"causality\": \"" +
-         (v.causality == Causality::parameter ? "parameter" : "output") + "\", \"description\": \"" +
+         (v.causality == Causality::parameter ? "parameter" : v.causality == Causality::input ? "input" : "output") +
+         "\", \"description\": \"" +
          v.description + "\"" + (v.choices ? std::string(", \"choices\": \"") + v.choices + "\"" : "") + "}";
   }
   s += "]}";
@@ -399,6 +512,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
   if (ok) {
     m->model = static_cast<Model>(found);
     fj_config_default(&m->cfg, sizeof m->cfg);
+    fj_ctrl_config_default(&m->ccfg, sizeof m->ccfg);
     ok = read_start_values(*m, uri_to_path(fmuResourceLocation));
   }
   if (!ok) {
@@ -413,6 +527,7 @@ void fmi2FreeInstance(fmi2Component c) {
   Instance* m = as_instance(c);
   if (m == nullptr) return;
   fj_sim_destroy(m->sim);
+  fj_ctrl_destroy(m->ctrl);
   delete m;
 }
 
@@ -464,6 +579,8 @@ fmi2Status fmi2Reset(fmi2Component c) {
   m.dirty = true;
   m.samples = 0;
   m.sample = fj_sample{};
+  m.out = fj_ctrl_output{};
+  m.fresh = false;
   m.state = Instance::State::instantiated;
   return fmi2OK;
 }
@@ -472,6 +589,9 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
   if (c == nullptr || (nvr > 0 && (vr == nullptr || value == nullptr))) return fmi2Error;
   Instance& m = *as_instance(c);
   const Table t = table(m.model);
+  if (m.state == Instance::State::initialization || m.state == Instance::State::stepping) {
+    if (ensure_fresh(m) != fmi2OK) return fmi2Error;
+  }
   for (size_t i = 0; i < nvr; ++i) {
     if (vr[i] >= t.n) return fail(m, "fmi2GetReal: unknown value reference");
     const Var& v = t.vars[vr[i]];
@@ -487,9 +607,16 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
   Instance& m = *as_instance(c);
   const Table t = table(m.model);
   for (size_t i = 0; i < nvr; ++i) {
-    if (vr[i] >= t.n || t.vars[vr[i]].integer == nullptr)
+    if (vr[i] >= t.n || (t.vars[vr[i]].integer == nullptr && t.vars[vr[i]].output_int == nullptr))
       return fail(m, "fmi2GetInteger: value reference is not an Integer or Enumeration");
-    value[i] = *t.vars[vr[i]].integer(m);
+    if (t.vars[vr[i]].output_int) {
+      if ((m.state == Instance::State::initialization || m.state == Instance::State::stepping) &&
+          ensure_fresh(m) != fmi2OK)
+        return fmi2Error;
+      value[i] = t.vars[vr[i]].output_int(m);
+    } else {
+      value[i] = *t.vars[vr[i]].integer(m);
+    }
   }
   return fmi2OK;
 }
@@ -508,12 +635,16 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
   if (c == nullptr || (nvr > 0 && (vr == nullptr || value == nullptr))) return fmi2Error;
   Instance& m = *as_instance(c);
   const Table t = table(m.model);
-  for (size_t i = 0; i < nvr; ++i)
+  bool parameter = false;
+  for (size_t i = 0; i < nvr; ++i) {
     if (vr[i] >= t.n || t.vars[vr[i]].real == nullptr)
-      return fail(m, "fmi2SetReal: value reference is not a Real parameter");
-  if (!settable(m)) return fail(m, "fmi2SetReal: parameters are fixed after initialization");
+      return fail(m, "fmi2SetReal: value reference is not a Real parameter or input");
+    parameter = parameter || t.vars[vr[i]].causality == Causality::parameter;
+  }
+  if (parameter && !settable(m)) return fail(m, "fmi2SetReal: parameters are fixed after initialization");
   for (size_t i = 0; i < nvr; ++i) *t.vars[vr[i]].real(m) = value[i];
-  m.dirty = true;
+  if (parameter) m.dirty = true;
+  m.fresh = false;
   return fmi2OK;
 }
 
@@ -580,7 +711,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
   if (c == nullptr) return fmi2Error;
   Instance& m = *as_instance(c);
   if (m.state != Instance::State::stepping) return fail(m, "fmi2DoStep: not initialized, or stopped");
-  const double dt = m.cfg.dt;
+  const double dt = m.model == Model::controller ? m.ccfg.dt : m.cfg.dt;
   const double now = static_cast<double>(m.samples) * dt;
   if (std::fabs(currentCommunicationPoint - now) > 1e-9 * std::fmax(1.0, std::fabs(now))) {
     log(m, fmi2Error, "logStatusError", "fmi2DoStep at t = %.17g, but the FMU is at t = %.17g",
@@ -596,6 +727,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     return fmi2Error;
   }
   const int64_t n = static_cast<int64_t>(n_round);
+  if (m.model == Model::controller) {
+    if (n == 0) return fmi2OK;
+    if (ensure_fresh(m) != fmi2OK) return fmi2Error;  // the sample at t, with the inputs at t
+    for (int64_t k = 1; k < n; ++k) {                  // inputs held over the rest of the step
+      const int32_t st = fj_ctrl_step(m.ctrl, &m.in, sizeof m.in, &m.out, sizeof m.out);
+      if (st < 0) return fail(m, std::string("controller step rejected: ") + fj_ctrl_last_error(m.ctrl));
+    }
+    if (fj_ctrl_get_state(m.ctrl, m.saved, m.saved_n) != FJ_OK) return fail(m, "controller state lost");
+    m.samples += n;
+    m.fresh = false;
+    return fmi2OK;
+  }
   for (int64_t k = 0; k < n; ++k) {
     const int32_t st = fj_sim_step(m.sim, &m.sample, sizeof m.sample);
     if (st != FJ_OK) {
@@ -620,7 +763,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* 
   if (c == nullptr || value == nullptr) return fmi2Error;
   Instance& m = *as_instance(c);
   if (s == fmi2LastSuccessfulTime) {
-    *value = static_cast<double>(m.samples) * m.cfg.dt;
+    *value = static_cast<double>(m.samples) * (m.model == Model::controller ? m.ccfg.dt : m.cfg.dt);
     return fmi2OK;
   }
   return fail(m, "fmi2GetRealStatus: only fmi2LastSuccessfulTime");

@@ -225,3 +225,185 @@ def test_cli_export_fmu(tmp_path):
     pc = subprocess.run(cmd[:-2] + ["--set", "plant_change=[{t=1.0, Mgl=7.5}]", "--out", str(tmp_path / "y.fmu")],
                         capture_output=True, text=True)
     assert pc.returncode == 2 and "plant_change" in pc.stderr
+
+
+# ---- the controller FMU (fj_ctrl) ----------------------------------------------
+from flexjoint import reference  # noqa: E402
+
+# Replay tolerance (relative to max(1, |signal|)): the FMU computes u with the
+# same C code as flexjoint.simulate; the reference derivatives come from Python
+# (reference.desired) instead of the C sine sum, which may differ in the last
+# bits. Measured: 0 (bit-identical). Co-simulation with the Python RK4 plant:
+# COSIM_TOL, measured 2.2e-14 (x) and 4.9e-14 (u) over 2 s.
+CTRL_TOL = 1e-12
+COSIM_TOL = 1e-11
+
+
+class _CtrlFmu:
+    def __init__(self, path, start=None, log=None):
+        md = fmpy.read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.fmu = fmpy.fmi2.FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(path),
+                                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ctrl")
+        callbacks = None
+        if log is not None:
+            callbacks = fmpy.fmi2.fmi2CallbackFunctions()
+            callbacks.logger = fmpy.fmi2.fmi2CallbackLoggerTYPE(
+                lambda env, name, status, cat, msg: log(env, name, status, cat, msg))
+            callbacks.allocateMemory = fmpy.fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.fmi2.calloc)
+            callbacks.freeMemory = fmpy.fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.fmi2.free)
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        self.fmu.setupExperiment(startTime=0.0)
+        for name, value in (start or {}).items():
+            self.fmu.setReal([self.vr[name]], [value])
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.t = 0.0
+
+    def set(self, **inputs):
+        self.fmu.setReal([self.vr[k] for k in inputs], list(inputs.values()))
+
+    def get(self, *names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def step(self, dt):
+        self.fmu.doStep(self.t, dt)
+        self.t += dt
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+REF_NAMES = ("y_ref", "y_ref_dot", "y_ref_ddot", "y_ref_d3", "y_ref_d4")
+
+
+def _refs(cfg_data, t):
+    r = cfg_data["reference"]
+    return reference.desired(t, r["amplitudes"], r["frequencies"], r["phases"])
+
+
+def _close(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    assert np.array_equal(np.isnan(a), np.isnan(b))
+    ok = ~np.isnan(b)
+    if not ok.any():
+        return 0.0
+    return np.max(np.abs(a[ok] - b[ok])) / max(1.0, np.max(np.abs(b[ok])))
+
+
+@pytest.mark.parametrize("name, extra", [
+    ("adsc", {"controller": {"filter_time_constants": [0.005] * 3}}),
+    ("adsc-practical", {"controller": {"filter_time_constants": [0.01] * 3, "torque_limit": 8.0,
+                                       "parameter_ranges": {"I": [0.5, 2], "J": [0.5, 2], "K": [20, 80],
+                                                            "Mgl": [2, 10]}, "kfilter_init": "rest",
+                                       "theta0": [1.0, 0.06, 2.5, 0.0125]},
+                        "plant": {"encoder_counts_per_rev": 4096, "measurement_noise_std": 1e-4,
+                                  "measurement_delay": 1}}),
+    ("dsc", {"controller": {"kind": "dsc", "filter_time_constants": [0.02] * 3}}),
+    ("backstepping", {"controller": {"kind": "backstepping"}}),
+])
+def test_controller_fmu_replays_the_closed_loop_torque(tmp_path, name, extra):
+    """Fed the closed loop's measurements, the controller FMU gives its u (and estimates) sample for sample."""
+    cfg = _with(extra)
+    run = flexjoint.simulate(cfg)
+    path = str(fmi.export_fmu(tmp_path / f"{name}.fmu", "controller", cfg))
+    assert validate_fmu(path) == []
+    data = flexjoint.Config(cfg).data
+    fmu = _CtrlFmu(path)
+    n = run["t"].size
+    refs = _refs(data, run["t"])
+    u, th = np.empty(n), np.empty((n, 4))
+    full_state = data["controller"]["kind"] != "adsc"
+    for k in range(n):
+        inputs = dict(zip(REF_NAMES, refs[:, k]))
+        if full_state:
+            inputs.update(zip(("q1", "q1_dot", "q2", "q2_dot"), run["x"][k]))
+        else:
+            inputs["y"] = run["y_meas"][k]
+        fmu.set(**inputs)
+        u[k], *th[k] = fmu.get("u", "theta_hat[1]", "theta_hat[2]", "theta_hat[3]", "theta_hat[4]")
+        fmu.step(1e-3)
+    fmu.close()
+    assert _close(u, run["u"]) <= CTRL_TOL
+    assert _close(th, run["theta_hat"]) <= CTRL_TOL
+
+
+def test_controller_fmu_against_the_reference_plant_gives_the_closed_loop_trajectory(tmp_path):
+    """Co-simulation: the controller FMU and the reference plant (reference.plant_rhs, RK4 over each
+    sample with u held) reproduce flexjoint.simulate's trajectory."""
+    cfg = _with({"controller": {"filter_time_constants": [0.005] * 3}})
+    run = flexjoint.simulate(cfg)
+    data = flexjoint.Config(cfg).data
+    p = data["plant"]
+    args = (0.0, p["I"], p["J"], p["K"], p["Mgl"])
+    fmu = _CtrlFmu(str(fmi.export_fmu(tmp_path / "c.fmu", "controller", cfg)))
+    dt, n = 1e-3, run["t"].size
+    x = np.array(p["x0"], float)
+    xs, us = np.empty((n, 4)), np.empty(n)
+    for k in range(n):
+        t = k * dt
+        xs[k] = x
+        fmu.set(y=x[0], **dict(zip(REF_NAMES, _refs(data, t))))
+        (u,) = fmu.get("u")
+        us[k] = u
+        f = lambda tt, xx: reference.plant_rhs(tt, xx, u, *args)  # noqa: E731
+        k1 = f(t, x)
+        k2 = f(t + dt / 2, x + dt / 2 * k1)
+        k3 = f(t + dt / 2, x + dt / 2 * k2)
+        k4 = f(t + dt, x + dt * k3)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        fmu.step(dt)
+    fmu.close()
+    assert _close(xs, run["x"]) <= COSIM_TOL
+    assert _close(us, run["u"]) <= COSIM_TOL
+
+
+def test_controller_fmu_recomputes_when_an_input_changes_and_holds_over_long_steps(tmp_path):
+    cfg = _with({"controller": {"filter_time_constants": [0.005] * 3}})
+    path = str(fmi.export_fmu(tmp_path / "c.fmu", "controller", cfg))
+    a, b = _CtrlFmu(path), _CtrlFmu(path)
+    a.set(y=0.3, y_ref=0.0, y_ref_dot=1.0)
+    a.get("u")                      # computed for y = 0.3 ...
+    a.set(y=0.5)                    # ... then the input changes before the step
+    b.set(y=0.5, y_ref=0.0, y_ref_dot=1.0)
+    assert a.get("u", "theta_hat[1]") == b.get("u", "theta_hat[1]")
+    a.step(1e-3)
+    b.step(1e-3)
+    a.set(y=0.49)
+    b.set(y=0.49)
+    assert a.get("u", "z_hat[1]") == b.get("u", "z_hat[1]")
+    # one step of 5 samples = 5 steps of one sample with the inputs held
+    a.step(5e-3)
+    for _ in range(5):
+        b.step(1e-3)
+    assert a.get("u", "theta_hat[3]") == b.get("u", "theta_hat[3]")
+    a.close()
+    b.close()
+
+
+def test_controller_fmu_bad_inputs_and_parameters_are_reported_not_crashes(tmp_path):
+    cfg = _with({"controller": {"filter_time_constants": [0.005] * 3}})
+    path = str(fmi.export_fmu(tmp_path / "c.fmu", "controller", cfg))
+    log = _Log()
+    fmu = _CtrlFmu(path, log=log)
+    fmu.set(y=0.5, y_ref=0.0, y_ref_dot=1.0)
+    (u0,) = fmu.get("u")
+    fmu.step(1e-3)
+    fmu.set(y=math.nan)                      # a non-finite reading is rejected: u held, status 3
+    (u1,) = fmu.get("u")
+    status = fmu.fmu.getInteger([fmu.vr["status"]])[0]
+    assert u1 == u0 and status == 3
+    fmu.set(y=0.5, y_ref_dot=math.inf)       # a non-finite reference is refused with the message
+    with pytest.raises(Exception, match="fmi2GetReal"):
+        fmu.get("u")
+    assert any("controller step rejected" in m for _, _, m in log.messages), log.messages
+    fmu.fmu.freeInstance()
+    # a kind fj_ctrl does not run, and a bad gain: fmi2EnterInitializationMode fails with the C message
+    for key, value, words in (("controller.kind", 0, "controller.kind"),
+                              ("controller.observer_gains[2]", -1.0, "hurwitz")):
+        log = _Log()
+        with pytest.raises(Exception, match="fmi2EnterInitializationMode"):
+            fmpy.simulate_fmu(path, start_values={key: value}, logger=log)
+        errors = [m for s, c, m in log.messages if s == 3]
+        assert errors and words in errors[0].lower(), log.messages

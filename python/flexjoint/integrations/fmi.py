@@ -38,9 +38,17 @@ from xml.etree import ElementTree as ET
 from .. import _lib
 from ..config import SCHEMA, Config, ConfigError, effective_theta_bounds
 
-MODELS = {"closed-loop": 0}
-MODEL_IDENTIFIERS = {"closed-loop": "flexjoint_closed_loop"}
-MODEL_TITLES = {"closed-loop": "flexjoint closed loop: flexible-joint plant (eq. 1) under the configured controller"}
+MODELS = {"closed-loop": 0, "controller": 1}
+MODEL_IDENTIFIERS = {"closed-loop": "flexjoint_closed_loop", "controller": "flexjoint_controller"}
+MODEL_TITLES = {"closed-loop": "flexjoint closed loop: flexible-joint plant (eq. 1) under the configured controller",
+                "controller": "flexjoint controller (backstepping, DSC or ADSC with K-filters) for a plant of "
+                              "your own: inputs y (ADSC) or the full state, the reference and its derivatives; "
+                              "output u"}
+# Which schema keys are parameters of each FMU (the controller's: its own keys,
+# the sample period and the nominal plant parameters the baselines use).
+_CONTROLLER_EXTRA = {"simulation.dt", "plant.I", "plant.J", "plant.K", "plant.Mgl"}
+MODEL_KEYS = {"closed-loop": lambda name: True,
+              "controller": lambda name: name.startswith("controller.") or name in _CONTROLLER_EXTRA}
 
 # Schema keys that are not FMU variables, and why.
 NOT_VARIABLES = {
@@ -131,7 +139,7 @@ def schema_variables(data: Mapping) -> list[dict]:
 def _model_variables(what: str, data: Mapping) -> tuple[dict, list[dict]]:
     """Match the binary's table with the schema's; each entry gets its start value."""
     desc = describe(what)
-    params = {v["name"]: v for v in schema_variables(data)}
+    params = {v["name"]: v for v in schema_variables(data) if MODEL_KEYS[what](v["name"])}
     binary = desc["variables"]
     bin_params = {v["name"] for v in binary if v["causality"] == "parameter"}
     only_schema = sorted(set(params) - bin_params)
@@ -212,12 +220,15 @@ def model_description(what: str, config: Config) -> tuple[str, str]:
             else:
                 ET.SubElement(sv, "Enumeration", {"declaredType": f"{v['name']}.type", "start": str(v["start"])})
                 starts.append(f"{v['vr']} {int(v['start'])}")
-        else:
-            attrs.update(causality=v["causality"], variability="discrete", initial="calculated")
+        elif v["causality"] == "input":
+            attrs.update(causality="input", variability="discrete")
             sv = ET.SubElement(mv, "ScalarVariable", attrs)
-            ET.SubElement(sv, "Real")
-            if v["causality"] == "output":
-                outputs.append(index)
+            ET.SubElement(sv, "Real", {"start": "0.0"})
+        else:
+            attrs.update(causality="output", variability="discrete", initial="calculated")
+            sv = ET.SubElement(mv, "ScalarVariable", attrs)
+            ET.SubElement(sv, "Integer" if v["type"] == "integer" else "Real")
+            outputs.append(index)
     ms = ET.SubElement(root, "ModelStructure")
     out_el = ET.SubElement(ms, "Outputs")
     for i in outputs:
@@ -232,12 +243,16 @@ def model_description(what: str, config: Config) -> tuple[str, str]:
 
 
 def export_fmu(out: str | Path, what: str = "closed-loop", config: Mapping | Config | None = None) -> Path:
-    """Write the FMU `what` ("closed-loop") for `config` to `out`; returns the path.
-    The configuration is validated by the C library first (the same message as
-    flexjoint simulate)."""
+    """Write the FMU `what` ("closed-loop" or "controller") for `config` to
+    `out`; returns the path. The configuration is validated by the C library
+    first (the same message as flexjoint simulate / flexjoint.Controller)."""
     from ..api import Simulation
     cfg = config if isinstance(config, Config) else Config(config)
-    Simulation(cfg).close()  # the C library's validation of every value
+    if what == "controller":
+        from ..controller import Controller
+        Controller(cfg).close()  # the C library's validation of the controller keys
+    else:
+        Simulation(cfg).close()  # the C library's validation of every value
     xml, starts = model_description(what, cfg)
     out = Path(out)
     binary = binary_path()
@@ -254,7 +269,8 @@ def export_fmu(out: str | Path, what: str = "closed-loop", config: Mapping | Con
 
 def main(argv: Iterable[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="flexjoint export-fmu",
-                                description="Write an FMI 2.0 Co-Simulation FMU of the closed loop.")
+                                description="Write an FMI 2.0 Co-Simulation FMU of the closed loop "
+                                            "(plant + controller) or of the controller alone.")
     p.add_argument("--what", choices=sorted(MODELS), default="closed-loop", help="which FMU")
     p.add_argument("--config", help="TOML file, or the name of a shipped configuration (start values)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
