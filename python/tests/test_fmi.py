@@ -225,6 +225,12 @@ def test_cli_export_fmu(tmp_path):
     pc = subprocess.run(cmd[:-2] + ["--set", "plant_change=[{t=1.0, Mgl=7.5}]", "--out", str(tmp_path / "y.fmu")],
                         capture_output=True, text=True)
     assert pc.returncode == 2 and "plant_change" in pc.stderr
+    ctrl = [sys.executable, "-m", "flexjoint", "export-fmu", "--what", "controller", "--out", str(tmp_path / "c.fmu")]
+    ok = subprocess.run(ctrl + ["--set", "controller.filter_time_constants=[0.005, 0.005, 0.005]"],
+                        capture_output=True, text=True)
+    assert ok.returncode == 0 and validate_fmu(str(tmp_path / "c.fmu")) == [], ok.stderr
+    ol = subprocess.run(ctrl + ["--set", "controller.kind=\"open-loop\""], capture_output=True, text=True)
+    assert ol.returncode == 2 and len(ol.stderr.strip().splitlines()) == 1 and "Traceback" not in ol.stderr
 
 
 # ---- the controller FMU (fj_ctrl) ----------------------------------------------
