@@ -74,7 +74,14 @@ else()
   include(cmake/flexjointInstall.cmake)
 endif()
 
-option(FLEXJOINT_BUILD_FMU "Build the FMI 2.0 Co-Simulation binary (flexjoint export-fmu)" ON)
+# The FMU binary: built for pip and the standalone build, not for consumers
+# that add flexjoint as a subproject (they can turn it on).
+if(DEFINED SKBUILD OR CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  set(_fj_default_fmu ON)
+else()
+  set(_fj_default_fmu OFF)
+endif()
+option(FLEXJOINT_BUILD_FMU "Build the FMI 2.0 Co-Simulation binary (flexjoint export-fmu)" ${_fj_default_fmu})
 if(FLEXJOINT_BUILD_FMU)
   add_subdirectory(cpp/fmi)
 endif()

@@ -741,7 +741,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
   }
   for (int64_t k = 0; k < n; ++k) {
     const int32_t st = fj_sim_step(m.sim, &m.sample, sizeof m.sample);
-    if (st != FJ_OK) {
+    if (st != FJ_OK && st != FJ_MEASUREMENT_REJECTED) {  // a rejected reading is an event, not a stop
       log(m, fmi2Error, "logStatusError", "the loop stopped at t = %.6g s: %s: %s",
           static_cast<double>(m.samples + 1) * dt, fj_status_string(st), fj_sim_last_error(m.sim));
       m.state = Instance::State::error;

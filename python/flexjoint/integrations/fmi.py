@@ -200,6 +200,7 @@ def model_description(what: str, config: Config) -> tuple[str, str]:
                 ET.SubElement(en, "Item", {"name": c, "value": str(i)})
     cats = ET.SubElement(root, "LogCategories")
     ET.SubElement(cats, "Category", {"name": "logStatusError", "description": "errors, with the C message"})
+    ET.SubElement(cats, "Category", {"name": "logStatusWarning", "description": "controller faults (u = 0)"})
     ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": _xml_real(sim["duration"]),
                                               "stepSize": _xml_real(sim["dt"])})
     mv = ET.SubElement(root, "ModelVariables")
