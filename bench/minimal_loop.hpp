@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cmath>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include <unsupported/Eigen/MatrixFunctions>  // m.exp() below (no longer included by the core headers)
 

@@ -12,6 +12,8 @@ cmake --build build/ci --parallel 2
 ctest --test-dir build/ci --output-on-failure --parallel 2
 
 bash scripts/ci/integ.sh   # python-control and MuJoCo extras, MuJoCo example (integ)
+bash scripts/ci/interop.sh
+
 echo "== Python: pytest"
 # Run from a neutral directory so the installed package (not the source tree) is tested.
 cd python/tests

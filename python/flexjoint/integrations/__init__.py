@@ -1,6 +1,8 @@
 """Optional integrations with other tools. Each module imports its tool on
 use and raises ImportError naming the extra to install when it is missing:
 
+- ``flexjoint.integrations.fmi``: FMI 2.0 Co-Simulation export (``flexjoint export-fmu``; tests
+  use the extra ``flexjoint[fmi]``).
 - ``flexjoint.integrations.mujoco`` (extra ``flexjoint[mujoco]``): an MJCF
   model of the paper's plant generated from a configuration, a sampled
   MuJoCo plant, and a closed loop with ``flexjoint.Controller``.
