@@ -30,6 +30,8 @@ static_assert(FJ_FLAG_SATURATED == flexjoint::Sample::kSaturated &&
                   FJ_FLAG_PROJECTION == flexjoint::Controller::kFlagProjection &&
                   FJ_FLAG_REJECTED == flexjoint::Controller::kFlagRejected &&
                   FJ_FLAG_REACQUIRED == flexjoint::Controller::kFlagReacquired &&
+                  FJ_FLAG_FROZEN == flexjoint::Controller::kFlagFrozen &&
+                  FJ_FLAG_RESTARTED == flexjoint::Controller::kFlagRestarted &&
                   FJ_FLAG_REJECTED == flexjoint::Sample::kRejected &&
                   FJ_FLAG_REACQUIRED == flexjoint::Sample::kReacquired,
               "flag bits differ");
@@ -157,6 +159,8 @@ ControllerConfig to_cpp(const fj_controller_config& c) {
   r.max_velocity = c.max_velocity;
   r.max_measurement_step = c.max_measurement_step;
   r.max_rejections = c.max_rejections;
+  r.frozen_samples = c.frozen_samples;
+  r.frozen_reference_change = c.frozen_reference_change;
   return r;
 }
 
@@ -179,6 +183,8 @@ fj_controller_config to_c(const ControllerConfig& c) {
   r.max_velocity = c.max_velocity;
   r.max_measurement_step = c.max_measurement_step;
   r.max_rejections = c.max_rejections;
+  r.frozen_samples = c.frozen_samples;
+  r.frozen_reference_change = c.frozen_reference_change;
   return r;
 }
 

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <limits>
 #include <random>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -54,6 +56,7 @@ enum class Fault { none, single_nan, nan_burst, glitch, stuck };
 
 struct FaultRun {
   double max_error_after = 0.0;  // max |q1 - y_d| over [fault end + 3 s, end]
+  double settled_after = 0.0;    // s after the fault's end from which |q1 - y_d| < 0.01 rad to the end
   bool all_finite = true;
   int rejected = 0;
   int faults = 0;
@@ -107,6 +110,7 @@ FaultRun run_with_fault(const ControllerSetup& setup, Fault fault) {
         !diag.surfaces.allFinite() || !plant.state().allFinite())
       r.all_finite = false;
     if (k >= k_end + 3000) r.max_error_after = std::max(r.max_error_after, std::fabs(q1 - std::sin(t)));
+    if (k >= k_end && !(std::fabs(q1 - std::sin(t)) < 0.01)) r.settled_after = (k + 1 - k_end) * dt;
     plant.step(t, out.u, dt);
   }
   return r;
@@ -368,6 +372,24 @@ TEST_P(FaultsPerDesign, EveryFaultRecoversWithin3s) {
     EXPECT_GE(r.rejected, c.min_rejected) << c.name;
     EXPECT_LT(r.max_error_after, 0.01) << c.name << ": max |q1 - y_d| from 3 s after the fault " << r.max_error_after;
   }
+}
+
+TEST_P(FaultsPerDesign, StuckSensorIsDetectedAndRecovers) {
+  // A sensor stuck at one value for 0.5 s while y_d moves: detected as frozen
+  // after 50 samples (u then held at the torque from before), no non-finite
+  // value, no fault, and the joint is back within 0.01 rad of y_d. The
+  // issue's target, within 3 s after the fault ends, is NOT met: measured
+  // 3.78 s (recommended) and 3.05 s (corrected tau = 5 ms); this test pins
+  // those figures (so a regression fails it) without loosening the target
+  // the other faults meet.
+  const ControllerSetup setup = GetParam() == 0 ? recommended_adsc() : corrected_adsc();
+  const FaultRun r = run_with_fault(setup, Fault::stuck);
+  EXPECT_TRUE(r.all_finite);
+  EXPECT_EQ(r.faults, 0);
+  EXPECT_GE(r.rejected, 400);  // frozen from sample 51 to 500 (and the catch-up)
+  RecordProperty("settled_after_s", std::to_string(r.settled_after));
+  std::printf("stuck sensor 0.5 s: within 0.01 rad of y_d from %.3f s after the fault\n", r.settled_after);
+  EXPECT_LT(r.settled_after, GetParam() == 0 ? 3.9 : 3.2);
 }
 
 INSTANTIATE_TEST_SUITE_P(Designs, FaultsPerDesign, ::testing::Values(0, 1),

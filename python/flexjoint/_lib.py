@@ -54,6 +54,8 @@ FLAG_SATURATED = 1
 FLAG_PROJECTION = 2
 FLAG_REJECTED = 4
 FLAG_REACQUIRED = 8
+FLAG_FROZEN = 16
+FLAG_RESTARTED = 32
 DISTURBANCE_KINDS = {"none": 0, "sine": 1, "step": 2}
 
 
@@ -95,7 +97,8 @@ class ControllerConfig(ctypes.Structure):
                 ("leakage", c_double), ("theta0", c_double * 4), ("robust_term", c_double),
                 ("open_loop_input", SineSum), ("torque_limit", c_double), ("theta_min", c_double * 4),
                 ("theta_max", c_double * 4), ("kfilter_init", c_int32),
-                ("max_velocity", c_double), ("max_measurement_step", c_double), ("max_rejections", c_int32)]
+                ("max_velocity", c_double), ("max_measurement_step", c_double), ("max_rejections", c_int32),
+                ("frozen_samples", c_int32), ("frozen_reference_change", c_double)]
 
 
 class Config(ctypes.Structure):

@@ -73,6 +73,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "max_velocity": (100.0, "float"),                                 # measured-position speed bound [rad/s]
         "max_measurement_step": (0.0, "float"),                           # jump bound per sample [rad]; 0: max_velocity dt
         "max_rejections": (100, "int"),                                   # re-acquire after this many rejections
+        "frozen_samples": (50, "int"),                                    # frozen-sensor run length; 0: off
+        "frozen_reference_change": (0.01, "float"),                       # ... while y_d moved more [rad]
     },
 }
 PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
@@ -367,6 +369,10 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
     if not -2 ** 31 <= ctrl["max_rejections"] < 2 ** 31:
         raise ConfigError(f"controller.max_rejections must be >= 1 (got {ctrl['max_rejections']})")
     c.max_rejections = ctrl["max_rejections"]
+    if not -2 ** 31 <= ctrl["frozen_samples"] < 2 ** 31:
+        raise ConfigError(f"controller.frozen_samples must be >= 0 (got {ctrl['frozen_samples']})")
+    c.frozen_samples = ctrl["frozen_samples"]
+    c.frozen_reference_change = ctrl["frozen_reference_change"]
     return c
 
 

@@ -126,7 +126,7 @@ def test_state_round_trip_continues_bit_identically():
         ra = a.replay(y[1000:], np.sin(t[1000:]), np.cos(t[1000:]))
         rb = b.replay(y[1000:], np.sin(t[1000:]), np.cos(t[1000:]))
         assert np.array_equal(ra["u"], rb["u"])
-        with pytest.raises(flexjoint.FlexjointError, match="expected 53 values"):
+        with pytest.raises(flexjoint.FlexjointError, match="expected 57 values"):
             b.state = a.state[:-1]
         bad = a.state
         bad[5] = math.nan

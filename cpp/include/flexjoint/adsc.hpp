@@ -82,6 +82,7 @@ class Adsc {
   /// surface filters start at rest at the next sample. Real-time safe.
   void reset() noexcept {
     first_ = true;
+    restarted_ = false;
     theta_hat_ = config_.theta0;
     u_prev_ = 0.0;
     saturated_ = false;
@@ -98,7 +99,7 @@ class Adsc {
     const Vec4& l = config_.surface_gains;
     if (!first_) {
       kfilters_.update(y, u_prev_);
-    } else if (config_.kfilter_init == KFilterInit::rest) {
+    } else if (config_.kfilter_init == KFilterInit::rest || restarted_) {
       kfilters_.reset_at_rest(y);
     } else {
       kfilters_.reset(y);
@@ -154,16 +155,29 @@ class Adsc {
   /// K-filters advance one period with y held at the last accepted sample
   /// (zero-order extrapolation, so their time stays on the sample grid) and
   /// the torque held over the period; theta_hat, the surface filters and the
-  /// surfaces keep their values. Returns the held torque (the last applied
-  /// u). Before the first accepted sample nothing moves. Real-time safe.
-  double hold() noexcept {
-    if (!first_) kfilters_.update(kfilters_.last_y(), u_prev_);
+  /// surfaces keep their values. `u_next` is the torque the caller holds
+  /// over the coming period (the K-filters' v is driven by it next sample).
+  /// Before the first accepted sample nothing moves. Real-time safe.
+  void hold(double u_next) noexcept {
+    if (first_) return;
+    kfilters_.update(kfilters_.last_y(), u_prev_);
+    u_prev_ = u_next;
     flags_ = 0;
-    return u_prev_;
+  }
+
+  /// After a long measurement gap: the K-filters restart at rest for the next
+  /// y (whatever kfilter_init says) and the surface filters start at rest on
+  /// their next inputs, as at the first sample; theta_hat (what was learned)
+  /// is kept. Real-time safe.
+  void restart() noexcept {
+    first_ = true;
+    restarted_ = true;
+    saturated_ = false;
+    g_prev_.setZero();
   }
 
   /// Size of the flat state of get_state / set_state.
-  static constexpr int kStateSize = 43;
+  static constexpr int kStateSize = 44;
   /// Every changing quantity (not the configuration) as doubles:
   /// [xi (20, column-major: omega, phi1, phi2, phi3, v), y_prev, theta_hat (4),
   ///  g_prev (4), s (4), u_prev, flags, saturated, first, 3 x (filter value, filter input)].
@@ -179,6 +193,7 @@ class Adsc {
     v[34] = static_cast<double>(flags_);
     v[35] = saturated_ ? 1.0 : 0.0;
     v[36] = first_ ? 1.0 : 0.0;
+    v[43] = restarted_ ? 1.0 : 0.0;
     for (int i = 0; i < 3; ++i) {
       v[37 + 2 * i] = filters_[i].value();
       v[38 + 2 * i] = filters_[i].last_input();
@@ -198,6 +213,7 @@ class Adsc {
     flags_ = static_cast<std::int32_t>(v[34]);
     saturated_ = v[35] != 0.0;
     first_ = v[36] != 0.0;
+    restarted_ = v[43] != 0.0;
     for (int i = 0; i < 3; ++i) filters_[i].set_state(v[37 + 2 * i], v[38 + 2 * i]);
   }
 
@@ -231,6 +247,7 @@ class Adsc {
   bool saturated_ = false;
   bool bounded_ = false;  ///< some bound of the projection box is finite
   bool first_ = true;
+  bool restarted_ = false;  ///< the next first sample is a restart (K-filters at rest)
 };
 
 }  // namespace flexjoint

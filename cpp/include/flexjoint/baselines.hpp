@@ -148,6 +148,7 @@ class Dsc {
 
   /// Size of the flat state of get_state / set_state:
   /// [first, 3 x (filter value, filter input), e (4)].
+  /// (After a long measurement gap the filters restart: reset().)
   static constexpr int kStateSize = 11;
   void get_state(double* v) const noexcept {
     v[0] = first_ ? 1.0 : 0.0;

@@ -34,6 +34,20 @@
 //     usual first-order hold joins the held y to the new one); theta_hat, the
 //     surface filters and the surfaces are frozen; DSC: its filters are frozen;
 //     backstepping is stateless.
+// Frozen sensor: a reading bit-identical to the last accepted one for more
+// than controller.frozen_samples samples (default 50; 0: off) while the
+// reference moved by more than controller.frozen_reference_change (default
+// 0.01 rad) since the run began cannot come from a joint that tracks: from
+// then on it is rejected (flags kFlagRejected | kFlagFrozen) and u is held at
+// the torque applied before the run began (not the one the controller wound
+// up on the frozen value). A joint at rest under a constant reference is never
+// flagged. When the reading changes again it is checked as above.
+// After a long gap (>= kLongGap = 0.1 s of consecutive rejections) the
+// accepted reading restarts the filters at rest on it (ADSC: K-filters at
+// rest for y, surface filters at rest, theta_hat kept; DSC: its filters),
+// flag kFlagRestarted: their held-y extrapolation is stale by then. (A
+// reference transition from the re-acquired reading was tried as well and
+// made the recovery slower in the fault tests, so there is none.)
 // Re-acquisition: after controller.max_rejections (default 100) consecutive
 // rejections, the next finite reading is accepted whatever its jump (flag
 // kFlagReacquired) and becomes the new reference for the jump check; the
@@ -110,7 +124,8 @@ struct BacksteppingKind {
   }
   void reset() noexcept { e.setZero(); }
   Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.x, in.yd, u, &e); }
-  void hold() noexcept {}
+  void hold(double) noexcept {}
+  void restart() noexcept {}
   std::int32_t flags() const noexcept { return 0; }
   void diagnostics(ControllerOutput* out) const noexcept {
     out->theta_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -138,7 +153,8 @@ struct DscKind {
   }
   void reset() noexcept { law.reset(); }
   Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.x, in.yd, u); }
-  void hold() noexcept {}
+  void hold(double) noexcept {}
+  void restart() noexcept { law.reset(); }
   std::int32_t flags() const noexcept { return 0; }
   void diagnostics(ControllerOutput* out) const noexcept {
     out->theta_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -162,7 +178,8 @@ struct AdscKind {
   }
   void reset() noexcept { law.reset(); }
   Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.y, in.yd[0], in.yd[1], u); }
-  void hold() noexcept { (void)law.hold(); }
+  void hold(double u_next) noexcept { law.hold(u_next); }
+  void restart() noexcept { law.restart(); }
   std::int32_t flags() const noexcept { return law.flags(); }
   void diagnostics(ControllerOutput* out) const noexcept {
     out->theta_hat = law.theta_hat();
@@ -173,7 +190,8 @@ struct AdscKind {
   void set_state(const double* v) noexcept { law.set_state(v); }
   static bool state_valid(const double* v) noexcept {
     const double flags = v[34];
-    return (v[35] == 0.0 || v[35] == 1.0) && (v[36] == 0.0 || v[36] == 1.0) && flags >= 0.0 && flags <= 3.0 &&
+    return (v[35] == 0.0 || v[35] == 1.0) && (v[36] == 0.0 || v[36] == 1.0) && (v[43] == 0.0 || v[43] == 1.0) &&
+           flags >= 0.0 && flags <= 3.0 &&
            flags == std::floor(flags);
   }
 };
@@ -196,7 +214,8 @@ struct UnsupportedKind {
     *u = 0.0;
     return Status::controller_fault;
   }
-  void hold() noexcept {}
+  void hold(double) noexcept {}
+  void restart() noexcept {}
   std::int32_t flags() const noexcept { return 0; }
   void diagnostics(ControllerOutput* out) const noexcept {
     out->theta_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -226,10 +245,19 @@ class Controller {
 
  public:
   /// Bits of ControllerOutput::flags (1 and 2 equal Adsc's and Sample's).
-  enum : std::int32_t { kFlagSaturated = 1, kFlagProjection = 2, kFlagRejected = 4, kFlagReacquired = 8 };
+  enum : std::int32_t {
+    kFlagSaturated = 1,
+    kFlagProjection = 2,
+    kFlagRejected = 4,
+    kFlagReacquired = 8,
+    kFlagFrozen = 16,
+    kFlagRestarted = 32
+  };
 
   /// Doubles of the common part of the flat state (see get_state).
-  static constexpr int kCommonStateSize = 10;
+  static constexpr int kCommonStateSize = 13;
+  /// A gap of at least this long (rounded up to samples) restarts the filters.
+  static constexpr double kLongGap = 0.1;
   /// Largest state_size() of any kind.
   static constexpr int kMaxStateSize = kCommonStateSize + detail::AdscKind::kStateSize;
 
@@ -256,6 +284,8 @@ class Controller {
     const bool keep = setup.controller.kind == setup_.controller.kind && configured_ && running;
     next.setup_ = setup;
     next.bound_ = setup.controller.measurement_step_bound(setup.dt);
+    next.long_gap_ = static_cast<std::int32_t>(std::ceil(kLongGap / setup.dt - 1e-9));
+    if (next.long_gap_ < 1) next.long_gap_ = 1;
     next.configured_ = true;
     *this = next;
     if (!keep) reset();
@@ -272,6 +302,9 @@ class Controller {
     u_ = 0.0;
     flags_ = 0;
     status_ = Status::ok;
+    frozen_run_ = 0;
+    frozen_yd_ = 0.0;
+    frozen_u_ = 0.0;
   }
 
   /// One sample (see top of file). Returns ok, measurement_rejected (u held),
@@ -300,15 +333,36 @@ class Controller {
       const double allowed = bound_ * (static_cast<double>(rejections_) + 1.0);
       plausible = std::fabs(m(0) - last_(0)) <= allowed && (!full || std::fabs(m(2) - last_(2)) <= allowed);
     }
-    if (!finite || (!plausible && rejections_ < setup_.controller.max_rejections)) {
+    // Frozen-sensor run: readings bit-identical to the last accepted one.
+    const bool same = finite && have_last_ && (full ? m == last_ : m(0) == last_(0));
+    if (same) {
+      if (frozen_run_ == 0) {
+        frozen_yd_ = in.yd[0];
+        frozen_u_ = u_;  // the torque applied before the run began
+      }
+      if (frozen_run_ < std::numeric_limits<std::int32_t>::max()) ++frozen_run_;
+    } else {
+      frozen_run_ = 0;
+    }
+    const std::int32_t frozen_limit = setup_.controller.frozen_samples;
+    const bool frozen = same && frozen_limit > 0 && frozen_run_ > frozen_limit &&
+                        std::fabs(in.yd[0] - frozen_yd_) > setup_.controller.frozen_reference_change;
+    if (!finite || ((!plausible || frozen) && rejections_ < setup_.controller.max_rejections)) {
       if (rejections_ < std::numeric_limits<std::int32_t>::max()) ++rejections_;
-      if (have_last_) dispatch(*this, k, [](auto& impl) noexcept { impl.hold(); });
-      flags_ = kFlagRejected;
+      if (frozen) u_ = frozen_u_;
+      if (have_last_) dispatch(*this, k, [&](auto& impl) noexcept { impl.hold(u_); });
+      flags_ = frozen ? kFlagRejected | kFlagFrozen : kFlagRejected;
       status_ = Status::measurement_rejected;
       write(out);
       return status_;
     }
-    std::int32_t flags = plausible ? 0 : kFlagReacquired;
+    std::int32_t flags = plausible && !frozen ? 0 : kFlagReacquired;
+    if (have_last_ && rejections_ >= long_gap_) {
+      // A long gap: the filters' held-y extrapolation is stale. Restart them
+      // at rest on this reading (theta_hat kept).
+      dispatch(*this, k, [](auto& impl) noexcept { impl.restart(); });
+      flags |= kFlagRestarted;
+    }
     rejections_ = 0;
     last_ = m;
     have_last_ = true;
@@ -352,7 +406,7 @@ class Controller {
 
   /// The whole changing state (not the configuration) as doubles:
   /// [kind, have_last, last measurement (4), rejections, u, flags, status,
-  ///  the kind's state]. set_state(get_state()) continues bit-identically.
+  ///  frozen run length, y_d and u at its start, the kind's state]. set_state(get_state()) continues bit-identically.
   void get_state(double* v) const noexcept {
     v[0] = static_cast<double>(kind());
     v[1] = have_last_ ? 1.0 : 0.0;
@@ -361,6 +415,9 @@ class Controller {
     v[7] = u_;
     v[8] = static_cast<double>(flags_);
     v[9] = static_cast<double>(status_);
+    v[10] = static_cast<double>(frozen_run_);
+    v[11] = frozen_yd_;
+    v[12] = frozen_u_;
     dispatch(*this, kind(), [&](const auto& impl) noexcept { impl.get_state(v + kCommonStateSize); });
   }
 
@@ -380,7 +437,9 @@ class Controller {
                   controller_kind_name(kind()));
     const bool common_ok = (v[1] == 0.0 || v[1] == 1.0) && v[6] >= 0.0 && v[6] == std::floor(v[6]) &&
                            v[6] <= static_cast<double>(std::numeric_limits<std::int32_t>::max()) &&
-                           v[8] >= 0.0 && v[8] <= 15.0 && v[8] == std::floor(v[8]) &&
+                           v[8] >= 0.0 && v[8] <= 63.0 && v[8] == std::floor(v[8]) && v[10] >= 0.0 &&
+                           v[10] == std::floor(v[10]) &&
+                           v[10] <= static_cast<double>(std::numeric_limits<std::int32_t>::max()) &&
                            (v[9] == 0.0 || v[9] == static_cast<double>(Status::measurement_rejected) ||
                             v[9] == static_cast<double>(Status::controller_fault));
     const bool kind_ok = dispatch(*this, kind(), [&](const auto& impl) noexcept {
@@ -395,6 +454,9 @@ class Controller {
     u_ = v[7];
     flags_ = static_cast<std::int32_t>(v[8]);
     status_ = static_cast<Status>(static_cast<std::int32_t>(v[9]));
+    frozen_run_ = static_cast<std::int32_t>(v[10]);
+    frozen_yd_ = v[11];
+    frozen_u_ = v[12];
     dispatch(*this, kind(), [&](auto& impl) noexcept { impl.set_state(v + kCommonStateSize); });
     return Status::ok;
   }
@@ -442,6 +504,10 @@ class Controller {
   Vec4 last_ = Vec4::Zero();
   double u_ = 0.0;
   std::int32_t rejections_ = 0;
+  std::int32_t frozen_run_ = 0;  ///< consecutive readings equal to the last accepted one
+  double frozen_yd_ = 0.0;       ///< y_d when that run began
+  double frozen_u_ = 0.0;        ///< u applied before that run began
+  std::int32_t long_gap_ = 100;  ///< kLongGap in samples
   std::int32_t flags_ = 0;
   Status status_ = Status::ok;
   bool have_last_ = false;

@@ -72,6 +72,11 @@ struct ControllerConfig {
   /// After this many consecutive rejected samples (>= 1) the next finite
   /// reading is accepted whatever its jump (re-acquisition).
   std::int32_t max_rejections = 100;
+  /// Frozen sensor: a reading bit-identical to the last accepted one for more
+  /// than frozen_samples samples (>= 0; 0: off) while y_d moved by more than
+  /// frozen_reference_change [rad] (> 0) is rejected (controller.hpp).
+  std::int32_t frozen_samples = 50;
+  double frozen_reference_change = 0.01;
 
   /// 100 rad/s: far above what a flexible-joint link does (the paper's runs
   /// stay below 10 rad/s), 0.1 rad per sample at 1 kHz.
@@ -138,6 +143,13 @@ struct ControllerConfig {
     if (max_rejections < 1)
       return fail(diag, Status::out_of_range, "controller.max_rejections must be >= 1 (got %d)",
                   static_cast<int>(max_rejections));
+    if (frozen_samples < 0)
+      return fail(diag, Status::negative, "controller.frozen_samples must be >= 0 (0: off) (got %d)",
+                  static_cast<int>(frozen_samples));
+    if (Status s = check_positive(frozen_reference_change, "controller.frozen_reference_change", diag);
+        s != Status::ok)
+      return s;
+
     return Status::ok;
   }
 

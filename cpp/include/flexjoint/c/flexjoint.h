@@ -160,6 +160,10 @@ typedef struct fj_controller_config {
                                              max_velocity dt; INFINITY: no jump check */
     int32_t max_rejections;             /**< after this many consecutive rejections (>= 1, default 100) the
                                              next finite reading is accepted (re-acquired) */
+    int32_t frozen_samples;             /**< frozen sensor: a reading bit-identical for more than this many
+                                             samples (default 50; 0: off) while y_d moved more than */
+    double frozen_reference_change;     /**< this [rad] (> 0, default 0.01) is rejected, u held at the
+                                             torque before the frozen run began */
 } fj_controller_config;
 
 typedef struct fj_config {
@@ -220,6 +224,8 @@ typedef struct fj_sample {
 #define FJ_FLAG_PROJECTION 2  /**< theta_hat was clamped to its bounds */
 #define FJ_FLAG_REJECTED 4    /**< the reading was rejected: u held (status FJ_MEASUREMENT_REJECTED) */
 #define FJ_FLAG_REACQUIRED 8  /**< accepted after max_rejections rejections despite its jump */
+#define FJ_FLAG_FROZEN 16     /**< rejected as a frozen sensor (with FJ_FLAG_REJECTED) */
+#define FJ_FLAG_RESTARTED 32  /**< first reading after a gap >= 0.1 s: filters restarted at rest on it */
 
 /** Caller-owned output arrays for fj_sim_run; a NULL pointer with length 0
  *  skips that signal. Row-major: x is n x 4. A non-NULL array must hold at
@@ -297,7 +303,10 @@ FJ_API const char* fj_sim_last_error(const fj_sim* sim);
  * reading was non-finite or moved a position by more than
  * max_measurement_step (n + 1), n = rejections just before: u = the last
  * applied torque, held; the K-filters advance with y held at the last accepted
- * reading; theta_hat and the surface filters are frozen; after max_rejections
+ * reading; theta_hat and the surface filters are frozen; a reading frozen
+ * (bit-identical) for more than frozen_samples samples while y_d moved more
+ * than frozen_reference_change is rejected too, u held at the torque from
+ * before the frozen run; after max_rejections
  * rejections in a row the next finite reading is accepted: never locked out);
  * FJ_CONTROLLER_FAULT (the law produced a non-finite u: u = 0; call
  * fj_ctrl_reset); FJ_ERR_NOT_FINITE (a reference value the kind reads is not
