@@ -367,6 +367,8 @@ TEST_P(FaultsPerDesign, EveryFaultRecoversWithin3s) {
   for (const Case& c : {Case{Fault::single_nan, "single NaN", 1}, Case{Fault::nan_burst, "50 NaNs", 50},
                         Case{Fault::glitch, "+10 rad glitch", 1}}) {
     const FaultRun r = run_with_fault(setup, c.fault);
+    std::printf("%s: %d rejected, max |q1 - y_d| from 3 s after the fault %.3g rad (settled after %.3f s)\n", c.name,
+                r.rejected, r.max_error_after, r.settled_after);
     EXPECT_TRUE(r.all_finite) << c.name;
     EXPECT_EQ(r.faults, 0) << c.name;
     EXPECT_GE(r.rejected, c.min_rejected) << c.name;

@@ -7,3 +7,12 @@ endif()
 target_link_libraries(fj_example_loop PRIVATE m)
 add_test(NAME example_c_loop COMMAND fj_example_loop)
 set_tests_properties(example_c_loop PROPERTIES PASS_REGULAR_EXPRESSION "final tracking error")
+
+# The controller alone in a firmware-style loop (static buffer, own plant model).
+add_executable(fj_example_firmware firmware.c)
+target_link_libraries(fj_example_firmware PRIVATE flexjoint m)
+set_target_properties(fj_example_firmware PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(fj_example_firmware PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${FLEXJOINT_WERROR}>:-Werror>)
+endif()
+add_test(NAME example_c_firmware COMMAND fj_example_firmware)  # exit 0 = tracks within 0.01 rad, no fault

@@ -1,6 +1,8 @@
-/* A firmware-style 1 kHz loop through the flexjoint C API: 10 s of the
- * paper's ADSC (only q1 measured) with filter constants of 5 ms, one
- * fj_sim_step per sample, then the final tracking error. Plain C99. */
+/* A closed-loop SIMULATION through the flexjoint C API: 10 s of the paper's
+ * ADSC (only q1 measured) with filter constants of 5 ms, one fj_sim_step per
+ * sample (the library steps its own plant model), then the final tracking
+ * error. Plain C99. For the controller alone in a firmware loop (your plant,
+ * your sensor, a static buffer) see firmware.c. */
 #include <math.h>
 #include <stdio.h>
 
