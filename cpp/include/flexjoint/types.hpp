@@ -1,15 +1,25 @@
-// flexjoint: fixed-size linear-algebra types, named once.
+// flexjoint: fixed-size linear-algebra types, named once, for every scalar
+// type (Vec4T<float> in the Cortex-M float build); the plain names are double.
 #pragma once
 
 #include <Eigen/Core>
 
 namespace flexjoint {
 
-using Vec3 = Eigen::Matrix<double, 3, 1>;
-using Vec4 = Eigen::Matrix<double, 4, 1>;
-using Mat4 = Eigen::Matrix<double, 4, 4>;
+template <typename Scalar>
+using Vec3T = Eigen::Matrix<Scalar, 3, 1>;
+template <typename Scalar>
+using Vec4T = Eigen::Matrix<Scalar, 4, 1>;
+template <typename Scalar>
+using Mat4T = Eigen::Matrix<Scalar, 4, 4>;
 /// Five filter states side by side: [omega, phi1, phi2, phi3, v] (eq. 12).
-using Mat45 = Eigen::Matrix<double, 4, 5>;
+template <typename Scalar>
+using Mat45T = Eigen::Matrix<Scalar, 4, 5>;
+
+using Vec3 = Vec3T<double>;
+using Vec4 = Vec4T<double>;
+using Mat4 = Mat4T<double>;
+using Mat45 = Mat45T<double>;
 
 /// Maximum number of terms of a sum-of-sines signal.
 inline constexpr int kMaxSineTerms = 8;
