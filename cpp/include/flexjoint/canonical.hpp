@@ -16,35 +16,43 @@
 namespace flexjoint {
 
 /// (a1, a2, a3, b0) of the canonical form; units 1/s^2, 1/s^2, 1/s^4, 1/(kg m^2 s^2).
-struct CanonicalParams {
-  double a1 = 0.0;
-  double a2 = 0.0;
-  double a3 = 0.0;
-  double b0 = 0.0;
+/// Scalar = double everywhere except the float controller build.
+template <typename Scalar>
+struct CanonicalParamsT {
+  using S = Scalar;
+  S a1 = S(0);
+  S a2 = S(0);
+  S a3 = S(0);
+  S b0 = S(0);
 
-  static CanonicalParams from_plant(const PlantParams& p) noexcept {
-    const double ij = p.link_inertia * p.motor_inertia;
-    CanonicalParams c;
-    c.a1 = p.stiffness * (p.link_inertia + p.motor_inertia) / ij;
-    c.a2 = p.gravity_torque / p.link_inertia;
-    c.a3 = p.stiffness * p.gravity_torque / ij;
-    c.b0 = p.stiffness / ij;
+  /// Computed in Scalar from the (double) physical parameters.
+  static CanonicalParamsT from_plant(const PlantParams& p) noexcept {
+    const S li = static_cast<S>(p.link_inertia), mi = static_cast<S>(p.motor_inertia);
+    const S k = static_cast<S>(p.stiffness), mgl = static_cast<S>(p.gravity_torque);
+    const S ij = li * mi;
+    CanonicalParamsT c;
+    c.a1 = k * (li + mi) / ij;
+    c.a2 = mgl / li;
+    c.a3 = k * mgl / ij;
+    c.b0 = k / ij;
     return c;
   }
 
   /// theta = [a1/b0, a2/b0, a3/b0, 1/b0] (eq. 16), the ADSC's unknown vector.
-  Vec4 theta() const noexcept { return Vec4(a1 / b0, a2 / b0, a3 / b0, 1.0 / b0); }
+  Vec4T<S> theta() const noexcept { return Vec4T<S>(a1 / b0, a2 / b0, a3 / b0, S(1) / b0); }
 
   /// Inverse of theta(); requires theta(3) != 0.
-  static CanonicalParams from_theta(const Vec4& theta) noexcept {
-    CanonicalParams c;
-    c.b0 = 1.0 / theta(3);
+  static CanonicalParamsT from_theta(const Vec4T<S>& theta) noexcept {
+    CanonicalParamsT c;
+    c.b0 = S(1) / theta(3);
     c.a1 = theta(0) * c.b0;
     c.a2 = theta(1) * c.b0;
     c.a3 = theta(2) * c.b0;
     return c;
   }
 };
+
+using CanonicalParams = CanonicalParamsT<double>;
 
 /// z = T x (exact, linear): z1 = q1, z2 = q1', z3 = K (q1/J + q2/I), z4 = K (q1'/J + q2'/I).
 inline Vec4 x_to_z(const Vec4& x, const PlantParams& p) noexcept {
