@@ -12,6 +12,8 @@
 // when tau is close to h (Tustin's pole (2 tau - h)/(2 tau + h) tends to -1).
 // The derivative at t_k is evaluated from the continuous equation,
 // x'_k = (w_k - x_k)/tau, so the chain sees the filter's true rate.
+// Scalar: the type of the state and of the loop's arithmetic; the
+// coefficients are computed in double in configure() and rounded once.
 #pragma once
 
 #include <cmath>
@@ -20,8 +22,11 @@
 
 namespace flexjoint {
 
-class FirstOrderFilter {
+template <typename Scalar>
+class FirstOrderFilterT {
  public:
+  using S = Scalar;
+
   /// tau >= dt > 0, both finite. `name` appears in the message. No allocation.
   Status configure(double tau, double dt, const char* name, Diagnostic* diag) noexcept {
     if (Status s = check_positive(tau, name, diag); s != Status::ok) return s;
@@ -30,28 +35,28 @@ class FirstOrderFilter {
       return fail(diag, Status::tau_below_dt, "%s = %g s is below the sample period dt = %g s", name, tau, dt);
     const double r = dt / tau;
     const double one_minus_a = -std::expm1(-r);
-    a_ = 1.0 - one_minus_a;
-    c0_ = one_minus_a;
-    c1_ = 1.0 - one_minus_a / r;
-    inv_tau_ = 1.0 / tau;
+    a_ = static_cast<S>(1.0 - one_minus_a);
+    c0_ = static_cast<S>(one_minus_a);
+    c1_ = static_cast<S>(1.0 - one_minus_a / r);
+    inv_tau_ = static_cast<S>(1.0 / tau);
     return Status::ok;
   }
 
   /// Start at rest on input w0: x = w0, x' = 0. Real-time safe.
-  void start(double w0) noexcept {
+  void start(S w0) noexcept {
     x_ = w0;
     w_prev_ = w0;
   }
 
   /// Advance one period with the new input w = w_k; returns x_k. Real-time safe.
-  double update(double w) noexcept {
+  S update(S w) noexcept {
     x_ = a_ * x_ + c0_ * w_prev_ + c1_ * (w - w_prev_);
     w_prev_ = w;
     return x_;
   }
 
   /// start(w) on the first sample of a run, update(w) after it.
-  void feed(double w, bool first_sample) noexcept {
+  void feed(S w, bool first_sample) noexcept {
     if (first_sample) {
       start(w);
     } else {
@@ -59,13 +64,15 @@ class FirstOrderFilter {
     }
   }
 
-  double value() const noexcept { return x_; }
+  S value() const noexcept { return x_; }
   /// x' = (w - x)/tau for the current input w.
-  double rate() const noexcept { return (w_prev_ - x_) * inv_tau_; }
+  S rate() const noexcept { return (w_prev_ - x_) * inv_tau_; }
 
  private:
-  double a_ = 0.0, c0_ = 1.0, c1_ = 1.0, inv_tau_ = 1.0;
-  double x_ = 0.0, w_prev_ = 0.0;
+  S a_ = S(0), c0_ = S(1), c1_ = S(1), inv_tau_ = S(1);
+  S x_ = S(0), w_prev_ = S(0);
 };
+
+using FirstOrderFilter = FirstOrderFilterT<double>;
 
 }  // namespace flexjoint
