@@ -17,6 +17,10 @@
 // of the augmented generator M = [[A0 h, I h, 0], [0, 0, I], [0, 0, 0]] (Van Loan).
 // The scheme is stable for every h (|eig Phi| < 1 since A0 is Hurwitz) and its
 // error against the continuous filters is O(h^2) in the y-driven states.
+//
+// Scalar: the type of the states and of update(); the discretization is
+// computed in double in configure() and rounded to Scalar once, so the float
+// build (Cortex-M4F) has the best float coefficients.
 #pragma once
 
 #include <cmath>
@@ -71,8 +75,11 @@ struct KFilterParams {
 };
 
 /// The 20 filter states and their exact sampled-data update (see top of file).
-class KFilters {
+template <typename Scalar>
+class KFiltersT {
  public:
+  using S = Scalar;
+
   /// Validates k and computes the discretization for period dt. May not be
   /// called in the loop (one 12x12 matrix exponential); no heap use.
   Status configure(const KFilterParams& params, double dt, Diagnostic* diag) noexcept {
@@ -91,24 +98,28 @@ class KFilters {
     const Mat4 g1 = e.block<4, 4>(0, 8);
     if (!phi.allFinite() || !g0.allFinite() || !g1.allFinite())
       return fail(diag, Status::internal, "K-filter discretization is not finite for dt = %g", dt);
-    params_ = params;
-    phi_ = phi;
-    g0_k_.noalias() = g0 * params.gains;
-    g1_k_.noalias() = g1 * params.gains;
-    g0_e2_ = g0.col(1);
-    g1_e2_ = g1.col(1);
-    g0_e4_ = g0.col(3);
-    g1_e4_ = g1.col(3);
+    Vec4 g0_k, g1_k, a0_inv_k;
+    g0_k.noalias() = g0 * params.gains;
+    g1_k.noalias() = g1 * params.gains;
     const Mat4 a0_inv = params.a0().inverse();  // det A0 = k4 > 0
-    a0_inv_k_.noalias() = a0_inv * params.gains;
-    a0_inv_e2_ = a0_inv.col(1);
-    a0_inv_e4_ = a0_inv.col(3);
+    a0_inv_k.noalias() = a0_inv * params.gains;
+    params_ = params;
+    phi_ = phi.cast<S>();
+    g0_k_ = g0_k.cast<S>();
+    g1_k_ = g1_k.cast<S>();
+    g0_e2_ = g0.col(1).cast<S>();
+    g1_e2_ = g1.col(1).cast<S>();
+    g0_e4_ = g0.col(3).cast<S>();
+    g1_e4_ = g1.col(3).cast<S>();
+    a0_inv_k_ = a0_inv_k.cast<S>();
+    a0_inv_e2_ = a0_inv.col(1).cast<S>();
+    a0_inv_e4_ = a0_inv.col(3).cast<S>();
     return Status::ok;
   }
 
   /// Filters at zero (the paper's initial condition); y0 is the first sample,
   /// remembered for the first-order hold. Real-time safe.
-  void reset(double y0) noexcept {
+  void reset(S y0) noexcept {
     xi_.setZero();
     y_prev_ = y0;
     sin_prev_ = std::sin(y0);
@@ -117,7 +128,7 @@ class KFilters {
   /// Filters at rest for a constant y = y0 and u = 0 (xi' = 0, also the fixed
   /// point of the sampled update): omega = -A0^-1 k y0, phi1 = A0^-1 e2 y0,
   /// phi2 = A0^-1 e2 sin y0, phi3 = A0^-1 e4 sin y0, v = 0. Real-time safe.
-  void reset_at_rest(double y0) noexcept {
+  void reset_at_rest(S y0) noexcept {
     reset(y0);
     xi_.col(0) = -a0_inv_k_ * y0;
     xi_.col(1) = a0_inv_e2_ * y0;
@@ -127,10 +138,10 @@ class KFilters {
 
   /// Advance from t_{k-1} to t_k: y = y_k, u_prev = torque held over the
   /// period. Real-time safe: one sin, ~130 flops.
-  void update(double y, double u_prev) noexcept {
-    const double s = std::sin(y);
-    const double dy = y - y_prev_;
-    const double ds = s - sin_prev_;
+  void update(S y, S u_prev) noexcept {
+    const S s = std::sin(y);
+    const S dy = y - y_prev_;
+    const S ds = s - sin_prev_;
     // Column j of Phi xi needs column j of xi only: each column is updated in
     // place through a 4-vector temporary (registers), no 4x5 temporary and copy.
     xi_.col(0) = (phi_ * xi_.col(0)).eval() + (g0_k_ * y_prev_ + g1_k_ * dy);
@@ -143,33 +154,35 @@ class KFilters {
   }
 
   /// z_hat = omega + a1 phi1 + a2 phi2 + a3 phi3 + b0 v. Real-time safe.
-  Vec4 estimate(const CanonicalParams& c) const noexcept {
+  Vec4T<S> estimate(const CanonicalParamsT<S>& c) const noexcept {
     return xi_.col(0) + c.a1 * xi_.col(1) + c.a2 * xi_.col(2) + c.a3 * xi_.col(3) + c.b0 * xi_.col(4);
   }
 
-  Eigen::Block<const Mat45, 4, 1, true> omega() const noexcept { return xi_.col(0); }
+  Eigen::Block<const Mat45T<S>, 4, 1, true> omega() const noexcept { return xi_.col(0); }
   /// phi_i, i = 1..3.
-  Eigen::Block<const Mat45, 4, 1, true> phi(int i) const noexcept { return xi_.col(i); }
-  Eigen::Block<const Mat45, 4, 1, true> v() const noexcept { return xi_.col(4); }
+  Eigen::Block<const Mat45T<S>, 4, 1, true> phi(int i) const noexcept { return xi_.col(i); }
+  Eigen::Block<const Mat45T<S>, 4, 1, true> v() const noexcept { return xi_.col(4); }
   /// All states [omega, phi1, phi2, phi3, v].
-  const Mat45& states() const noexcept { return xi_; }
+  const Mat45T<S>& states() const noexcept { return xi_; }
   const KFilterParams& params() const noexcept { return params_; }
   /// y of the last reset/update, and sin y as computed there.
-  double last_y() const noexcept { return y_prev_; }
-  double last_sin_y() const noexcept { return sin_prev_; }
+  S last_y() const noexcept { return y_prev_; }
+  S last_sin_y() const noexcept { return sin_prev_; }
   /// Phi = e^{A0 h}.
-  const Mat4& transition() const noexcept { return phi_; }
+  const Mat4T<S>& transition() const noexcept { return phi_; }
 
  private:
   KFilterParams params_{};
-  Mat4 phi_ = Mat4::Identity();
-  Vec4 g0_k_ = Vec4::Zero(), g1_k_ = Vec4::Zero();
-  Vec4 g0_e2_ = Vec4::Zero(), g1_e2_ = Vec4::Zero();
-  Vec4 g0_e4_ = Vec4::Zero(), g1_e4_ = Vec4::Zero();
-  Vec4 a0_inv_k_ = Vec4::Zero(), a0_inv_e2_ = Vec4::Zero(), a0_inv_e4_ = Vec4::Zero();
-  Mat45 xi_ = Mat45::Zero();
-  double y_prev_ = 0.0;
-  double sin_prev_ = 0.0;
+  Mat4T<S> phi_ = Mat4T<S>::Identity();
+  Vec4T<S> g0_k_ = Vec4T<S>::Zero(), g1_k_ = Vec4T<S>::Zero();
+  Vec4T<S> g0_e2_ = Vec4T<S>::Zero(), g1_e2_ = Vec4T<S>::Zero();
+  Vec4T<S> g0_e4_ = Vec4T<S>::Zero(), g1_e4_ = Vec4T<S>::Zero();
+  Vec4T<S> a0_inv_k_ = Vec4T<S>::Zero(), a0_inv_e2_ = Vec4T<S>::Zero(), a0_inv_e4_ = Vec4T<S>::Zero();
+  Mat45T<S> xi_ = Mat45T<S>::Zero();
+  S y_prev_ = S(0);
+  S sin_prev_ = S(0);
 };
+
+using KFilters = KFiltersT<double>;
 
 }  // namespace flexjoint
