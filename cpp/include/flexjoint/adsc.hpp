@@ -29,6 +29,10 @@
 //  - projection: after each update theta_hat is clamped to [theta_min,
 //    theta_max] (box projection of the discrete update);
 //  - K-filters started at rest for the first measured y (KFilterInit::rest).
+//
+// Scalar: the type of the loop's arithmetic (double; float for the Cortex-M4F
+// build). The configuration stays double; configure() computes every
+// coefficient in double and rounds it to Scalar once.
 #pragma once
 
 #include <algorithm>
@@ -44,14 +48,17 @@
 
 namespace flexjoint {
 
-class Adsc {
+template <typename Scalar>
+class AdscT {
  public:
+  using S = Scalar;
+
   /// Bits of flags().
   enum : std::int32_t { kFlagSaturated = 1, kFlagProjection = 2 };
 
   /// Smallest theta_hat4 used to turn theta_hat into parameters for the
   /// logged state estimate (b0_hat = 1/max(theta_hat4, floor) <= 1000).
-  static constexpr double kTheta4Floor = 1e-3;
+  static constexpr S kTheta4Floor = S(1e-3);
 
   /// Validates (kind is ignored) and installs; on failure nothing changes.
   /// States are kept: call reset() to start at rest. No heap use.
@@ -59,7 +66,7 @@ class Adsc {
     ControllerConfig c = config;
     c.kind = ControllerKind::adsc;
     if (Status s = c.validate(dt, diag); s != Status::ok) return s;
-    Adsc next = *this;
+    AdscT next = *this;
     if (Status s = next.kfilters_.configure(c.observer, dt, diag); s != Status::ok) return s;
     for (int i = 0; i < 3; ++i) {
       if (Status s = next.filters_[i].configure(c.filter_time_constants(i), dt, kFilterTimeConstantNames[i], diag); s != Status::ok)
@@ -71,9 +78,16 @@ class Adsc {
     const double h = dt;
     for (int i = 0; i < 4; ++i) {
       const double le = 0.5 * h * c.adaptation_gains(i) * c.leakage;
-      next.theta_decay_(i) = (1.0 - le) / (1.0 + le);
-      next.theta_gain_(i) = 0.5 * h * c.adaptation_gains(i) / (1.0 + le);
+      next.theta_decay_(i) = static_cast<S>((1.0 - le) / (1.0 + le));
+      next.theta_gain_(i) = static_cast<S>(0.5 * h * c.adaptation_gains(i) / (1.0 + le));
     }
+    next.k_ = c.observer.gains.cast<S>();
+    next.l_ = c.surface_gains.cast<S>();
+    next.theta0_ = c.theta0.cast<S>();
+    next.theta_min_ = c.theta_min.cast<S>();
+    next.theta_max_ = c.theta_max.cast<S>();
+    next.robust_term_ = static_cast<S>(c.robust_term);
+    next.torque_limit_ = static_cast<S>(c.torque_limit);
     *this = next;
     return Status::ok;
   }
@@ -82,8 +96,8 @@ class Adsc {
   /// surface filters start at rest at the next sample. Real-time safe.
   void reset() noexcept {
     first_ = true;
-    theta_hat_ = config_.theta0;
-    u_prev_ = 0.0;
+    theta_hat_ = theta0_;
+    u_prev_ = S(0);
     saturated_ = false;
     flags_ = 0;
     g_prev_.setZero();
@@ -93,9 +107,9 @@ class Adsc {
   /// u_k from the measured y_k = q1 [rad] and the reference y_d, y_d' at t_k.
   /// Writes u [N m]; Status::controller_fault (u set to 0) if it is not finite.
   /// Real-time safe: no allocation, no exception, O(1).
-  Status step(double y, double yd, double yd_dot, double* u) noexcept {
-    const Vec4& k = config_.observer.gains;
-    const Vec4& l = config_.surface_gains;
+  Status step(S y, S yd, S yd_dot, S* u) noexcept {
+    const Vec4T<S>& k = k_;
+    const Vec4T<S>& l = l_;
     if (!first_) {
       kfilters_.update(y, u_prev_);
     } else if (config_.kfilter_init == KFilterInit::rest) {
@@ -103,11 +117,11 @@ class Adsc {
     } else {
       kfilters_.reset(y);
     }
-    const Mat45& xi = kfilters_.states();
+    const Mat45T<S>& xi = kfilters_.states();
     // columns: 0 omega, 1 phi1, 2 phi2, 3 phi3, 4 v; row 1 is the "_2" component.
-    const double s1 = y - yd;
-    const Vec4 psi(xi(1, 1), xi(1, 2), xi(1, 3), l(0) * s1 + xi(1, 0) - yd_dot);
-    const Vec4 g = psi * s1;
+    const S s1 = y - yd;
+    const Vec4T<S> psi(xi(1, 1), xi(1, 2), xi(1, 3), l(0) * s1 + xi(1, 0) - yd_dot);
+    const Vec4T<S> g = psi * s1;
     flags_ = 0;
     if (!first_) {
       if (saturated_) {
@@ -116,33 +130,33 @@ class Adsc {
         theta_hat_ = theta_decay_.cwiseProduct(theta_hat_) + theta_gain_.cwiseProduct(g_prev_ + g);
       }
       if (bounded_) {  // an unbounded box (the default) changes no finite theta_hat
-        const Vec4 projected = theta_hat_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
+        const Vec4T<S> projected = theta_hat_.cwiseMax(theta_min_).cwiseMin(theta_max_);
         if (projected != theta_hat_) flags_ |= kFlagProjection;
         theta_hat_ = projected;
       }
     }
     g_prev_ = g;
 
-    const double v1 = xi(0, 4), v2 = xi(1, 4), v3 = xi(2, 4), v4 = xi(3, 4);
-    const double v2_bar = -theta_hat_.dot(psi);
+    const S v1 = xi(0, 4), v2 = xi(1, 4), v3 = xi(2, 4), v4 = xi(3, 4);
+    const S v2_bar = -theta_hat_.dot(psi);
     filters_[0].feed(v2_bar, first_);
-    const double s2 = v2 - filters_[0].value();
-    const double v3_bar = -l(1) * s2 + k(1) * v1 + filters_[0].rate();
+    const S s2 = v2 - filters_[0].value();
+    const S v3_bar = -l(1) * s2 + k(1) * v1 + filters_[0].rate();
     filters_[1].feed(v3_bar, first_);
-    const double s3 = v3 - filters_[1].value();
-    const double v4_bar = -l(2) * s3 + k(2) * v1 + filters_[1].rate();
+    const S s3 = v3 - filters_[1].value();
+    const S v4_bar = -l(2) * s3 + k(2) * v1 + filters_[1].rate();
     filters_[2].feed(v4_bar, first_);
-    const double s4 = v4 - filters_[2].value();
-    const double command = -l(3) * s4 + k(3) * v1 + filters_[2].rate() - config_.robust_term;
+    const S s4 = v4 - filters_[2].value();
+    const S command = -l(3) * s4 + k(3) * v1 + filters_[2].rate() - robust_term_;
     first_ = false;
-    s_ = Vec4(s1, s2, s3, s4);
+    s_ = Vec4T<S>(s1, s2, s3, s4);
     if (!std::isfinite(command)) {
-      u_prev_ = 0.0;
-      *u = 0.0;
+      u_prev_ = S(0);
+      *u = S(0);
       return Status::controller_fault;
     }
-    const double limit = config_.torque_limit;
-    const double applied = command > limit ? limit : (command < -limit ? -limit : command);
+    const S limit = torque_limit_;
+    const S applied = command > limit ? limit : (command < -limit ? -limit : command);
     saturated_ = applied != command;
     if (saturated_) flags_ |= kFlagSaturated;
     u_prev_ = applied;
@@ -150,36 +164,42 @@ class Adsc {
     return Status::ok;
   }
 
-  const Vec4& theta_hat() const noexcept { return theta_hat_; }
+  const Vec4T<S>& theta_hat() const noexcept { return theta_hat_; }
   /// kFlagSaturated | kFlagProjection of the last step.
   std::int32_t flags() const noexcept { return flags_; }
   /// Surfaces [s1, s2, s3, s4] of the last step.
-  const Vec4& surfaces() const noexcept { return s_; }
-  const KFilters& kfilters() const noexcept { return kfilters_; }
+  const Vec4T<S>& surfaces() const noexcept { return s_; }
+  const KFiltersT<S>& kfilters() const noexcept { return kfilters_; }
   const ControllerConfig& config() const noexcept { return config_; }
   /// Parameters implied by theta_hat (theta_hat4 floored at kTheta4Floor).
-  CanonicalParams estimated_params() const noexcept {
-    Vec4 th = theta_hat_;
+  CanonicalParamsT<S> estimated_params() const noexcept {
+    Vec4T<S> th = theta_hat_;
     th(3) = std::max(th(3), kTheta4Floor);
-    return CanonicalParams::from_theta(th);
+    return CanonicalParamsT<S>::from_theta(th);
   }
   /// z_hat with the estimated parameters.
-  Vec4 state_estimate() const noexcept { return kfilters_.estimate(estimated_params()); }
+  Vec4T<S> state_estimate() const noexcept { return kfilters_.estimate(estimated_params()); }
 
  private:
   ControllerConfig config_{};
-  KFilters kfilters_{};
-  FirstOrderFilter filters_[3]{};
-  Vec4 theta_decay_ = Vec4::Ones();
-  Vec4 theta_gain_ = Vec4::Zero();
-  Vec4 theta_hat_ = Vec4::Zero();
-  Vec4 g_prev_ = Vec4::Zero();
-  Vec4 s_ = Vec4::Zero();
-  double u_prev_ = 0.0;
+  KFiltersT<S> kfilters_{};
+  FirstOrderFilterT<S> filters_[3]{};
+  // The configuration in Scalar (copies of config_'s fields the loop reads).
+  Vec4T<S> k_ = Vec4T<S>::Zero(), l_ = Vec4T<S>::Zero(), theta0_ = Vec4T<S>::Zero();
+  Vec4T<S> theta_min_ = Vec4T<S>::Zero(), theta_max_ = Vec4T<S>::Zero();
+  S robust_term_ = S(0), torque_limit_ = S(0);
+  Vec4T<S> theta_decay_ = Vec4T<S>::Ones();
+  Vec4T<S> theta_gain_ = Vec4T<S>::Zero();
+  Vec4T<S> theta_hat_ = Vec4T<S>::Zero();
+  Vec4T<S> g_prev_ = Vec4T<S>::Zero();
+  Vec4T<S> s_ = Vec4T<S>::Zero();
+  S u_prev_ = S(0);
   std::int32_t flags_ = 0;
   bool saturated_ = false;
   bool bounded_ = false;  ///< some bound of the projection box is finite
   bool first_ = true;
 };
+
+using Adsc = AdscT<double>;
 
 }  // namespace flexjoint
