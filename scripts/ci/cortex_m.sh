@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# CI step (issue 8): cross-compile the float ADSC firmware for Cortex-M4F, run
+# it on QEMU (mps2-an386, semihosting) with a timeout, check that the image
+# links no heap, and compare the target trajectory with the host build of the
+# same program in double and in float. Fails when the firmware does not track
+# within 0.01 rad (t >= 3 s) or drifts from the double trajectory.
+# Output: build/cortex-m/{qemu.txt,host_double.txt,host_float.txt,results.json}.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+t0=$(date +%s)
+
+need=()
+command -v arm-none-eabi-g++ >/dev/null || need+=(gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)
+[ -e /usr/lib/arm-none-eabi/lib/thumb/v7e-m+fp/hard/libc_nano.a ] || need+=(libnewlib-arm-none-eabi)
+command -v qemu-system-arm >/dev/null || need+=(qemu-system-arm)
+if [ ${#need[@]} -gt 0 ]; then
+  echo "== cortex-m: installing ${need[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO flock /tmp/apt.lock apt-get install -y -q "${need[@]}" >/dev/null
+fi
+
+out=build/cortex-m
+echo "== cortex-m: cross build (arm-none-eabi, -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard)"
+cmake -S firmware/cortex-m -B "$out" -G Ninja -DFLEXJOINT_WERROR=ON \
+  -DCMAKE_TOOLCHAIN_FILE="$PWD/cmake/toolchains/arm-none-eabi-cortex-m4f.cmake" >/dev/null
+cmake --build "$out" --parallel 2 | grep -E -A1 "text|FLASH|RAM|error" || true
+elf="$out/fj_fw_cortex_m4f.elf"
+test -f "$elf"
+
+echo "== cortex-m: no heap in the image"
+if arm-none-eabi-nm "$elf" | grep -E -w "(malloc|_malloc_r|calloc|realloc|_sbrk_r|_Znwj|_Znaj)$"; then
+  echo "FAIL: the firmware links a heap allocator (see $out/fj_fw_cortex_m4f.map)"
+  exit 1
+fi
+arm-none-eabi-size "$elf" | tee "$out/size.txt"
+# Worst static stack frames (-fstack-usage), the library's first.
+find "$out" -name '*.su' -exec cat {} + | sort -t$'\t' -k2,2 -n -r > "$out/stack_usage.txt"
+head -n 5 "$out/stack_usage.txt" | awk -F'\t' '{n=split($1,a,"/"); printf "  %6d B %-8s %s\n", $2, $3, substr(a[n],1,150)}'
+
+echo "== cortex-m: run on qemu-system-arm -M mps2-an386 (timeout 120 s)"
+rm -f "$out/qemu.txt"
+set +e
+timeout 120 qemu-system-arm -M mps2-an386 -cpu cortex-m4 -display none -serial none -monitor none \
+  -chardev file,id=semi,path="$out/qemu.txt" -semihosting-config enable=on,target=native,chardev=semi \
+  -kernel "$elf"
+rc=$?
+set -e
+echo "qemu exit status $rc"
+tail -n 4 "$out/qemu.txt" || true
+
+echo "== cortex-m: the same program on the host, double and float"
+cmake -S firmware/cortex-m -B build/fw-host -G Ninja -DFLEXJOINT_WERROR=ON -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build/fw-host --parallel 2 --target fj_fw_host >/dev/null
+build/fw-host/fj_fw_host --scalar double > "$out/host_double.txt" || true
+build/fw-host/fj_fw_host --scalar float > "$out/host_float.txt" || true
+
+python3 scripts/ci/cortex_m_compare.py --qemu-status "$rc" --target "$out/qemu.txt" \
+  --host-double "$out/host_double.txt" --host-float "$out/host_float.txt" \
+  --size "$out/size.txt" --stack "$out/stack_usage.txt" --json "$out/results.json"
+echo "== cortex-m: done in $(( $(date +%s) - t0 )) s"
