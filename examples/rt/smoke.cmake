@@ -1,0 +1,21 @@
+# ctest rt_loop_smoke: a 3.5 s run must exit 0 (tracks within 0.01 rad for
+# t >= 3 s: the recommended gains' start-up transient from q1(0) = 0.5 rad
+# lasts about 2.5 s, so a shorter run cannot show tracking; no fault) and
+# write both report files. No timing assertion.
+file(REMOVE ${OUT}.json ${OUT}.txt)
+execute_process(COMMAND ${EXE} --duration 3.5 --settle 3 --out ${OUT} RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "fj_rt_loop exited with ${rc}")
+endif()
+foreach(f ${OUT}.json ${OUT}.txt)
+  if(NOT EXISTS ${f})
+    message(FATAL_ERROR "fj_rt_loop did not write ${f}")
+  endif()
+endforeach()
+file(READ ${OUT}.json js)
+foreach(key wakeup_latency_us step_time_us p99_9 "\"tracks\": true")
+  string(FIND "${js}" "${key}" at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "${OUT}.json lacks ${key}")
+  endif()
+endforeach()
