@@ -10,6 +10,7 @@ echo "== C++: configure, build (warnings are errors), ctest"
 cmake -S . -B build/ci -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_BENCH=ON >/dev/null
 cmake --build build/ci --parallel 2
 ctest --test-dir build/ci --output-on-failure --parallel 2
+bash scripts/ci/cortex_m.sh  # Cortex-M4F float firmware on QEMU vs the host build (issue 8)
 
 echo "== Python: pytest"
 # Run from a neutral directory so the installed package (not the source tree) is tested.

@@ -11,6 +11,9 @@
 // e' = M e, M tridiagonal with -c on the diagonal, +1 above and -1 below.
 // DSC passes alpha_i through tau z_(i+1)d' + z_(i+1)d = alpha_i (lowpass.hpp)
 // and uses z_(i+1)d for alpha_i and z_(i+1)d' for alpha_i'.
+//
+// Scalar: the loop's arithmetic (double; float for the Cortex-M build); the
+// configuration stays double and is rounded once in configure().
 #pragma once
 
 #include <cmath>
@@ -24,27 +27,30 @@
 namespace flexjoint {
 
 /// Backstepping with analytic virtual-control derivatives. Stateless.
-class Backstepping {
+template <typename Scalar>
+class BacksteppingT {
  public:
+  using S = Scalar;
+
   /// gains c from config.surface_gains; `model` = the known plant parameters.
   Status configure(const ControllerConfig& config, const PlantParams& model, Diagnostic* diag) noexcept {
     ControllerConfig c = config;
     c.kind = ControllerKind::backstepping;
     if (Status s = c.validate(1.0, diag); s != Status::ok) return s;
     if (Status s = model.validate(diag); s != Status::ok) return s;
-    gains_ = c.surface_gains;
+    gains_ = c.surface_gains.cast<S>();
     model_ = model;
-    canon_ = CanonicalParams::from_plant(model);
+    canon_ = CanonicalParamsT<S>::from_plant(model);
     return Status::ok;
   }
 
   void reset() noexcept {}
 
   /// u from the full state x and yd[m] = d^m y_d/dt^m, m = 0..4. Real-time safe.
-  Status step(const Vec4& x, const double* yd, double* u) const noexcept {
-    const double out = law(x, yd, nullptr);
+  Status step(const Vec4T<S>& x, const S* yd, S* u) const noexcept {
+    const S out = law(x, yd, nullptr);
     if (!std::isfinite(out)) {
-      *u = 0.0;
+      *u = S(0);
       return Status::controller_fault;
     }
     *u = out;
@@ -52,61 +58,66 @@ class Backstepping {
   }
 
   /// The errors [e1, e2, e3, e4] at (x, y_d); along the closed loop e' = M e.
-  Vec4 errors(const Vec4& x, const double* yd) const noexcept {
-    Vec4 e;
+  Vec4T<S> errors(const Vec4T<S>& x, const S* yd) const noexcept {
+    Vec4T<S> e;
     (void)law(x, yd, &e);
     return e;
   }
 
  private:
-  double law(const Vec4& x, const double* yd, Vec4* errors_out) const noexcept {
-    const double c1 = gains_(0), c2 = gains_(1), c3 = gains_(2), c4 = gains_(3);
-    const double a1 = canon_.a1, a2 = canon_.a2, a3 = canon_.a3;
-    const Vec4 z = x_to_z(x, model_);
-    const double sn = std::sin(z(0)), cs = std::cos(z(0));
+  S law(const Vec4T<S>& x, const S* yd, Vec4T<S>* errors_out) const noexcept {
+    const S c1 = gains_(0), c2 = gains_(1), c3 = gains_(2), c4 = gains_(3);
+    const S a1 = canon_.a1, a2 = canon_.a2, a3 = canon_.a3;
+    const Vec4T<S> z = x_to_z(x, model_);
+    const S sn = std::sin(z(0)), cs = std::cos(z(0));
     // Time derivatives of z1 along the dynamics (none needs u).
-    const double z1[4] = {z(0), z(1), z(2) - a1 * z(0) - a2 * sn, z(3) - a1 * z(1) - a2 * cs * z(1)};
+    const S z1[4] = {z(0), z(1), z(2) - a1 * z(0) - a2 * sn, z(3) - a1 * z(1) - a2 * cs * z(1)};
     // Derivatives of sin z1.
-    const double sz[3] = {sn, cs * z1[1], -sn * z1[1] * z1[1] + cs * z1[2]};
+    const S sz[3] = {sn, cs * z1[1], -sn * z1[1] * z1[1] + cs * z1[2]};
     // e1^(j), alpha1^(j) for j = 0..3; e2^(j), alpha2^(j) for j = 0..2.
-    double e1[4], al1[4], e2[3], al2[3];
+    S e1[4], al1[4], e2[3], al2[3];
     for (int j = 0; j < 4; ++j) {
       e1[j] = z1[j] - yd[j];
       al1[j] = yd[j + 1] - c1 * e1[j];
     }
     for (int j = 0; j < 3; ++j) e2[j] = z1[j + 1] - al1[j];
     for (int j = 0; j < 3; ++j) al2[j] = -e1[j] - c2 * e2[j] + a1 * z1[j] + a2 * sz[j] + al1[j + 1];
-    const double e3 = z(2) - al2[0];
-    const double e3_dot = z(3) - al2[1];
-    const double al3 = -e2[0] - c3 * e3 + al2[1];
-    const double al3_dot = -e2[1] - c3 * e3_dot + al2[2];
-    const double e4 = z(3) - al3;
-    if (errors_out != nullptr) *errors_out = Vec4(e1[0], e2[0], e3, e4);
+    const S e3 = z(2) - al2[0];
+    const S e3_dot = z(3) - al2[1];
+    const S al3 = -e2[0] - c3 * e3 + al2[1];
+    const S al3_dot = -e2[1] - c3 * e3_dot + al2[2];
+    const S e4 = z(3) - al3;
+    if (errors_out != nullptr) *errors_out = Vec4T<S>(e1[0], e2[0], e3, e4);
     return (a3 * sn + al3_dot - e3 - c4 * e4) / canon_.b0;
   }
 
-  Vec4 gains_ = Vec4(10.0, 9.0, 6.0, 4.0);
+  Vec4T<S> gains_ = Vec4T<S>(S(10), S(9), S(6), S(4));
   PlantParams model_{};
-  CanonicalParams canon_ = CanonicalParams::from_plant(PlantParams{});
+  CanonicalParamsT<S> canon_ = CanonicalParamsT<S>::from_plant(PlantParams{});
 };
 
+using Backstepping = BacksteppingT<double>;
+
 /// Dynamic surface control with first-order filters on alpha1..alpha3.
-class Dsc {
+template <typename Scalar>
+class DscT {
  public:
+  using S = Scalar;
+
   Status configure(const ControllerConfig& config, const PlantParams& model, double dt,
                    Diagnostic* diag) noexcept {
     ControllerConfig c = config;
     c.kind = ControllerKind::dsc;
     if (Status s = c.validate(dt, diag); s != Status::ok) return s;
     if (Status s = model.validate(diag); s != Status::ok) return s;
-    Dsc next = *this;
+    DscT next = *this;
     for (int i = 0; i < 3; ++i) {
       if (Status s = next.filters_[i].configure(c.filter_time_constants(i), dt, kFilterTimeConstantNames[i], diag); s != Status::ok)
         return s;
     }
-    next.gains_ = c.surface_gains;
+    next.gains_ = c.surface_gains.cast<S>();
     next.model_ = model;
-    next.canon_ = CanonicalParams::from_plant(model);
+    next.canon_ = CanonicalParamsT<S>::from_plant(model);
     *this = next;
     return Status::ok;
   }
@@ -115,24 +126,24 @@ class Dsc {
   void reset() noexcept { first_ = true; }
 
   /// u from the full state x and yd[0..1] = y_d, y_d'. Real-time safe.
-  Status step(const Vec4& x, const double* yd, double* u) noexcept {
-    const double c1 = gains_(0), c2 = gains_(1), c3 = gains_(2), c4 = gains_(3);
-    const Vec4 z = x_to_z(x, model_);
-    const double sn = std::sin(z(0));
-    const double e1 = z(0) - yd[0];
-    const double alpha1 = yd[1] - c1 * e1;
+  Status step(const Vec4T<S>& x, const S* yd, S* u) noexcept {
+    const S c1 = gains_(0), c2 = gains_(1), c3 = gains_(2), c4 = gains_(3);
+    const Vec4T<S> z = x_to_z(x, model_);
+    const S sn = std::sin(z(0));
+    const S e1 = z(0) - yd[0];
+    const S alpha1 = yd[1] - c1 * e1;
     filters_[0].feed(alpha1, first_);
-    const double e2 = z(1) - filters_[0].value();
-    const double alpha2 = -e1 - c2 * e2 + canon_.a1 * z(0) + canon_.a2 * sn + filters_[0].rate();
+    const S e2 = z(1) - filters_[0].value();
+    const S alpha2 = -e1 - c2 * e2 + canon_.a1 * z(0) + canon_.a2 * sn + filters_[0].rate();
     filters_[1].feed(alpha2, first_);
-    const double e3 = z(2) - filters_[1].value();
-    const double alpha3 = -e2 - c3 * e3 + filters_[1].rate();
+    const S e3 = z(2) - filters_[1].value();
+    const S alpha3 = -e2 - c3 * e3 + filters_[1].rate();
     filters_[2].feed(alpha3, first_);
-    const double e4 = z(3) - filters_[2].value();
-    const double out = (canon_.a3 * sn + filters_[2].rate() - e3 - c4 * e4) / canon_.b0;
+    const S e4 = z(3) - filters_[2].value();
+    const S out = (canon_.a3 * sn + filters_[2].rate() - e3 - c4 * e4) / canon_.b0;
     first_ = false;
     if (!std::isfinite(out)) {
-      *u = 0.0;
+      *u = S(0);
       return Status::controller_fault;
     }
     *u = out;
@@ -140,11 +151,13 @@ class Dsc {
   }
 
  private:
-  Vec4 gains_ = Vec4(10.0, 9.0, 6.0, 4.0);
+  Vec4T<S> gains_ = Vec4T<S>(S(10), S(9), S(6), S(4));
   PlantParams model_{};
-  CanonicalParams canon_ = CanonicalParams::from_plant(PlantParams{});
-  FirstOrderFilter filters_[3]{};
+  CanonicalParamsT<S> canon_ = CanonicalParamsT<S>::from_plant(PlantParams{});
+  FirstOrderFilterT<S> filters_[3]{};
   bool first_ = true;
 };
+
+using Dsc = DscT<double>;
 
 }  // namespace flexjoint

@@ -68,4 +68,21 @@ inline Vec4 z_to_x(const Vec4& z, const PlantParams& p) noexcept {
   return Vec4(z(0), z(1), ik * (z(2) - kj * z(0)), ik * (z(3) - kj * z(1)));
 }
 
+/// x_to_z / z_to_x for another scalar (the float controller build): the
+/// coefficients are computed in double and rounded once. The double
+/// overloads above are the ones double callers get.
+template <typename Scalar>
+Vec4T<Scalar> x_to_z(const Vec4T<Scalar>& x, const PlantParams& p) noexcept {
+  const Scalar kj = static_cast<Scalar>(p.stiffness / p.motor_inertia);
+  const Scalar ki = static_cast<Scalar>(p.stiffness / p.link_inertia);
+  return Vec4T<Scalar>(x(0), x(1), kj * x(0) + ki * x(2), kj * x(1) + ki * x(3));
+}
+
+template <typename Scalar>
+Vec4T<Scalar> z_to_x(const Vec4T<Scalar>& z, const PlantParams& p) noexcept {
+  const Scalar kj = static_cast<Scalar>(p.stiffness / p.motor_inertia);
+  const Scalar ik = static_cast<Scalar>(p.link_inertia / p.stiffness);
+  return Vec4T<Scalar>(z(0), z(1), ik * (z(2) - kj * z(0)), ik * (z(3) - kj * z(1)));
+}
+
 }  // namespace flexjoint
