@@ -11,3 +11,5 @@ add_test(NAME rt_loop_smoke
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/smoke.cmake)
 add_test(NAME rt_loop_bad_args COMMAND fj_rt_loop --rate fast)
 set_tests_properties(rt_loop_bad_args PROPERTIES WILL_FAIL ON)
+# Alone, so that no other test competes for the two cores while it runs.
+set_tests_properties(rt_loop_smoke PROPERTIES RUN_SERIAL ON)

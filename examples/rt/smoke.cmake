@@ -1,9 +1,10 @@
 # ctest rt_loop_smoke: a 3.5 s run must exit 0 (tracks within 0.01 rad for
 # t >= 3 s: the recommended gains' start-up transient from q1(0) = 0.5 rad
 # lasts about 2.5 s, so a shorter run cannot show tracking; no fault) and
-# write both report files. No timing assertion.
+# write both report files. No timing assertion. --fifo: SCHED_FIFO where
+# permitted (the fallback to SCHED_OTHER is part of what it exercises).
 file(REMOVE ${OUT}.json ${OUT}.txt)
-execute_process(COMMAND ${EXE} --duration 3.5 --settle 3 --out ${OUT} RESULT_VARIABLE rc)
+execute_process(COMMAND ${EXE} --duration 3.5 --settle 3 --fifo --out ${OUT} RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "fj_rt_loop exited with ${rc}")
 endif()

@@ -153,17 +153,22 @@ inline void format_trace(int k, double q1, double u, char* out) noexcept {
   *p = '\0';
 }
 
-/// Runs kSteps samples; on_sample(k, q1, u) is called at every sample
-/// (q1 = plant angle at t_k, u = the torque computed from y_k and held over
-/// [t_k, t_k + dt), as double). `controller` lives where the caller wants it
-/// (static memory on the target). A configure failure is in `diag`.
+/// Installs the recommended gains for dt = kDt: 0 or the negative status
+/// (message in diag). Not real-time (it computes the K-filter discretization).
+template <typename Scalar>
+int configure(flexjoint::AdscT<Scalar>& controller, flexjoint::Diagnostic* diag) noexcept {
+  return static_cast<int>(controller.configure(recommended_controller(), kDt, diag));
+}
+
+/// Runs kSteps samples of a configured controller; on_sample(k, q1, u) is
+/// called at every sample (q1 = plant angle at t_k, u = the torque computed
+/// from y_k and held over [t_k, t_k + dt), as double). `controller` lives
+/// where the caller wants it (static memory on the target).
 template <typename Scalar, typename OnSample>
-Result run(flexjoint::AdscT<Scalar>& controller, OnSample&& on_sample, flexjoint::Diagnostic* diag) noexcept {
+Result run_configured(flexjoint::AdscT<Scalar>& controller, OnSample&& on_sample) noexcept {
   Result r;
-  if (flexjoint::Status s = controller.configure(recommended_controller(), kDt, diag); s != flexjoint::Status::ok) {
-    r.status = static_cast<int>(s);
-    return r;
-  }
+  flexjoint::Diagnostic diag_storage;
+  flexjoint::Diagnostic* diag = &diag_storage;
   controller.reset();
   Plant plant;
   Encoder encoder;
@@ -200,6 +205,17 @@ Result run(flexjoint::AdscT<Scalar>& controller, OnSample&& on_sample, flexjoint
   r.rms_err_after = n_after > 0 ? std::sqrt(sum_sq / n_after) : 0.0;
   r.q1_end = plant.x[0];
   return r;
+}
+
+/// configure() then run_configured(); a configure failure is in r.status and `diag`.
+template <typename Scalar, typename OnSample>
+Result run(flexjoint::AdscT<Scalar>& controller, OnSample&& on_sample, flexjoint::Diagnostic* diag) noexcept {
+  if (const int s = configure(controller, diag); s != 0) {
+    Result r;
+    r.status = s;
+    return r;
+  }
+  return run_configured(controller, on_sample);
 }
 
 /// "result status=.. steps=.. nonfinite=.. saturated=.. max_err_bits=.. rms_err_bits=.. max_u_bits=..

@@ -34,6 +34,14 @@ extern "C" std::size_t fw_stack_size(void) {
                                   reinterpret_cast<const char*>(&__stack_bottom));
 }
 
+/// Paints the free stack again (below the caller's frame, 256 bytes of
+/// margin), so the next fw_stack_high_water() measures only what follows.
+extern "C" __attribute__((noinline)) void fw_stack_repaint(void) {
+  std::uint32_t* limit =
+      reinterpret_cast<std::uint32_t*>(reinterpret_cast<std::uintptr_t>(__builtin_frame_address(0)) - 256u);
+  for (std::uint32_t* p = &__stack_bottom; p < limit; ++p) *p = kStackPaint;
+}
+
 /// The first instructions: enable CP10/CP11 (the FPU) before any code that
 /// may use a floating-point register, then continue in C++.
 extern "C" __attribute__((naked, noreturn)) void Reset_Handler(void) {

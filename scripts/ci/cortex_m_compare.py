@@ -17,12 +17,12 @@ def bits(h):
 
 
 def parse(path):
-    trace, result, stack = {}, None, None
+    trace, result, stack, extra = {}, None, None, {}
     try:
         with open(path, encoding="ascii", errors="replace") as f:
             lines = f.read().splitlines()
     except OSError as e:
-        return {"error": str(e), "trace": {}, "result": None, "stack": None}
+        return {"error": str(e), "trace": {}, "result": None, "stack": None, "extra": {}}
     for line in lines:
         p = line.split()
         if len(p) == 4 and p[0] == "trace":
@@ -42,7 +42,10 @@ def parse(path):
             }
         elif line.startswith("stack_high_water="):
             stack = int(line.split("=", 1)[1])
-    return {"trace": trace, "result": result, "stack": stack}
+        elif line.startswith(("stack_high_water_steps=", "controller_bytes=")):
+            k, v = line.split("=", 1)
+            extra[k] = int(v)
+    return {"trace": trace, "result": result, "stack": stack, "extra": extra}
 
 
 def distance(a, b, t_from=0.0):
@@ -53,6 +56,7 @@ def distance(a, b, t_from=0.0):
         "samples": len(keys),
         "max_abs_dq1": max(abs(a[k][0] - b[k][0]) for k in keys),
         "max_abs_du": max(abs(a[k][1] - b[k][1]) for k in keys),
+        "rms_du": (sum((a[k][1] - b[k][1]) ** 2 for k in keys) / len(keys)) ** 0.5,
     }
 
 
@@ -69,7 +73,9 @@ def main():
 
     tgt, hd, hf = parse(a.target), parse(a.host_double), parse(a.host_float)
     report = {"qemu_exit_status": a.qemu_status, "target": tgt["result"], "host_double": hd["result"],
-              "host_float": hf["result"], "target_stack_high_water_bytes": tgt["stack"]}
+              "host_float": hf["result"], "target_stack_high_water_bytes": tgt["stack"],
+              "target_stack_high_water_steps_bytes": tgt["extra"].get("stack_high_water_steps"),
+              "target_controller_object_bytes": tgt["extra"].get("controller_bytes")}
     report["target_vs_host_double"] = distance(tgt["trace"], hd["trace"])
     report["target_vs_host_double_after_3s"] = distance(tgt["trace"], hd["trace"], 3.0)
     report["target_vs_host_float"] = distance(tgt["trace"], hf["trace"])
@@ -114,9 +120,12 @@ def main():
                 "host_float_vs_host_double"):
         v = report[key]
         if v:
-            print(f"{key:32s} max|dq1| {v['max_abs_dq1']:.3g} rad, max|du| {v['max_abs_du']:.3g} N m ({v['samples']} samples)")
+            print(f"{key:32s} max|dq1| {v['max_abs_dq1']:.3g} rad, max|du| {v['max_abs_du']:.3g} N m, "
+                  f"rms du {v['rms_du']:.3g} N m ({v['samples']} samples)")
     if tgt["stack"] is not None:
-        print(f"target stack high-water {tgt['stack']} bytes")
+        print(f"target stack high-water {tgt['stack']} bytes (configure), "
+              f"{tgt['extra'].get('stack_high_water_steps')} bytes (10^4 steps); controller object "
+              f"{tgt['extra'].get('controller_bytes')} bytes")
     report["pass"] = not fails
     report["failures"] = fails
     if a.json:
