@@ -47,8 +47,11 @@ class BacksteppingT {
   void reset() noexcept {}
 
   /// u from the full state x and yd[m] = d^m y_d/dt^m, m = 0..4. Real-time safe.
-  Status step(const Vec4T<S>& x, const S* yd, S* u) const noexcept {
-    const S out = law(x, yd, nullptr);
+  Status step(const Vec4T<S>& x, const S* yd, S* u) const noexcept { return step(x, yd, u, nullptr); }
+
+  /// The same, also writing the errors [e1, e2, e3, e4] (if errors != nullptr).
+  Status step(const Vec4T<S>& x, const S* yd, S* u, Vec4T<S>* errors) const noexcept {
+    const S out = law(x, yd, errors);
     if (!std::isfinite(out)) {
       *u = S(0);
       return Status::controller_fault;
@@ -142,6 +145,7 @@ class DscT {
     const S e4 = z(3) - filters_[2].value();
     const S out = (canon_.a3 * sn + filters_[2].rate() - e3 - c4 * e4) / canon_.b0;
     first_ = false;
+    e_ = Vec4T<S>(e1, e2, e3, e4);
     if (!std::isfinite(out)) {
       *u = S(0);
       return Status::controller_fault;
@@ -150,11 +154,32 @@ class DscT {
     return Status::ok;
   }
 
+  /// Errors [e1, e2, e3, e4] of the last step.
+  const Vec4T<S>& errors() const noexcept { return e_; }
+
+  /// Size of the flat state of get_state / set_state:
+  /// [first, 3 x (filter value, filter input), e (4)].
+  static constexpr int kStateSize = 11;
+  void get_state(double* v) const noexcept {
+    v[0] = first_ ? 1.0 : 0.0;
+    for (int i = 0; i < 3; ++i) {
+      v[1 + 2 * i] = static_cast<double>(filters_[i].value());
+      v[2 + 2 * i] = static_cast<double>(filters_[i].last_input());
+    }
+    for (int i = 0; i < 4; ++i) v[7 + i] = static_cast<double>(e_(i));
+  }
+  void set_state(const double* v) noexcept {
+    first_ = v[0] != 0.0;
+    for (int i = 0; i < 3; ++i) filters_[i].set_state(static_cast<S>(v[1 + 2 * i]), static_cast<S>(v[2 + 2 * i]));
+    for (int i = 0; i < 4; ++i) e_(i) = static_cast<S>(v[7 + i]);
+  }
+
  private:
   Vec4T<S> gains_ = Vec4T<S>(S(10), S(9), S(6), S(4));
   PlantParams model_{};
   CanonicalParamsT<S> canon_ = CanonicalParamsT<S>::from_plant(PlantParams{});
   FirstOrderFilterT<S> filters_[3]{};
+  Vec4T<S> e_ = Vec4T<S>::Zero();
   bool first_ = true;
 };
 

@@ -67,6 +67,13 @@ class FirstOrderFilterT {
   S value() const noexcept { return x_; }
   /// x' = (w - x)/tau for the current input w.
   S rate() const noexcept { return (w_prev_ - x_) * inv_tau_; }
+  /// The last input w_{k-1}; with value() the filter's whole state.
+  S last_input() const noexcept { return w_prev_; }
+  /// Restore a state saved from value() and last_input(). Real-time safe.
+  void set_state(S x, S w_prev) noexcept {
+    x_ = x;
+    w_prev_ = w_prev;
+  }
 
  private:
   S a_ = S(0), c0_ = S(1), c1_ = S(1), inv_tau_ = S(1);
