@@ -2,7 +2,7 @@
 find_package(Threads REQUIRED)
 add_executable(fj_rt_loop rt_loop.cpp)
 target_include_directories(fj_rt_loop PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/firmware/cortex-m)
-target_link_libraries(fj_rt_loop PRIVATE flexjoint_core flexjoint_warnings Threads::Threads)
+target_link_libraries(fj_rt_loop PRIVATE flexjoint flexjoint_core flexjoint_warnings Threads::Threads)
 target_compile_definitions(fj_rt_loop PRIVATE EIGEN_NO_DEBUG)
 
 # Smoke (3.5 s, no timing assertion): it runs, tracks and writes its report.

@@ -1,38 +1,82 @@
-// flexjoint RT example: the controller the loop steps, behind the three calls
-// a real-time loop needs (configure before the loop; step per tick, noexcept,
-// no allocation, returns a status).
+// flexjoint RT example: the controller the loop steps, through the plain C
+// API a firmware uses (flexjoint/c/flexjoint.h, fj_ctrl_*): placed in a static
+// buffer with fj_ctrl_init (no heap), one fj_ctrl_step per sample.
 #pragma once
 
 #include <cstddef>
 #include <cstdio>
 
-#include "flexjoint/adsc.hpp"
+#include "flexjoint/c/flexjoint.h"
+#include "flexjoint/controller_config.hpp"
 
 namespace fjrt {
 
 class RtController {
  public:
-  static constexpr const char* kName = "flexjoint::Adsc (C++ header API)";
+  static constexpr const char* kName = "fj_ctrl_* C API (fj_ctrl_init in a static buffer)";
 
-  /// 0 or the negative flexjoint status; the message goes to msg.
-  int configure(const flexjoint::ControllerConfig& config, double dt, char* msg, std::size_t len) noexcept {
-    flexjoint::Diagnostic diag;
-    const flexjoint::Status s = adsc_.configure(config, dt, &diag);
-    if (s != flexjoint::Status::ok) {
-      std::snprintf(msg, len, "%s", diag.message);
-      return static_cast<int>(s);
+  RtController() = default;
+  RtController(const RtController&) = delete;
+  RtController& operator=(const RtController&) = delete;
+  ~RtController() { (void)fj_ctrl_destroy(ctrl_); }
+
+  /// 0 or the negative FJ_ERR_* status; the library's message goes to msg.
+  int configure(const flexjoint::ControllerConfig& c, double dt, char* msg, std::size_t len) noexcept {
+    if (fj_abi_version() != FJ_ABI_VERSION) {
+      std::snprintf(msg, len, "ABI mismatch: library %d, header %d", static_cast<int>(fj_abi_version()),
+                    FJ_ABI_VERSION);
+      return -1;
     }
-    adsc_.reset();
-    return 0;
+    fj_ctrl_config cfg;
+    if (const int32_t s = fj_ctrl_config_default(&cfg, sizeof cfg); s != FJ_OK) {
+      std::snprintf(msg, len, "fj_ctrl_config_default: %s", fj_status_string(s));
+      return s;
+    }
+    cfg.dt = dt;
+    fj_controller_config& k = cfg.controller;
+    k.kind = FJ_CONTROLLER_ADSC;
+    for (int i = 0; i < 4; ++i) {
+      k.observer_gains[i] = c.observer.gains(i);
+      k.surface_gains[i] = c.surface_gains(i);
+      k.adaptation_gains[i] = c.adaptation_gains(i);
+      k.theta0[i] = c.theta0(i);
+      k.theta_min[i] = c.theta_min(i);
+      k.theta_max[i] = c.theta_max(i);
+    }
+    for (int i = 0; i < 3; ++i) k.filter_time_constants[i] = c.filter_time_constants(i);
+    k.leakage = c.leakage;
+    k.robust_term = c.robust_term;
+    k.torque_limit = c.torque_limit;
+    k.kfilter_init = static_cast<int32_t>(c.kfilter_init);
+    size_t bytes = 0, align = 0;
+    (void)fj_ctrl_size(&bytes, &align);
+    if (bytes > sizeof(storage_) || align > alignof(Storage)) {
+      std::snprintf(msg, len, "fj_ctrl_size %zu (align %zu) exceeds the static buffer", bytes, align);
+      return FJ_ERR_BAD_LENGTH;
+    }
+    return fj_ctrl_init(&storage_, sizeof(storage_), &cfg, sizeof cfg, &ctrl_, msg, len);
   }
 
-  /// u from the measurement y and the reference y_d, y_d'. Real-time safe.
+  /// One sample: u from the measurement y and the reference y_d, y_d'.
+  /// Returns the step's status (FJ_OK, FJ_MEASUREMENT_REJECTED, FJ_CONTROLLER_FAULT,
+  /// or a negative FJ_ERR_*). Real-time safe.
   int step(double y, double yd, double yd_dot, double* u) noexcept {
-    return static_cast<int>(adsc_.step(y, yd, yd_dot, u));
+    fj_ctrl_input in{};
+    in.y = y;
+    in.y_ref[0] = yd;
+    in.y_ref[1] = yd_dot;
+    fj_ctrl_output out;
+    const int32_t s = fj_ctrl_step(ctrl_, &in, sizeof in, &out, sizeof out);
+    *u = out.u;
+    return s;
   }
 
  private:
-  flexjoint::Adsc adsc_{};
+  struct alignas(FJ_CTRL_STORAGE_ALIGN) Storage {
+    unsigned char bytes[FJ_CTRL_STORAGE_BYTES];
+  };
+  Storage storage_{};
+  fj_ctrl* ctrl_ = nullptr;
 };
 
 }  // namespace fjrt

@@ -5,6 +5,8 @@
 //   fj_rt_loop [--duration S] [--rate HZ] [--fifo] [--priority N] [--x0 RAD]
 //              [--settle S] [--out PREFIX]
 //
+// The controller is the library's controller-only C API (fj_ctrl_*, in a
+// static buffer: rt_controller.hpp), as a firmware would use it.
 // Controller thread: wakes at t0 + k/rate + offset (clock_nanosleep,
 // CLOCK_MONOTONIC, TIMER_ABSTIME: deadlines never drift), reads the latest
 // encoder sample, steps the controller, writes the torque. Plant thread: the
@@ -255,7 +257,7 @@ int main(int argc, char** argv) {
   // do not spin waiting for a start flag: two SCHED_FIFO spinners on two
   // cores would starve this thread.)
   const std::int64_t t0_ns = now_ns() + 100000000LL;
-  long stale_samples = 0, missed_samples = 0, overruns = 0, faults = 0, nonfinite = 0, late_torque = 0;
+  long stale_samples = 0, missed_samples = 0, rejected = 0, overruns = 0, faults = 0, nonfinite = 0, late_torque = 0;
   int first_bad_status = 0;
 
   std::thread plant_thread([&] {
@@ -334,7 +336,9 @@ int main(int argc, char** argv) {
         if (starting && m == first) transition.start(y, yd);  // the first sample the controller sees
         transition.apply(t, 1, yd);
         const int status = controller.step(y, yd[0], yd[1], &u);
-        if (status != 0) {
+        if (status == FJ_MEASUREMENT_REJECTED) {
+          ++rejected;  // implausible reading: the controller held u (a status, not a fault)
+        } else if (status != FJ_OK) {
           ++faults;
           if (first_bad_status == 0) first_bad_status = status;
         }
@@ -420,8 +424,8 @@ int main(int argc, char** argv) {
   jp("step_time_us", st, sh, false);
   std::fprintf(js,
                "  \"overruns\": %ld,\n  \"stale_samples\": %ld,\n  \"missed_samples\": %ld,\n  \"late_torque\": %ld,\n  \"controller_faults\": %ld,\n"
-               "  \"first_fault_status\": %d,\n  \"nonfinite_u\": %ld,\n",
-               overruns, stale_samples, missed_samples, late_torque, faults, first_bad_status, nonfinite);
+               "  \"first_fault_status\": %d,\n  \"measurements_rejected\": %ld,\n  \"nonfinite_u\": %ld,\n",
+               overruns, stale_samples, missed_samples, late_torque, faults, first_bad_status, rejected, nonfinite);
   std::fprintf(js,
                "  \"tracking\": {\"settle_s\": %g, \"max_abs_error_rad\": %.6g, \"rms_error_rad\": %.6g, "
                "\"max_abs_u_nm\": %.6g, \"limit_rad\": %g, \"tracks\": %s},\n",
@@ -454,7 +458,8 @@ int main(int argc, char** argv) {
                overruns, stale_samples, missed_samples, late_torque);
   std::fprintf(tx, "tracking for t >= %g s: max |q1 - y_d| = %.4g rad, rms = %.4g rad, max |u| = %.4g N m -> %s\n",
                settle, max_err, rms_err, max_u, tracks ? "tracks within 0.01 rad" : "DOES NOT TRACK");
-  std::fprintf(tx, "controller faults: %ld, non-finite u: %ld\n", faults, nonfinite);
+  std::fprintf(tx, "controller faults: %ld, measurements rejected: %ld, non-finite u: %ld\n", faults, rejected,
+               nonfinite);
   std::fclose(tx);
 
   if (!opt.trace.empty()) {
