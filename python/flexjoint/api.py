@@ -26,7 +26,8 @@ class Run(dict):
     adsc, NaN otherwise); z_hat_true_params (N, 4); theta_hat (N, 4) (adsc);
     status (N) int32 (0, or the stop code from the stop on); y_meas (N) the
     controller's reading of q1; flags (N) int32 (1: u clamped to the torque
-    limit, 2: theta_hat clamped to its bounds); diverged_at
+    limit, 2: theta_hat clamped to its bounds, 4: reading rejected (u held),
+    8: re-acquired, 16: frozen sensor, 32: filters restarted); diverged_at
     (s, NaN if the run did not stop); config (JSON string of the resolved
     configuration); n_valid (rows before the stop).
     """

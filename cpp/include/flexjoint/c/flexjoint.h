@@ -214,7 +214,7 @@ typedef struct fj_sample {
     double u;                     /**< torque applied over [t, t + dt) [N m] */
     double y_ref;                 /**< y_d(t) [rad] */
     double y_meas;                /**< the controller's reading of q1 [rad] */
-    int32_t flags;                /**< FJ_FLAG_SATURATED | FJ_FLAG_PROJECTION */
+    int32_t flags;                /**< FJ_FLAG_SATURATED | FJ_FLAG_PROJECTION | FJ_FLAG_REJECTED | ... */
     double z_hat[4];              /**< K-filter estimate: true params (open loop), estimated (ADSC), else NaN */
     double z_hat_true_params[4];  /**< K-filter estimate with the plant's true parameters (open loop, ADSC), else NaN */
     double theta_hat[4];          /**< ADSC estimate, else NaN */
