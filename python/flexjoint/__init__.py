@@ -12,7 +12,8 @@ a C API, driven from Python through ctypes.
 from ._lib import FlexjointError, version as library_version
 from .api import Run, Simulation, canonical_params, simulate, x_to_z, z_to_x
 from .config import Config, ConfigError, defaults
+from . import sweep  # noqa: E402  (callable: flexjoint.sweep(spec, out=...))
 
 __version__ = "0.1.0"
 __all__ = ["Config", "ConfigError", "FlexjointError", "Run", "Simulation", "canonical_params", "defaults",
-           "library_version", "simulate", "x_to_z", "z_to_x", "__version__"]
+           "library_version", "simulate", "sweep", "x_to_z", "z_to_x", "__version__"]

@@ -20,6 +20,10 @@ def _parser() -> argparse.ArgumentParser:
                                        "(see flexjoint check-gains --help)", add_help=False)
     sub.add_parser("bench", help="time the core against the alternatives (see flexjoint bench --help)",
                    add_help=False)
+    sub.add_parser("sweep", help="grid / Monte Carlo sweep of configuration keys (see flexjoint sweep --help)",
+                   add_help=False)
+    sub.add_parser("sweep-plot", help="pictures of a sweep directory (see flexjoint sweep-plot --help)",
+                   add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
                        description="Run one closed-loop configuration. Without --config the paper's "
                                    "scenario with the printed ADSC gains is used.")
@@ -65,6 +69,7 @@ def cmd_simulate(args) -> int:
 
 
 SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.theorem"}
+SUBCOMMANDS.update({"sweep": "flexjoint.sweep.cli", "sweep-plot": "flexjoint.sweep.plots"})
 
 
 def _guarded(fn, *args) -> int:

@@ -5,6 +5,7 @@ be excluded by the caller (`valid`), so no metric ever sees NaN.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -40,6 +41,12 @@ DEFINITIONS = {
                 "Butterworth at 20 rad/s applied forward and backward), the input's noise band [N m]",
     "rms_error_window": "RMS of q1 - y_ref over a window [t0, t1] [rad]",
     "max_abs_error_after": "max of abs(q1 - y_ref) for t >= t0 [rad]",
+    "settling_time_after": "time after which abs(q1 - y_ref) stays <= tol, looking at t >= t0 only [s] (null if "
+                           "the last sample is outside)",
+    "theta_error_at_end": "ADSC: abs(theta_hat_i(end) - theta_i)/abs(theta_i), the largest component or one "
+                          "component i (theta of the plant at the end of the run)",
+    "saturated_fraction_after": "fraction of samples with t >= t0 whose u was clamped to the torque limit",
+    "final_abs_error": "abs(q1 - y_ref) at the last sample [rad]",
 }
 
 
@@ -115,12 +122,21 @@ def u_hf_rms(t: np.ndarray, u: np.ndarray, t0: float = 10.0, t1: float = 19.5, w
     fc = wc / (2.0 * math.pi)
     if fc >= 0.5 / dt:
         return None
-    sos = signal.butter(2, fc, btype="low", fs=1.0 / dt, output="sos")
+    sos = _butter_sos(fc, 1.0 / dt).copy()  # (sosfiltfilt wants a writable array)
     hf = u - signal.sosfiltfilt(sos, u)
     m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
     if not m.any():
         return None
     return float(np.sqrt(np.mean(hf[m] ** 2)))
+
+
+@functools.lru_cache(maxsize=64)
+def _butter_sos(fc: float, fs: float) -> np.ndarray:
+    """The 2nd-order Butterworth low-pass of u_hf_rms (designed once per (fc, fs): sweeps call it per run)."""
+    from scipy import signal
+
+    sos = signal.butter(2, fc, btype="low", fs=fs, output="sos")
+    return sos
 
 
 def rms_error_window(t: np.ndarray, e: np.ndarray, t0: float, t1: float) -> float | None:
@@ -222,3 +238,31 @@ def scenario_metrics(run, theta_true=None, z_true=None) -> dict:
         rel = (th - theta_true) / np.abs(theta_true)
         m["theta_settling_time_10pct"] = None if stopped else settling_time_all(t, rel, [0.1] * 4)
     return {k: _none_if_nan(v) for k, v in m.items()}
+
+
+def settling_time_after(t: np.ndarray, e: np.ndarray, tol: float, t0: float = 0.0) -> float | None:
+    """settling_time of e restricted to t >= t0 (None if no sample is that late or it never settles)."""
+    t = np.asarray(t, dtype=float)
+    m = t >= t0 - 1e-12
+    if not m.any():
+        return None
+    return settling_time(t[m], np.asarray(e, dtype=float)[m], tol)
+
+
+def theta_of_params(I: float, J: float, K: float, Mgl: float) -> np.ndarray:
+    """theta = [a1, a2, a3, 1]/b0 = [I + J, Mgl J / K, Mgl, I J / K] (the ADSC's unknowns)."""
+    return np.array([I + J, Mgl * J / K, Mgl, I * J / K])
+
+
+def theta_error_at_end(theta_hat_end: np.ndarray, theta_true: np.ndarray, component: int | None = None) -> float:
+    """Relative error abs(theta_hat_i - theta_i)/abs(theta_i) at the end: the largest over i, or component i."""
+    rel = np.abs(np.asarray(theta_hat_end, dtype=float) - theta_true) / np.abs(theta_true)
+    return float(rel.max() if component is None else rel[int(component)])
+
+
+def saturated_fraction_after(t: np.ndarray, flags: np.ndarray, t0: float = 0.0) -> float | None:
+    """Fraction of the samples with t >= t0 whose u was clamped (flag bit 1)."""
+    m = np.asarray(t, dtype=float) >= t0 - 1e-12
+    if not m.any():
+        return None
+    return float(np.mean((np.asarray(flags)[m] & 1) != 0))

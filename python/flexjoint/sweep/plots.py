@@ -1,0 +1,290 @@
+"""``flexjoint sweep-plot DIR``: pictures of a sweep directory.
+
+- heat map: a metric over two grid axes (the median over the random samples
+  when there are any), stopped runs marked with a cross (with random samples:
+  the fraction of stopped samples written in the cell);
+- CDF and histogram of a metric over the Monte Carlo samples (one curve per
+  grid point, up to 8);
+- region: every run at (x key, y key), marked as meeting the threshold on the
+  metric, missing it, or stopped (diverged): the stable / performing region
+  of, e.g., a filter constant against a surface gain.
+
+Exit status 2 (one line) for a directory without results or a bad option.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .._lib import FlexjointError
+from ..config import ConfigError
+from .results import read_meta, read_results
+
+STOPPED = ("diverged", "controller_fault")
+
+
+def _fmt(v) -> str:
+    if isinstance(v, str):
+        return v
+    return f"{v:.3g}"
+
+
+def _cols(table, names):
+    return {n: table.column(n).to_numpy(zero_copy_only=False) for n in names}
+
+
+def _metric_names(meta: dict) -> list[str]:
+    return list(meta["metrics"])
+
+
+def _pick_metric(meta, metric):
+    names = _metric_names(meta)
+    if metric is None:
+        return names[0]
+    if metric not in names:
+        raise ConfigError(f"--metric {metric!r}: not a metric of this sweep (metrics: {', '.join(names)})")
+    return metric
+
+
+def heatmap(table, meta: dict, metric: str, x: str, y: str, path: Path, log: bool | None = None) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    c = _cols(table, [x, y, metric, "status"])
+    xs = sorted(set(c[x].tolist()))
+    ys = sorted(set(c[y].tolist()))
+    med = np.full((len(ys), len(xs)), np.nan)
+    stopped = np.zeros((len(ys), len(xs)))
+    count = np.zeros((len(ys), len(xs)))
+    xi = {v: i for i, v in enumerate(xs)}
+    yi = {v: i for i, v in enumerate(ys)}
+    cells: dict = {}
+    for a, b, m, s in zip(c[x].tolist(), c[y].tolist(), c[metric], c["status"]):
+        key = (yi[b], xi[a])
+        cells.setdefault(key, []).append(m)
+        count[key] += 1
+        stopped[key] += s in STOPPED or s not in ("ok",)
+    for key, vals in cells.items():
+        v = np.asarray(vals, dtype=float)
+        v = v[np.isfinite(v)]
+        if v.size:
+            med[key] = np.median(v)
+    finite = med[np.isfinite(med)]
+    if log is None:
+        log = finite.size > 0 and finite.min() > 0 and finite.max() / finite.min() > 100
+    fig, ax = plt.subplots(figsize=(max(5.5, 0.75 * len(xs) + 3), max(4.0, 0.5 * len(ys) + 2.2)),
+                           constrained_layout=True)
+    norm = LogNorm(finite.min(), finite.max()) if log and finite.size else None
+    im = ax.imshow(np.ma.masked_invalid(med), origin="lower", aspect="auto", cmap="viridis", norm=norm)
+    ax.set_facecolor("#dddddd")
+    ax.set_xticks(range(len(xs)), [_fmt(v) for v in xs], rotation=45 if len(xs) > 8 else 0)
+    ax.set_yticks(range(len(ys)), [_fmt(v) for v in ys])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    several = count.max() > 1
+    ann = len(xs) * len(ys) <= 150
+    for (i, j), n in np.ndenumerate(count):
+        if n == 0:
+            continue
+        frac = stopped[i, j] / n
+        if frac == 1.0:
+            ax.plot(j, i, marker="x", color="#c0392b", ms=14, mew=3)
+        elif ann and np.isfinite(med[i, j]):
+            txt = _fmt(med[i, j]) + (f"\n{100 * frac:.0f}% stop" if frac > 0 else "")
+            lum = im.norm(med[i, j])
+            ax.text(j, i, txt, ha="center", va="center", fontsize=7 if several else 8,
+                    color="black" if lum > 0.55 else "white")
+        elif frac > 0:
+            ax.plot(j, i, marker="x", color="#c0392b", ms=6, mew=1.5)
+    cb = fig.colorbar(im, ax=ax)
+    cb.set_label(f"{metric}" + (" (median over samples)" if several else ""))
+    n_stop = int(stopped.sum())
+    ax.set_title(f"{metric} over {x} x {y}\n{table.num_rows} runs, {n_stop} stopped (red x: every run of the "
+                 f"cell diverged)", fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def cdf(table, meta: dict, metric: str, path: Path, group: list[str]) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    c = _cols(table, [metric, "status"] + group)
+    groups: dict = {}
+    for i in range(table.num_rows):
+        g = tuple(c[k][i] for k in group)
+        groups.setdefault(g, []).append(i)
+    keys = sorted(groups)[:8]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    all_v = c[metric][np.isfinite(c[metric])]
+    pos = all_v.size and all_v.min() > 0 and all_v.max() / max(all_v.min(), 1e-300) > 100
+    bins = (np.geomspace(all_v.min(), all_v.max(), 40) if pos else 40) if all_v.size else 10
+    for g in keys:
+        idx = np.asarray(groups[g])
+        v = c[metric][idx]
+        n_stop = int(np.sum(~np.isin(c["status"][idx], ["ok"])))
+        v = np.sort(v[np.isfinite(v)])
+        label = ", ".join(f"{k} = {_fmt(val)}" for k, val in zip(group, g)) or "all runs"
+        label += f" ({len(idx)} runs" + (f", {n_stop} stopped" if n_stop else "") + ")"
+        if v.size:
+            # the CDF over all runs of the group: stopped runs count as above every value
+            a1.step(v, np.arange(1, v.size + 1) / len(idx), where="post", label=label)
+            a2.hist(v, bins=bins, histtype="step", lw=1.5, label=label)
+    for a in (a1, a2):
+        a.set_xlabel(metric)
+        if pos:
+            a.set_xscale("log")
+        a.grid(alpha=0.3)
+    a1.set_ylabel("fraction of runs <= value")
+    a1.set_ylim(0, 1.02)
+    a2.set_ylabel("runs")
+    a1.legend(fontsize=8, loc="lower right")
+    a1.set_title(f"CDF of {metric} (stopped runs: never reached)", fontsize=10)
+    a2.set_title(f"histogram of {metric}", fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def region(table, meta: dict, metric: str, x: str, y: str, threshold: float | None, path: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    c = _cols(table, [x, y, metric, "status"])
+    ok = c["status"] == "ok"
+    v = c[metric]
+    if threshold is None:
+        fin = v[ok & np.isfinite(v)]
+        threshold = float(np.median(fin)) if fin.size else math.nan
+    good = ok & np.isfinite(v) & (v <= threshold)
+    poor = ok & ~good
+    stop = ~ok
+    fig, ax = plt.subplots(figsize=(7, 5.2), constrained_layout=True)
+    n = table.num_rows
+    ms = 60 if n <= 400 else max(4, 24000 / n)
+    ax.scatter(c[x][good], c[y][good], s=ms, c="#27ae60", marker="o", label=f"{metric} <= {_fmt(threshold)} "
+               f"({int(good.sum())})")
+    ax.scatter(c[x][poor], c[y][poor], s=ms, c="#f39c12", marker="^", label=f"{metric} > {_fmt(threshold)} "
+               f"or undefined ({int(poor.sum())})")
+    ax.scatter(c[x][stop], c[y][stop], s=ms, c="#c0392b", marker="x", label=f"stopped / diverged ({int(stop.sum())})")
+    for key, setter in ((x, ax.set_xscale), (y, ax.set_yscale)):
+        vals = c[key].astype(float)
+        if vals.min() > 0 and vals.max() / vals.min() > 20:
+            setter("log")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best", framealpha=0.9)
+    ax.set_title(f"stability / performance region: {metric} <= {_fmt(threshold)}\n{n} runs", fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def plot_dir(path: str | Path, metric: str | None = None, kinds=("auto",), x: str | None = None,
+             y: str | None = None, threshold: float | None = None, out_dir: str | Path | None = None) -> list[Path]:
+    """Draw the pictures of a sweep directory; the PNG paths."""
+    path = Path(path)
+    meta = read_meta(path)
+    table = read_results(path)
+    metric = _pick_metric(meta, metric)
+    out_dir = Path(out_dir) if out_dir else path / "plots"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    grid = list(meta.get("grid", [])) + list(meta.get("zip", []))[:1]
+    rand = list(meta.get("random", []))
+    swept = grid + rand
+    for k in (x, y):
+        if k is not None and k not in swept:
+            raise ConfigError(f"--x/--y {k!r}: not a swept key of this sweep (keys: {', '.join(swept)})")
+    kinds = set(kinds)
+    if "auto" in kinds:
+        kinds.discard("auto")
+        if len(grid) >= 2:
+            kinds.add("heatmap")
+        if rand:
+            kinds.add("cdf")
+        if len(swept) >= 2:
+            kinds.add("region")
+        if not kinds and len(swept) == 1:
+            kinds.add("region")
+    made = []
+    safe = metric.replace("/", "_")
+    if "heatmap" in kinds:
+        hx, hy = x or (grid[0] if grid else None), y or (grid[1] if len(grid) > 1 else None)
+        if hx is None or hy is None or hx == hy:
+            raise ConfigError("heatmap: needs two grid axes (--x KEY --y KEY)")
+        made.append(heatmap(table, meta, metric, hx, hy, out_dir / f"heatmap_{safe}.png"))
+    if "cdf" in kinds:
+        if meta.get("n_samples", 1) <= 1:
+            raise ConfigError("cdf: this sweep has no [random] samples")
+        made.append(cdf(table, meta, metric, out_dir / f"cdf_{safe}.png", grid if len(grid) <= 1 else []))
+    if "region" in kinds:
+        rx = x or swept[0]
+        ry = y or (swept[1] if len(swept) > 1 else None)
+        if ry is None:
+            ry = metric
+            # one swept key: the metric against it
+            made.append(_line(table, meta, metric, rx, out_dir / f"line_{safe}.png"))
+        else:
+            made.append(region(table, meta, metric, rx, ry, threshold, out_dir / f"region_{safe}.png"))
+    return made
+
+
+def _line(table, meta, metric, x, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    c = _cols(table, [x, metric, "status"])
+    fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
+    ok = c["status"] == "ok"
+    ax.plot(c[x][ok], c[metric][ok], "o", color="#2c7fb8", label="ok")
+    if (~ok).any():
+        ax.plot(c[x][~ok], np.zeros(int((~ok).sum())), "x", color="#c0392b", ms=9, mew=2,
+                label="stopped / diverged")
+    ax.set_xlabel(x)
+    ax.set_ylabel(metric)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        self.exit(2, f"flexjoint sweep-plot: {message}\n")
+
+
+def main(argv=None) -> int:
+    p = _Parser(prog="flexjoint sweep-plot", description="Pictures of a sweep directory (PNG, in DIR/plots).")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--metric", help="metric column [default: the spec's first]")
+    p.add_argument("--kind", action="append", choices=("auto", "heatmap", "cdf", "region"),
+                   help="which picture (repeatable) [default: auto, every one that applies]")
+    p.add_argument("--x", help="x axis key (heat map / region)")
+    p.add_argument("--y", help="y axis key (heat map / region)")
+    p.add_argument("--threshold", type=float, help="region: the metric's limit [default: its median]")
+    p.add_argument("--out-dir", help="where to write the PNGs [default: DIR/plots]")
+    args = p.parse_args(argv)
+    try:
+        made = plot_dir(args.dir, args.metric, args.kind or ("auto",), args.x, args.y, args.threshold, args.out_dir)
+    except FlexjointError as exc:
+        print(f"flexjoint sweep-plot: {exc}", file=sys.stderr)
+        return 2
+    for m in made:
+        print(f"wrote {m}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,211 @@
+"""Running the runs of a sweep: one run (`run_one`), a task of many runs
+(`run_task`, what a thread or a Dask worker executes) and the backends.
+
+A run is one ``fj_sim_create`` + ``fj_sim_run`` batch call into output buffers
+that each thread allocates once and reuses (only the signals the metrics need,
+all of them with ``keep_trajectories``); ctypes releases the GIL for the call,
+so threads run the C core in parallel.
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+import threading
+import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+
+from .. import _lib
+from ..api import RUN_FIELDS, _INT_FIELDS
+from ..config import Config, ConfigError
+from .metrics import RunView, evaluate, needed_signals
+from .spec import SweepSpec
+
+_WIDTH = {"x": 4, "z_hat": 4, "z_hat_true_params": 4, "theta_hat": 4}
+STATUS_TEXT = {_lib.OK: "ok", _lib.DIVERGED: "diverged", _lib.CONTROLLER_FAULT: "controller_fault"}
+
+
+class _Buffers:
+    """Output arrays for runs of up to n samples (reused run after run)."""
+
+    def __init__(self, fields: Iterable[str], n: int):
+        self.n = n
+        self.arrays = {}
+        self.struct = _lib.RunBuffers()
+        for name in fields:
+            shape = (n, _WIDTH[name]) if name in _WIDTH else (n,)
+            a = np.zeros(shape, dtype=np.int32 if name in _INT_FIELDS else np.float64)  # zeros: prefaulted
+            self.arrays[name] = a
+            ctype = ctypes.c_int32 if name in _INT_FIELDS else ctypes.c_double
+            setattr(self.struct, name, a.ctypes.data_as(ctypes.POINTER(ctype)))
+            setattr(self.struct, name + "_len", a.size)
+
+
+_local = threading.local()
+
+
+def _buffers(fields: tuple[str, ...], n: int) -> _Buffers:
+    cache = getattr(_local, "buffers", None)
+    if cache is None:
+        cache = _local.buffers = {}
+    b = cache.get(fields)
+    if b is None or b.n < n:
+        b = cache[fields] = _Buffers(fields, n)
+    return b
+
+
+def signals_for(spec: SweepSpec, keep_trajectories: bool) -> tuple[str, ...]:
+    if keep_trajectories:
+        return RUN_FIELDS
+    need = {"t", "x", "u", "y_ref"} | needed_signals(spec.metrics)
+    return tuple(f for f in RUN_FIELDS if f in need)
+
+
+def run_one(spec: SweepSpec, run: int, keep_trajectories: bool = False) -> tuple[dict, dict | None]:
+    """One run: (row, trajectory arrays or None). Never raises for a bad
+    combination of values: the row's status is then "config_error" and its
+    message says why."""
+    t0 = time.perf_counter()
+    values = spec.values(run)
+    row = {"run": run, **values}
+    fields = signals_for(spec, keep_trajectories)
+    try:
+        cfg = Config(spec.config_data(values))
+        c = cfg.to_c()
+    except ConfigError as exc:
+        return _failed(spec, row, "config_error", str(exc), t0), None
+    n = cfg.n_samples
+    buf = _buffers(fields, n)
+    handle = _lib.SimHandle()
+    err = ctypes.create_string_buffer(512)
+    status = _lib.fj_sim_create(ctypes.byref(c), ctypes.sizeof(c), ctypes.byref(handle), err, len(err))
+    if status != _lib.OK:
+        return _failed(spec, row, "config_error", err.value.decode() or _lib.status_string(status), t0), None
+    try:
+        n_valid = ctypes.c_size_t()
+        status = _lib.fj_sim_run(handle, n, ctypes.byref(buf.struct), ctypes.sizeof(buf.struct),
+                                 ctypes.byref(n_valid))
+        stop = ctypes.c_double()
+        _lib.fj_sim_stopped_at(handle, ctypes.byref(stop))
+        message = (_lib.fj_sim_last_error(handle) or b"").decode() if status != _lib.OK else ""
+    finally:
+        _lib.fj_sim_destroy(handle)
+    if status < 0:
+        return _failed(spec, row, "error", message or _lib.status_string(status), t0), None
+    nv = int(n_valid.value)
+    a = buf.arrays
+    stopped = status != _lib.OK
+    view = None
+    if not stopped:
+        view = RunView(t=a["t"][:nv], e=a["x"][:nv, 0] - a["y_ref"][:nv], u=a["u"][:nv],
+                       flags=a["flags"][:nv] if "flags" in a else None,
+                       theta_hat=a["theta_hat"][:nv] if "theta_hat" in a else None, config=cfg.data)
+    row.update(evaluate(spec.metrics, view))
+    row["status"] = STATUS_TEXT.get(status, str(status))
+    row["diverged_at"] = float(stop.value) if stopped else math.nan
+    row["message"] = message
+    traj = None
+    if keep_trajectories:
+        traj = {k: v[:n].copy() for k, v in a.items()}
+        traj.update(n_valid=nv, diverged_at=row["diverged_at"], config=cfg.to_json())
+    row["wall_time"] = time.perf_counter() - t0
+    return row, traj
+
+
+def _failed(spec: SweepSpec, row: dict, status: str, message: str, t0: float) -> dict:
+    row.update(evaluate(spec.metrics, None))
+    row.update(status=status, diverged_at=math.nan, message=message, wall_time=time.perf_counter() - t0)
+    return row
+
+
+def run_task(spec: SweepSpec, runs: list[int], keep_trajectories: bool = False) -> list[tuple[dict, dict | None]]:
+    """A task: several runs, in order (what a worker executes)."""
+    return [run_one(spec, r, keep_trajectories) for r in runs]
+
+
+def batches(runs: list[int], size: int) -> Iterator[list[int]]:
+    for i in range(0, len(runs), size):
+        yield runs[i:i + size]
+
+
+def default_batch_size(n_todo: int, workers: int, per_worker_tasks: int = 16, cap: int = 256) -> int:
+    """Enough tasks to balance the load (per_worker_tasks per worker), few
+    enough that scheduling is cheap next to running."""
+    return max(1, min(cap, math.ceil(n_todo / max(1, workers * per_worker_tasks))))
+
+
+Results = Callable[[list[tuple[dict, dict | None]]], None]
+
+
+def execute_threads(spec: SweepSpec, tasks: list[list[int]], workers: int, keep: bool, on_done: Results) -> None:
+    """Tasks on a thread pool, at most 4 per worker in flight; on_done gets each
+    task's results in the calling thread as it finishes."""
+    if workers == 1:
+        for task in tasks:
+            on_done(run_task(spec, task, keep))
+        return
+    it = iter(tasks)
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="flexjoint-sweep") as pool:
+        pending = set()
+        try:
+            for task in it:
+                pending.add(pool.submit(run_task, spec, task, keep))
+                if len(pending) >= 4 * workers:
+                    break
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in done:
+                    on_done(f.result())
+                for task in it:
+                    pending.add(pool.submit(run_task, spec, task, keep))
+                    if len(pending) >= 4 * workers:
+                        break
+        except BaseException:
+            for f in pending:
+                f.cancel()
+            raise
+
+
+def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: Results, *, address: str | None,
+                 workers: int, log=None) -> dict:
+    """Tasks on a Dask distributed cluster: `address` (tcp://HOST:PORT) of a
+    running scheduler, or None for a LocalCluster of `workers` processes
+    (one thread each). Returns facts about the cluster used."""
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ConfigError("--scheduler dask needs the distributed package: pip install 'flexjoint[dask]'") from None
+    cluster = None
+    if address is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=40)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(address, timeout=10)
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(f"--address {address}: cannot reach a Dask scheduler ({exc})") from None
+    try:
+        info = {"scheduler": client.scheduler.address, "workers": len(client.scheduler_info()["workers"])}
+        spec_f = client.scatter(spec, broadcast=True)
+        window = 4 * max(1, info["workers"])
+        it = iter(tasks)
+        futures = [client.submit(run_task, spec_f, t, keep, pure=False) for t, _ in zip(it, range(window))]
+        ac = as_completed(futures)
+        try:
+            for f in ac:
+                on_done(f.result())
+                f.release()
+                nxt = next(it, None)
+                if nxt is not None:
+                    ac.add(client.submit(run_task, spec_f, nxt, keep, pure=False))
+        except BaseException:
+            client.cancel(list(ac.futures) if hasattr(ac, "futures") else [])
+            raise
+        return info
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,498 @@
+"""Sweep specifications: parsing, validation and the expansion into runs.
+
+A spec (TOML file or mapping) has
+
+- ``base``: a shipped configuration name (as ``--config``) or a TOML path
+  (relative paths are taken from the spec file's folder first);
+- ``[set]``: overrides of the base, ``"section.key" = value`` (list items by
+  index: ``"controller.surface_gains[0]" = 2.0``);
+- ``[grid]``: ``"key" = [v0, v1, ...]``, every combination of these values;
+- ``[zip]``: ``"key" = [v0, v1, ...]`` lists of one common length that vary
+  together as ONE axis (e.g. all three filter constants scaled by one knob),
+  crossed with the grid;
+- ``[random]``: ``n`` samples drawn with ``seed``, crossed with the grid:
+  ``"key" = { uniform = [lo, hi] }``, ``{ log_uniform = [lo, hi] }``,
+  ``{ normal = [mean, std] }`` (optionally ``bounds = [lo, hi]``: truncated by
+  redrawing), ``{ integers = [lo, hi] }`` (inclusive, e.g. noise seeds),
+  ``{ choice = [a, b, ...] }``;
+- ``[metrics]``: ``name = { argument = value, ... }`` (or ``name = true``) of the
+  functions in `flexjoint.sweep.metrics.METRICS`; an entry with
+  ``metric = "max_abs_error"`` is that metric under its own column name, so
+  the same metric can be recorded with several arguments;
+- ``[options]`` (optional): ``batch_size`` (runs per task), ``chunk_rows``
+  (rows per Parquet chunk file).
+
+Run ``r`` is grid point ``r // n`` and sample ``r % n``. Sample ``j``'s values
+come from ``numpy.random.default_rng([seed, j])`` (a key's draws in the order
+of the spec), so a run's values depend only on the spec and its index, never
+on the scheduler or the worker count, and every grid point sees the same
+samples (common random numbers: differences between grid points are not
+sampling noise).
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .._lib import FlexjointError
+from ..config import SCHEMA, SHIPPED, Config, ConfigError, load_toml
+
+SPEC_KEYS = ("base", "set", "grid", "zip", "random", "metrics", "options", "description", "name")
+DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
+_KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
+_RESERVED_COLUMNS = ("run", "status", "diverged_at", "wall_time", "message")
+
+
+class SpecError(ConfigError):
+    """Invalid sweep spec; the message names the key."""
+
+
+@dataclass(frozen=True)
+class KeyPath:
+    """A configuration key: dotted path, optional list index."""
+    text: str
+    path: tuple[str, ...]
+    index: int | None
+    kind: Any   # the schema kind of the leaf
+
+    def get(self, data: Mapping):
+        node = data
+        for k in self.path:
+            node = node[k]
+        return node if self.index is None else node[self.index]
+
+    def set(self, data: dict, value) -> None:
+        node = data
+        for k in self.path[:-1]:
+            node = node.setdefault(k, {})
+        if self.index is None:
+            node[self.path[-1]] = value
+        else:
+            lst = node[self.path[-1]]
+            lst[self.index] = value
+
+
+def parse_key(text: str, where: str, resolved_base: Mapping) -> KeyPath:
+    """Check `text` names a leaf of the configuration schema (an index only on a
+    list-valued key, within its length)."""
+    if not isinstance(text, str):
+        raise SpecError(f"{where}: key {text!r} is not a string")
+    m = _KEY_RE.match(text.strip())
+    if not m:
+        raise SpecError(f"{where}: {text!r} is not a configuration key (expected section.key or "
+                        f"section.key[i])")
+    path = tuple(m.group(1).split("."))
+    index = None if m.group(2) is None else int(m.group(2))
+    node: Any = SCHEMA
+    for i, k in enumerate(path):
+        if not isinstance(node, dict) or k not in node:
+            here = ".".join(path[:i]) or "the configuration"
+            known = ", ".join(sorted(node)) if isinstance(node, dict) else "none (a leaf)"
+            raise SpecError(f"{where}: unknown key {text!r} ({here} has: {known})")
+        node = node[k]
+    if isinstance(node, dict):
+        raise SpecError(f"{where}: {text!r} is a table, not a value (its keys: {', '.join(sorted(node))})")
+    kind = node[1]
+    if index is not None:
+        if not (isinstance(kind, tuple) and kind[0] == "floats"):
+            raise SpecError(f"{where}: {text!r}: {'.'.join(path)} is not a list, it has no index")
+        length = len(KeyPath(text, path, None, kind).get(resolved_base))
+        if index >= length:
+            raise SpecError(f"{where}: {text!r}: index {index} out of range ({'.'.join(path)} has {length} "
+                            f"values in the base configuration)")
+    return KeyPath(text.strip(), path, index, kind)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+@dataclass(frozen=True)
+class Distribution:
+    key: KeyPath
+    kind: str
+    params: tuple
+    bounds: tuple | None = None
+
+    def draw(self, rng: np.random.Generator):
+        if self.kind == "uniform":
+            return float(rng.uniform(self.params[0], self.params[1]))
+        if self.kind == "log_uniform":
+            lo, hi = math.log(self.params[0]), math.log(self.params[1])
+            return float(math.exp(rng.uniform(lo, hi)))
+        if self.kind == "normal":
+            mean, std = self.params
+            for _ in range(10000):
+                v = float(rng.normal(mean, std))
+                if self.bounds is None or self.bounds[0] <= v <= self.bounds[1]:
+                    return v
+            raise SpecError(f"random.{self.key.text!r}: no normal draw inside bounds {list(self.bounds)} "
+                            f"in 10000 tries")
+        if self.kind == "integers":
+            return int(rng.integers(self.params[0], self.params[1], endpoint=True))
+        if self.kind == "choice":
+            return self.params[int(rng.integers(0, len(self.params)))]
+        raise AssertionError(self.kind)  # pragma: no cover
+
+    def extremes(self) -> list:
+        if self.kind in ("uniform", "log_uniform", "integers"):
+            return list(self.params)
+        if self.kind == "normal":
+            return list(self.bounds) if self.bounds else [self.params[0]]
+        return list(self.params)
+
+
+def _distribution(key: KeyPath, value) -> Distribution:
+    where = f"random.{key.text!r}"
+    if not isinstance(value, Mapping):
+        raise SpecError(f"{where}: expected a table like {{ uniform = [lo, hi] }}, got {value!r}")
+    kinds = [k for k in value if k in DISTRIBUTIONS]
+    unknown = [k for k in value if k not in DISTRIBUTIONS and k != "bounds"]
+    if unknown:
+        raise SpecError(f"{where}: unknown entry {unknown[0]!r} (distributions: {', '.join(DISTRIBUTIONS)}; "
+                        f"and bounds for normal)")
+    if len(kinds) != 1:
+        raise SpecError(f"{where}: give exactly one distribution of {', '.join(DISTRIBUTIONS)}")
+    kind = kinds[0]
+    p = value[kind]
+    if kind == "choice":
+        if not isinstance(p, list) or not p:
+            raise SpecError(f"{where}: choice needs a non-empty list of values")
+        params = tuple(p)
+    else:
+        if not (isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p)):
+            raise SpecError(f"{where}: {kind} needs two numbers, got {p!r}")
+        params = tuple(float(v) for v in p) if kind != "integers" else tuple(p)
+        if kind == "integers" and not all(isinstance(v, int) for v in p):
+            raise SpecError(f"{where}: integers needs two integers [lo, hi], got {p!r}")
+        if not all(math.isfinite(v) for v in params):
+            raise SpecError(f"{where}: {kind} parameters must be finite, got {p!r}")
+        if kind in ("uniform", "log_uniform", "integers") and not params[0] <= params[1]:
+            raise SpecError(f"{where}: {kind} needs lo <= hi, got {p!r}")
+        if kind == "log_uniform" and params[0] <= 0:
+            raise SpecError(f"{where}: log_uniform needs 0 < lo, got {p!r}")
+        if kind == "normal" and params[1] < 0:
+            raise SpecError(f"{where}: normal needs std >= 0, got {p!r}")
+    bounds = None
+    if "bounds" in value:
+        b = value["bounds"]
+        if kind != "normal":
+            raise SpecError(f"{where}: bounds apply to normal only (the {kind} range is its bounds)")
+        if not (isinstance(b, list) and len(b) == 2 and all(_is_number(v) for v in b) and b[0] <= b[1]):
+            raise SpecError(f"{where}: bounds needs [lo, hi] with lo <= hi, got {b!r}")
+        bounds = (float(b[0]), float(b[1]))
+    return Distribution(key, kind, params, bounds)
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    column: str
+    metric: str
+    args: dict
+
+
+@dataclass
+class SweepSpec:
+    """A parsed, validated sweep (see the module doc for the format)."""
+    base: str | None
+    base_data: dict                      # the raw base configuration with [set] applied
+    grid: list[tuple[KeyPath, list]]
+    zipped: list[tuple[KeyPath, list]]
+    random: list[Distribution]
+    n_samples: int                       # 1 if there is no [random]
+    seed: int
+    metrics: list[MetricSpec]
+    batch_size: int | None = None
+    chunk_rows: int | None = None
+    source: dict = field(default_factory=dict)   # the spec as given (for DIR/spec.json)
+
+    # -- the runs -------------------------------------------------------------------------
+    @property
+    def axes(self) -> list[tuple[KeyPath, list]]:
+        """Grid axes in order (the zip group counts as one axis, listed by its first key)."""
+        return list(self.grid)
+
+    @property
+    def n_grid(self) -> int:
+        n = 1
+        for _, vals in self.grid:
+            n *= len(vals)
+        if self.zipped:
+            n *= len(self.zipped[0][1])
+        return n
+
+    @property
+    def n_runs(self) -> int:
+        return self.n_grid * self.n_samples
+
+    @property
+    def keys(self) -> list[str]:
+        """The swept keys (the Parquet columns), in spec order."""
+        return [k.text for k, _ in self.grid] + [k.text for k, _ in self.zipped] + [d.key.text for d in self.random]
+
+    def grid_point(self, g: int) -> dict[str, Any]:
+        values: dict[str, Any] = {}
+        sizes = [len(v) for _, v in self.grid] + ([len(self.zipped[0][1])] if self.zipped else [])
+        idx = []
+        for s in reversed(sizes):
+            idx.append(g % s)
+            g //= s
+        idx.reverse()
+        for (k, vals), i in zip(self.grid, idx):
+            values[k.text] = vals[i]
+        if self.zipped:
+            for k, vals in self.zipped:
+                values[k.text] = vals[idx[-1]]
+        return values
+
+    def sample(self, j: int) -> dict[str, Any]:
+        if not self.random:
+            return {}
+        rng = np.random.default_rng([self.seed, j])
+        return {d.key.text: d.draw(rng) for d in self.random}
+
+    def values(self, run: int) -> dict[str, Any]:
+        """The swept values of run `run` (0 <= run < n_runs)."""
+        if not 0 <= run < self.n_runs:
+            raise IndexError(f"run {run} out of range 0..{self.n_runs - 1}")
+        g, j = divmod(run, self.n_samples)
+        v = self.grid_point(g)
+        v.update(self.sample(j))
+        return v
+
+    def config_data(self, values: Mapping[str, Any]) -> dict:
+        """The raw configuration of a run (base + [set] + the run's values)."""
+        data = copy.deepcopy(self.base_data)
+        for key in self._keypaths():
+            if key.text in values:
+                _apply(data, key, values[key.text], self._resolved_base)
+        return data
+
+    def config(self, run: int) -> Config:
+        return Config(self.config_data(self.values(run)))
+
+    def _keypaths(self) -> list[KeyPath]:
+        return [k for k, _ in self.grid] + [k for k, _ in self.zipped] + [d.key for d in self.random]
+
+    _resolved_base: dict = field(default_factory=dict, repr=False)
+
+    def fingerprint(self) -> str:
+        """Identity of what the runs are (not of batch/chunk sizes): resume checks it."""
+        src = {k: v for k, v in self.source.items() if k != "options"}
+        payload = json.dumps({"spec": src, "base": self.base_data}, sort_keys=True, default=str)
+        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def _apply(data: dict, key: KeyPath, value, resolved_base: Mapping) -> None:
+    """Set key (with an index: the list is first filled from the resolved base, so
+    the other items keep their base values)."""
+    if key.index is not None:
+        node = data
+        for k in key.path[:-1]:
+            node = node.setdefault(k, {})
+        if not isinstance(node.get(key.path[-1]), list):
+            node[key.path[-1]] = list(KeyPath(key.text, key.path, None, key.kind).get(resolved_base))
+        else:
+            node[key.path[-1]] = list(node[key.path[-1]])
+    key.set(data, value)
+
+
+def _load_base(base, spec_dir: Path | None) -> dict:
+    if base is None:
+        return {}
+    if isinstance(base, Mapping):
+        return copy.deepcopy(dict(base))
+    if not isinstance(base, str):
+        raise SpecError(f"base: expected a shipped configuration name or a TOML path, got {base!r}")
+    if spec_dir is not None and not Path(base).is_absolute() and (spec_dir / base).exists():
+        return load_toml(spec_dir / base)
+    try:
+        return load_toml(base)
+    except ConfigError as exc:
+        raise SpecError(f"base: {exc}") from None
+
+
+def _table(spec: Mapping, name: str) -> dict:
+    v = spec.get(name, {})
+    if not isinstance(v, Mapping):
+        raise SpecError(f"{name}: expected a table, got {v!r}")
+    return dict(v)
+
+
+def _check_value(data: dict, key: KeyPath, value, where: str, resolved_base: Mapping) -> None:
+    """The base with this one value must be a valid configuration: types here, values (positivity,
+    Hurwitz, tau >= dt, ...) by the C library (a handle is created and freed)."""
+    from ..api import Simulation
+
+    d = copy.deepcopy(data)
+    _apply(d, key, value, resolved_base)
+    try:
+        Simulation(Config(d)).close()
+    except FlexjointError as exc:
+        raise SpecError(f"{where}: value {value!r}: {exc}") from None
+
+
+def parse_spec(spec: Mapping | str | Path, spec_dir: Path | None = None) -> SweepSpec:
+    """A SweepSpec from a mapping (as the TOML) or a path to a TOML file.
+    Raises SpecError (a ConfigError) naming the key on any problem."""
+    if isinstance(spec, (str, Path)):
+        p = Path(spec)
+        if not p.exists() and (SHIPPED_SPECS / f"{spec}.toml").exists():
+            p = SHIPPED_SPECS / f"{spec}.toml"
+        try:
+            with open(p, "rb") as fh:
+                raw = tomllib.load(fh)
+        except FileNotFoundError:
+            names = ", ".join(shipped_specs())
+            raise SpecError(f"sweep spec {str(spec)!r} not found (shipped: {names})") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise SpecError(f"{spec}: invalid TOML: {exc}") from None
+        except IsADirectoryError:
+            raise SpecError(f"sweep spec {str(spec)!r} is a directory") from None
+        return parse_spec(raw, p.resolve().parent)
+    if isinstance(spec, SweepSpec):
+        return spec
+    if not isinstance(spec, Mapping):
+        raise SpecError(f"sweep spec: expected a table, got {type(spec).__name__}")
+    unknown = [k for k in spec if k not in SPEC_KEYS]
+    if unknown:
+        raise SpecError(f"unknown key {unknown[0]!r} in the sweep spec (known: {', '.join(SPEC_KEYS)})")
+    base = spec.get("base")
+    base_data = _load_base(base, spec_dir)
+    try:
+        resolved = Config(base_data).data
+    except ConfigError as exc:
+        raise SpecError(f"base: {exc}") from None
+
+    # [set]
+    data = copy.deepcopy(base_data)
+    for text, value in _table(spec, "set").items():
+        key = parse_key(text, "set", resolved)
+        _apply(data, key, value, resolved)
+        try:
+            resolved = Config(data).data
+        except ConfigError as exc:
+            raise SpecError(f"set.{text!r}: {exc}") from None
+
+    seen: dict[KeyPath, str] = {}
+
+    def claim(key: KeyPath, section: str):
+        for other, where in seen.items():
+            if other.path == key.path and (other.index is None or key.index is None or other.index == key.index):
+                raise SpecError(f"{section}.{key.text!r}: also swept in {where} (as {other.text!r})")
+        if key.text in _RESERVED_COLUMNS:
+            raise SpecError(f"{section}.{key.text!r}: name clashes with a result column")
+        seen[key] = section
+
+    grid = []
+    for text, values in _table(spec, "grid").items():
+        key = parse_key(text, "grid", resolved)
+        claim(key, "grid")
+        if not isinstance(values, list) or not values:
+            raise SpecError(f"grid.{text!r}: expected a non-empty list of values, got {values!r}")
+        for v in values:
+            _check_value(data, key, v, f"grid.{text!r}", resolved)
+        grid.append((key, list(values)))
+
+    zipped = []
+    for text, values in _table(spec, "zip").items():
+        key = parse_key(text, "zip", resolved)
+        claim(key, "zip")
+        if not isinstance(values, list) or not values:
+            raise SpecError(f"zip.{text!r}: expected a non-empty list of values, got {values!r}")
+        if zipped and len(values) != len(zipped[0][1]):
+            raise SpecError(f"zip.{text!r}: {len(values)} values, but zip.{zipped[0][0].text!r} has "
+                            f"{len(zipped[0][1])} (zipped keys vary together: same length)")
+        for v in values:
+            _check_value(data, key, v, f"zip.{text!r}", resolved)
+        zipped.append((key, list(values)))
+
+    rnd = _table(spec, "random")
+    n_samples, seed, dists = 1, 0, []
+    if rnd:
+        if "n" not in rnd:
+            raise SpecError("random.n: missing (the number of samples)")
+        n = rnd["n"]
+        if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+            raise SpecError(f"random.n: expected an integer >= 1, got {n!r}")
+        seed = rnd.get("seed", 0)
+        if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+            raise SpecError(f"random.seed: expected an integer >= 0, got {seed!r}")
+        n_samples = n
+        for text, value in rnd.items():
+            if text in ("n", "seed"):
+                continue
+            key = parse_key(text, "random", resolved)
+            claim(key, "random")
+            d = _distribution(key, value)
+            for v in d.extremes():
+                _check_value(data, key, v, f"random.{text!r}", resolved)
+            dists.append(d)
+
+    metrics = _parse_metrics(_table(spec, "metrics"), {k.text for k in seen})
+
+    opts = _table(spec, "options")
+    bad = [k for k in opts if k not in ("batch_size", "chunk_rows")]
+    if bad:
+        raise SpecError(f"unknown key options.{bad[0]!r} (known: batch_size, chunk_rows)")
+    for k in opts:
+        if not isinstance(opts[k], int) or isinstance(opts[k], bool) or opts[k] < 1:
+            raise SpecError(f"options.{k}: expected an integer >= 1, got {opts[k]!r}")
+
+    s = SweepSpec(base=base if isinstance(base, str) else None, base_data=data, grid=grid, zipped=zipped,
+                  random=dists, n_samples=n_samples, seed=seed, metrics=metrics,
+                  batch_size=opts.get("batch_size"), chunk_rows=opts.get("chunk_rows"),
+                  source=json.loads(json.dumps(dict(spec), default=str)))
+    s._resolved_base = resolved
+    return s
+
+
+def _parse_metrics(table: dict, swept: set[str]) -> list[MetricSpec]:
+    from .metrics import METRICS, check_args
+    if not table:
+        raise SpecError("metrics: the spec records no metric (add a [metrics] table, e.g. "
+                        "max_abs_error = { after = 2.5 })")
+    out = []
+    for column, value in table.items():
+        where = f"metrics.{column}"
+        if value is True:
+            value = {}
+        if not isinstance(value, Mapping):
+            raise SpecError(f"{where}: expected a table of arguments (or true), got {value!r}")
+        args = dict(value)
+        metric = args.pop("metric", column)
+        if metric not in METRICS:
+            raise SpecError(f"{where}: unknown metric {metric!r} (known: {', '.join(sorted(METRICS))})")
+        if column in _RESERVED_COLUMNS or column in swept:
+            raise SpecError(f"{where}: column name clashes with {'a result column' if column in _RESERVED_COLUMNS else 'a swept key'}")
+        try:
+            check_args(metric, args, where)
+        except ConfigError as exc:
+            raise SpecError(str(exc)) from None
+        out.append(MetricSpec(column, metric, args))
+    return out
+
+
+SHIPPED_SPECS = Path(__file__).resolve().parent / "specs"
+
+
+def shipped_specs() -> list[str]:
+    return sorted(p.stem for p in SHIPPED_SPECS.glob("*.toml"))
+
+
+def iter_runs(spec: SweepSpec):
+    """(run, values) for every run, in index order."""
+    for r in range(spec.n_runs):
+        yield r, spec.values(r)
+
+
+__all__ = ["SpecError", "SweepSpec", "KeyPath", "parse_spec", "shipped_specs", "iter_runs", "SHIPPED_SPECS"]
