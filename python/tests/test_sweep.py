@@ -104,6 +104,15 @@ def tomllib_load(p):
         return tomllib.load(fh)
 
 
+def test_star_index_sets_every_item():
+    s = parse_spec({"grid": {"controller.filter_time_constants[*]": [0.01, 0.05]},
+                    "metrics": {"max_abs_error": True}})
+    assert s.config(1).data["controller"]["filter_time_constants"] == [0.05, 0.05, 0.05]
+    with pytest.raises(SpecError, match="also swept"):
+        parse_spec({"grid": {"controller.filter_time_constants[*]": [0.01],
+                             "controller.filter_time_constants[1]": [0.02]}, "metrics": {"max_abs_error": True}})
+
+
 def test_distributions_and_zip():
     s = parse_spec({"base": "recommended",
                     "zip": {"controller.filter_time_constants[0]": [0.01, 0.02],

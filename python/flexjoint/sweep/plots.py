@@ -106,7 +106,7 @@ def heatmap(table, meta: dict, metric: str, x: str, y: str, path: Path, log: boo
     cb.set_label(f"{metric}" + (" (median over samples)" if several else ""))
     n_stop = int(stopped.sum())
     ax.set_title(f"{metric} over {x} x {y}\n{table.num_rows} runs, {n_stop} stopped (red x: every run of the "
-                 f"cell diverged)", fontsize=10)
+                 f"cell stopped: diverged)", fontsize=10)
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
@@ -123,7 +123,7 @@ def cdf(table, meta: dict, metric: str, path: Path, group: list[str]) -> Path:
         g = tuple(c[k][i] for k in group)
         groups.setdefault(g, []).append(i)
     keys = sorted(groups)[:8]
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2 + 0.2 * min(len(keys), 8)), layout="constrained")
     all_v = c[metric][np.isfinite(c[metric])]
     pos = all_v.size and all_v.min() > 0 and all_v.max() / max(all_v.min(), 1e-300) > 100
     bins = (np.geomspace(all_v.min(), all_v.max(), 40) if pos else 40) if all_v.size else 10
@@ -146,12 +146,38 @@ def cdf(table, meta: dict, metric: str, path: Path, group: list[str]) -> Path:
     a1.set_ylabel("fraction of runs <= value")
     a1.set_ylim(0, 1.02)
     a2.set_ylabel("runs")
-    a1.legend(fontsize=8, loc="lower right")
+    handles, labels = a1.get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="outside lower center", ncol=2 if len(labels) > 1 else 1,
+               frameon=False)
     a1.set_title(f"CDF of {metric} (stopped runs: never reached)", fontsize=10)
     a2.set_title(f"histogram of {metric}", fontsize=10)
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
+
+
+def _value_axes(ax, xv, yv) -> None:
+    """Log scale for positive values spanning > 20x; ticks at the values when there are few (a grid)."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter, NullLocator
+
+    for vals, axis, setter in ((xv, ax.xaxis, ax.set_xscale), (yv, ax.yaxis, ax.set_yscale)):
+        vals = np.asarray(vals, dtype=float)
+        vals = vals[np.isfinite(vals)]
+        if not vals.size:
+            continue
+        if vals.min() > 0 and vals.max() / vals.min() > 20:
+            setter("log")
+        uniq = np.unique(vals)
+        if len(uniq) <= 15:
+            axis.set_major_locator(matplotlib_fixed(uniq))
+            axis.set_minor_locator(NullLocator())
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
+        axis.set_minor_formatter(NullFormatter())
+
+
+def matplotlib_fixed(values):
+    from matplotlib.ticker import FixedLocator
+    return FixedLocator(values)
 
 
 def region(table, meta: dict, metric: str, x: str, y: str, threshold: float | None, path: Path) -> Path:
@@ -168,7 +194,7 @@ def region(table, meta: dict, metric: str, x: str, y: str, threshold: float | No
     good = ok & np.isfinite(v) & (v <= threshold)
     poor = ok & ~good
     stop = ~ok
-    fig, ax = plt.subplots(figsize=(7, 5.2), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7.5, 5.6), constrained_layout=True)
     n = table.num_rows
     ms = 60 if n <= 400 else max(4, 24000 / n)
     ax.scatter(c[x][good], c[y][good], s=ms, c="#27ae60", marker="o", label=f"{metric} <= {_fmt(threshold)} "
@@ -176,14 +202,11 @@ def region(table, meta: dict, metric: str, x: str, y: str, threshold: float | No
     ax.scatter(c[x][poor], c[y][poor], s=ms, c="#f39c12", marker="^", label=f"{metric} > {_fmt(threshold)} "
                f"or undefined ({int(poor.sum())})")
     ax.scatter(c[x][stop], c[y][stop], s=ms, c="#c0392b", marker="x", label=f"stopped / diverged ({int(stop.sum())})")
-    for key, setter in ((x, ax.set_xscale), (y, ax.set_yscale)):
-        vals = c[key].astype(float)
-        if vals.min() > 0 and vals.max() / vals.min() > 20:
-            setter("log")
+    _value_axes(ax, c[x], c[y])
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best", framealpha=0.9)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, frameon=False)
     ax.set_title(f"stability / performance region: {metric} <= {_fmt(threshold)}\n{n} runs", fontsize=10)
     fig.savefig(path, dpi=130)
     plt.close(fig)
@@ -226,7 +249,7 @@ def plot_dir(path: str | Path, metric: str | None = None, kinds=("auto",), x: st
     if "cdf" in kinds:
         if meta.get("n_samples", 1) <= 1:
             raise ConfigError("cdf: this sweep has no [random] samples")
-        made.append(cdf(table, meta, metric, out_dir / f"cdf_{safe}.png", grid if len(grid) <= 1 else []))
+        made.append(cdf(table, meta, metric, out_dir / f"cdf_{safe}.png", _cdf_groups(table, grid)))
     if "region" in kinds:
         rx = x or swept[0]
         ry = y or (swept[1] if len(swept) > 1 else None)
@@ -237,6 +260,17 @@ def plot_dir(path: str | Path, metric: str | None = None, kinds=("auto",), x: st
         else:
             made.append(region(table, meta, metric, rx, ry, threshold, out_dir / f"region_{safe}.png"))
     return made
+
+
+def _cdf_groups(table, grid: list[str]) -> list[str]:
+    """One CDF per grid point when there are at most 8, else per value of the first axis with <= 8 values."""
+    sizes = [len(set(table.column(k).to_pylist())) for k in grid]
+    if int(np.prod(sizes)) <= 8:
+        return grid
+    for k, n in zip(grid, sizes):
+        if n <= 8:
+            return [k]
+    return []
 
 
 def _line(table, meta, metric, x, path):

@@ -5,7 +5,8 @@ A spec (TOML file or mapping) has
 - ``base``: a shipped configuration name (as ``--config``) or a TOML path
   (relative paths are taken from the spec file's folder first);
 - ``[set]``: overrides of the base, ``"section.key" = value`` (list items by
-  index: ``"controller.surface_gains[0]" = 2.0``);
+  index: ``"controller.surface_gains[0]" = 2.0``; ``[*]`` sets every item to the value:
+  ``"controller.filter_time_constants[*]" = 0.02``);
 - ``[grid]``: ``"key" = [v0, v1, ...]``, every combination of these values;
 - ``[zip]``: ``"key" = [v0, v1, ...]`` lists of one common length that vary
   together as ONE axis (e.g. all three filter constants scaled by one knob),
@@ -48,7 +49,8 @@ from ..config import SCHEMA, SHIPPED, Config, ConfigError, load_toml
 
 SPEC_KEYS = ("base", "set", "grid", "zip", "random", "metrics", "options", "description", "name")
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
-_KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
+_KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+|\*)\])?$")
+ALL = -1   # KeyPath.index of key[*]: every item
 _RESERVED_COLUMNS = ("run", "status", "diverged_at", "wall_time", "message")
 
 
@@ -68,6 +70,8 @@ class KeyPath:
         node = data
         for k in self.path:
             node = node[k]
+        if self.index == ALL:
+            return node[0]
         return node if self.index is None else node[self.index]
 
     def set(self, data: dict, value) -> None:
@@ -76,6 +80,8 @@ class KeyPath:
             node = node.setdefault(k, {})
         if self.index is None:
             node[self.path[-1]] = value
+        elif self.index == ALL:
+            node[self.path[-1]] = [value] * len(node[self.path[-1]])
         else:
             lst = node[self.path[-1]]
             lst[self.index] = value
@@ -91,7 +97,7 @@ def parse_key(text: str, where: str, resolved_base: Mapping) -> KeyPath:
         raise SpecError(f"{where}: {text!r} is not a configuration key (expected section.key or "
                         f"section.key[i])")
     path = tuple(m.group(1).split("."))
-    index = None if m.group(2) is None else int(m.group(2))
+    index = None if m.group(2) is None else ALL if m.group(2) == "*" else int(m.group(2))
     node: Any = SCHEMA
     for i, k in enumerate(path):
         if not isinstance(node, dict) or k not in node:
@@ -387,7 +393,8 @@ def parse_spec(spec: Mapping | str | Path, spec_dir: Path | None = None) -> Swee
 
     def claim(key: KeyPath, section: str):
         for other, where in seen.items():
-            if other.path == key.path and (other.index is None or key.index is None or other.index == key.index):
+            if other.path == key.path and (other.index in (None, ALL) or key.index in (None, ALL) or
+                                           other.index == key.index):
                 raise SpecError(f"{section}.{key.text!r}: also swept in {where} (as {other.text!r})")
         if key.text in _RESERVED_COLUMNS:
             raise SpecError(f"{section}.{key.text!r}: name clashes with a result column")
