@@ -221,8 +221,9 @@ def test_diverged_runs_are_rows_not_errors():
 
 def test_same_table_whatever_workers(tmp_path):
     spec = small_spec()
-    one = flexjoint.sweep(spec, tmp_path / "w1", workers=1, quiet=True, batch_size=1)
-    two = flexjoint.sweep(spec, tmp_path / "w2", workers=2, quiet=True, batch_size=5)
+    one = flexjoint.sweep(spec, tmp_path / "w1", workers=1, quiet=True, batch_size=5)
+    two = flexjoint.sweep(spec, tmp_path / "w2", workers=2, quiet=True, batch_size=1)  # 12 tasks > the window of 8
+    assert two.info["tasks"] == 12
     mem = flexjoint.sweep(spec, workers=2, quiet=True)
     same_tables(one.table, two.table)
     same_tables(one.table, mem.table)
@@ -234,8 +235,8 @@ def test_dask_local_same_table(tmp_path):
     pytest.importorskip("distributed")
     spec = small_spec()
     ref = flexjoint.sweep(spec, workers=1, quiet=True)
-    res = flexjoint.sweep(spec, tmp_path / "d", scheduler="dask-local", workers=2, quiet=True, batch_size=4)
-    assert res.info["workers"] == 2 and res.info["tasks"] == 3
+    res = flexjoint.sweep(spec, tmp_path / "d", scheduler="dask-local", workers=2, quiet=True, batch_size=1)
+    assert res.info["workers"] == 2 and res.info["tasks"] == 12   # more tasks than the submission window (8)
     same_tables(ref.table, res.table)
 
 
@@ -372,3 +373,42 @@ def test_shipped_specs_parse_and_run_from_python(tmp_path):
     data["metrics"] = {"max_abs_error": {"after": 0.2}, "max_abs_u": {}}
     res = flexjoint.sweep(data, quiet=True)
     assert res.n_runs == 9 and set(res.status_counts()) <= {"ok", "diverged"}
+
+
+def test_batch_call_releases_the_gil():
+    """While one thread is inside fj_sim_run (a 100 s run), another thread keeps executing Python: the
+    ctypes call releases the GIL, which is what lets the thread pool run the core on every core."""
+    import threading
+
+    from flexjoint.sweep.runner import run_one
+    spec = parse_spec({"set": {"simulation.duration": 100.0, "controller.filter_time_constants[*]": 0.005},
+                       "grid": {"plant.K": [40.0]}, "metrics": {"max_abs_u": {}}})
+    counter = [0]
+    inside = {}
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            counter[0] += 1
+
+    from flexjoint import _lib
+    real_run = _lib.fj_sim_run
+
+    def timed_run(*a):
+        inside["before"] = counter[0]
+        st = real_run(*a)
+        inside["after"] = counter[0]
+        return st
+
+    t = threading.Thread(target=spin)
+    t.start()
+    try:
+        _lib.fj_sim_run = timed_run
+        row, _ = run_one(spec, 0)
+    finally:
+        _lib.fj_sim_run = real_run
+        stop.set()
+        t.join()
+    assert row["status"] == "ok"
+    # with the GIL held during the call the other thread could not count at all while it runs
+    assert inside["after"] - inside["before"] > 1000, inside

@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
+from .. import _lib
+from .._lib import FlexjointError
 from ..config import ConfigError
 from .results import ResultDir, rows_to_table
 from .runner import batches, default_batch_size, execute_dask, execute_threads
@@ -168,5 +170,8 @@ def sweep(spec: Mapping | str | Path | SweepSpec, out: str | Path | None = None,
     else:
         rows.sort(key=lambda r: r["run"])
         table = rows_to_table(s, rows)
+    if table.num_rows != s.n_runs:  # every run must be there exactly once (a lost task is a bug, say so)
+        raise FlexjointError(f"sweep: {table.num_rows} rows for {s.n_runs} runs (runs lost by the scheduler)",
+                             _lib.ERR_INTERNAL)
     return SweepResult(table=table, spec=s, out=Path(out) if out is not None else None, ran=state["ran"],
                        seconds=seconds, scheduler=scheduler, workers=workers, info=info)

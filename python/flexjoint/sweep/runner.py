@@ -9,6 +9,7 @@ so threads run the C core in parallel.
 from __future__ import annotations
 
 import ctypes
+import itertools
 import math
 import threading
 import time
@@ -178,6 +179,7 @@ def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: R
     except ImportError:
         raise ConfigError("--scheduler dask needs the distributed package: pip install 'flexjoint[dask]'") from None
     cluster = None
+    t_start = time.perf_counter()
     if address is None:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                                silence_logs=40)
@@ -190,9 +192,10 @@ def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: R
     try:
         info = {"scheduler": client.scheduler.address, "workers": len(client.scheduler_info()["workers"])}
         spec_f = client.scatter(spec, broadcast=True)
+        info["startup_seconds"] = time.perf_counter() - t_start   # cluster start / connect + scatter
         window = 4 * max(1, info["workers"])
         it = iter(tasks)
-        futures = [client.submit(run_task, spec_f, t, keep, pure=False) for t, _ in zip(it, range(window))]
+        futures = [client.submit(run_task, spec_f, t, keep, pure=False) for t in itertools.islice(it, window)]
         ac = as_completed(futures)
         try:
             for f in ac:
