@@ -71,11 +71,18 @@ def settling_time_all(t: np.ndarray, errs: np.ndarray, tols) -> float | None:
     return max(times)
 
 
+def _window(t: np.ndarray, t0: float, t1: float = math.inf) -> slice:
+    """The samples with t0 <= t <= t1 (1e-12 tolerance) of an increasing time vector, as a slice: two
+    binary searches instead of a boolean mask over the whole run (sweeps compute this per run)."""
+    return slice(int(np.searchsorted(t, t0 - 1e-12, "left")), int(np.searchsorted(t, t1 + 1e-12, "right")))
+
+
 def window_max_abs(t: np.ndarray, x: np.ndarray, t0: float, t1: float) -> float | None:
-    m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
-    if not m.any():
+    """max abs(x) over t0 <= t <= t1 (t increasing); None if the window is empty."""
+    w = x[_window(np.asarray(t, dtype=float), t0, t1)]
+    if not len(w):
         return None
-    return float(np.abs(x[m]).max())
+    return float(np.abs(w).max())
 
 
 def control_energy(t: np.ndarray, u: np.ndarray) -> float:
@@ -124,10 +131,10 @@ def u_hf_rms(t: np.ndarray, u: np.ndarray, t0: float = 10.0, t1: float = 19.5, w
         return None
     sos = _butter_sos(fc, 1.0 / dt).copy()  # (sosfiltfilt wants a writable array)
     hf = u - signal.sosfiltfilt(sos, u)
-    m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
-    if not m.any():
+    w = hf[_window(t, t0, t1)]
+    if not len(w):
         return None
-    return float(np.sqrt(np.mean(hf[m] ** 2)))
+    return float(np.sqrt(np.mean(w ** 2)))
 
 
 @functools.lru_cache(maxsize=64)
@@ -140,21 +147,19 @@ def _butter_sos(fc: float, fs: float) -> np.ndarray:
 
 
 def rms_error_window(t: np.ndarray, e: np.ndarray, t0: float, t1: float) -> float | None:
-    """RMS of e over t0 <= t <= t1 (None if the window is empty)."""
-    t = np.asarray(t, dtype=float)
-    m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
-    if not m.any():
+    """RMS of e over t0 <= t <= t1, t increasing (None if the window is empty)."""
+    w = np.asarray(e, dtype=float)[_window(np.asarray(t, dtype=float), t0, t1)]
+    if not len(w):
         return None
-    return float(np.sqrt(np.mean(np.asarray(e, dtype=float)[m] ** 2)))
+    return float(np.sqrt(np.mean(w ** 2)))
 
 
 def max_abs_error_after(t: np.ndarray, e: np.ndarray, t0: float) -> float | None:
-    """max abs(e) for t >= t0 (None if no sample is that late)."""
-    t = np.asarray(t, dtype=float)
-    m = t >= t0 - 1e-12
-    if not m.any():
+    """max abs(e) for t >= t0, t increasing (None if no sample is that late)."""
+    w = np.asarray(e, dtype=float)[_window(np.asarray(t, dtype=float), t0)]
+    if not len(w):
         return None
-    return float(np.abs(np.asarray(e, dtype=float)[m]).max())
+    return float(np.abs(w).max())
 
 
 def practical_metrics(run, t_track: float = 2.5, recover_from: float | None = None) -> dict:
@@ -243,10 +248,10 @@ def scenario_metrics(run, theta_true=None, z_true=None) -> dict:
 def settling_time_after(t: np.ndarray, e: np.ndarray, tol: float, t0: float = 0.0) -> float | None:
     """settling_time of e restricted to t >= t0 (None if no sample is that late or it never settles)."""
     t = np.asarray(t, dtype=float)
-    m = t >= t0 - 1e-12
-    if not m.any():
+    w = _window(t, t0)
+    if w.start >= w.stop:
         return None
-    return settling_time(t[m], np.asarray(e, dtype=float)[m], tol)
+    return settling_time(t[w], np.asarray(e, dtype=float)[w], tol)
 
 
 def theta_of_params(I: float, J: float, K: float, Mgl: float) -> np.ndarray:
@@ -262,7 +267,7 @@ def theta_error_at_end(theta_hat_end: np.ndarray, theta_true: np.ndarray, compon
 
 def saturated_fraction_after(t: np.ndarray, flags: np.ndarray, t0: float = 0.0) -> float | None:
     """Fraction of the samples with t >= t0 whose u was clamped (flag bit 1)."""
-    m = np.asarray(t, dtype=float) >= t0 - 1e-12
-    if not m.any():
+    w = np.asarray(flags)[_window(np.asarray(t, dtype=float), t0)]
+    if not len(w):
         return None
-    return float(np.mean((np.asarray(flags)[m] & 1) != 0))
+    return float(np.mean((w & 1) != 0))

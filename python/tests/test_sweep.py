@@ -131,6 +131,9 @@ def test_distributions_and_zip():
     assert {v["plant.noise_seed"] for v in vals} == {5, 6, 7, 8, 9}
     assert {v["controller.kind"] for v in vals} == {"adsc", "dsc"}
     assert s.values(0)["controller.filter_time_constants[1]"] == 0.015
+    # the fast per-run resolution equals the full one
+    for r in (0, 1, 17, 399, 400, 799):
+        assert s.resolved(s.values(r)) == s.config(r).data
     assert s.values(400)["controller.filter_time_constants[0]"] == 0.02
     assert s.values(400)["controller.filter_time_constants[1]"] == 0.03
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import itertools
+import json
 import math
 import threading
 import time
@@ -20,7 +21,7 @@ import numpy as np
 
 from .. import _lib
 from ..api import RUN_FIELDS, _INT_FIELDS
-from ..config import Config, ConfigError
+from ..config import ConfigError, to_c_struct
 from .metrics import RunView, evaluate, needed_signals
 from .spec import SweepSpec
 
@@ -64,21 +65,28 @@ def signals_for(spec: SweepSpec, keep_trajectories: bool) -> tuple[str, ...]:
     return tuple(f for f in RUN_FIELDS if f in need)
 
 
-def run_one(spec: SweepSpec, run: int, keep_trajectories: bool = False) -> tuple[dict, dict | None]:
-    """One run: (row, trajectory arrays or None). Never raises for a bad
-    combination of values: the row's status is then "config_error" and its
-    message says why."""
+def prepare(spec: SweepSpec, run: int):
+    """The Python half of a run: (row with the swept values, resolved configuration, C struct or the
+    error message, seconds spent)."""
     t0 = time.perf_counter()
     values = spec.values(run)
     row = {"run": run, **values}
-    fields = signals_for(spec, keep_trajectories)
     try:
-        cfg = Config(spec.config_data(values))
-        c = cfg.to_c()
+        data = spec.resolved(values)
+        c = to_c_struct(data)
     except ConfigError as exc:
-        return _failed(spec, row, "config_error", str(exc), t0), None
-    n = cfg.n_samples
-    buf = _buffers(fields, n)
+        return row, None, str(exc), time.perf_counter() - t0
+    return row, data, c, time.perf_counter() - t0
+
+
+def execute(spec: SweepSpec, prepared, keep_trajectories: bool = False) -> tuple[dict, dict | None]:
+    """The C half of a run (handle, batch call into this thread's buffers) and its metrics."""
+    row, data, c, spent = prepared
+    t0 = time.perf_counter() - spent
+    if data is None:
+        return _failed(spec, row, "config_error", c, t0), None
+    n = int(round(data["simulation"]["duration"] / data["simulation"]["dt"])) + 1   # = Config.n_samples
+    buf = _buffers(signals_for(spec, keep_trajectories), n)
     handle = _lib.SimHandle()
     err = ctypes.create_string_buffer(512)
     status = _lib.fj_sim_create(ctypes.byref(c), ctypes.sizeof(c), ctypes.byref(handle), err, len(err))
@@ -102,7 +110,7 @@ def run_one(spec: SweepSpec, run: int, keep_trajectories: bool = False) -> tuple
     if not stopped:
         view = RunView(t=a["t"][:nv], e=a["x"][:nv, 0] - a["y_ref"][:nv], u=a["u"][:nv],
                        flags=a["flags"][:nv] if "flags" in a else None,
-                       theta_hat=a["theta_hat"][:nv] if "theta_hat" in a else None, config=cfg.data)
+                       theta_hat=a["theta_hat"][:nv] if "theta_hat" in a else None, config=data)
     row.update(evaluate(spec.metrics, view))
     row["status"] = STATUS_TEXT.get(status, str(status))
     row["diverged_at"] = float(stop.value) if stopped else math.nan
@@ -110,9 +118,16 @@ def run_one(spec: SweepSpec, run: int, keep_trajectories: bool = False) -> tuple
     traj = None
     if keep_trajectories:
         traj = {k: v[:n].copy() for k, v in a.items()}
-        traj.update(n_valid=nv, diverged_at=row["diverged_at"], config=cfg.to_json())
+        traj.update(n_valid=nv, diverged_at=row["diverged_at"], config=json.dumps(data, sort_keys=True))
     row["wall_time"] = time.perf_counter() - t0
     return row, traj
+
+
+def run_one(spec: SweepSpec, run: int, keep_trajectories: bool = False) -> tuple[dict, dict | None]:
+    """One run: (row, trajectory arrays or None). Never raises for a bad
+    combination of values: the row's status is then "config_error" and its
+    message says why."""
+    return execute(spec, prepare(spec, run), keep_trajectories)
 
 
 def _failed(spec: SweepSpec, row: dict, status: str, message: str, t0: float) -> dict:
@@ -122,8 +137,11 @@ def _failed(spec: SweepSpec, row: dict, status: str, message: str, t0: float) ->
 
 
 def run_task(spec: SweepSpec, runs: list[int], keep_trajectories: bool = False) -> list[tuple[dict, dict | None]]:
-    """A task: several runs, in order (what a worker executes)."""
-    return [run_one(spec, r, keep_trajectories) for r in runs]
+    """A task: several runs, in order (what a worker executes). The Python set-up of every run of the
+    task is done first, in one tight loop (its code and data stay in cache, instead of being evicted
+    by each 20001-sample run in between), then the runs."""
+    prepared = [prepare(spec, r) for r in runs]
+    return [execute(spec, p, keep_trajectories) for p in prepared]
 
 
 def batches(runs: list[int], size: int) -> Iterator[list[int]]:

@@ -45,7 +45,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .._lib import FlexjointError
-from ..config import SCHEMA, SHIPPED, Config, ConfigError, load_toml
+from ..config import SCHEMA, SHIPPED, Config, ConfigError, _coerce, load_toml
 
 SPEC_KEYS = ("base", "set", "grid", "zip", "random", "metrics", "options", "description", "name")
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
@@ -285,6 +285,40 @@ class SweepSpec:
 
     def config(self, run: int) -> Config:
         return Config(self.config_data(self.values(run)))
+
+    def resolved(self, values: Mapping[str, Any]) -> dict:
+        """The resolved configuration of a run, as `Config(config_data(values)).data` but without
+        resolving the whole configuration again: the resolved base with only the swept leaves
+        replaced (each type-checked as `resolve` does; the sections on their paths copied). Keys
+        of kinds that take part in cross-checks (bounds, ranges) go through the full resolve."""
+        if not self._fast:
+            return Config(self.config_data(values)).data
+        data = dict(self._resolved_base)
+        copied: set[tuple] = set()
+        for key in self._keypaths():
+            if key.text not in values:
+                continue
+            node = data
+            for i, k in enumerate(key.path[:-1]):
+                sub = key.path[:i + 1]
+                if sub not in copied:
+                    node[k] = dict(node[k])
+                    copied.add(sub)
+                node = node[k]
+            leaf = key.path[-1]
+            if key.index is None:
+                node[leaf] = _coerce(key.text, values[key.text], key.kind)
+            else:
+                v = _coerce(key.text, values[key.text], "float")
+                node[leaf] = [v] * len(node[leaf]) if key.index == ALL else \
+                    node[leaf][:key.index] + [v] + node[leaf][key.index + 1:]
+        return data
+
+    @property
+    def _fast(self) -> bool:
+        simple = ("float", "int", "float?")
+        return all(k.kind in simple or (isinstance(k.kind, str) and k.kind.startswith("str:")) or
+                   (isinstance(k.kind, tuple) and k.kind[0] == "floats") for k in self._keypaths())
 
     def _keypaths(self) -> list[KeyPath]:
         return [k for k, _ in self.grid] + [k for k, _ in self.zipped] + [d.key for d in self.random]
