@@ -837,6 +837,8 @@ def _write_report(result: dict, out_dir: Path, md_path: Path) -> None:
     findings = None
     if root is not None and (root / "bench" / "findings.md").is_file():
         findings = (root / "bench" / "findings.md").read_text()
+    if root is not None and (root / "bench" / "sweep.md").is_file():  # written by bench/sweep_bench.py
+        findings = (findings or "").rstrip() + "\n\n" + (root / "bench" / "sweep.md").read_text()
     before_after = None
     ba_path = out_dir / "before_after.json"
     if ba_path.is_file():
