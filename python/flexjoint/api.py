@@ -5,6 +5,8 @@ from __future__ import annotations
 import ctypes
 import json
 import math
+import sys
+import threading
 import weakref
 from typing import Mapping
 
@@ -138,15 +140,7 @@ class Simulation:
         n = int(n_steps)
         if n < 0:
             raise FlexjointError(f"run: n_steps must be >= 0 (got {n_steps})", _lib.ERR_OUT_OF_RANGE)
-        out = {"t": np.empty(n), "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": np.empty(n),
-               "z_hat": np.empty((n, 4)), "z_hat_true_params": np.empty((n, 4)),
-               "theta_hat": np.empty((n, 4)), "status": np.empty(n, dtype=np.int32),
-               "y_meas": np.empty(n), "flags": np.empty(n, dtype=np.int32)}
-        b = _lib.RunBuffers()
-        for name in RUN_FIELDS:
-            a = out[name]
-            setattr(b, name, _ptr(a, ctypes.c_int32 if name in _INT_FIELDS else ctypes.c_double))
-            setattr(b, name + "_len", a.size)
+        out, b = _output_arrays(n)
         n_valid = ctypes.c_size_t()
         status = _lib.fj_sim_run(self.handle, n, ctypes.byref(b), ctypes.sizeof(b), ctypes.byref(n_valid))
         if status < 0:
@@ -157,6 +151,49 @@ class Simulation:
         run["stop_message"] = (_lib.fj_sim_last_error(self.handle) or b"").decode() if status else ""
         run["config"] = self.config.to_json()
         return run
+
+
+_WIDTHS = {"x": 4, "z_hat": 4, "z_hat_true_params": 4, "theta_hat": 4}
+_BLOCKS = threading.local()
+
+
+def _output_arrays(n: int) -> dict:
+    """The arrays of a run of n samples: views into one block of memory. The block of the previous
+    run of this length (and thread) is reused when nothing references it any more (the caller
+    dropped that Run): its pages are mapped and warm, so the batch call does not pay a page fault and
+    the kernel's zeroing for each of its ~3.5 MB (20 s at 1 kHz) again. A Run that is kept keeps its
+    block; the next call then takes a new one."""
+    blocks = getattr(_BLOCKS, "by_n", None)
+    if blocks is None:
+        blocks = _BLOCKS.by_n = {}
+    block, buffers = blocks.get(n, (None, None))
+    # references: the dict's tuple, the local name and getrefcount's argument; a live view of a Run adds more
+    if block is None or sys.getrefcount(block) > 3:
+        doubles = sum(_WIDTHS.get(f, 1) for f in RUN_FIELDS if f not in _INT_FIELDS)
+        ints = len(_INT_FIELDS)
+        block = np.empty(n * (8 * doubles + 4 * ints), dtype=np.uint8)
+        buffers = None
+        if len(blocks) > 4:
+            blocks.clear()
+    out, off = {}, 0
+    for name in RUN_FIELDS:
+        if name in _INT_FIELDS:
+            continue
+        w = _WIDTHS.get(name, 1)
+        a = block[off:off + 8 * n * w].view(np.float64)
+        out[name] = a.reshape(n, w) if w > 1 else a
+        off += 8 * n * w
+    for name in _INT_FIELDS:
+        out[name] = block[off:off + 4 * n].view(np.int32)
+        off += 4 * n
+    if buffers is None:  # the C struct of pointers into the block (kept with it: ~10 ctypes casts saved per call)
+        buffers = _lib.RunBuffers()
+        for name in RUN_FIELDS:
+            a = out[name]
+            setattr(buffers, name, _ptr(a, ctypes.c_int32 if name in _INT_FIELDS else ctypes.c_double))
+            setattr(buffers, name + "_len", a.size)
+        blocks[n] = (block, buffers)
+    return out, buffers
 
 
 def _params_array(I, J, K, Mgl):

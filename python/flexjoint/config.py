@@ -290,7 +290,13 @@ class Config:
         return copy.deepcopy(self.data)
 
     def to_json(self) -> str:
-        return json.dumps(self.data, sort_keys=True)
+        # cached while data is unchanged (an equality check is a fraction of json.dumps; simulate calls it per run)
+        cached = self.__dict__.get("_json")
+        if cached is not None and cached[0] == self.data:
+            return cached[1]
+        text = json.dumps(self.data, sort_keys=True)
+        self._json = (copy.deepcopy(self.data), text)
+        return text
 
     @property
     def n_samples(self) -> int:
@@ -298,7 +304,13 @@ class Config:
         return int(round(sim["duration"] / sim["dt"])) + 1
 
     def to_c(self) -> _lib.Config:
-        return to_c_struct(self.data)
+        # a copy of the struct cached while data is unchanged (simulate builds it per call)
+        cached = self.__dict__.get("_c")
+        if cached is not None and cached[0] == self.data:
+            return type(cached[1]).from_buffer_copy(cached[1])
+        c = to_c_struct(self.data)
+        self._c = (copy.deepcopy(self.data), type(c).from_buffer_copy(c))
+        return c
 
     def __repr__(self) -> str:
         return f"Config({self.data!r})"
