@@ -188,6 +188,32 @@ def main(argv=None) -> int:
             f"same table: {same}")
     except ImportError:
         R["dask"] = None
+    # -- 5. flexjoint.simulate against the raw batch call (every signal, as simulate logs them) ---------------
+    from flexjoint.api import RUN_FIELDS
+    scfg = flexjoint.Config({"controller": {"kind": "adsc", "filter_time_constants": [0.005] * 3}})
+    sdict = {"controller": {"kind": "adsc", "filter_time_constants": [0.005] * 3}}
+    sst = scfg.to_c()
+    sbuf = _Buffers(RUN_FIELDS, scfg.n_samples)
+    fns = {"raw": lambda: raw_runs([sst], scfg.n_samples, sbuf), "simulate_config": lambda: flexjoint.simulate(scfg),
+           "simulate_dict": lambda: flexjoint.simulate(sdict)}
+    for f in fns.values():
+        f()
+    st = {k: [] for k in fns}
+    for k in range(10 if q else 40):
+        for name in (list(fns) if k % 2 == 0 else list(fns)[::-1]):
+            t0, c0 = time.perf_counter(), time.thread_time()
+            for _ in range(5):
+                fns[name]()
+            st[name].append(((time.perf_counter() - t0) / 5, (time.thread_time() - c0) / 5))
+    sm = {k: (statistics.median(x[0] for x in v), statistics.median(x[1] for x in v)) for k, v in st.items()}
+    R["simulate"] = {"scenario": "paper ADSC, tau = 5 ms, 20 s, all 10 signals",
+                     "ms": {k: {"wall": v[0] * 1e3, "cpu": v[1] * 1e3} for k, v in sm.items()},
+                     "ratio_config": {"wall": sm["simulate_config"][0] / sm["raw"][0],
+                                      "cpu": sm["simulate_config"][1] / sm["raw"][1]},
+                     "ratio_dict": {"wall": sm["simulate_dict"][0] / sm["raw"][0],
+                                    "cpu": sm["simulate_dict"][1] / sm["raw"][1]}}
+    log(f"simulate(Config) / raw: wall {R['simulate']['ratio_config']['wall']:.3f}, cpu "
+        f"{R['simulate']['ratio_config']['cpu']:.3f}; simulate(dict) / raw: cpu {R['simulate']['ratio_dict']['cpu']:.3f}")
     R["load_end"] = load()
     log(f"load average at the end: {R['load_end']}")
     if args.json:
@@ -228,6 +254,14 @@ def render(R: dict) -> str:
                  f"{d['overhead_per_run_ms']:.2f} ms/run of which cluster start {d['dask_startup_seconds']:.2f} s "
                  f"({d['overhead_per_run_ms_after_startup']:+.2f} ms/run after it; {d['tasks']} tasks of "
                  f"{d['batch_size']} runs) | report |")
+    if R.get("simulate"):
+        sm = R["simulate"]
+        L.append(f"| `flexjoint.simulate(Config)` vs the raw batch call (create + fj_sim_run, all 10 signals into "
+                 f"preallocated buffers + destroy; {sm['scenario']}) | **{sm['ratio_config']['wall']:.3f}x** wall, "
+                 f"{sm['ratio_config']['cpu']:.3f}x CPU ({sm['ms']['simulate_config']['wall']:.2f} vs "
+                 f"{sm['ms']['raw']['wall']:.2f} ms) | <= 1.1x |")
+        L.append(f"| `flexjoint.simulate(dict)` (the mapping resolved per call) vs the raw batch call | "
+                 f"{sm['ratio_dict']['wall']:.3f}x wall, {sm['ratio_dict']['cpu']:.3f}x CPU | |")
     L += ["", "Overhead rounds (ms per run, alternating order): " +
           "; ".join(f"{k} " + ", ".join(f"{x:.2f}" for x in v) for k, v in R["per_run_rounds_ms"].items()), ""]
     return "\n".join(L) + "\n"

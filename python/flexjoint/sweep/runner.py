@@ -187,6 +187,14 @@ def execute_threads(spec: SweepSpec, tasks: list[list[int]], workers: int, keep:
             raise
 
 
+def _warm_up(spec: SweepSpec) -> None:
+    """Run on each Dask worker once: the imports and the library load a first run would pay."""
+    from . import metrics as _m  # noqa: F401
+    if any(m.metric == "u_hf_rms" for m in spec.metrics):
+        import scipy.signal  # noqa: F401
+    _lib.version()
+
+
 def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: Results, *, address: str | None,
                  workers: int, log=None) -> dict:
     """Tasks on a Dask distributed cluster: `address` (tcp://HOST:PORT) of a
@@ -210,7 +218,8 @@ def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: R
     try:
         info = {"scheduler": client.scheduler.address, "workers": len(client.scheduler_info()["workers"])}
         spec_f = client.scatter(spec, broadcast=True)
-        info["startup_seconds"] = time.perf_counter() - t_start   # cluster start / connect + scatter
+        client.run(_warm_up, spec)   # imports and buffers on every worker, before the clock of the first task
+        info["startup_seconds"] = time.perf_counter() - t_start   # cluster start / connect + scatter + warm-up
         window = 4 * max(1, info["workers"])
         it = iter(tasks)
         futures = [client.submit(run_task, spec_f, t, keep, pure=False) for t in itertools.islice(it, window)]
