@@ -370,7 +370,8 @@ def test_shipped_specs_parse_and_run_from_python(tmp_path):
     for n in names:
         assert parse_spec(flexjoint.sweep.spec_path(n)).n_runs > 0
     # what `flexjoint reproduce` does: a shipped spec, shortened, through the Python API
-    data = tomllib_load(flexjoint.sweep.spec_path("tradeoff_filter_bandwidth"))
+    data = flexjoint.sweep.spec_data("tradeoff_filter_bandwidth")
+    assert data == tomllib_load(flexjoint.sweep.spec_path("tradeoff_filter_bandwidth"))
     data["set"] = {"simulation.duration": 0.5}
     data["random"]["n"] = 1
     data["metrics"] = {"max_abs_error": {"after": 0.2}, "max_abs_u": {}}

@@ -32,6 +32,14 @@ def spec_path(name: str):
     return p
 
 
+def spec_data(name: str) -> dict:
+    """A shipped spec as a dict, to change before running (e.g. a shorter duration or fewer samples
+    for a quick reproduction): ``d = spec_data("corners_recommended"); d["random"]["n"] = 1``."""
+    import tomllib
+    with open(spec_path(name), "rb") as fh:
+        return tomllib.load(fh)
+
+
 class _CallableModule(types.ModuleType):
     def __call__(self, spec, out=None, **options) -> SweepResult:
         return sweep(spec, out, **options)
@@ -40,4 +48,4 @@ class _CallableModule(types.ModuleType):
 sys.modules[__name__].__class__ = _CallableModule
 
 __all__ = ["METRICS", "SCHEDULERS", "SpecError", "SweepInterrupted", "SweepResult", "SweepSpec", "default_workers",
-           "parse_spec", "read_meta", "read_results", "shipped_specs", "spec_path", "sweep"]
+           "parse_spec", "read_meta", "read_results", "shipped_specs", "spec_data", "spec_path", "sweep"]

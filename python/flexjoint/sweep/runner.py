@@ -207,8 +207,12 @@ def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: R
     cluster = None
     t_start = time.perf_counter()
     if address is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=40)
+        import dask
+        # tasks go to the workers as soon as they are submitted (queued there), not one at a time as
+        # workers free up: no scheduler round trip between two tasks of a worker
+        with dask.config.set({"distributed.scheduler.worker-saturation": math.inf}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=40)
         client = Client(cluster)
     else:
         try:
