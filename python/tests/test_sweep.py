@@ -309,21 +309,24 @@ def _spec_file(tmp_path, n) -> Path:
     return p
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT, signal.SIGTERM])
 def test_resume_after_kill(tmp_path, sig):
-    """Kill a sweep halfway (SIGKILL: no clean-up at all; SIGINT: exit 4); --resume finishes it with only
+    """Kill a sweep halfway (SIGKILL: no clean-up at all; SIGINT, SIGTERM: exit 4); --resume finishes it with only
     the missing runs, and the table equals an uninterrupted sweep's."""
     spec = _spec_file(tmp_path, 60)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "flexjoint", "sweep", str(spec), "--out", str(out), "--workers", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT default in the child (a background CI shell starts its jobs with SIGINT ignored, and Python then
+    # installs no KeyboardInterrupt handler)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and len(list((out / "chunks").glob("part-*.parquet"))) < 3:
         time.sleep(0.05)
     assert proc.poll() is None, "the sweep finished before it could be interrupted"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    if sig == signal.SIGINT:
+    if sig in (signal.SIGINT, signal.SIGTERM):
         assert proc.returncode == 4, err
         assert "--resume" in err and err.count("\n") == 1
     else:

@@ -6,7 +6,9 @@ sweep was interrupted (the finished runs are in DIR: rerun with --resume).
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 
 from .._lib import FlexjointError
 from .core import SCHEDULERS, SweepInterrupted, default_workers, sweep
@@ -38,8 +40,23 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _stop(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _stop)   # a scheduler's kill stops cleanly too: exit 4
+    try:
+        return _run(args)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args) -> int:
     try:
         res = sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler, address=args.address,
                     resume=args.resume, overwrite=args.overwrite, keep_trajectories=args.keep_trajectories,

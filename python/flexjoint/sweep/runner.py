@@ -12,6 +12,7 @@ import ctypes
 import itertools
 import json
 import math
+import os
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
@@ -211,8 +212,11 @@ def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: R
         # tasks go to the workers as soon as they are submitted (queued there), not one at a time as
         # workers free up: no scheduler round trip between two tasks of a worker
         with dask.config.set({"distributed.scheduler.worker-saturation": math.inf}):
+            # the workers load the very library this process loaded (whichever flexjoint package their
+            # inherited sys.path finds first)
+            lib_path = os.environ.get("FLEXJOINT_LIBRARY") or getattr(_lib.lib, "_name", None)
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   silence_logs=40)
+                                   silence_logs=40, env={"FLEXJOINT_LIBRARY": lib_path} if lib_path else {})
         client = Client(cluster)
     else:
         try:
