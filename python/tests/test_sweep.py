@@ -237,9 +237,10 @@ def test_same_table_whatever_workers(tmp_path):
 def test_dask_local_same_table(tmp_path):
     pytest.importorskip("distributed")
     spec = small_spec()
+    spec["random"]["n"] = 5
     ref = flexjoint.sweep(spec, workers=1, quiet=True)
     res = flexjoint.sweep(spec, tmp_path / "d", scheduler="dask-local", workers=2, quiet=True, batch_size=1)
-    assert res.info["workers"] == 2 and res.info["tasks"] == 12   # more tasks than the submission window (8)
+    assert res.info["workers"] == 2 and res.info["tasks"] == 20   # more tasks than the submission window (16)
     same_tables(ref.table, res.table)
 
 

@@ -211,7 +211,10 @@ def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: R
         import dask
         # tasks go to the workers as soon as they are submitted (queued there), not one at a time as
         # workers free up: no scheduler round trip between two tasks of a worker
-        with dask.config.set({"distributed.scheduler.worker-saturation": math.inf}):
+        # and no statistical profiler (a thread that takes the GIL every 10 ms to walk the compute thread's stack)
+        with dask.config.set({"distributed.scheduler.worker-saturation": math.inf,
+                              "distributed.worker.profile.enabled": False,
+                              "distributed.admin.system-monitor.gil.enabled": False}):
             # the workers load the very library this process loaded (whichever flexjoint package their
             # inherited sys.path finds first)
             lib_path = os.environ.get("FLEXJOINT_LIBRARY") or getattr(_lib.lib, "_name", None)
@@ -228,7 +231,7 @@ def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: R
         spec_f = client.scatter(spec, broadcast=True)
         client.run(_warm_up, spec)   # imports and buffers on every worker, before the clock of the first task
         info["startup_seconds"] = time.perf_counter() - t_start   # cluster start / connect + scatter + warm-up
-        window = 4 * max(1, info["workers"])
+        window = 8 * max(1, info["workers"])
         it = iter(tasks)
         futures = [client.submit(run_task, spec_f, t, keep, pure=False) for t in itertools.islice(it, window)]
         ac = as_completed(futures)
