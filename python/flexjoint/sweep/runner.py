@@ -28,6 +28,7 @@ from .spec import SweepSpec
 
 _WIDTH = {"x": 4, "z_hat": 4, "z_hat_true_params": 4, "theta_hat": 4}
 STATUS_TEXT = {_lib.OK: "ok", _lib.DIVERGED: "diverged", _lib.CONTROLLER_FAULT: "controller_fault"}
+STATUS_TEXT.update({getattr(_lib, "MEASUREMENT_REJECTED", 3): "measurement_rejected"})
 
 
 class _Buffers:
