@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cmath>
+#include <unsupported/Eigen/MatrixFunctions>  // m.exp() below (kfilters.hpp no longer includes it: expm.hpp)
 
 #include "flexjoint/flexjoint.hpp"
 
