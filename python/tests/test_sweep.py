@@ -379,8 +379,11 @@ def test_shipped_specs_parse_and_run_from_python(tmp_path):
     data["set"] = {"simulation.duration": 0.5}
     data["random"]["n"] = 1
     data["metrics"] = {"max_abs_error": {"after": 0.2}, "max_abs_u": {}}
-    res = flexjoint.sweep(data, quiet=True)
+    res = flexjoint.sweep(data, tmp_path / "trade", quiet=True)
     assert res.n_runs == 9 and set(res.status_counts()) <= {"ok", "diverged"}
+    from flexjoint.sweep.plots import plot_dir
+    made = plot_dir(tmp_path / "trade", "max_abs_u")   # one (zipped) grid axis: the metric against it
+    assert [p.name for p in made] == ["line_max_abs_u.png"] and made[0].stat().st_size > 10_000
 
 
 def test_batch_call_releases_the_gil():

@@ -157,7 +157,7 @@ def cdf(table, meta: dict, metric: str, path: Path, group: list[str]) -> Path:
 
 
 def _value_axes(ax, xv, yv) -> None:
-    """Log scale for positive values spanning > 20x; ticks at the values when there are few (a grid)."""
+    """Log scale for positive values spanning > 8x; ticks at the values when there are few (a grid)."""
     from matplotlib.ticker import FuncFormatter, NullFormatter, NullLocator
 
     for vals, axis, setter in ((xv, ax.xaxis, ax.set_xscale), (yv, ax.yaxis, ax.set_yscale)):
@@ -165,7 +165,7 @@ def _value_axes(ax, xv, yv) -> None:
         vals = vals[np.isfinite(vals)]
         if not vals.size:
             continue
-        if vals.min() > 0 and vals.max() / vals.min() > 20:
+        if vals.min() > 0 and vals.max() / vals.min() > 8:
             setter("log")
         uniq = np.unique(vals)
         if len(uniq) <= 15:
@@ -233,12 +233,14 @@ def plot_dir(path: str | Path, metric: str | None = None, kinds=("auto",), x: st
         kinds.discard("auto")
         if len(grid) >= 2:
             kinds.add("heatmap")
-        if rand:
+        if rand and meta.get("n_samples", 1) > 1:
             kinds.add("cdf")
-        if len(swept) >= 2:
+        if len(grid) == 1:
+            kinds.add("line")      # the metric against the one grid axis (a tradeoff sweep)
+        elif len(swept) >= 2:
             kinds.add("region")
-        if not kinds and len(swept) == 1:
-            kinds.add("region")
+        elif len(swept) == 1:
+            kinds.add("line")
     made = []
     safe = metric.replace("/", "_")
     if "heatmap" in kinds:
@@ -250,15 +252,14 @@ def plot_dir(path: str | Path, metric: str | None = None, kinds=("auto",), x: st
         if meta.get("n_samples", 1) <= 1:
             raise ConfigError("cdf: this sweep has no [random] samples")
         made.append(cdf(table, meta, metric, out_dir / f"cdf_{safe}.png", _cdf_groups(table, grid)))
+    if "line" in kinds:
+        made.append(_line(table, meta, metric, x or swept[0], out_dir / f"line_{safe}.png"))
     if "region" in kinds:
         rx = x or swept[0]
         ry = y or (swept[1] if len(swept) > 1 else None)
-        if ry is None:
-            ry = metric
-            # one swept key: the metric against it
-            made.append(_line(table, meta, metric, rx, out_dir / f"line_{safe}.png"))
-        else:
-            made.append(region(table, meta, metric, rx, ry, threshold, out_dir / f"region_{safe}.png"))
+        if ry is None or rx == ry:
+            raise ConfigError("region: needs two swept keys (--x KEY --y KEY)")
+        made.append(region(table, meta, metric, rx, ry, threshold, out_dir / f"region_{safe}.png"))
     return made
 
 
@@ -279,16 +280,25 @@ def _line(table, meta, metric, x, path):
     import matplotlib.pyplot as plt
 
     c = _cols(table, [x, metric, "status"])
-    fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7, 4.6), constrained_layout=True)
     ok = c["status"] == "ok"
-    ax.plot(c[x][ok], c[metric][ok], "o", color="#2c7fb8", label="ok")
+    xs = c[x].astype(float)
+    ax.plot(xs[ok], c[metric][ok], "o", color="#2c7fb8", alpha=0.5, ms=4, label="runs")
+    uniq = np.unique(xs[ok])
+    if len(uniq) < ok.sum():
+        med = [np.nanmedian(c[metric][ok & (xs == v)]) for v in uniq]
+        ax.plot(uniq, med, "-", color="#08306b", lw=2, label="median")
     if (~ok).any():
-        ax.plot(c[x][~ok], np.zeros(int((~ok).sum())), "x", color="#c0392b", ms=9, mew=2,
+        fin = c[metric][ok & np.isfinite(c[metric])]
+        ybot = float(fin.min()) if fin.size else 0.0
+        ax.plot(xs[~ok], np.full(int((~ok).sum()), ybot), "x", color="#c0392b", ms=9, mew=2,
                 label="stopped / diverged")
+    _value_axes(ax, xs, c[metric][ok & np.isfinite(c[metric])] if ok.any() else xs)
     ax.set_xlabel(x)
     ax.set_ylabel(metric)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    ax.set_title(f"{metric} against {x}\n{table.num_rows} runs, {int((~ok).sum())} stopped", fontsize=10)
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
@@ -303,7 +313,7 @@ def main(argv=None) -> int:
     p = _Parser(prog="flexjoint sweep-plot", description="Pictures of a sweep directory (PNG, in DIR/plots).")
     p.add_argument("dir", metavar="DIR")
     p.add_argument("--metric", help="metric column [default: the spec's first]")
-    p.add_argument("--kind", action="append", choices=("auto", "heatmap", "cdf", "region"),
+    p.add_argument("--kind", action="append", choices=("auto", "heatmap", "cdf", "region", "line"),
                    help="which picture (repeatable) [default: auto, every one that applies]")
     p.add_argument("--x", help="x axis key (heat map / region)")
     p.add_argument("--y", help="y axis key (heat map / region)")
