@@ -87,10 +87,12 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None, help="write the figures as JSON")
     ap.add_argument("--markdown", default=None, help="write the Markdown section")
     ap.add_argument("--rounds", type=int, default=None)
+    ap.add_argument("--scale-runs", type=int, default=None, help="runs of the scaling measurement [600]")
+    ap.add_argument("--per-round", type=int, default=None, help="runs per round of the overhead measurement [100]")
     args = ap.parse_args(argv)
     q = args.quick
     rounds = args.rounds or (2 if q else 7)
-    per_round = 20 if q else 100
+    per_round = args.per_round or (20 if q else 100)
     n_mc = 400 if q else 10000
     n_dask = 100 if q else 1000
     R: dict = {"date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "cpu": cpu_model(),
@@ -140,7 +142,7 @@ def main(argv=None) -> int:
         [t.join() for t in th]
         return time.perf_counter() - t0
 
-    n_scale = 100 if q else 600
+    n_scale = args.scale_runs or (100 if q else 600)
     sc_structs = structs[:n_scale] if len(structs) >= n_scale else (structs * (n_scale // len(structs) + 1))[:n_scale]
     scale_spec = with_n(MC_SPEC, n_scale)
     sc = {"raw_1": [], "raw_2": [], "sweep_1": [], "sweep_2": []}
@@ -247,7 +249,10 @@ def render(R: dict) -> str:
          f"| sweep throughput, 2 workers vs 1 ({s['runs']} runs, issue metrics) | **{s['sweep_speedup_2_vs_1']:.2f}x** "
          f"({s['sweep_runs_per_s']['sweep_1']:.0f} vs {s['sweep_runs_per_s']['sweep_2']:.0f} runs/s) | >= 1.8x |",
          f"| Monte Carlo, {mc['runs']:,} runs, 2 workers, metrics only | **{mc['seconds']:.1f} s** "
-         f"({mc['runs_per_s']:.0f} runs/s; {', '.join(f'{v} {k}' for k, v in mc['status'].items())}) | < 30 s |"]
+         f"({mc['runs_per_s']:.0f} runs/s; {', '.join(f'{v} {k}' for k, v in mc['status'].items())}) | < 30 s |",
+         f"| the same Monte Carlo, CPU time of the process (both threads) | {mc['cpu_seconds']:.1f} s "
+         f"({mc['cpu_seconds'] / mc['runs'] * 1e3:.2f} ms per run): >= {mc['cpu_seconds'] / 2:.1f} s of wall time on "
+         "two otherwise idle cores | |"]
     if d:
         L.append(f"| Dask LocalCluster (2 processes) {d['runs']:,} runs vs threads (2) | {d['dask_seconds']:.2f} s vs "
                  f"{d['threads_seconds']:.2f} s; same table: **{'yes' if d['same_table'] else 'NO'}**; overhead "
@@ -268,4 +273,7 @@ def render(R: dict) -> str:
 
 
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--render"]:   # re-render the Markdown from a JSON: --render results.json out.md
+        Path(sys.argv[3]).write_text(render(json.loads(Path(sys.argv[2]).read_text())))
+        sys.exit(0)
     sys.exit(main())
