@@ -7,7 +7,9 @@ import json
 import math
 import numbers
 import os
+import sys
 import tempfile
+import threading
 import weakref
 from pathlib import Path
 from typing import Mapping
@@ -176,11 +178,11 @@ class Simulation:
             raise FlexjointError(f"run: n_steps must be >= 0 (got {n_steps})", _lib.ERR_OUT_OF_RANGE)
         check_output_size(self.config.data, n)
         every = self.config.data["simulation"]["log_every"]
-        rows = output_rows(n, every)
-        out = _alloc(rows)
         if every == 1:
-            status, n_valid = self._batch(out, n)
+            out, buffers = _output_arrays(n)  # one reused block (see _output_arrays)
+            status, n_valid = self._batch(out, n, buffers)
         else:
+            out = _alloc(output_rows(n, every))
             status, n_valid = self._strided(out, n, every)
         run = Run(out)
         run["n_valid"] = n_valid
@@ -189,13 +191,9 @@ class Simulation:
         run["config"] = self.config.to_json()
         return run
 
-
-    def _batch(self, out: dict, n: int) -> tuple[int, int]:
-        b = _lib.RunBuffers()
-        for name in RUN_FIELDS:
-            a = out[name]
-            setattr(b, name, _ptr(a, ctypes.c_int32 if name in _INT_FIELDS else ctypes.c_double))
-            setattr(b, name + "_len", a.size)
+    def _batch(self, out: dict, n: int, b=None) -> tuple[int, int]:
+        if b is None:
+            b = _run_buffers(out)
         n_valid = ctypes.c_size_t()
         status = _lib.fj_sim_run(self.handle, n, ctypes.byref(b), ctypes.sizeof(b), ctypes.byref(n_valid))
         if status < 0:
@@ -232,6 +230,16 @@ class Simulation:
         return _lib.OK, len(out["t"])
 
 
+def _run_buffers(out: dict):
+    """The C struct of pointers into the arrays of `out` (which must outlive it)."""
+    b = _lib.RunBuffers()
+    for name in RUN_FIELDS:
+        a = out[name]
+        setattr(b, name, _ptr(a, ctypes.c_int32 if name in _INT_FIELDS else ctypes.c_double))
+        setattr(b, name + "_len", a.size)
+    return b
+
+
 def _alloc(rows: int) -> dict:
     return {name: np.empty((rows, _WIDTH[name]) if name in _WIDTH else rows,
                            dtype=np.int32 if name in _INT_FIELDS else np.float64) for name in RUN_FIELDS}
@@ -241,6 +249,44 @@ def validate(config: Mapping | Config | None = None) -> Config:
     """The resolved configuration, validated by the C library (as a run
     would be); raises ConfigError naming the key."""
     return config if isinstance(config, Config) else Config(config)
+
+
+_BLOCKS = threading.local()
+
+
+def _output_arrays(n: int) -> dict:
+    """The arrays of a run of n samples: views into one block of memory. The block of the previous
+    run of this length (and thread) is reused when nothing references it any more (the caller
+    dropped that Run): its pages are mapped and warm, so the batch call does not pay a page fault and
+    the kernel's zeroing for each of its ~3.5 MB (20 s at 1 kHz) again. A Run that is kept keeps its
+    block; the next call then takes a new one."""
+    blocks = getattr(_BLOCKS, "by_n", None)
+    if blocks is None:
+        blocks = _BLOCKS.by_n = {}
+    block, buffers = blocks.get(n, (None, None))
+    # references: the dict's tuple, the local name and getrefcount's argument; a live view of a Run adds more
+    if block is None or sys.getrefcount(block) > 3:
+        doubles = sum(_WIDTH.get(f, 1) for f in RUN_FIELDS if f not in _INT_FIELDS)
+        ints = len(_INT_FIELDS)
+        block = np.empty(n * (8 * doubles + 4 * ints), dtype=np.uint8)
+        buffers = None
+        if len(blocks) > 4:
+            blocks.clear()
+    out, off = {}, 0
+    for name in RUN_FIELDS:
+        if name in _INT_FIELDS:
+            continue
+        w = _WIDTH.get(name, 1)
+        a = block[off:off + 8 * n * w].view(np.float64)
+        out[name] = a.reshape(n, w) if w > 1 else a
+        off += 8 * n * w
+    for name in _INT_FIELDS:
+        out[name] = block[off:off + 4 * n].view(np.int32)
+        off += 4 * n
+    if buffers is None:  # the C struct of pointers into the block (kept with it: ~10 ctypes casts saved per call)
+        buffers = _run_buffers(out)
+        blocks[n] = (block, buffers)
+    return out, buffers
 
 
 def _params_array(I, J, K, Mgl):

@@ -51,6 +51,10 @@ def _parser() -> argparse.ArgumentParser:
                    add_help=False)
     sub.add_parser("export-fmu", help="write an FMI 2.0 Co-Simulation FMU (see flexjoint export-fmu --help)",
                    add_help=False)
+    sub.add_parser("sweep", help="grid / Monte Carlo sweep of configuration keys (see flexjoint sweep --help)",
+                   add_help=False)
+    sub.add_parser("sweep-plot", help="pictures of a sweep directory (see flexjoint sweep-plot --help)",
+                   add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
                        description="Run one closed-loop configuration. Without --config the paper's "
                                    "scenario with the printed ADSC gains is used (it diverges at t = 0.7 s: "
@@ -143,7 +147,8 @@ def cmd_simulate(args) -> int:
 
 
 SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.theorem",
-               "export-fmu": "flexjoint.integrations.fmi"}
+               "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
+               "sweep-plot": "flexjoint.sweep.plots"}
 
 
 class _QuietStdout:
