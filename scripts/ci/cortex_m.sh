@@ -16,7 +16,8 @@ command -v qemu-system-arm >/dev/null || need+=(qemu-system-arm)
 if [ ${#need[@]} -gt 0 ]; then
   echo "== cortex-m: installing ${need[*]}"
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-  $SUDO flock /tmp/apt.lock apt-get install -y -q "${need[@]}" >/dev/null
+  $SUDO flock /tmp/apt.lock apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO flock /tmp/apt.lock apt-get install -y -q --no-install-recommends "${need[@]}" >/dev/null
 fi
 
 out=build/cortex-m
