@@ -284,8 +284,10 @@ class Controller {
     const bool keep = setup.controller.kind == setup_.controller.kind && configured_ && running;
     next.setup_ = setup;
     next.bound_ = setup.controller.measurement_step_bound(setup.dt);
-    next.long_gap_ = static_cast<std::int32_t>(std::ceil(kLongGap / setup.dt - 1e-9));
-    if (next.long_gap_ < 1) next.long_gap_ = 1;
+    // Clamped before the conversion: a tiny dt (valid: > 0) makes the quotient exceed int32 (UB; found by
+    // the C API fuzzer with dt = 1.7e-114).
+    const double gap = std::ceil(kLongGap / setup.dt - 1e-9);
+    next.long_gap_ = gap >= 2147483647.0 ? 2147483647 : (gap < 1.0 ? 1 : static_cast<std::int32_t>(gap));
     next.configured_ = true;
     *this = next;
     if (!keep) reset();
