@@ -46,7 +46,8 @@ static_assert(FJ_OK == static_cast<int>(Status::ok) && FJ_DIVERGED == static_cas
 static_assert(FJ_CONTROLLER_OPEN_LOOP == static_cast<int>(ControllerKind::open_loop) &&
                   FJ_CONTROLLER_BACKSTEPPING == static_cast<int>(ControllerKind::backstepping) &&
                   FJ_CONTROLLER_DSC == static_cast<int>(ControllerKind::dsc) &&
-                  FJ_CONTROLLER_ADSC == static_cast<int>(ControllerKind::adsc),
+                  FJ_CONTROLLER_ADSC == static_cast<int>(ControllerKind::adsc) &&
+                  FJ_CONTROLLER_AOF == static_cast<int>(ControllerKind::aof),
               "controller kinds differ");
 static_assert(FJ_DISTURBANCE_NONE == static_cast<int>(DisturbanceKind::none) &&
                   FJ_DISTURBANCE_SINE == static_cast<int>(DisturbanceKind::sine) &&
@@ -131,6 +132,12 @@ ControllerConfig to_cpp(const fj_controller_config& c) {
   copy_in(r.theta_min, c.theta_min);
   copy_in(r.theta_max, c.theta_max);
   r.kfilter_init = static_cast<flexjoint::KFilterInit>(c.kfilter_init);
+  r.aof.bandwidth = c.aof.bandwidth;
+  r.aof.observer_bandwidth = c.aof.observer_bandwidth;
+  r.aof.regressor_bandwidth = c.aof.regressor_bandwidth;
+  r.aof.forgetting_time = c.aof.forgetting_time;
+  r.aof.dead_zone = c.aof.dead_zone;
+  copy_in(r.aof.covariance, c.aof.covariance);
   return r;
 }
 
@@ -150,6 +157,12 @@ fj_controller_config to_c(const ControllerConfig& c) {
   copy_out(r.theta_min, c.theta_min);
   copy_out(r.theta_max, c.theta_max);
   r.kfilter_init = static_cast<int32_t>(c.kfilter_init);
+  r.aof.bandwidth = c.aof.bandwidth;
+  r.aof.observer_bandwidth = c.aof.observer_bandwidth;
+  r.aof.regressor_bandwidth = c.aof.regressor_bandwidth;
+  r.aof.forgetting_time = c.aof.forgetting_time;
+  r.aof.dead_zone = c.aof.dead_zone;
+  copy_out(r.aof.covariance, c.aof.covariance);
   return r;
 }
 

@@ -53,7 +53,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "step_time": (0.0, "float"),          # s
     },
     "controller": {
-        "kind": ("adsc", "str:open-loop,backstepping,dsc,adsc"),
+        "kind": ("adsc", "str:open-loop,backstepping,dsc,adsc,aof"),
         "observer_gains": ([10.0, 50.0, 110.0, 80.0], ("floats", 4)),     # k
         "surface_gains": ([10.0, 9.0, 6.0, 4.0], ("floats", 4)),          # l (ADSC) / c (baselines)
         "filter_time_constants": ([0.2, 0.2, 0.2], ("floats", 3)),        # tau2..tau4 [s]
@@ -70,6 +70,14 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "theta_bounds": (None, "bounds?"),                                # [[lo, hi] x 4]; none
         "parameter_ranges": (None, "ranges?"),                            # {I=[lo,hi], J, K, Mgl} -> bounds
         "kfilter_init": ("zero", "str:zero,rest"),                        # K-filters' initial state
+        "aof": {                                                          # adaptive output feedback (aof.hpp)
+            "bandwidth": (5.0, "float"),                                  # w_c [rad/s]: (s + w_c)^4
+            "observer_bandwidth": (15.0, "float"),                        # w_o [rad/s]: (s + w_o)^5
+            "regressor_bandwidth": (5.0, "float"),                        # lambda [rad/s]
+            "forgetting_time": (5.0, "float"),                            # T_f [s] (inf: none)
+            "dead_zone": (0.0, "float"),                                  # [N m]
+            "covariance": ([100.0, 1.0, 400.0, 0.01], ("floats", 4)),     # diag P(0)
+        },
     },
 }
 PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
@@ -359,6 +367,10 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
         c.theta_min[i] = -math.inf if bounds is None else bounds[i][0]
         c.theta_max[i] = math.inf if bounds is None else bounds[i][1]
     c.kfilter_init = _lib.KFILTER_INITS[ctrl["kfilter_init"]]
+    aof = ctrl["aof"]
+    for key in ("bandwidth", "observer_bandwidth", "regressor_bandwidth", "forgetting_time", "dead_zone"):
+        setattr(c.aof, key, aof[key])
+    c.aof.covariance[:] = aof["covariance"]
     return c
 
 

@@ -276,6 +276,7 @@ def simulate_sampled(config=None) -> dict:
     diverged_at = NAN
     n_valid = n
     next_change = 0
+    aof = None
 
     for i in range(n):
         t = i * h
@@ -287,7 +288,7 @@ def simulate_sampled(config=None) -> dict:
             out["status"][i:] = 1
             break
         first = i == 0
-        order = 4 if kind == "backstepping" else 1
+        order = 4 if kind in ("backstepping", "aof") else 1
         yd_user = sine_sum(data["reference"], t, order)
         y = meas.measure(x[0])
         if first:
@@ -301,6 +302,14 @@ def simulate_sampled(config=None) -> dict:
                 kf.reset(y)
             else:
                 kf.update(y, u_prev)
+        elif kind == "aof":
+            if aof is None:
+                from .aof import AofController
+                aof = AofController(ctrl, h, bounds)
+            ahead = sine_sum(data["reference"], t + 0.5 * h, 4)
+            _transition(T_tr, tr_e0, tr_e1, t + 0.5 * h, 4, ahead)
+            u = aof.step(y, yd, ahead)
+            flags = aof.flags
         elif kind == "adsc":
             if not first:
                 kf.update(y, u_prev)
@@ -381,6 +390,11 @@ def simulate_sampled(config=None) -> dict:
             out["z_hat"][i] = kf.estimate(theta[0] * b0_hat, theta[1] * b0_hat, theta[2] * b0_hat, b0_hat)
             out["z_hat_true_params"][i] = kf.estimate(*true_c)
             out["theta_hat"][i] = theta
+        elif kind == "aof":
+            th = aof.theta
+            out["z_hat"][i] = aof.estimate(th[0] / th[3], th[1] / th[3], th[2] / th[3], 1.0 / th[3])
+            out["z_hat_true_params"][i] = aof.estimate(*true_c)
+            out["theta_hat"][i] = th
 
         hs = h / substeps
         for m in range(substeps):

@@ -16,6 +16,7 @@
 #include <limits>
 
 #include "flexjoint/adsc.hpp"
+#include "flexjoint/aof.hpp"
 #include "flexjoint/baselines.hpp"
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
@@ -149,6 +150,7 @@ class ClosedLoop {
     observer_.reset(config_.x0(0));
     dsc_.reset();
     adsc_.reset();
+    aof_.reset();
     first_ = true;
     k_ = 0;
     next_change_ = 0;
@@ -176,6 +178,7 @@ class ClosedLoop {
       observer_.reset(plant_.state()(0));
       dsc_.reset();
       adsc_.reset();
+      aof_.reset();
       first_ = true;
     }
     return Status::ok;
@@ -197,7 +200,7 @@ class ClosedLoop {
     if (!x.allFinite() || x.cwiseAbs().maxCoeff() > config_.divergence_bound) return stop(Status::diverged, t);
 
     const ControllerKind kind = config_.controller.kind;
-    const int order = kind == ControllerKind::backstepping ? 4 : 1;
+    const int order = kind == ControllerKind::backstepping || kind == ControllerKind::aof ? 4 : 1;
     double yd_user[5];
     config_.reference.derivatives(t, order, yd_user);
     const double y = measurement_.measure(x(0));
@@ -221,11 +224,21 @@ class ClosedLoop {
       case ControllerKind::backstepping: s = backstepping_.step(x, yd, &u); break;
       case ControllerKind::dsc: s = dsc_.step(x, yd, &u); break;
       case ControllerKind::adsc: s = adsc_.step(y, yd[0], yd[1], &u); break;  // clamps itself
+      case ControllerKind::aof: {  // clamps itself; feedforward at the centre of the hold
+        const double t_mid = t + 0.5 * config_.dt;
+        double ahead[5];
+        config_.reference.derivatives(t_mid, 4, ahead);
+        transition_.apply(t_mid, 4, ahead);
+        s = aof_.step(y, yd, ahead, &u);
+        break;
+      }
     }
     if (s != Status::ok) return stop(s, t);
     std::int32_t flags = 0;
     if (kind == ControllerKind::adsc) {
       flags = adsc_.flags();
+    } else if (kind == ControllerKind::aof) {
+      flags = aof_.flags();
     } else {
       const double limit = config_.controller.torque_limit;
       if (u > limit || u < -limit) {
@@ -268,6 +281,7 @@ class ClosedLoop {
   const SimConfig& config() const noexcept { return config_; }
   const Plant& plant() const noexcept { return plant_; }
   const Adsc& adsc() const noexcept { return adsc_; }
+  const Aof& aof() const noexcept { return aof_; }
   const KFilters& observer() const noexcept { return observer_; }
 
  private:
@@ -278,6 +292,7 @@ class ClosedLoop {
       case ControllerKind::backstepping: return backstepping_.configure(c, config_.plant, diag);
       case ControllerKind::dsc: return dsc_.configure(c, config_.plant, config_.dt, diag);
       case ControllerKind::adsc: return adsc_.configure(c, config_.dt, diag);
+      case ControllerKind::aof: return aof_.configure(c, config_.dt, diag);
     }
     return fail(diag, Status::bad_kind, "controller.kind %d is unknown", static_cast<int>(c.kind));
   }
@@ -295,6 +310,13 @@ class ClosedLoop {
         out->z_hat_true_params = adsc_.kfilters().estimate(true_canon_);
         out->theta_hat = adsc_.theta_hat();
         break;
+      case ControllerKind::aof: {
+        const Vec4 th = aof_.theta_hat();  // theta_min4 > 0 is validated
+        out->z_hat = aof_.estimate(CanonicalParams::from_theta(th));
+        out->z_hat_true_params = aof_.estimate(true_canon_);
+        out->theta_hat = th;
+        break;
+      }
       default:
         out->z_hat.setConstant(nan);
         out->z_hat_true_params.setConstant(nan);
@@ -318,6 +340,7 @@ class ClosedLoop {
   Backstepping backstepping_{};
   Dsc dsc_{};
   Adsc adsc_{};
+  Aof aof_{};
   double u_prev_ = 0.0;
   std::int64_t k_ = 0;
   int next_change_ = 0;

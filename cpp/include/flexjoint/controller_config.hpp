@@ -12,7 +12,7 @@
 
 namespace flexjoint {
 
-enum class ControllerKind : std::int32_t { open_loop = 0, backstepping = 1, dsc = 2, adsc = 3 };
+enum class ControllerKind : std::int32_t { open_loop = 0, backstepping = 1, dsc = 2, adsc = 3, aof = 5 };
 
 /// Initial state of the K-filters: zero (the paper) or at rest for the first measured y.
 enum class KFilterInit : std::int32_t { zero = 0, rest = 1 };
@@ -23,6 +23,7 @@ inline const char* controller_kind_name(ControllerKind k) noexcept {
     case ControllerKind::backstepping: return "backstepping";
     case ControllerKind::dsc: return "dsc";
     case ControllerKind::adsc: return "adsc";
+    case ControllerKind::aof: return "aof";
   }
   return "unknown";
 }
@@ -31,6 +32,16 @@ inline const char* controller_kind_name(ControllerKind k) noexcept {
 inline constexpr const char* kFilterTimeConstantNames[3] = {"controller.filter_time_constants[0]",
                                                             "controller.filter_time_constants[1]",
                                                             "controller.filter_time_constants[2]"};
+
+/// Gains of the adaptive output-feedback controller (aof.hpp).
+struct AofParams {
+  double bandwidth = 5.0;             ///< w_c [rad/s] > 0: error-chain poles (s + w_c)^4
+  double observer_bandwidth = 15.0;   ///< w_o [rad/s] > 0: observer poles (s + w_o)^5
+  double regressor_bandwidth = 5.0;   ///< lambda [rad/s] > 0: regression filter lambda^4/(s + lambda)^4
+  double forgetting_time = 5.0;       ///< T_f [s] > 0 (inf: no forgetting): mu = exp(-dt/T_f)
+  double dead_zone = 0.0;             ///< delta [N m] >= 0 on the filtered prediction error
+  Vec4 covariance = Vec4(100.0, 1.0, 400.0, 0.01);  ///< diagonal of P(0), >= 0; trace(P) <= trace(P(0))
+};
 
 /// Defaults: the paper's printed gains (section 4.2).
 struct ControllerConfig {
@@ -61,6 +72,8 @@ struct ControllerConfig {
   Vec4 theta_max = Vec4::Constant(std::numeric_limits<double>::infinity());
   /// K-filters' initial state.
   KFilterInit kfilter_init = KFilterInit::zero;
+  /// Adaptive output feedback (kind aof); also reads theta0, theta_min/max, torque_limit.
+  AofParams aof{};
 
   /// Checks the fields the kind uses, against the sample period dt.
   Status validate(double dt, Diagnostic* diag) const noexcept {
@@ -100,12 +113,48 @@ struct ControllerConfig {
                       static_cast<int>(kfilter_init));
         return check_torque_limit(diag);
       }
+      case ControllerKind::aof: return check_aof(dt, diag);
     }
-    return fail(diag, Status::bad_kind, "controller.kind must be open-loop, backstepping, dsc or adsc (got %d)",
+    return fail(diag, Status::bad_kind, "controller.kind must be open-loop, backstepping, dsc, adsc or aof (got %d)",
                 static_cast<int>(kind));
   }
 
  private:
+  Status check_aof(double dt, Diagnostic* diag) const noexcept {
+    if (Status s = check_positive(aof.bandwidth, "controller.aof.bandwidth", diag); s != Status::ok) return s;
+    if (Status s = check_positive(aof.observer_bandwidth, "controller.aof.observer_bandwidth", diag); s != Status::ok)
+      return s;
+    if (Status s = check_positive(aof.regressor_bandwidth, "controller.aof.regressor_bandwidth", diag);
+        s != Status::ok)
+      return s;
+    // the discretization is exact for any dt, but poles beyond the Nyquist rate make no sense
+    const double nyquist = 3.141592653589793 / dt;
+    if (aof.observer_bandwidth > nyquist || aof.bandwidth > nyquist || aof.regressor_bandwidth > nyquist)
+      return fail(diag, Status::out_of_range,
+                  "controller.aof: bandwidths (%g, %g, %g rad/s) must not exceed the Nyquist rate pi/dt = %g rad/s",
+                  aof.bandwidth, aof.observer_bandwidth, aof.regressor_bandwidth, nyquist);
+    if (std::isnan(aof.forgetting_time) || !(aof.forgetting_time > 0.0))
+      return fail(diag, std::isnan(aof.forgetting_time) ? Status::not_finite : Status::non_positive,
+                  "controller.aof.forgetting_time must be > 0 s (or inf: no forgetting) (got %g)",
+                  aof.forgetting_time);
+    if (Status s = check_non_negative(aof.dead_zone, "controller.aof.dead_zone", diag); s != Status::ok) return s;
+    if (Status s = check_each(aof.covariance.data(), 4, "controller.aof.covariance", diag, check_non_negative);
+        s != Status::ok)
+      return s;
+    if (Status s = check_each(theta0.data(), 4, "controller.theta0", diag, check_finite); s != Status::ok) return s;
+    for (int i = 0; i < 4; ++i) {
+      if (!std::isfinite(theta_min(i)) || !std::isfinite(theta_max(i)))
+        return fail(diag, Status::out_of_range,
+                    "controller.kind = aof needs finite bounds of theta: set controller.parameter_ranges "
+                    "(or theta_bounds); theta_bounds[%d] is [%g, %g]",
+                    i, theta_min(i), theta_max(i));
+    }
+    // theta0 may lie outside the box (e.g. 50 % off with +-35 % ranges): the controller starts from
+    // its projection onto the box.
+    if (Status s = check_bounds(diag, /*check_theta0=*/false); s != Status::ok) return s;
+    return check_torque_limit(diag);
+  }
+
   Status check_torque_limit(Diagnostic* diag) const noexcept {
     if (std::isnan(torque_limit) || !(torque_limit > 0.0))
       return fail(diag, std::isnan(torque_limit) ? Status::not_finite : Status::non_positive,
@@ -113,14 +162,14 @@ struct ControllerConfig {
     return Status::ok;
   }
 
-  Status check_bounds(Diagnostic* diag) const noexcept {
+  Status check_bounds(Diagnostic* diag, bool check_theta0 = true) const noexcept {
     for (int i = 0; i < 4; ++i) {
       if (std::isnan(theta_min(i)) || std::isnan(theta_max(i)))
         return fail(diag, Status::not_finite, "controller.theta_bounds[%d] is NaN", i);
       if (!(theta_min(i) <= theta_max(i)))
         return fail(diag, Status::out_of_range, "controller.theta_bounds[%d]: lower %g exceeds upper %g", i,
                     theta_min(i), theta_max(i));
-      if (theta0(i) < theta_min(i) || theta0(i) > theta_max(i))
+      if (check_theta0 && (theta0(i) < theta_min(i) || theta0(i) > theta_max(i)))
         return fail(diag, Status::out_of_range, "controller.theta0[%d] = %g is outside theta_bounds [%g, %g]", i,
                     theta0(i), theta_min(i), theta_max(i));
     }

@@ -41,7 +41,7 @@ extern "C" {
 #endif
 
 /** Bumped whenever a struct layout or a function signature changes. */
-#define FJ_ABI_VERSION 2
+#define FJ_ABI_VERSION 3
 
 /* ---------------------------------------------------------------- status -- */
 /** Status codes. 0 = success; negative = the call was rejected and changed
@@ -84,8 +84,19 @@ enum fj_controller_kind {
     FJ_CONTROLLER_OPEN_LOOP = 0,     /**< u = open-loop sum of sines; K-filters run as an observer */
     FJ_CONTROLLER_BACKSTEPPING = 1,  /**< full state, known parameters, analytic derivatives */
     FJ_CONTROLLER_DSC = 2,           /**< full state, known parameters, first-order filters */
-    FJ_CONTROLLER_ADSC = 3           /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
+    FJ_CONTROLLER_ADSC = 3,          /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
+    FJ_CONTROLLER_AOF = 5            /**< y = q1 only, adaptive output feedback for hardware (aof.hpp) */
 };
+
+/** Gains of FJ_CONTROLLER_AOF (aof.hpp). */
+typedef struct fj_aof_params {
+    double bandwidth;            /**< w_c [rad/s] > 0: tracking-error poles (s + w_c)^4 */
+    double observer_bandwidth;   /**< w_o [rad/s] > 0: observer poles (s + w_o)^5 */
+    double regressor_bandwidth;  /**< lambda [rad/s] > 0: regression filter lambda^4/(s + lambda)^4 */
+    double forgetting_time;      /**< T_f [s] > 0 (INFINITY: none) of the least-squares estimator */
+    double dead_zone;            /**< [N m] >= 0 on the filtered prediction error */
+    double covariance[4];        /**< diagonal of P(0), >= 0 */
+} fj_aof_params;
 
 /** Disturbance kinds: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
 enum fj_disturbance_kind {
@@ -140,6 +151,7 @@ typedef struct fj_controller_config {
     double theta_min[4];                /**< projection box of theta_hat (-INFINITY: none) */
     double theta_max[4];                /**< (INFINITY: none); a finite theta_min[3] must be > 0 */
     int32_t kfilter_init;               /**< 0: K-filters start at zero (paper); 1: at rest for y(0) */
+    fj_aof_params aof;                  /**< FJ_CONTROLLER_AOF; it needs finite theta_min/theta_max */
 } fj_controller_config;
 
 typedef struct fj_config {
