@@ -72,11 +72,11 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "kfilter_init": ("zero", "str:zero,rest"),                        # K-filters' initial state
         "aof": {                                                          # adaptive output feedback (aof.hpp)
             "bandwidth": (5.0, "float"),                                  # w_c [rad/s]: (s + w_c)^4
-            "observer_bandwidth": (15.0, "float"),                        # w_o [rad/s]: (s + w_o)^5
+            "observer_bandwidth": (16.5, "float"),                        # w_o [rad/s]: (s + w_o)^5
             "regressor_bandwidth": (5.0, "float"),                        # lambda [rad/s]
-            "forgetting_time": (5.0, "float"),                            # T_f [s] (inf: none)
+            "forgetting_time": (20.0, "float"),                           # T_f [s] of the drift (inf: none)
             "dead_zone": (0.0, "float"),                                  # [N m]
-            "covariance": ([100.0, 1.0, 400.0, 0.01], ("floats", 4)),     # diag P(0)
+            "covariance": ([1000.0, 10.0, 4000.0, 0.1], ("floats", 4)),   # diag P(0)
         },
     },
 }

@@ -36,11 +36,11 @@ inline constexpr const char* kFilterTimeConstantNames[3] = {"controller.filter_t
 /// Gains of the adaptive output-feedback controller (aof.hpp).
 struct AofParams {
   double bandwidth = 5.0;             ///< w_c [rad/s] > 0: error-chain poles (s + w_c)^4
-  double observer_bandwidth = 15.0;   ///< w_o [rad/s] > 0: observer poles (s + w_o)^5
+  double observer_bandwidth = 16.5;   ///< w_o [rad/s] > 0: observer poles (s + w_o)^5
   double regressor_bandwidth = 5.0;   ///< lambda [rad/s] > 0: regression filter lambda^4/(s + lambda)^4
-  double forgetting_time = 5.0;       ///< T_f [s] > 0 (inf: no forgetting): mu = exp(-dt/T_f)
+  double forgetting_time = 20.0;      ///< T_f [s] > 0 (inf: none): P grows by P(0) dt/T_f per sample
   double dead_zone = 0.0;             ///< delta [N m] >= 0 on the filtered prediction error
-  Vec4 covariance = Vec4(100.0, 1.0, 400.0, 0.01);  ///< diagonal of P(0), >= 0; trace(P) <= trace(P(0))
+  Vec4 covariance = Vec4(1000.0, 10.0, 4000.0, 0.1);  ///< diagonal of P(0), >= 0; trace(P) <= trace(P(0))
 };
 
 /// Defaults: the paper's printed gains (section 4.2).

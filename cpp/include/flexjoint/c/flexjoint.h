@@ -93,7 +93,7 @@ typedef struct fj_aof_params {
     double bandwidth;            /**< w_c [rad/s] > 0: tracking-error poles (s + w_c)^4 */
     double observer_bandwidth;   /**< w_o [rad/s] > 0: observer poles (s + w_o)^5 */
     double regressor_bandwidth;  /**< lambda [rad/s] > 0: regression filter lambda^4/(s + lambda)^4 */
-    double forgetting_time;      /**< T_f [s] > 0 (INFINITY: none) of the least-squares estimator */
+    double forgetting_time;      /**< T_f [s] > 0 (INFINITY: none): the estimator's covariance drifts by P(0) dt/T_f per sample */
     double dead_zone;            /**< [N m] >= 0 on the filtered prediction error */
     double covariance[4];        /**< diagonal of P(0), >= 0 */
 } fj_aof_params;
