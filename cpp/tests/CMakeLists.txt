@@ -3,7 +3,7 @@ include(GoogleTest)
 
 set(FLEXJOINT_CPP_TESTS
   test_plant test_canonical test_kfilters test_lowpass test_baselines test_adsc test_closed_loop
-  test_measurement)
+  test_measurement test_aof)
 foreach(name IN LISTS FLEXJOINT_CPP_TESTS)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)

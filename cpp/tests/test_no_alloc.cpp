@@ -32,6 +32,13 @@ TEST_P(NoAllocationPerKind, HundredThousandClosedLoopSteps) {
   cfg.plant_changes[0].time = 50.0;
   cfg.plant_changes[0].mask = PlantChange::kMgl;
   cfg.plant_changes[0].params.gravity_torque = 7.5;
+  if (GetParam() == ControllerKind::aof) {  // aof needs a theta box
+    const Vec4 th = CanonicalParams::from_plant(cfg.plant).theta();
+    cfg.controller.theta_min = th * 0.5;
+    cfg.controller.theta_max = th * 2.0;
+    cfg.controller.torque_limit = 20.0;
+    cfg.measurement.noise_std = 1e-4;
+  }
   ClosedLoop loop;
   Diagnostic diag;
   ASSERT_EQ(loop.configure(cfg, &diag), Status::ok) << diag.message;
@@ -64,13 +71,14 @@ TEST_P(NoAllocationPerKind, HundredThousandClosedLoopSteps) {
 
 INSTANTIATE_TEST_SUITE_P(AllKinds, NoAllocationPerKind,
                          ::testing::Values(ControllerKind::open_loop, ControllerKind::backstepping,
-                                           ControllerKind::dsc, ControllerKind::adsc),
+                                           ControllerKind::dsc, ControllerKind::adsc, ControllerKind::aof),
                          [](const ::testing::TestParamInfo<ControllerKind>& param_info) {
                            switch (param_info.param) {
                              case ControllerKind::open_loop: return std::string("open_loop");
                              case ControllerKind::backstepping: return std::string("backstepping");
                              case ControllerKind::dsc: return std::string("dsc");
                              case ControllerKind::adsc: return std::string("adsc");
+                             case ControllerKind::aof: return std::string("aof");
                            }
                            return std::string("unknown");
                          });

@@ -65,6 +65,7 @@ class AofController:
         self.fphi, self.fg0, self.fg1 = e[0:4, 0:4], e[0:4, 4].copy(), e[0:4, 5].copy()
         tf = g["forgetting_time"]
         self.drift = h / tf if math.isfinite(tf) else 0.0
+        self.k_hold = math.ceil(10.0 / (lam * h))  # no update before lambda t = 10 (aof.hpp)
         self.dead_zone = g["dead_zone"]
         self.p0 = np.diag(np.asarray(g["covariance"], dtype=float))
         self.p_trace_max = float(np.sum(g["covariance"]))
@@ -84,6 +85,7 @@ class AofController:
         self.fx = np.zeros((4, 3))  # columns: F[y], F[sin y], F[u] and their derivatives
         self.y_prev = self.s_prev = self.u_prev = self.e_prev = self.w_prev = 0.0
         self.flags = 0
+        self.k = 0
 
     def estimate(self, a1, a2, a3, b0):
         """Canonical state z (canonical.hpp) implied by the estimated derivatives."""
@@ -109,6 +111,8 @@ class AofController:
         phi = np.array([fy[2], fs[2], fs[0], self.lam4 * y - self.fc @ fy])
         self.flags = 0
         if not self.first:
+            self.k += 1
+        if not self.first and self.k > self.k_hold:
             err = fu[0] - self.theta @ phi
             if abs(err) > self.dead_zone:
                 err -= math.copysign(self.dead_zone, err)

@@ -48,7 +48,9 @@
 //    eps_p - delta sign(eps_p) when abs(eps_p) > delta; inside it nothing moves, P
 //    neither), trace(P) <= trace(P0), and projection of theta_hat onto
 //    [theta_min, theta_max] (required: finite, theta_min4 > 0; theta_hat(0) is
-//    theta0 projected onto the box). P is in units of the prediction-error variance:
+//    theta0 projected onto the box). No update before lambda t = 10: the filters start at
+//    rest, the joint does not, and that start-up error decays as e^{-lambda t} times a
+//    cubic in lambda t (1e-2 at lambda t = 10). P is in units of the prediction-error variance:
 //      g = P phi / (1 + phi^T P phi),  theta_hat += g eps_p,  P -= g phi^T P.
 //
 // Sampled order at t_k: observer and filters advanced with e_k, y_k (w_{k-1},
@@ -72,6 +74,10 @@ namespace flexjoint {
 class Aof {
  public:
   static constexpr int kN = 5;  ///< observer order: the error chain and sigma
+  /// The estimator starts after lambda t = kHoldLambdaTimes: the regression filters start
+  /// at rest while the joint does not, and that start-up error decays as
+  /// e^{-lambda t} (1 + lambda t + (lambda t)^2/2 + (lambda t)^3/6), 1e-2 at lambda t = 10.
+  static constexpr double kHoldLambdaTimes = 10.0;
   using Vec5 = Eigen::Matrix<double, kN, 1>;
   using Mat5 = Eigen::Matrix<double, kN, kN>;
   using Mat43 = Eigen::Matrix<double, 4, 3>;
@@ -128,6 +134,7 @@ class Aof {
       return fail(diag, Status::internal, "aof discretization is not finite for dt = %g", dt);
     const double tf = a.forgetting_time;
     next.drift_ = std::isfinite(tf) ? h / tf : 0.0;
+    next.k_hold_ = static_cast<std::int64_t>(std::ceil(kHoldLambdaTimes / (lam * h)));
     next.p0_ = a.covariance.asDiagonal();
     next.p_trace_max_ = a.covariance.sum();
     next.config_ = c;
@@ -151,6 +158,7 @@ class Aof {
     fx_.setZero();
     y_prev_ = s_prev_ = u_prev_ = e_prev_ = w_prev_ = 0.0;
     flags_ = 0;
+    k_ = 0;
   }
 
   /// u_k from y_k [rad], y_d and its derivatives 0..3 at t_k (yd) and 0..4 at
@@ -177,7 +185,7 @@ class Aof {
     s_prev_ = sy;
     const Vec4 phi(fx_(2, 0), fx_(2, 1), fx_(0, 1), lam4_ * y - fc_.dot(fx_.col(0)));
     flags_ = 0;
-    if (!first_) {
+    if (!first_ && ++k_ > k_hold_) {
       double err = fx_(0, 2) - theta_hat_.dot(phi);
       const double dz = config_.aof.dead_zone;
       if (std::abs(err) > dz) {
@@ -264,6 +272,8 @@ class Aof {
   Vec4 theta_hat_ = Vec4::Zero();
   Vec4 theta_fb_ = Vec4::Zero();
   double y_prev_ = 0.0, s_prev_ = 0.0, u_prev_ = 0.0, e_prev_ = 0.0, w_prev_ = 0.0;
+  std::int64_t k_ = 0;       // samples since reset
+  std::int64_t k_hold_ = 0;  // samples without estimator updates after reset
   std::int32_t flags_ = 0;
   bool first_ = true;
 };
