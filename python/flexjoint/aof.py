@@ -4,7 +4,7 @@ operations, written again from the equations at the top of that header (read
 them there); the two agree to ~1e-9 (python/tests/test_aof.py).
 
 In short (y = q1 measured, e = y - y_d, theta = [I + J, Mgl J/K, Mgl, I J/K]):
-  u_ff      = theta_hat . [y_d(2), (sin y_d)(2), sin y_d, y_d(4)] at t + h/2
+  u_ff      = theta_hat . [y_d(2), (sin y_d)(2), sin y_d, y_d(4)] at t + h/2 (Taylor shift)
               (x(n) = n-th time derivative);
   eps_hat   = extended-state observer of [e, e(1), e(2), e(3), sigma], poles (s + w_o)^5,
               model-assisted with the fixed feedback model theta_c (centre of the box);
@@ -92,8 +92,16 @@ class AofController:
         y0, y1, y2, y3 = self.eta
         return np.array([y0, y1, y2 + a1 * y0 + a2 * math.sin(y0), y3 + a1 * y1 + a2 * math.cos(y0) * y1])
 
-    def step(self, y, yd, yd_ahead):
-        """u_k from y_k, y_d derivatives 0..3 at t_k and 0..4 at t_k + h/2."""
+    def step(self, y, yd):
+        """u_k from y_k and y_d, its derivatives 0..4 at t_k."""
+        hh = 0.5 * self.h
+        yd_ahead = [
+            yd[0] + hh * (yd[1] + 0.5 * hh * (yd[2] + hh / 3.0 * (yd[3] + 0.25 * hh * yd[4]))),
+            yd[1] + hh * (yd[2] + 0.5 * hh * (yd[3] + hh / 3.0 * yd[4])),
+            yd[2] + hh * (yd[3] + 0.5 * hh * yd[4]),
+            yd[3] + hh * yd[4],
+            yd[4],
+        ]
         sy = math.sin(y)
         e = y - yd[0]
         if self.first:

@@ -78,6 +78,9 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
             "dead_zone": (0.0, "float"),                                  # [N m]
             "covariance": ([1000.0, 10.0, 4000.0, 0.1], ("floats", 4)),   # diag P(0)
         },
+        "max_velocity": (100.0, "float"),                                 # measured-position speed bound [rad/s]
+        "max_measurement_step": (0.0, "float"),                           # jump bound per sample [rad]; 0: max_velocity dt
+        "max_rejections": (100, "int"),                                   # re-acquire after this many rejections
     },
 }
 PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
@@ -371,6 +374,11 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
     for key in ("bandwidth", "observer_bandwidth", "regressor_bandwidth", "forgetting_time", "dead_zone"):
         setattr(c.aof, key, aof[key])
     c.aof.covariance[:] = aof["covariance"]
+    c.max_velocity = ctrl["max_velocity"]
+    c.max_measurement_step = ctrl["max_measurement_step"]
+    if not -2 ** 31 <= ctrl["max_rejections"] < 2 ** 31:
+        raise ConfigError(f"controller.max_rejections must be >= 1 (got {ctrl['max_rejections']})")
+    c.max_rejections = ctrl["max_rejections"]
     return c
 
 

@@ -306,9 +306,7 @@ def simulate_sampled(config=None) -> dict:
             if aof is None:
                 from .aof import AofController
                 aof = AofController(ctrl, h, bounds)
-            ahead = sine_sum(data["reference"], t + 0.5 * h, 4)
-            _transition(T_tr, tr_e0, tr_e1, t + 0.5 * h, 4, ahead)
-            u = aof.step(y, yd, ahead)
+            u = aof.step(y, yd)
             flags = aof.flags
         elif kind == "adsc":
             if not first:

@@ -15,7 +15,8 @@
 //
 // 1. Feedforward (certainty equivalence; the plant is flat in y):
 //      u_ff = theta1 y_d'' + theta2 (sin y_d)'' + theta3 sin y_d + theta4 y_d''''
-//    with theta = theta_hat, y_d taken at t + h/2 (the centre of the zero-order hold).
+//    with theta = theta_hat, y_d taken at t + h/2 (the centre of the zero-order hold;
+//    a Taylor shift of the derivatives 0..4 at t).
 // 2. Extended-state observer of eps, model-assisted (Df with the feedback model
 //    theta_c and the estimate):
 //      eps^' = A5 eps^ + e4 w + L (e - eps^1),   w = (u - u_ff) / theta_c4 - Df^,
@@ -134,6 +135,7 @@ class Aof {
       return fail(diag, Status::internal, "aof discretization is not finite for dt = %g", dt);
     const double tf = a.forgetting_time;
     next.drift_ = std::isfinite(tf) ? h / tf : 0.0;
+    next.half_dt_ = 0.5 * h;
     next.k_hold_ = static_cast<std::int64_t>(std::ceil(kHoldLambdaTimes / (lam * h)));
     next.p0_ = a.covariance.asDiagonal();
     next.p_trace_max_ = a.covariance.sum();
@@ -161,10 +163,18 @@ class Aof {
     k_ = 0;
   }
 
-  /// u_k from y_k [rad], y_d and its derivatives 0..3 at t_k (yd) and 0..4 at
-  /// t_k + h/2 (yd_ahead). Status::controller_fault (u = 0) if not finite.
-  /// Real-time safe: no allocation, no exception, O(1).
-  Status step(double y, const double* yd, const double* yd_ahead, double* u) noexcept {
+  /// u_k from y_k [rad] and y_d, its derivatives 0..4 at t_k (yd[5]). The
+  /// feedforward's y_d at t_k + h/2 is the Taylor shift of yd (error O(h^5) in
+  /// y_d, O(h) times y_d^(5) in y_d^(4)). Status::controller_fault (u = 0) if u
+  /// is not finite. Real-time safe: no allocation, no exception, O(1).
+  Status step(double y, const double* yd, double* u) noexcept {
+    const double hh = half_dt_;
+    double yd_ahead[5];
+    yd_ahead[4] = yd[4];
+    yd_ahead[3] = yd[3] + hh * yd[4];
+    yd_ahead[2] = yd[2] + hh * (yd[3] + 0.5 * hh * yd[4]);
+    yd_ahead[1] = yd[1] + hh * (yd[2] + 0.5 * hh * (yd[3] + hh / 3.0 * yd[4]));
+    yd_ahead[0] = yd[0] + hh * (yd[1] + 0.5 * hh * (yd[2] + hh / 3.0 * (yd[3] + 0.25 * hh * yd[4])));
     const double e = y - yd[0];
     const double sy = std::sin(y);
     if (first_) {
@@ -232,6 +242,62 @@ class Aof {
     return Status::ok;
   }
 
+  /// A sample without a usable measurement (the caller rejected y_k): observer
+  /// and regression filters advance one period with e and y held at the last
+  /// accepted sample and w, u held; theta_hat and P keep their values. Before
+  /// the first accepted sample nothing moves. Returns the held torque. Real-time safe.
+  double hold() noexcept {
+    if (!first_) {
+      eps_ = (ophi_ * eps_).eval() + og0l_ * e_prev_ + og0e4_ * w_prev_;
+      const Eigen::Matrix<double, 1, 3> w(y_prev_, s_prev_, u_prev_);
+      fx_ = (fphi_ * fx_).eval() + fg0_ * w;
+    }
+    flags_ = 0;
+    return u_prev_;
+  }
+
+  /// Size of the flat state of get_state / set_state.
+  static constexpr int kStateSize = 49;
+  /// Every changing quantity (not the configuration) as doubles: [eps (5), eta (4),
+  /// filters (12, column-major), P (16, column-major), theta_hat (4), y_prev, sin y_prev,
+  /// u_prev, e_prev, w_prev, samples since reset, flags, first].
+  void get_state(double* v) const noexcept {
+    for (int i = 0; i < 5; ++i) v[i] = eps_(i);
+    for (int i = 0; i < 4; ++i) v[5 + i] = eta_(i);
+    for (int i = 0; i < 12; ++i) v[9 + i] = fx_(i);
+    for (int i = 0; i < 16; ++i) v[21 + i] = p_(i);
+    for (int i = 0; i < 4; ++i) v[37 + i] = theta_hat_(i);
+    v[41] = y_prev_;
+    v[42] = s_prev_;
+    v[43] = u_prev_;
+    v[44] = e_prev_;
+    v[45] = w_prev_;
+    v[46] = static_cast<double>(k_);
+    v[47] = static_cast<double>(flags_);
+    v[48] = first_ ? 1.0 : 0.0;
+  }
+  /// Inverse of get_state (validated by the caller with state_valid). Real-time safe.
+  void set_state(const double* v) noexcept {
+    for (int i = 0; i < 5; ++i) eps_(i) = v[i];
+    for (int i = 0; i < 4; ++i) eta_(i) = v[5 + i];
+    for (int i = 0; i < 12; ++i) fx_(i) = v[9 + i];
+    for (int i = 0; i < 16; ++i) p_(i) = v[21 + i];
+    for (int i = 0; i < 4; ++i) theta_hat_(i) = v[37 + i];
+    y_prev_ = v[41];
+    s_prev_ = v[42];
+    u_prev_ = v[43];
+    e_prev_ = v[44];
+    w_prev_ = v[45];
+    k_ = static_cast<std::int64_t>(v[46]);
+    flags_ = static_cast<std::int32_t>(v[47]);
+    first_ = v[48] != 0.0;
+  }
+  /// The counters and booleans of a flat state are in range.
+  static bool state_valid(const double* v) noexcept {
+    return v[46] >= 0.0 && v[46] == std::floor(v[46]) && v[46] < 9.0e15 && v[47] >= 0.0 && v[47] <= 3.0 &&
+           v[47] == std::floor(v[47]) && (v[48] == 0.0 || v[48] == 1.0);
+  }
+
   const Vec4& theta_hat() const noexcept { return theta_hat_; }
   /// kFlagSaturated | kFlagProjection of the last step.
   std::int32_t flags() const noexcept { return flags_; }
@@ -264,6 +330,7 @@ class Aof {
   Mat4 p0_ = Mat4::Zero();
   double lam4_ = 0.0;
   double drift_ = 0.0;
+  double half_dt_ = 0.0;
   double p_trace_max_ = 0.0;
   Vec5 eps_ = Vec5::Zero();   // [e, e', e'', e''', sigma] estimate
   Vec4 eta_ = Vec4::Zero();   // [y, y', y'', y'''] estimate

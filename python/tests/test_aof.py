@@ -1,0 +1,133 @@
+"""Adaptive output-feedback controller (kind aof, issue 9): the C++ against its
+NumPy reference, the shipped hardware configuration, bounds, noise, corners."""
+import itertools
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import flexjoint
+import flexjoint.config
+from flexjoint.metrics import u_hf_rms
+from flexjoint import FlexjointError
+from flexjoint.config import load_toml
+from flexjoint.sampled import simulate_sampled
+
+RANGES = {"I": [0.65, 1.35], "J": [0.65, 1.35], "K": [26.0, 54.0], "Mgl": [3.25, 6.75]}
+NOMINAL = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
+THETA_NOM = [2.0, 0.125, 5.0, 0.025]
+
+
+def _aof(**ctrl):
+    c = {"kind": "aof", "torque_limit": 20.0, "parameter_ranges": RANGES, "theta0": THETA_NOM}
+    c.update(ctrl)
+    return c
+
+
+def _worst(run, t0):
+    e = run.x[:, 0] - run.y_ref
+    return float(np.max(np.abs(e[run.t >= t0])))
+
+
+@pytest.mark.parametrize("case", ["noise_limit", "disturbance_payload", "substeps_500Hz"])
+def test_cpp_matches_numpy_reference(case):
+    cfg = {"simulation": {"duration": 3.0},
+           "plant": {"encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4},
+           "reference": {"transition_time": 0.3},
+           "controller": _aof(theta0=[1.0, 0.0625, 2.5, 0.0125])}
+    if case == "disturbance_payload":
+        cfg["disturbance"] = {"kind": "sine", "amplitude": 0.5, "frequency": 3.0}
+        cfg["plant_change"] = [{"t": 1.5, "Mgl": 7.5}]
+        cfg["controller"]["torque_limit"] = 4.0
+        cfg["reference"] = {"amplitudes": [1.0, 0.5], "frequencies": [1.0, 2.3], "phases": [0.0, 0.0],
+                            "transition_time": 0.0}
+    if case == "substeps_500Hz":
+        cfg["simulation"].update(dt=0.002, plant_substeps=3)
+    a = flexjoint.simulate(cfg)
+    b = simulate_sampled(cfg)
+    assert math.isnan(a.diverged_at) and math.isnan(b["diverged_at"])
+    for key in ("x", "u", "theta_hat", "z_hat", "z_hat_true_params"):
+        ref = b[key]
+        scale = np.max(np.abs(ref), axis=0)
+        assert np.max(np.abs(np.asarray(getattr(a, key)) - ref) / scale) < 1e-8, key
+    assert np.array_equal(a.flags, b["flags"])
+    if case == "disturbance_payload":
+        assert np.any(a.flags & 1)  # the limit was active: anti-windup path compared too
+
+
+def test_shipped_hardware_configuration_runs_clean():
+    cfg = load_toml("hardware")
+    assert cfg["controller"]["kind"] == "aof"
+    run = flexjoint.simulate(cfg)
+    assert math.isnan(run.diverged_at)
+    assert np.all(np.isfinite(run.u)) and np.all(np.isfinite(run.theta_hat))
+    assert np.max(np.abs(run.u)) <= 20.0
+    lo, hi = np.array(flexjoint.config.theta_bounds_from_ranges(cfg["controller"]["parameter_ranges"])).T
+    assert np.all(run.theta_hat >= lo - 1e-15) and np.all(run.theta_hat <= hi + 1e-15)
+    # measured figures of docs/hardware.md (regression guards, not the targets)
+    e = run.x[:, 0] - run.y_ref
+    assert np.sqrt(np.mean(e[run.t >= 10.0] ** 2)) < 1e-3
+    assert u_hf_rms(run.t, run.u) < 0.1
+
+
+def test_nominal_tracking_within_one_centiradian():
+    """Nominal plant, controller configured with the nominal values, quantized noisy q1."""
+    cfg = {"simulation": {"duration": 10.0},
+           "plant": {"encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4},
+           "reference": {"transition_time": 0.3}, "controller": _aof()}
+    run = flexjoint.simulate(cfg)
+    assert _worst(run, 5.0) < 0.01
+
+
+def test_no_nan_under_heavy_noise_and_bounds_hold():
+    cfg = {"simulation": {"duration": 8.0},
+           "plant": {"encoder_counts_per_rev": 4096, "measurement_noise_std": 3e-3, "noise_seed": 9},
+           "controller": _aof(theta0=[4.0, 0.5, 10.0, 0.1], torque_limit=5.0)}
+    run = flexjoint.simulate(cfg)
+    assert math.isnan(run.diverged_at)
+    assert np.all(np.isfinite(run.u)) and np.all(np.isfinite(run.z_hat))
+    assert np.max(np.abs(run.u)) <= 5.0
+    lo, hi = np.array(flexjoint.config.theta_bounds_from_ranges(RANGES)).T
+    assert np.all(run.theta_hat >= lo) and np.all(run.theta_hat <= hi)
+    assert np.any(run.flags & 2)  # theta0 outside the box: projected
+
+
+def test_sixteen_corners_coarse():
+    """+-30 % corners, 8 s at 500 Hz, controller with the nominal values and +-35 % ranges."""
+    base = load_toml("hardware")
+    diverged, within = [], 0
+    for signs in itertools.product((-1, 1), repeat=4):
+        p = {k: NOMINAL[k] * (1 + 0.3 * s) for k, s in zip(("I", "J", "K", "Mgl"), signs)}
+        cfg = {**base, "simulation": {"duration": 8.0, "dt": 0.002},
+               "plant": {**base["plant"], **p}, "controller": {**base["controller"], "theta0": THETA_NOM}}
+        run = flexjoint.simulate(cfg)
+        if not math.isnan(run.diverged_at):
+            diverged.append(p)
+            continue
+        assert np.max(np.abs(run.u)) <= 20.0
+        within += _worst(run, 5.0) <= 0.01
+    assert diverged == []
+    assert within >= 10  # docs/hardware.md: 11 of 16 at 1 kHz, 20 s (target: 16)
+
+
+def test_bad_configuration_names_the_key():
+    with pytest.raises(FlexjointError, match="parameter_ranges"):
+        flexjoint.simulate({"controller": {"kind": "aof"}})
+    with pytest.raises(FlexjointError, match="controller.aof.observer_bandwidth"):
+        flexjoint.simulate({"controller": _aof(aof={"observer_bandwidth": -1.0})})
+    with pytest.raises(FlexjointError, match="Nyquist"):
+        flexjoint.simulate({"controller": _aof(aof={"bandwidth": 4000.0})})
+
+
+def test_cli_simulate_hardware_and_bad_key(tmp_path):
+    out = tmp_path / "run.npz"
+    r = subprocess.run([sys.executable, "-m", "flexjoint", "simulate", "--config", "hardware",
+                        "--set", "simulation.duration=2", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert out.exists()
+    r = subprocess.run([sys.executable, "-m", "flexjoint", "simulate", "--config", "hardware",
+                        "--set", "controller.aof.dead_zone=-1"], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "controller.aof.dead_zone" in r.stderr and "Traceback" not in r.stderr
