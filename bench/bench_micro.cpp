@@ -70,6 +70,53 @@ void BM_AdscStep(benchmark::State& state) {
 }
 BENCHMARK(BM_AdscStep)->UseRealTime();
 
+// Adaptive output feedback (aof.hpp): observer, regression filters, least
+// squares, feedforward, from y = q1 and y_d..y_d''''. Scenario: the shipped
+// hardware configuration's (noise, quantization, +-35 % box, 20 N m), inputs
+// replayed from a recorded closed-loop run.
+void BM_AofStep(benchmark::State& state) {
+  SimConfig cfg = fjbench::scenario(ControllerKind::adsc);
+  cfg.controller.kind = ControllerKind::aof;
+  const Vec4 th = flexjoint::CanonicalParams::from_plant(cfg.plant).theta();
+  cfg.controller.theta0 = th * 0.5;
+  cfg.controller.theta_min = Vec4(1.3, th(1) * 0.65 * 0.65 / 1.35, 3.25, th(3) * 0.65 * 0.65 / 1.35);
+  cfg.controller.theta_max = Vec4(2.7, th(1) * 1.35 * 1.35 / 0.65, 6.75, th(3) * 1.35 * 1.35 / 0.65);
+  cfg.controller.torque_limit = 20.0;
+  cfg.measurement.noise_std = 1e-4;
+  cfg.measurement.encoder_counts_per_rev = 65536;
+  static std::vector<double> y, yd;  // recorded once
+  if (y.empty()) {
+    ClosedLoop loop;
+    Diagnostic d;
+    if (loop.configure(cfg, &d) != Status::ok) state.SkipWithError(d.message);
+    Sample smp;
+    for (std::size_t k = 0; k < kRunSamples && loop.step(&smp) == Status::ok; ++k) {
+      y.push_back(smp.y_meas);
+      double r[5];
+      cfg.reference.derivatives(smp.t, 4, r);
+      yd.insert(yd.end(), r, r + 5);
+    }
+  }
+  flexjoint::Aof aof;
+  Diagnostic diag;
+  if (aof.configure(cfg.controller, cfg.dt, &diag) != Status::ok) state.SkipWithError(diag.message);
+  aof.reset();
+  std::size_t k = 0;
+  double u = 0.0;
+  for (auto _ : state) {
+    if (k == y.size()) {
+      aof.reset();
+      k = 0;
+    }
+    const Status s = aof.step(y[k], &yd[5 * k], &u);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(u);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_AofStep)->UseRealTime();
+
 // The K-filter update alone (part of the ADSC step).
 void BM_KFiltersUpdate(benchmark::State& state) {
   const Trajectory& tr = trajectory(ControllerKind::adsc);

@@ -69,7 +69,7 @@ TEST(CtrlApi, StatusTableHasNamesForEveryCode) {
     ASSERT_NE(fj_status_name(s), nullptr) << s;
     EXPECT_STRNE(fj_status_string(s), "unknown status code") << s;
   }
-  EXPECT_EQ(fj_abi_version(), 3);
+  EXPECT_EQ(fj_abi_version(), 4);
 }
 
 TEST(CtrlApi, SizeAndInitInCallerMemory) {
@@ -182,7 +182,7 @@ TEST(CtrlApi, ConfigureIsValidateThenCommit) {
   bad.controller.max_measurement_step = kNan;
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, sizeof(bad)), FJ_ERR_NOT_FINITE);
   bad = active;
-  bad.controller.kind = 5;  // reserved
+  bad.controller.kind = 6;  // no such kind
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, sizeof(bad)), FJ_ERR_BAD_KIND);
   EXPECT_EQ(fj_ctrl_configure(c.h, nullptr, sizeof(bad)), FJ_ERR_NULL_POINTER);
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, 3), FJ_ERR_ABI_MISMATCH);

@@ -213,7 +213,7 @@ class ClosedLoop {
     if (!x.allFinite() || x.cwiseAbs().maxCoeff() > config_.divergence_bound) return stop(Status::diverged, t);
 
     const ControllerKind kind = config_.controller.kind;
-    const int order = kind == ControllerKind::backstepping ? 4 : 1;
+    const int order = kind == ControllerKind::backstepping || kind == ControllerKind::aof ? 4 : 1;
     double yd_user[5];
     config_.reference.derivatives(t, order, yd_user);
     const double y = measurement_.measure(x(0));
@@ -288,6 +288,7 @@ class ClosedLoop {
   const SimConfig& config() const noexcept { return config_; }
   const Plant& plant() const noexcept { return plant_; }
   const Adsc& adsc() const noexcept { return controller_.adsc(); }
+  const Aof& aof() const noexcept { return controller_.aof(); }
   const Controller& controller() const noexcept { return controller_; }
   const KFilters& observer() const noexcept { return observer_; }
 
@@ -320,6 +321,13 @@ class ClosedLoop {
         out->z_hat_true_params = controller_.adsc().kfilters().estimate(true_canon_);
         out->theta_hat = controller_.adsc().theta_hat();
         break;
+      case ControllerKind::aof: {
+        const Vec4& th = controller_.aof().theta_hat();  // theta_min4 > 0 is validated
+        out->z_hat = controller_.aof().estimate(CanonicalParams::from_theta(th));
+        out->z_hat_true_params = controller_.aof().estimate(true_canon_);
+        out->theta_hat = th;
+        break;
+      }
       default:
         out->z_hat.setConstant(nan);
         out->z_hat_true_params.setConstant(nan);

@@ -4,9 +4,9 @@
 //   Controller c;  c.configure(setup, &diag);      // may be slow; no heap
 //   each tick:     c.step(input, &output);         // noexcept, O(1), no heap
 //
-// Kinds (ControllerKind): backstepping (1), dsc (2), adsc (3). Open-loop (0)
-// is a simulation mode of ClosedLoop, not a controller. Values 4 (lqg) and 5
-// (adaptive output feedback) are reserved for kinds to come.
+// Kinds (ControllerKind): backstepping (1), dsc (2), adsc (3), aof (5, adaptive
+// output feedback: reads y = q1 and y_d up to its 4th derivative). Open-loop (0)
+// is a simulation mode of ClosedLoop, not a controller. Value 4 (lqg) is reserved.
 //
 // Input (ControllerInput), all at the sample time t_k:
 //   - the measurement: y = q1 [rad] for ADSC (it reads nothing else); the full
@@ -66,6 +66,7 @@
 #include <type_traits>
 
 #include "flexjoint/adsc.hpp"
+#include "flexjoint/aof.hpp"
 #include "flexjoint/baselines.hpp"
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
@@ -196,6 +197,30 @@ struct AdscKind {
   }
 };
 
+struct AofKind {
+  static constexpr bool kFullState = false;
+  static constexpr bool kClampsItself = true;  // the observer needs the applied torque
+  static constexpr int kReferenceOrder = 4;
+  static constexpr int kStateSize = Aof::kStateSize;
+  Aof law{};
+
+  Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
+    return law.configure(s.controller, s.dt, diag);
+  }
+  void reset() noexcept { law.reset(); }
+  Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.y, in.yd, u); }
+  void hold() noexcept { law.hold(); }
+  std::int32_t flags() const noexcept { return law.flags(); }
+  void diagnostics(ControllerOutput* out) const noexcept {
+    out->theta_hat = law.theta_hat();
+    out->z_hat = law.estimate(CanonicalParams::from_theta(law.theta_hat()));
+    out->surfaces = law.error_estimate().head<4>();
+  }
+  void get_state(double* v) const noexcept { law.get_state(v); }
+  void set_state(const double* v) noexcept { law.set_state(v); }
+  static bool state_valid(const double* v) noexcept { return Aof::state_valid(v); }
+};
+
 /// Stands for a kind the component does not run: configure rejects it.
 struct UnsupportedKind {
   static constexpr bool kFullState = false;
@@ -239,6 +264,7 @@ class Controller {
       case ControllerKind::backstepping: return f(self.backstepping_);
       case ControllerKind::dsc: return f(self.dsc_);
       case ControllerKind::adsc: return f(self.adsc_);
+      case ControllerKind::aof: return f(self.aof_);
       default: return f(self.unsupported_);
     }
   }
@@ -259,7 +285,9 @@ class Controller {
   /// A gap of at least this long (rounded up to samples) restarts the filters.
   static constexpr double kLongGap = 0.1;
   /// Largest state_size() of any kind.
-  static constexpr int kMaxStateSize = kCommonStateSize + detail::AdscKind::kStateSize;
+  static constexpr int kMaxStateSize =
+      kCommonStateSize + (detail::AdscKind::kStateSize > detail::AofKind::kStateSize ? detail::AdscKind::kStateSize
+                                                                                     : detail::AofKind::kStateSize);
 
   /// A default-constructed controller is the default configuration (ADSC,
   /// the paper's printed gains, dt = 1 ms).
@@ -475,6 +503,8 @@ class Controller {
   double measurement_step_bound() const noexcept { return bound_; }
   /// The ADSC law (valid when kind() == adsc).
   const Adsc& adsc() const noexcept { return adsc_.law; }
+  /// The adaptive output-feedback law (valid when kind() == aof).
+  const Aof& aof() const noexcept { return aof_.law; }
 
   /// Which derivatives of y_d the configured kind reads (yd[0..order]).
   int reference_order() const noexcept {
@@ -501,6 +531,7 @@ class Controller {
   detail::BacksteppingKind backstepping_{};
   detail::DscKind dsc_{};
   detail::AdscKind adsc_{};
+  detail::AofKind aof_{};
   detail::UnsupportedKind unsupported_{};
   double bound_ = 0.0;
   Vec4 last_ = Vec4::Zero();

@@ -55,7 +55,7 @@ extern "C" {
 #endif
 
 /** Bumped whenever a struct layout or a function signature changes. */
-#define FJ_ABI_VERSION 3
+#define FJ_ABI_VERSION 4
 
 /* ---------------------------------------------------------------- status -- */
 /** Status codes. 0 = success; negative = the call was rejected and changed
@@ -105,9 +105,20 @@ enum fj_controller_kind {
     FJ_CONTROLLER_OPEN_LOOP = 0,     /**< u = open-loop sum of sines; K-filters run as an observer */
     FJ_CONTROLLER_BACKSTEPPING = 1,  /**< full state, known parameters, analytic derivatives */
     FJ_CONTROLLER_DSC = 2,           /**< full state, known parameters, first-order filters */
-    FJ_CONTROLLER_ADSC = 3           /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
-    /* 4: reserved (LQG); 5: reserved (adaptive output feedback) */
+    FJ_CONTROLLER_ADSC = 3,          /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
+    /* 4: reserved (LQG) */
+    FJ_CONTROLLER_AOF = 5            /**< y = q1 only, adaptive output feedback for hardware (aof.hpp) */
 };
+
+/** Gains of FJ_CONTROLLER_AOF (aof.hpp). */
+typedef struct fj_aof_params {
+    double bandwidth;            /**< w_c [rad/s] > 0: tracking-error poles (s + w_c)^4 */
+    double observer_bandwidth;   /**< w_o [rad/s] > 0: observer poles (s + w_o)^5 */
+    double regressor_bandwidth;  /**< lambda [rad/s] > 0: regression filter lambda^4/(s + lambda)^4 */
+    double forgetting_time;      /**< T_f [s] > 0 (INFINITY: none): the estimator's covariance drifts by P(0) dt/T_f per sample */
+    double dead_zone;            /**< [N m] >= 0 on the filtered prediction error */
+    double covariance[4];        /**< diagonal of P(0), >= 0 */
+} fj_aof_params;
 
 /** Disturbance kinds: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
 enum fj_disturbance_kind {
@@ -173,6 +184,7 @@ typedef struct fj_controller_config {
                                              samples (default 50; 0: off) while y_d moved more than */
     double frozen_reference_change;     /**< this [rad] (> 0, default 0.01) is rejected, u held at the
                                              torque before the frozen run began */
+    fj_aof_params aof;                  /**< FJ_CONTROLLER_AOF; it needs finite theta_min/theta_max */
 } fj_controller_config;
 
 typedef struct fj_config {
@@ -357,7 +369,7 @@ typedef struct fj_ctrl_output {
 
 /** Upper bounds of fj_ctrl_size for a static buffer (checked when the
  *  library is built; fj_ctrl_init still checks the real size and alignment). */
-#define FJ_CTRL_STORAGE_BYTES 4096
+#define FJ_CTRL_STORAGE_BYTES 8192
 #define FJ_CTRL_STORAGE_ALIGN 64
 /** Largest fj_ctrl_state_size of the kinds of this version. */
 #define FJ_CTRL_MAX_STATE 64
