@@ -256,6 +256,25 @@ class Aof {
     return u_prev_;
   }
 
+  /// hold() for the controller component: advance as hold() does, then take
+  /// `u_next` as the torque held over the coming period (the observer input w
+  /// follows it: w = (u - u_ff - model)/theta_fb4, with u_ff and model unchanged).
+  void hold(double u_next) noexcept {
+    if (first_) return;
+    (void)hold();
+    w_prev_ += (u_next - u_prev_) / theta_fb_(3);
+    u_prev_ = u_next;
+  }
+
+  /// After a long measurement gap: the observer and the regression filters
+  /// restart on the next reading as at the first sample, and the estimator
+  /// waits out their start-up transient again (k = 0); theta_hat and P (what
+  /// was learned) are kept. Real-time safe.
+  void restart() noexcept {
+    first_ = true;
+    k_ = 0;
+  }
+
   /// Size of the flat state of get_state / set_state.
   static constexpr int kStateSize = 49;
   /// Every changing quantity (not the configuration) as doubles: [eps (5), eta (4),

@@ -209,7 +209,8 @@ struct AofKind {
   }
   void reset() noexcept { law.reset(); }
   Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.y, in.yd, u); }
-  void hold() noexcept { law.hold(); }
+  void hold(double u_next) noexcept { law.hold(u_next); }
+  void restart() noexcept { law.restart(); }
   std::int32_t flags() const noexcept { return law.flags(); }
   void diagnostics(ControllerOutput* out) const noexcept {
     out->theta_hat = law.theta_hat();
