@@ -46,7 +46,8 @@ static_assert(FJ_OK == static_cast<int>(Status::ok) && FJ_DIVERGED == static_cas
 static_assert(FJ_CONTROLLER_OPEN_LOOP == static_cast<int>(ControllerKind::open_loop) &&
                   FJ_CONTROLLER_BACKSTEPPING == static_cast<int>(ControllerKind::backstepping) &&
                   FJ_CONTROLLER_DSC == static_cast<int>(ControllerKind::dsc) &&
-                  FJ_CONTROLLER_ADSC == static_cast<int>(ControllerKind::adsc),
+                  FJ_CONTROLLER_ADSC == static_cast<int>(ControllerKind::adsc) &&
+                  FJ_CONTROLLER_LQG == static_cast<int>(ControllerKind::lqg),
               "controller kinds differ");
 static_assert(FJ_DISTURBANCE_NONE == static_cast<int>(DisturbanceKind::none) &&
                   FJ_DISTURBANCE_SINE == static_cast<int>(DisturbanceKind::sine) &&
@@ -131,6 +132,8 @@ ControllerConfig to_cpp(const fj_controller_config& c) {
   copy_in(r.theta_min, c.theta_min);
   copy_in(r.theta_max, c.theta_max);
   r.kfilter_init = static_cast<flexjoint::KFilterInit>(c.kfilter_init);
+  r.bandwidth = c.bandwidth;
+  r.observer_bandwidth = c.observer_bandwidth;
   return r;
 }
 
@@ -150,6 +153,8 @@ fj_controller_config to_c(const ControllerConfig& c) {
   copy_out(r.theta_min, c.theta_min);
   copy_out(r.theta_max, c.theta_max);
   r.kfilter_init = static_cast<int32_t>(c.kfilter_init);
+  r.bandwidth = c.bandwidth;
+  r.observer_bandwidth = c.observer_bandwidth;
   return r;
 }
 

@@ -18,3 +18,8 @@ gtest_discover_tests(test_no_alloc DISCOVERY_TIMEOUT 60)
 add_executable(test_c_api test_c_api.cpp alloc_counter.cpp)
 target_link_libraries(test_c_api PRIVATE flexjoint flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_c_api DISCOVERY_TIMEOUT 60)
+
+# The known-model baseline (lqg.hpp); counts allocations of its step.
+add_executable(test_lqg test_lqg.cpp alloc_counter.cpp)
+target_link_libraries(test_lqg PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
+gtest_discover_tests(test_lqg DISCOVERY_TIMEOUT 60)

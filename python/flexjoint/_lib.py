@@ -15,7 +15,7 @@ import os
 from ctypes import POINTER, c_char_p, c_double, c_int32, c_size_t, c_uint32, c_void_p
 from pathlib import Path
 
-ABI_VERSION = 2
+ABI_VERSION = 3
 MAX_SINE_TERMS = 8
 MAX_PLANT_CHANGES = 16
 
@@ -46,10 +46,11 @@ STATUS_NAMES = {
     ERR_STOPPED: "stopped",
 }
 
-CONTROLLER_KINDS = {"open-loop": 0, "backstepping": 1, "dsc": 2, "adsc": 3}
+CONTROLLER_KINDS = {"open-loop": 0, "backstepping": 1, "dsc": 2, "adsc": 3, "lqg": 4}
 KFILTER_INITS = {"zero": 0, "rest": 1}
 FLAG_SATURATED = 1
 FLAG_PROJECTION = 2
+FLAG_REDUCED_BANDWIDTH = 4  # lqg: the saturation supervisor runs a lower rung
 DISTURBANCE_KINDS = {"none": 0, "sine": 1, "step": 2}
 
 
@@ -90,7 +91,8 @@ class ControllerConfig(ctypes.Structure):
                 ("filter_time_constants", c_double * 3), ("adaptation_gains", c_double * 4),
                 ("leakage", c_double), ("theta0", c_double * 4), ("robust_term", c_double),
                 ("open_loop_input", SineSum), ("torque_limit", c_double), ("theta_min", c_double * 4),
-                ("theta_max", c_double * 4), ("kfilter_init", c_int32)]
+                ("theta_max", c_double * 4), ("kfilter_init", c_int32),
+                ("bandwidth", c_double), ("observer_bandwidth", c_double)]
 
 
 class Config(ctypes.Structure):

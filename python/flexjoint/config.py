@@ -53,7 +53,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "step_time": (0.0, "float"),          # s
     },
     "controller": {
-        "kind": ("adsc", "str:open-loop,backstepping,dsc,adsc"),
+        "kind": ("adsc", "str:open-loop,backstepping,dsc,adsc,lqg"),
         "observer_gains": ([10.0, 50.0, 110.0, 80.0], ("floats", 4)),     # k
         "surface_gains": ([10.0, 9.0, 6.0, 4.0], ("floats", 4)),          # l (ADSC) / c (baselines)
         "filter_time_constants": ([0.2, 0.2, 0.2], ("floats", 3)),        # tau2..tau4 [s]
@@ -70,6 +70,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "theta_bounds": (None, "bounds?"),                                # [[lo, hi] x 4]; none
         "parameter_ranges": (None, "ranges?"),                            # {I=[lo,hi], J, K, Mgl} -> bounds
         "kfilter_init": ("zero", "str:zero,rest"),                        # K-filters' initial state
+        "bandwidth": (12.0, "float"),                                     # lqg: closed-loop bandwidth [rad/s]
+        "observer_bandwidth": (14.0, "float"),                            # lqg: Kalman filter bandwidth [rad/s]
     },
 }
 PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
@@ -359,6 +361,8 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
         c.theta_min[i] = -math.inf if bounds is None else bounds[i][0]
         c.theta_max[i] = math.inf if bounds is None else bounds[i][1]
     c.kfilter_init = _lib.KFILTER_INITS[ctrl["kfilter_init"]]
+    c.bandwidth = ctrl["bandwidth"]
+    c.observer_bandwidth = ctrl["observer_bandwidth"]
     return c
 
 

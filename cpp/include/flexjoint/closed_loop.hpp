@@ -20,6 +20,7 @@
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
 #include "flexjoint/kfilters.hpp"
+#include "flexjoint/lqg.hpp"
 #include "flexjoint/measurement.hpp"
 #include "flexjoint/plant.hpp"
 #include "flexjoint/signals.hpp"
@@ -98,14 +99,15 @@ struct SimConfig {
 /// One logged sample (at t, before the plant integrates).
 struct Sample {
   /// Bits of `flags`.
-  enum : std::int32_t { kSaturated = 1, kProjection = 2 };
+  enum : std::int32_t { kSaturated = 1, kProjection = 2, kReducedBandwidth = 4 };
 
   double t = 0.0;
   Vec4 x = Vec4::Zero();
   double u = 0.0;          ///< torque held over [t, t + dt) [N m] (after the limit)
   double y_ref = 0.0;      ///< the user's y_d(t) [rad]
   double y_meas = 0.0;     ///< what the controller read of q1 [rad]
-  std::int32_t flags = 0;  ///< kSaturated: u was clamped; kProjection: theta_hat was clamped
+  std::int32_t flags = 0;  ///< kSaturated: u was clamped; kProjection: theta_hat was clamped;
+                           ///< kReducedBandwidth: the lqg supervisor runs a lower rung
   Vec4 z_hat = Vec4::Zero();              ///< NaN where the controller has no K-filters
   Vec4 z_hat_true_params = Vec4::Zero();  ///< NaN where the controller has no K-filters
   Vec4 theta_hat = Vec4::Zero();          ///< NaN unless ADSC
@@ -149,6 +151,7 @@ class ClosedLoop {
     observer_.reset(config_.x0(0));
     dsc_.reset();
     adsc_.reset();
+    lqg_.reset();
     first_ = true;
     k_ = 0;
     next_change_ = 0;
@@ -176,6 +179,7 @@ class ClosedLoop {
       observer_.reset(plant_.state()(0));
       dsc_.reset();
       adsc_.reset();
+      lqg_.reset();
       first_ = true;
     }
     return Status::ok;
@@ -197,7 +201,7 @@ class ClosedLoop {
     if (!x.allFinite() || x.cwiseAbs().maxCoeff() > config_.divergence_bound) return stop(Status::diverged, t);
 
     const ControllerKind kind = config_.controller.kind;
-    const int order = kind == ControllerKind::backstepping ? 4 : 1;
+    const int order = kind == ControllerKind::backstepping || kind == ControllerKind::lqg ? 4 : 1;
     double yd_user[5];
     config_.reference.derivatives(t, order, yd_user);
     const double y = measurement_.measure(x(0));
@@ -205,6 +209,12 @@ class ClosedLoop {
     double yd[5];
     for (int m = 0; m <= order; ++m) yd[m] = yd_user[m];
     transition_.apply(t, order, yd);
+    double yd_half[5] = {0.0, 0.0, 0.0, 0.0, 0.0};  // lqg: the reference half a sample ahead (ZOH)
+    if (kind == ControllerKind::lqg) {
+      const double th = t + 0.5 * config_.dt;
+      config_.reference.derivatives(th, 4, yd_half);
+      transition_.apply(th, 4, yd_half);
+    }
 
     double u = 0.0;
     Status s = Status::ok;
@@ -221,11 +231,14 @@ class ClosedLoop {
       case ControllerKind::backstepping: s = backstepping_.step(x, yd, &u); break;
       case ControllerKind::dsc: s = dsc_.step(x, yd, &u); break;
       case ControllerKind::adsc: s = adsc_.step(y, yd[0], yd[1], &u); break;  // clamps itself
+      case ControllerKind::lqg: s = lqg_.step(y, yd, yd_half, &u); break;      // clamps itself
     }
     if (s != Status::ok) return stop(s, t);
     std::int32_t flags = 0;
     if (kind == ControllerKind::adsc) {
       flags = adsc_.flags();
+    } else if (kind == ControllerKind::lqg) {
+      flags = lqg_.flags();
     } else {
       const double limit = config_.controller.torque_limit;
       if (u > limit || u < -limit) {
@@ -269,6 +282,7 @@ class ClosedLoop {
   const Plant& plant() const noexcept { return plant_; }
   const Adsc& adsc() const noexcept { return adsc_; }
   const KFilters& observer() const noexcept { return observer_; }
+  const Lqg& lqg() const noexcept { return lqg_; }
 
  private:
   Status install_controller(const ControllerConfig& c, Diagnostic* diag) noexcept {
@@ -278,6 +292,7 @@ class ClosedLoop {
       case ControllerKind::backstepping: return backstepping_.configure(c, config_.plant, diag);
       case ControllerKind::dsc: return dsc_.configure(c, config_.plant, config_.dt, diag);
       case ControllerKind::adsc: return adsc_.configure(c, config_.dt, diag);
+      case ControllerKind::lqg: return lqg_.configure(c, config_.plant, config_.dt, diag);
     }
     return fail(diag, Status::bad_kind, "controller.kind %d is unknown", static_cast<int>(c.kind));
   }
@@ -294,6 +309,11 @@ class ClosedLoop {
         out->z_hat = adsc_.state_estimate();
         out->z_hat_true_params = adsc_.kfilters().estimate(true_canon_);
         out->theta_hat = adsc_.theta_hat();
+        break;
+      case ControllerKind::lqg:  // the Kalman estimate in z-coordinates of the nominal model
+        out->z_hat = x_to_z(lqg_.state_estimate(), lqg_.model());
+        out->z_hat_true_params.setConstant(nan);
+        out->theta_hat.setConstant(nan);
         break;
       default:
         out->z_hat.setConstant(nan);
@@ -318,6 +338,7 @@ class ClosedLoop {
   Backstepping backstepping_{};
   Dsc dsc_{};
   Adsc adsc_{};
+  Lqg lqg_{};
   double u_prev_ = 0.0;
   std::int64_t k_ = 0;
   int next_change_ = 0;

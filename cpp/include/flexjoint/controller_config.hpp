@@ -12,7 +12,7 @@
 
 namespace flexjoint {
 
-enum class ControllerKind : std::int32_t { open_loop = 0, backstepping = 1, dsc = 2, adsc = 3 };
+enum class ControllerKind : std::int32_t { open_loop = 0, backstepping = 1, dsc = 2, adsc = 3, lqg = 4 };
 
 /// Initial state of the K-filters: zero (the paper) or at rest for the first measured y.
 enum class KFilterInit : std::int32_t { zero = 0, rest = 1 };
@@ -23,6 +23,7 @@ inline const char* controller_kind_name(ControllerKind k) noexcept {
     case ControllerKind::backstepping: return "backstepping";
     case ControllerKind::dsc: return "dsc";
     case ControllerKind::adsc: return "adsc";
+    case ControllerKind::lqg: return "lqg";
   }
   return "unknown";
 }
@@ -61,6 +62,10 @@ struct ControllerConfig {
   Vec4 theta_max = Vec4::Constant(std::numeric_limits<double>::infinity());
   /// K-filters' initial state.
   KFilterInit kfilter_init = KFilterInit::zero;
+  /// lqg: closed-loop bandwidth w [rad/s] of the LQR (Butterworth radius, lqg.hpp), 0 < w dt <= 1.
+  double bandwidth = 12.0;
+  /// lqg: Kalman filter bandwidth w_o [rad/s] (Butterworth radius, lqg.hpp), 0 < w_o dt <= 1.
+  double observer_bandwidth = 14.0;
 
   /// Checks the fields the kind uses, against the sample period dt.
   Status validate(double dt, Diagnostic* diag) const noexcept {
@@ -100,12 +105,26 @@ struct ControllerConfig {
                       static_cast<int>(kfilter_init));
         return check_torque_limit(diag);
       }
+      case ControllerKind::lqg:
+        if (Status s = check_bandwidth(bandwidth, "controller.bandwidth", dt, diag); s != Status::ok) return s;
+        if (Status s = check_bandwidth(observer_bandwidth, "controller.observer_bandwidth", dt, diag);
+            s != Status::ok)
+          return s;
+        return check_torque_limit(diag);
     }
-    return fail(diag, Status::bad_kind, "controller.kind must be open-loop, backstepping, dsc or adsc (got %d)",
+    return fail(diag, Status::bad_kind, "controller.kind must be open-loop, backstepping, dsc, adsc or lqg (got %d)",
                 static_cast<int>(kind));
   }
 
  private:
+  static Status check_bandwidth(double w, const char* name, double dt, Diagnostic* diag) noexcept {
+    if (Status s = check_positive(w, name, diag); s != Status::ok) return s;
+    if (w * dt > 1.0)
+      return fail(diag, Status::out_of_range, "%s = %g rad/s is above 1/dt = %g rad/s (dt = %g s)", name, w,
+                  1.0 / dt, dt);
+    return Status::ok;
+  }
+
   Status check_torque_limit(Diagnostic* diag) const noexcept {
     if (std::isnan(torque_limit) || !(torque_limit > 0.0))
       return fail(diag, std::isnan(torque_limit) ? Status::not_finite : Status::non_positive,

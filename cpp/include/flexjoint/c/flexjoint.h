@@ -41,7 +41,7 @@ extern "C" {
 #endif
 
 /** Bumped whenever a struct layout or a function signature changes. */
-#define FJ_ABI_VERSION 2
+#define FJ_ABI_VERSION 3
 
 /* ---------------------------------------------------------------- status -- */
 /** Status codes. 0 = success; negative = the call was rejected and changed
@@ -84,7 +84,9 @@ enum fj_controller_kind {
     FJ_CONTROLLER_OPEN_LOOP = 0,     /**< u = open-loop sum of sines; K-filters run as an observer */
     FJ_CONTROLLER_BACKSTEPPING = 1,  /**< full state, known parameters, analytic derivatives */
     FJ_CONTROLLER_DSC = 2,           /**< full state, known parameters, first-order filters */
-    FJ_CONTROLLER_ADSC = 3           /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
+    FJ_CONTROLLER_ADSC = 3,          /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
+    FJ_CONTROLLER_LQG = 4            /**< y = q1 only, known nominal model: flatness feedforward,
+                                          Kalman filter with a disturbance state, LQR (lqg.hpp) */
 };
 
 /** Disturbance kinds: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
@@ -140,6 +142,8 @@ typedef struct fj_controller_config {
     double theta_min[4];                /**< projection box of theta_hat (-INFINITY: none) */
     double theta_max[4];                /**< (INFINITY: none); a finite theta_min[3] must be > 0 */
     int32_t kfilter_init;               /**< 0: K-filters start at zero (paper); 1: at rest for y(0) */
+    double bandwidth;                   /**< lqg: closed-loop bandwidth [rad/s], 0 < bandwidth dt <= 1 */
+    double observer_bandwidth;          /**< lqg: Kalman filter bandwidth [rad/s], 0 < it dt <= 1 */
 } fj_controller_config;
 
 typedef struct fj_config {

@@ -1,0 +1,327 @@
+// flexjoint: the known-model baseline (controller kind "lqg"): flatness
+// feedforward, a steady-state Kalman filter with a motor-side disturbance
+// state, pole-placement state feedback on the tracking error, torque limit with
+// anti-windup and a saturation supervisor. Reads y = q1 only; the controller
+// knows the nominal I, J, K, Mgl (the configuration's plant section).
+//
+// Model, x = [q1, q1', q2, q2'], d the motor-side disturbance torque:
+//   I q1'' + Mgl sin q1 + K (q1 - q2) = 0,   J q2'' + K (q2 - q1) + d = u.
+//
+// 1. Flatness feedforward. The plant is flat in q1: with y = q1,
+//      q2   = y + (I y'' + Mgl sin y) / K
+//      q2'  = y' + (I y''' + Mgl cos y y') / K
+//      q2'' = y'' + (I y'''' + Mgl (cos y y'' - sin y y'^2)) / K
+//      u    = J q2'' + I y'' + Mgl sin y
+//    x_d(t) = [y_d, y_d', q2(y_d), q2'(y_d)] at the sample time t_k, and
+//    u_ff = u(y_d, ..., y_d'''') at t_k + dt/2: the torque is held over
+//    [t_k, t_k + dt) (ZOH), whose mean is the mid-sample value to O(dt^2).
+//
+// 2. Discrete model. Linearized about q1 = 0 with the gravity residue
+//    g(q1) = sin q1 - q1 kept as an input, xi = [x, d], d' = 0:
+//      xi' = Ae xi + Be u + Ee g,  Ae = [[0, 1, 0, 0, 0],
+//                                        [-(K + Mgl)/I, 0, K/I, 0, 0],
+//                                        [0, 0, 0, 1, 0],
+//                                        [K/J, 0, -K/J, 0, -1/J],
+//                                        [0, 0, 0, 0, 0]],
+//      Be = [0, 0, 0, 1/J, 0]^T,  Ee = [0, -Mgl/I, 0, 0, 0]^T.
+//    With u and g held over the sample (exact ZOH of the linear part, from one
+//    7x7 matrix exponential): xi_{k+1} = Phi xi_k + Gu u_k + Gg g_k, and the
+//    nonlinear prediction evaluates g at the mid-sample angle q1 + q1' dt/2.
+//
+// 3. Steady-state Kalman filter (filter form), y_k = q1(t_k) + v_k:
+//      predict  xi-_k = Phi xi+_{k-1} + Gu u_{k-1} + Gg g(q1+ + q1+' dt/2)
+//      correct  xi+_k = xi-_k + L (y_k - xi-_k(0)),  L = P C^T / (C P C^T + r)
+//    P the stabilizing solution of the filter DARE
+//      P = Phi P Phi^T - Phi P C^T (C P C^T + r)^-1 C P Phi^T + Q,
+//    C = e1^T, r = 1, Q = q e5 e5^T (a random walk on d). The weight sets the
+//    observer bandwidth w_o: for the continuous model (w -> d -> y has
+//    relative degree 5 and gain b0 = K/(I J)) the filter poles tend to a
+//    Butterworth pattern of radius (q_c b0^2 / r_c)^(1/10); with the sampled
+//    densities r_c = r dt, q_c = q / dt this gives q = dt^2 w_o^10 / b0^2.
+//    u_{k-1} is the applied (clamped) torque: the filter never winds up.
+//
+// 4. State feedback on the tracking error e = xi+_k(0..3) - x_d(t_k):
+//      u_k = u_ff + d_hat - F e,
+//    F places the four poles of Phi4 - Gu4 F (Phi4, Gu4: the plant block) at
+//    z = exp(s dt), s on the Butterworth circle of radius w (the bandwidth):
+//    s = w exp(i (pi/2 + (2m - 1) pi/8)), m = 1..4. Computed in the delta form
+//    (A = (Phi4 - I)/dt, B = Gu4/dt, poles (z - 1)/dt: well conditioned as
+//    dt -> 0) by Ackermann's formula F = e4^T [B, AB, A^2 B, A^3 B]^-1 p(A).
+//    (An output-weighted LQR was tried first: near the plant's 9.1 rad/s
+//    resonance it leaves that mode with damping 0.05, a slow ringing start.)
+//    The Kalman filter (3) and the feedback give an LQG-type controller; the
+//    DARE is solved in configure by the structured doubling algorithm
+//    (fixed-size matrices, no heap).
+//
+// 5. Torque limit and saturation supervisor. u is clamped to +-torque_limit
+//    (the filter sees the clamped torque). A feedback designed for bandwidth w
+//    asks for ~w^4 / b0 N m per rad of error, so a large error (start-up from
+//    an unknown x(0), a payload hit) saturates it, and a saturated
+//    high-gain loop of a fourth-order chain can lose the link. Deeper ladders
+//    (down to w/11) were measured worse: the weak rungs let the link swing
+//    away while the filter's disturbance estimate recovers, so three rungs
+//    (w, w/sqrt 2, w/2) it is. The supervisor
+//    holds a ladder of feedback gains for w_j = w 2^(-j/2), j = 0..kRungs-1. Each
+//    sample it uses the current rung j; if that command exceeds the limit it
+//    descends at once to the first rung whose command fits (or the last), and
+//    it climbs one rung when the command of rung j-1 has stayed within
+//    kClimbFraction of the limit for ceil(1 / (w_j dt)) samples (one time
+//    constant of the current rung). Without a torque limit it stays at rung 0.
+//
+// Sampled-data order at sample k: predict (not at the first sample: the
+// filter starts from y_0 at rest, xi = [y0, 0, y0 + Mgl sin(y0)/K, 0, 0]),
+// correct with y_k, feedback and supervisor, clamp, remember the applied u.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "flexjoint/canonical.hpp"
+#include "flexjoint/controller_config.hpp"
+#include "flexjoint/params.hpp"
+#include "flexjoint/types.hpp"
+
+namespace flexjoint {
+
+using Vec5 = Eigen::Matrix<double, 5, 1>;
+using Mat5 = Eigen::Matrix<double, 5, 5>;
+
+/// Stabilizing solution X of the discrete algebraic Riccati equation
+///   X = A^T X A - A^T X B (R + B^T X B)^-1 B^T X A + Q,  single input,
+/// by the structured doubling algorithm (quadratic convergence):
+///   W = I + G H, A' = A W^-1 A, G' = G + A W^-1 G A^T, H' = H + A^T H W^-1 A,
+/// from A, G = B B^T / R, H = Q; H converges to X. No heap (fixed sizes).
+/// Returns false if it does not converge or leaves the finite range.
+template <int N>
+bool solve_dare_sda(const Eigen::Matrix<double, N, N>& a, const Eigen::Matrix<double, N, 1>& b,
+                    const Eigen::Matrix<double, N, N>& q, double r, Eigen::Matrix<double, N, N>* x) noexcept {
+  using M = Eigen::Matrix<double, N, N>;
+  M ak = a;
+  M g = b * b.transpose() / r;
+  M h = q;
+  const M eye = M::Identity();
+  for (int it = 0; it < 100; ++it) {
+    const Eigen::PartialPivLU<M> w(eye + g * h);
+    const M w_a = w.solve(ak);         // W^-1 A
+    const M w_g = w.solve(g);          // W^-1 G
+    const M h_next = h + ak.transpose() * h * w_a;
+    const M g_next = g + ak * w_g * ak.transpose();
+    const M a_next = ak * w_a;
+    if (!h_next.allFinite() || !g_next.allFinite() || !a_next.allFinite()) return false;
+    const double change = (h_next - h).cwiseAbs().maxCoeff();
+    const double scale = h_next.cwiseAbs().maxCoeff();
+    h = 0.5 * (h_next + h_next.transpose());
+    g = 0.5 * (g_next + g_next.transpose());
+    ak = a_next;
+    if (change <= 1e-13 * scale) {
+      *x = h;
+      return true;
+    }
+  }
+  return false;
+}
+
+class Lqg {
+ public:
+  /// Rungs of the supervisor's gain ladder (bandwidths w 2^(-j/2)).
+  static constexpr int kRungs = 3;
+  /// The supervisor climbs when the next rung's command stays within this fraction of the limit.
+  static constexpr double kClimbFraction = 0.8;
+  /// ... for kDwellTimeConstants / w_j seconds.
+  static constexpr double kDwellTimeConstants = 1.0;
+  static constexpr double kPi = 3.141592653589793;
+  /// Bits of flags().
+  enum : std::int32_t { kFlagSaturated = 1, kFlagReducedBandwidth = 4 };
+
+  /// Validates (kind is ignored), computes the discretization and every gain;
+  /// on failure nothing changes. `model` = the nominal plant the controller
+  /// knows. May not be called in the loop (matrix exponential, a DARE, three pole placements); no heap.
+  Status configure(const ControllerConfig& config, const PlantParams& model, double dt,
+                   Diagnostic* diag) noexcept {
+    ControllerConfig c = config;
+    c.kind = ControllerKind::lqg;
+    if (Status s = c.validate(dt, diag); s != Status::ok) return s;
+    if (Status s = model.validate(diag); s != Status::ok) return s;
+    Lqg next = *this;
+    next.model_ = model;
+    next.dt_ = dt;
+    next.limit_ = c.torque_limit;
+    next.bandwidth_ = c.bandwidth;
+    next.observer_bandwidth_ = c.observer_bandwidth;
+    const double I = model.link_inertia, J = model.motor_inertia, K = model.stiffness, Mgl = model.gravity_torque;
+    const double b0 = K / (I * J);
+
+    // Exact ZOH of [Ae Be Ee] over dt.
+    Eigen::Matrix<double, 7, 7> m = Eigen::Matrix<double, 7, 7>::Zero();
+    m(0, 1) = 1.0;
+    m(1, 0) = -(K + Mgl) / I;
+    m(1, 2) = K / I;
+    m(2, 3) = 1.0;
+    m(3, 0) = K / J;
+    m(3, 2) = -K / J;
+    m(3, 4) = -1.0 / J;
+    m(3, 5) = 1.0 / J;   // Be
+    m(1, 6) = -Mgl / I;  // Ee
+    const Eigen::Matrix<double, 7, 7> e = (m * dt).exp();
+    next.phi_ = e.block<5, 5>(0, 0);
+    next.gu_ = e.block<5, 1>(0, 5);
+    next.gg_ = e.block<5, 1>(0, 6);
+    if (!next.phi_.allFinite() || !next.gu_.allFinite() || !next.gg_.allFinite())
+      return fail(diag, Status::internal, "lqg: the discretization is not finite for dt = %g s", dt);
+
+    // Kalman gain (dual DARE on Phi^T, C^T).
+    Mat5 q = Mat5::Zero();
+    q(4, 4) = dt * dt * std::pow(c.observer_bandwidth, 10) / (b0 * b0);
+    Vec5 ct = Vec5::Zero();
+    ct(0) = 1.0;
+    Mat5 p;
+    if (!solve_dare_sda<5>(next.phi_.transpose(), ct, q, 1.0, &p))
+      return fail(diag, Status::internal,
+                  "lqg: the Kalman filter Riccati equation has no solution for controller.observer_bandwidth = "
+                  "%g rad/s (dt = %g s)",
+                  c.observer_bandwidth, dt);
+    next.kalman_ = p.col(0) / (p(0, 0) + 1.0);
+
+    // Pole-placement ladder on the 4 plant states (delta form, see top of file).
+    const Mat4 a_delta = (next.phi_.block<4, 4>(0, 0) - Mat4::Identity()) / dt;
+    const Vec4 b_delta = next.gu_.head<4>() / dt;
+    Mat4 ctrb;
+    ctrb.col(0) = b_delta;
+    for (int i = 1; i < 4; ++i) ctrb.col(i) = a_delta * ctrb.col(i - 1);
+    const Eigen::PartialPivLU<Mat4> ctrb_lu(ctrb);
+    for (int j = 0; j < kRungs; ++j) {
+      const double w = c.bandwidth * std::pow(2.0, -0.5 * j);
+      // Butterworth n = 4: s = w exp(i (pi/2 + (2m - 1) pi/8)), m = 1, 2 (and conjugates);
+      // delta poles (e^{s dt} - 1)/dt; p(l) = (l^2 + p1 l + p0)(l^2 + q1 l + q0).
+      double coef[2][2];
+      for (int pair = 0; pair < 2; ++pair) {
+        const double ang = 0.5 * kPi + (2.0 * (pair + 1) - 1.0) * kPi / 8.0;
+        const double re = w * std::cos(ang) * dt, im = w * std::sin(ang) * dt;
+        const double mag = std::exp(re);
+        const double lre = (mag * std::cos(im) - 1.0) / dt, lim = mag * std::sin(im) / dt;
+        coef[pair][0] = lre * lre + lim * lim;  // constant term
+        coef[pair][1] = -2.0 * lre;            // linear term
+      }
+      const Mat4 eye = Mat4::Identity();
+      const Mat4 pa = (a_delta * a_delta + coef[0][1] * a_delta + coef[0][0] * eye) *
+                      (a_delta * a_delta + coef[1][1] * a_delta + coef[1][0] * eye);
+      // F = e4^T ctrb^-1 p(A):  F^T = p(A)^T ctrb^-T e4.
+      const Vec4 row = ctrb_lu.transpose().solve(Vec4(0.0, 0.0, 0.0, 1.0));
+      next.feedback_[j] = pa.transpose() * row;
+      if (!next.feedback_[j].allFinite())
+        return fail(diag, Status::internal, "lqg: pole placement failed for bandwidth %g rad/s (dt = %g s)", w, dt);
+      next.dwell_[j] = static_cast<std::int32_t>(std::ceil(kDwellTimeConstants / (w * dt)));
+    }
+    *this = next;
+    reset();
+    return Status::ok;
+  }
+
+  /// The filter starts at the next sample (from that y, at rest). Real-time safe.
+  void reset() noexcept {
+    first_ = true;
+    rung_ = 0;
+    calm_ = 0;
+    xi_.setZero();
+    u_prev_ = 0.0;
+    flags_ = 0;
+  }
+
+  /// u_k from y_k, yd[0..4] = y_d derivatives at t_k and yd_half[0..4] at
+  /// t_k + dt/2. Clamped to the torque limit. Real-time safe.
+  Status step(double y, const double* yd, const double* yd_half, double* u) noexcept {
+    const double I = model_.link_inertia, J = model_.motor_inertia, K = model_.stiffness,
+                 Mgl = model_.gravity_torque;
+    if (first_) {
+      xi_ << y, 0.0, y + Mgl * std::sin(y) / K, 0.0, 0.0;
+    } else {
+      const double qm = xi_(0) + 0.5 * dt_ * xi_(1);
+      const double g = std::sin(qm) - qm;
+      Vec5 pred;
+      pred.noalias() = phi_ * xi_;
+      pred += gu_ * u_prev_ + gg_ * g;
+      xi_ = pred + kalman_ * (y - pred(0));
+    }
+    // Reference state at t_k and the flat feedforward at t_k + dt/2.
+    const double s0 = std::sin(yd[0]), c0 = std::cos(yd[0]);
+    Vec4 xd;
+    xd << yd[0], yd[1], yd[0] + (I * yd[2] + Mgl * s0) / K, yd[1] + (I * yd[3] + Mgl * c0 * yd[1]) / K;
+    const double sh = std::sin(yd_half[0]), ch = std::cos(yd_half[0]);
+    const double q2dd = yd_half[2] + (I * yd_half[4] + Mgl * (ch * yd_half[2] - sh * yd_half[1] * yd_half[1])) / K;
+    const double u_ff = J * q2dd + I * yd_half[2] + Mgl * sh;
+    const Vec4 err = xi_.head<4>() - xd;
+    const double base = u_ff + xi_(4);
+
+    // Supervisor (see top of file).
+    double out = base - feedback_[rung_].dot(err);
+    if (std::isfinite(limit_)) {
+      while (std::abs(out) > limit_ && rung_ < kRungs - 1) {
+        ++rung_;
+        calm_ = 0;
+        out = base - feedback_[rung_].dot(err);
+      }
+      if (rung_ > 0) {
+        const double up = base - feedback_[rung_ - 1].dot(err);
+        calm_ = std::abs(up) <= kClimbFraction * limit_ ? calm_ + 1 : 0;
+        if (calm_ >= dwell_[rung_]) {
+          --rung_;
+          calm_ = 0;
+          out = up;
+        }
+      }
+    }
+    first_ = false;
+    if (!std::isfinite(out)) {
+      *u = 0.0;
+      return Status::controller_fault;
+    }
+    flags_ = rung_ > 0 ? kFlagReducedBandwidth : 0;
+    if (out > limit_ || out < -limit_) {
+      out = out > limit_ ? limit_ : -limit_;
+      flags_ |= kFlagSaturated;
+    }
+    u_prev_ = out;
+    *u = out;
+    return Status::ok;
+  }
+
+  /// [q1, q1', q2, q2'] estimate after the last correction.
+  Vec4 state_estimate() const noexcept { return xi_.head<4>(); }
+  /// Estimated motor-side disturbance torque [N m].
+  double disturbance_estimate() const noexcept { return xi_(4); }
+  std::int32_t flags() const noexcept { return flags_; }
+  /// Supervisor rung in use (0: the configured bandwidth).
+  int rung() const noexcept { return rung_; }
+  const PlantParams& model() const noexcept { return model_; }
+  const Mat5& phi() const noexcept { return phi_; }
+  const Vec5& input_gain() const noexcept { return gu_; }
+  const Vec5& gravity_gain() const noexcept { return gg_; }
+  const Vec5& kalman_gain() const noexcept { return kalman_; }
+  /// LQR gain of rung j (0 = the configured bandwidth).
+  const Vec4& feedback_gain(int j = 0) const noexcept { return feedback_[j < 0 ? 0 : (j >= kRungs ? kRungs - 1 : j)]; }
+
+ private:
+  PlantParams model_{};
+  double dt_ = 1e-3;
+  double limit_ = std::numeric_limits<double>::infinity();
+  double bandwidth_ = 0.0, observer_bandwidth_ = 0.0;
+  Mat5 phi_ = Mat5::Identity();
+  Vec5 gu_ = Vec5::Zero();
+  Vec5 gg_ = Vec5::Zero();
+  Vec5 kalman_ = Vec5::Zero();
+  Vec4 feedback_[kRungs] = {Vec4::Zero(), Vec4::Zero(), Vec4::Zero()};
+  std::int32_t dwell_[kRungs] = {1, 1, 1};
+  Vec5 xi_ = Vec5::Zero();
+  double u_prev_ = 0.0;
+  int rung_ = 0;
+  std::int32_t calm_ = 0;
+  std::int32_t flags_ = 0;
+  bool first_ = true;
+};
+
+}  // namespace flexjoint
