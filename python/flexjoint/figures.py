@@ -162,3 +162,73 @@ def stability_figure(taus, dsc, adsc, crit, printed_tau, dt, path, caption=""):
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     _finish(fig, "Stability map: closed loop linearized about the origin (y_d = 0)", caption, path)
+
+
+CONTROLLER_STYLE = {"recommended": dict(color="tab:orange", marker="s"), "hardware": dict(color="tab:green", marker="o"),
+                    "lqg": dict(color="tab:blue", marker="^")}
+
+
+def tradeoff_figure(section, path):
+    """RMS tracking error vs u HF RMS, one curve per controller as its bandwidth knob is swept (log-log)."""
+    fig, ax = plt.subplots(figsize=(7, 4.6))
+    for p, label in section["controllers"].items():
+        pts = [q for q in section["tradeoff"][p]["points"]
+               if q.get("rms_error_10_20") and q.get("u_hf_rms") and q.get("diverged_at") is None]
+        if not pts:
+            continue
+        style = CONTROLLER_STYLE.get(p, {})
+        ax.plot([q["u_hf_rms"] for q in pts], [q["rms_error_10_20"] for q in pts], lw=1.2, ms=5,
+                label=f"{label} ({section['tradeoff'][p]['knob']})", **style)
+        for q in pts:
+            ax.annotate(f"x{q['factor']:g}", xy=(q["u_hf_rms"], q["rms_error_10_20"]), xytext=(3, -9),
+                        textcoords="offset points", fontsize=6.5, color=style.get("color", "k"))
+            if q["factor"] == 1.0:  # the shipped configuration
+                ax.plot(q["u_hf_rms"], q["rms_error_10_20"], ms=12, mfc="none", mec=style.get("color", "k"),
+                        marker="o", ls="none")
+    ax.axhline(2e-4, color="0.4", lw=0.8, ls=":")
+    ax.axvline(0.1, color="0.4", lw=0.8, ls=":")
+    ax.annotate("targets: RMS e <= 2e-4 rad, u HF <= 0.1 N m", xy=(0.1, 2e-4), xytext=(4, 4),
+                textcoords="offset points", fontsize=8, color="0.3")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("u HF RMS over 10..19.5 s [N m]")
+    ax.set_ylabel("RMS(q1 - y_d) over 10..20 s [rad]")
+    ax.grid(True, which="both", alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc="best")
+    _finish(fig, "Noise-performance tradeoff (issue-4 scenario; circled: shipped configuration)",
+            "Each point is a 20 s run with the knob scaled; faster = right (more encoder noise in u). "
+            "Runs that diverge are left out.", path)
+
+
+def corners_figure(section, corners, path):
+    """max |e| after 5 s at each of the 16 +-30 % corners, per controller (log axis; diverged runs at the top)."""
+    fig, ax = plt.subplots(figsize=(10, 4.8))
+    prefixes = list(section["controllers"])
+    width = 0.8 / max(len(prefixes), 1)
+    top = 10.0
+    for k, p in enumerate(prefixes):
+        c = section["uncertainty"][p]["corners"]
+        vals = np.array([top if (d or e is None) else max(e, 1e-6)
+                         for e, d in zip(c["max_abs_error_after_5s"], c["diverged"])])
+        xs = np.arange(len(vals)) + (k - (len(prefixes) - 1) / 2) * width
+        style = CONTROLLER_STYLE.get(p, {})
+        ax.bar(xs, vals, width=width, color=style.get("color"), label=section["controllers"][p])
+        for x, d in zip(xs, c["diverged"]):
+            if d:
+                ax.text(x, top, "x", ha="center", va="bottom", fontsize=8, color=style.get("color"))
+    ax.axhline(0.01, color="k", lw=0.9, ls="--", label="target 0.01 rad")
+    ax.set_yscale("log")
+    finite = [e for p in prefixes for e in section["uncertainty"][p]["corners"]["max_abs_error_after_5s"]
+              if e is not None and e > 0]
+    ax.set_ylim(max(1e-7, 0.3 * min(finite)) if finite else 1e-6, top * 3)
+    labels = ["".join("+" if f > 1 else "-" for f in c) for c in corners]
+    ax.set_xticks(np.arange(len(corners)))
+    ax.set_xticklabels(labels, fontsize=7.5, family="monospace")
+    ax.set_xlabel("corner: signs of the I, J, K, Mgl errors (+-30 %)")
+    ax.set_ylabel("max abs(q1 - y_d), t >= 5 s [rad]")
+    ax.grid(True, axis="y", which="major", alpha=0.3)
+    ax.legend(fontsize=8, loc="lower left", ncol=len(prefixes) + 1, bbox_to_anchor=(0.0, 1.0), frameon=False)
+    _finish(fig, "Uncertainty: true plant at the 16 corners, controllers configured with the nominal model",
+            "Bars at the top edge marked x: the run diverged. Controllers from their shipped configurations, "
+            "issue-4 scenario (quantized noisy q1, |u| <= 20 N m).", path)

@@ -303,6 +303,9 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
     theorem = theorem_conditions(defaults()["controller"], plant)
     log("recommended configuration ...")
     recommended = run_recommended(duration, log)
+    log("controllers under realistic sensing ...")
+    from .report import realistic
+    sensing = realistic.run_section(duration, log)
 
     result = {
         "scenarios": metrics,
@@ -319,6 +322,16 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
     if recommended is not None:
         result["recommended"] = {"targets": recommended["targets"], "config": recommended["config"]}
         metrics.update(recommended["scenarios"])
+    if sensing is not None:
+        # ids <controller>_<scenario>; recommended_* entries of the same run gain the new metrics
+        for sid, m in sensing["scenarios"].items():
+            if sid in metrics:
+                metrics[sid].update({k: v for k, v in m.items() if k != "description"})
+            else:
+                metrics[sid] = m
+        result["realistic"] = {k: sensing[k] for k in ("controllers", "uncertainty", "tradeoff", "table", "notes",
+                                                       "wall_time_s")}
+        result["realistic"]["ids"] = sorted(sensing["scenarios"])
     result["claims"] = build_claims(result)
 
     log("figures ...")
@@ -359,6 +372,9 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
                                 "Recommended ADSC: tracking and input (y_d = sin t)", caption=cap, velocity=False)
         figures.theta_figure(recommended["runs"]["recommended_pe"], theta, out_dir / "fig9_recommended_pe.png",
                              "Recommended ADSC: estimates with y_d = sin t + 0.5 sin 2.3 t", caption=cap)
+
+    if sensing is not None:
+        realistic.figures(sensing, out_dir)
 
     result["generated"] = {"flexjoint": __version__, "python": platform.python_version(),
                            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "duration_s": duration,
@@ -421,7 +437,10 @@ def render_report(r: dict) -> str:
            "## Scenarios", "",
            "| scenario | " + " | ".join(SCENARIO_COLUMNS) + " |",
            "|---|" + "---|" * len(SCENARIO_COLUMNS)]
+    sensing_ids = set(r.get("realistic", {}).get("ids", ()))
     for sid, m in s.items():
+        if sid in sensing_ids:
+            continue  # in the "controllers under realistic sensing" table
         out.append(f"| `{sid}` ({m['description']}) | " + " | ".join(_f(m.get(c)) for c in SCENARIO_COLUMNS) + " |")
     out += ["", "Observer (`fig4_observer`): settling (1 %) "
             f"{_f(s['fig4_observer'].get('observer_settling_time_1pct'), 's')}, max abs(z~i) "
@@ -479,9 +498,12 @@ def render_report(r: dict) -> str:
                 "state_estimate_settling_time_5pct", "recovered_at", "diverged_at")
         out += ["", "| scenario | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
         for sid, m in s.items():
-            if sid.startswith("recommended_"):
+            if sid.startswith("recommended_") and "max_abs_error_after_2_5s" in m:
                 out.append(f"| `{sid}` ({m['description']}) | " + " | ".join(_f(m.get(c)) for c in cols) + " |")
         out += ["", "![recommended](fig8_recommended.png)", "", "![recommended, PE](fig9_recommended_pe.png)"]
+    if "realistic" in r:
+        from .report import realistic
+        out += realistic.render(r["realistic"])
     out += ["", "## Figures", ""]
     for name, caption in (("fig4_observer", "Fig. 4: observer states"), ("fig5_observer_error", "Fig. 5: observer errors"),
                           ("fig6_backstepping", "Fig. 6: backstepping"), ("fig7_dsc_paper", "Fig. 7: DSC, printed tau"),

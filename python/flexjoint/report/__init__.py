@@ -1,0 +1,1 @@
+"""Report sections beyond the paper reproduction (flexjoint reproduce)."""
