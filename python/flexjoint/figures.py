@@ -35,6 +35,35 @@ def _mark_stop(axes, run):
                          xytext=(-4, 4), textcoords="offset points", ha="right", color="r", fontsize=8)
 
 
+def _legend(ax, ncol=3):
+    """Legend above the axes, outside the data area (never on a trace)."""
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=ncol, fontsize=8, frameon=False,
+              borderaxespad=0.1, handlelength=2.0, columnspacing=1.2)
+
+
+def _symlog(ax, linthresh, peak):
+    """Symlog y axis whose ticks never crowd: 0 and +-10^k for the first and last decade above
+    linthresh (and a middle one when the span is wide), the linear region one decade wide, no minor ticks."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
+    ax.set_yscale("symlog", linthresh=linthresh, linscale=1.0)
+    k0 = int(np.ceil(np.log10(linthresh)))
+    k1 = int(np.ceil(np.log10(max(peak, linthresh * 1.01))))
+    ks = sorted({k0, k1} | ({(k0 + k1) // 2} if k1 - k0 >= 4 else set()))  # at most 3 decades a side
+    pos = [10.0 ** k for k in ks]
+    ticks = [-v for v in reversed(pos)] + [0.0] + pos
+    ax.yaxis.set_major_locator(FixedLocator(ticks))
+    ax.yaxis.set_minor_locator(NullLocator())
+
+    def fmt(v, _pos):
+        if v == 0:
+            return "0"
+        k = int(round(np.log10(abs(v))))
+        return ("-" if v < 0 else "") + (f"{abs(v):g}" if -1 <= k <= 3 else f"1e{k}")
+
+    ax.yaxis.set_major_formatter(FuncFormatter(fmt))
+
+
 def _finish(fig, title, caption, path):
     fig.suptitle(title, fontsize=11)
     if caption:
@@ -50,13 +79,13 @@ def observer_figures(run, z_true, path_states, path_errors, caption=""):
     """Fig. 4 (z and z_hat) and Fig. 5 (z~ = z - z_hat)."""
     v = _valid(run)
     t, zh, z = run["t"][v], run["z_hat"][v], z_true[v]
-    units = ["rad", "rad/s", "1/s^2", "1/s^3"]
+    units = ["rad", "rad/s", "rad/s^2", "rad/s^3"]  # z3 = y'' + a1 y + a2 sin y, z4 = z3'
     fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
     for i, ax in enumerate(axes):
         ax.plot(t, z[:, i], label=f"z{i + 1} (true)", **REF_STYLE)
         ax.plot(t, zh[:, i], label=f"z_hat{i + 1} (K-filters)", lw=1.2)
         ax.set_ylabel(f"z{i + 1} [{units[i]}]")
-        ax.legend(loc="upper right", fontsize=8)
+        _legend(ax)
     axes[-1].set_xlabel("time t [s]")
     _finish(fig, "Fig. 4: K-state observer, u = sin t, known parameters", caption, path_states)
     fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
@@ -64,7 +93,7 @@ def observer_figures(run, z_true, path_states, path_errors, caption=""):
         ax.plot(t, z[:, i] - zh[:, i], lw=1.2, label=f"z~{i + 1} = z{i + 1} - z_hat{i + 1}")
         ax.axhline(0.0, **REF_STYLE)
         ax.set_ylabel(f"z~{i + 1} [{units[i]}]")
-        ax.legend(loc="upper right", fontsize=8)
+        _legend(ax)
     axes[-1].set_xlabel("time t [s]")
     _finish(fig, "Fig. 5: K-observer error, u = sin t, known parameters", caption, path_errors)
 
@@ -80,12 +109,12 @@ def tracking_figure(run, path, title, caption="", velocity=True, zoom=None):
     ax.plot(t, yd, label="y_d = reference", **REF_STYLE)
     ax.plot(t, x[:, 0], lw=1.2, label="q1 (joint angle)")
     ax.set_ylabel("angle [rad]")
-    ax.legend(loc="upper right", fontsize=8)
+    _legend(ax)
     ax = axes[1]
     ax.plot(t, x[:, 0] - yd, lw=1.2, label="q1 - y_d")
     ax.axhline(0.0, **REF_STYLE)
     ax.set_ylabel("angle error [rad]")
-    ax.legend(loc="upper right", fontsize=8)
+    _legend(ax)
     i = 2
     if velocity:
         ydd = _yd_dot(run, t)
@@ -93,21 +122,21 @@ def tracking_figure(run, path, title, caption="", velocity=True, zoom=None):
         ax.plot(t, ydd, label="y_d' = reference rate", **REF_STYLE)
         ax.plot(t, x[:, 1], lw=1.2, label="q1' (joint rate)")
         ax.set_ylabel("rate [rad/s]")
-        ax.legend(loc="upper right", fontsize=8)
+        _legend(ax)
         ax = axes[3]
         ax.plot(t, x[:, 1] - ydd, lw=1.2, label="q1' - y_d'")
         ax.axhline(0.0, **REF_STYLE)
         ax.set_ylabel("rate error [rad/s]")
-        ax.legend(loc="upper right", fontsize=8)
+        _legend(ax)
         i = 4
     ax = axes[i]
     ax.plot(t, u, lw=1.0, label="u (control torque)")
     ax.set_ylabel("u [N m]")
-    ax.legend(loc="upper right", fontsize=8)
+    _legend(ax)
     peak = np.abs(u).max() if u.size else 0.0
     steady = np.abs(u[t >= 2.0]).max() if (t >= 2.0).any() else peak
     if peak > 20 * max(steady, 1e-9):
-        ax.set_yscale("symlog", linthresh=max(steady, 1e-3))
+        _symlog(ax, max(steady, 1e-3), peak)
         ax.set_ylabel("u [N m] (symlog)")
     track_axes = list(axes[: i + 1])
     if zoom:
@@ -116,7 +145,7 @@ def tracking_figure(run, path, title, caption="", velocity=True, zoom=None):
         ax.plot(t[m], u[m], lw=1.0, label=f"u, {zoom[0]:g} s <= t <= {zoom[1]:g} s")
         ax.set_ylabel("u [N m]")
         ax.set_xlabel("time t [s]")
-        ax.legend(loc="upper right", fontsize=8)
+        _legend(ax)
         for a in track_axes[1:]:
             a.sharex(track_axes[0])
         if not m.any():
@@ -127,6 +156,10 @@ def tracking_figure(run, path, title, caption="", velocity=True, zoom=None):
     _finish(fig, title, caption, path)
 
 
+# theta = [I + J, Mgl J / K, Mgl, I J / K] in physical terms (canonical.hpp)
+THETA_UNITS = ("kg m^2", "kg m^2", "N m", "kg m^2 s^2")
+
+
 def theta_figure(run, theta_true, path, title, caption=""):
     """Fig. 9: (a) theta1, theta2, (b) theta3, theta4, estimates against the true values (dashed)."""
     v = _valid(run)
@@ -135,10 +168,10 @@ def theta_figure(run, theta_true, path, title, caption=""):
     for j, ax in enumerate(axes):
         ax.plot(t, np.full_like(t, theta_true[j]), label=f"theta{j + 1} = {theta_true[j]:g} (true)", **REF_STYLE)
         ax.plot(t, th[:, j], lw=1.2, label=f"theta_hat{j + 1}")
-        ax.set_ylabel(f"theta{j + 1}")
-        ax.legend(loc="upper right", fontsize=8)
-    axes[0].set_title("(a) theta1, theta2", fontsize=9, loc="left")
-    axes[2].set_title("(b) theta3, theta4", fontsize=9, loc="left")
+        ax.set_ylabel(f"theta{j + 1} [{THETA_UNITS[j]}]")
+        _legend(ax)
+    axes[0].set_title("(a) theta1, theta2", fontsize=9, loc="right")
+    axes[2].set_title("(b) theta3, theta4", fontsize=9, loc="right")
     axes[-1].set_xlabel("time t [s]")
     _mark_stop(list(axes), run)
     _finish(fig, title, caption, path)
@@ -150,16 +183,18 @@ def stability_figure(taus, dsc, adsc, crit, printed_tau, dt, path, caption=""):
     ax.semilogx(taus, adsc, lw=1.4, label="ADSC with K-filters (theta_hat frozen at theta)")
     ax.axhline(0.0, **REF_STYLE)
     ax.axvline(printed_tau, color="gray", lw=0.8, ls=":")
-    ax.annotate(f"printed tau = {printed_tau:g} s", xy=(printed_tau, 0.95), xycoords=("data", "axes fraction"),
-                ha="right", fontsize=8, color="gray")
+    # label centred on its line, just above the plot (never beside another line or off the frame)
+    ax.annotate(f"printed tau = {printed_tau:g} s", xy=(printed_tau, 1.0), xycoords=("data", "axes fraction"),
+                xytext=(0, 2), textcoords="offset points", ha="center", va="bottom", fontsize=8, color="gray")
     for name, value, color in (("DSC", crit.get("dsc"), "C0"), ("ADSC", crit.get("adsc"), "C1")):
         if value:
             ax.axvline(value, color=color, lw=0.8, ls="--")
             ax.annotate(f"{name} critical tau = {value:.3g} s", xy=(value, 0.05 if name == "DSC" else 0.15),
-                        xycoords=("data", "axes fraction"), ha="right", fontsize=8, color=color)
+                        xycoords=("data", "axes fraction"), xytext=(3, 0), textcoords="offset points", ha="left",
+                        fontsize=8, color=color)
     ax.set_xlabel(f"filter time constant tau [s] (all three equal; dt = {dt:g} s)")
     ax.set_ylabel("max Re(eigenvalue) [1/s]")
-    ax.legend(loc="upper left", fontsize=8)
+    _legend(ax, ncol=2)
     ax.grid(True, which="both", alpha=0.3)
     _finish(fig, "Stability map: closed loop linearized about the origin (y_d = 0)", caption, path)
 

@@ -15,6 +15,11 @@ def _valid(run):
     return slice(0, max(n, 1))
 
 
+def _legend(ax, ncol=3):
+    """Legend above the axes, outside the data area (never on a trace)."""
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=ncol, fontsize=8, frameon=False, borderaxespad=0.1)
+
+
 def plot_run(run, path, title: str | None = None) -> None:
     """Tracking, error, input and (ADSC) parameter estimates of one run."""
     cfg = json.loads(str(run["config"]))
@@ -23,19 +28,19 @@ def plot_run(run, path, title: str | None = None) -> None:
     t = run["t"][v]
     x = run["x"][v]
     has_theta = kind == "adsc"
-    has_zhat = kind in ("adsc", "open-loop")
-    rows = 3 + int(has_theta) + int(has_zhat)
-    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.3 * rows), sharex=True)
+    has_zhat = kind in ("adsc", "open-loop", "lqg")
+    rows = 3 + int(has_theta) + 4 * int(has_zhat)
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.0 * rows), sharex=True)
     ax = axes[0]
     ax.plot(t, x[:, 0], label="q1 (link angle)")
     ax.plot(t, run["y_ref"][v], "k--", lw=1, label="y_ref")
     ax.set_ylabel("angle [rad]")
-    ax.legend(loc="upper right")
+    _legend(ax)
     ax = axes[1]
     ax.plot(t, x[:, 0] - run["y_ref"][v], label="q1 - y_ref")
     ax.axhline(0.0, color="k", ls="--", lw=0.8)
     ax.set_ylabel("error [rad]")
-    ax.legend(loc="upper right")
+    _legend(ax)
     ax = axes[2]
     ax.plot(t, run["u"][v], label="u")
     ax.set_ylabel("torque u [N m]")
@@ -45,21 +50,30 @@ def plot_run(run, path, title: str | None = None) -> None:
         if np.abs(run["u"][v]).max() > 5 * span:
             ax.set_ylim(-span, span)
             ax.set_title("input (zoomed to t >= 2 s; the start-up peak is "
-                         f"{np.abs(run['u'][v]).max():.3g} N m)", fontsize=9)
-    ax.legend(loc="upper right")
+                         f"{np.abs(run['u'][v]).max():.3g} N m)", fontsize=9, loc="right")
+    _legend(ax)
     i = 3
     if has_zhat:
-        ax = axes[i]
-        i += 1
         from .sampled import x_to_z
         p = cfg["plant"]
         z = np.array([x_to_z(xx, p["I"], p["J"], p["K"], p["Mgl"]) for xx in x])
         err = z - run["z_hat"][v]
+        # one axis per quantity and unit (z3 = y'' + a1 y + a2 sin y, z4 = z3')
+        units = ("rad", "rad/s", "rad/s^2", "rad/s^3")
+        late = t >= min(1.0, t[-1])
         for j in range(4):
-            ax.plot(t, err[:, j], label=f"z{j + 1} - z_hat{j + 1}")
-        ax.set_ylabel("observer error")
-        ax.set_yscale("symlog", linthresh=1e-2)
-        ax.legend(loc="upper right", ncol=4, fontsize=8)
+            ax = axes[i]
+            i += 1
+            ax.plot(t, err[:, j], lw=1.0, label=f"z{j + 1} - z_hat{j + 1}")
+            ax.axhline(0.0, color="k", ls="--", lw=0.8)
+            ax.set_ylabel(f"z~{j + 1} [{units[j]}]")
+            e_late = err[late, j]
+            if e_late.size and np.isfinite(e_late).all() and np.abs(err[:, j]).max() > 5 * np.abs(e_late).max() > 0:
+                lim = 1.3 * np.abs(e_late).max()
+                ax.set_ylim(-lim, lim)
+                ax.set_title(f"zoomed to t >= 1 s (start-up peak {np.abs(err[:, j]).max():.3g} {units[j]})",
+                             fontsize=8, loc="right")
+            _legend(ax)
     if has_theta:
         ax = axes[i]
         th = run["theta_hat"][v]
@@ -71,8 +85,8 @@ def plot_run(run, path, title: str | None = None) -> None:
         for j in range(4):
             line, = ax.plot(t, th[:, j] / true[j], label=f"theta_hat{j + 1} / theta{j + 1}")
         ax.axhline(1.0, color="k", ls="--", lw=0.8)
-        ax.set_ylabel("estimate / true")
-        ax.legend(loc="upper right", ncol=4, fontsize=8)
+        ax.set_ylabel("estimate / true [1]")
+        _legend(ax, ncol=4)
     axes[-1].set_xlabel("time t [s]")
     if title is None:
         title = f"flexjoint: {kind}"

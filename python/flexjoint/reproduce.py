@@ -33,7 +33,7 @@ from . import __version__
 from .api import canonical_params, simulate, x_to_z
 from .claims import TOLERANCE, build_claims
 from .config import Config, defaults
-from .metrics import DEFINITIONS, practical_metrics, scenario_metrics, settling_time_all
+from .metrics import DEFINITIONS, practical_metrics, scenario_metrics, settling_time_all, u_hf_rms
 from .theorem import theorem_conditions
 
 TAU_LADDER = (0.2, 0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001)
@@ -366,12 +366,19 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
                                      "constants equal. Positive: the origin is unstable.")
 
     if recommended is not None:
-        cap = ("Recommended configuration: quantized noisy q1, torque limit 20 N m, theta_hat(0) 50 % off, "
-               "projection on 0.5x..2x theta; see docs/recommended.md.")
+        rec = recommended["runs"]["recommended_nominal"]
+        n_rec = int(rec["n_valid"])
+        hf = u_hf_rms(rec["t"][:n_rec], rec["u"][:n_rec])
+        band = (f"The dense band on u (HF RMS {hf:.2g} N m over 10-19.5 s) is the encoder noise passed to u by the "
+                "three DSC filter derivatives (gain about theta_hat4 l1 / (tau2 tau3 tau4)); its slow part is the "
+                "2.17 N m that tracking sin t needs. " if hf is not None else "")
+        cap_theta = ("Recommended configuration: quantized noisy q1, torque limit 20 N m, theta_hat(0) 50 % off, "
+                     "projection on 0.5x..2x theta; see docs/recommended.md.")
+        cap = cap_theta + " " + band
         figures.tracking_figure(recommended["runs"]["recommended_nominal"], out_dir / "fig8_recommended.png",
                                 "Recommended ADSC: tracking and input (y_d = sin t)", caption=cap, velocity=False)
         figures.theta_figure(recommended["runs"]["recommended_pe"], theta, out_dir / "fig9_recommended_pe.png",
-                             "Recommended ADSC: estimates with y_d = sin t + 0.5 sin 2.3 t", caption=cap)
+                             "Recommended ADSC: estimates with y_d = sin t + 0.5 sin 2.3 t", caption=cap_theta)
 
     if sensing is not None:
         realistic.figures(sensing, out_dir)
