@@ -70,6 +70,65 @@ void BM_AdscStep(benchmark::State& state) {
 }
 BENCHMARK(BM_AdscStep)->UseRealTime();
 
+// lqg (known-model baseline) on the issue-4 scenario (quantized noisy q1, |u| <= 20 N m):
+// Kalman predict/correct with the mid-sample gravity term, flat feedforward, feedback and the
+// saturation supervisor, from the recorded readings y_k and y_d^(m) at t_k and t_k + dt/2.
+struct LqgReplay {
+  flexjoint::SimConfig cfg;
+  std::vector<double> y;
+  std::vector<double> yd[5], yh[5];
+};
+
+const LqgReplay& lqg_replay() {
+  static const LqgReplay r = [] {
+    LqgReplay out;
+    out.cfg.controller.kind = ControllerKind::lqg;
+    out.cfg.controller.torque_limit = 20.0;
+    out.cfg.measurement.encoder_counts_per_rev = 65536;
+    out.cfg.measurement.noise_std = 1e-4;
+    ClosedLoop loop;
+    Diagnostic diag;
+    (void)loop.configure(out.cfg, &diag);
+    Sample s;
+    for (std::size_t k = 0; k < kRunSamples; ++k) {
+      if (loop.step(&s) != Status::ok) break;
+      double d[5], h[5];
+      out.cfg.reference.derivatives(s.t, 4, d);
+      out.cfg.reference.derivatives(s.t + 0.5 * out.cfg.dt, 4, h);
+      out.y.push_back(s.y_meas);
+      for (int m = 0; m < 5; ++m) {
+        out.yd[m].push_back(d[m]);
+        out.yh[m].push_back(h[m]);
+      }
+    }
+    return out;
+  }();
+  return r;
+}
+
+void BM_LqgStep(benchmark::State& state) {
+  const LqgReplay& r = lqg_replay();
+  flexjoint::Lqg lqg;
+  Diagnostic diag;
+  if (lqg.configure(r.cfg.controller, r.cfg.plant, r.cfg.dt, &diag) != Status::ok) state.SkipWithError(diag.message);
+  std::size_t k = 0;
+  double u = 0.0;
+  for (auto _ : state) {
+    if (k == r.y.size()) {
+      lqg.reset();
+      k = 0;
+    }
+    const double yd[5] = {r.yd[0][k], r.yd[1][k], r.yd[2][k], r.yd[3][k], r.yd[4][k]};
+    const double yh[5] = {r.yh[0][k], r.yh[1][k], r.yh[2][k], r.yh[3][k], r.yh[4][k]};
+    const Status s = lqg.step(r.y[k], yd, yh, &u);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(u);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+BENCHMARK(BM_LqgStep)->UseRealTime();
+
 // The K-filter update alone (part of the ADSC step).
 void BM_KFiltersUpdate(benchmark::State& state) {
   const Trajectory& tr = trajectory(ControllerKind::adsc);

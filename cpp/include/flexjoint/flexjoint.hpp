@@ -8,6 +8,7 @@
 #include "flexjoint/controller_config.hpp"
 #include "flexjoint/kfilters.hpp"
 #include "flexjoint/lowpass.hpp"
+#include "flexjoint/lqg.hpp"
 #include "flexjoint/params.hpp"
 #include "flexjoint/plant.hpp"
 #include "flexjoint/signals.hpp"
