@@ -532,6 +532,9 @@ def update_readme(readme: Path, result: dict, out_dir: Path, figures_dir: Path) 
     figures_dir.mkdir(parents=True, exist_ok=True)
     for name in ("fig8_adsc_corrected", "stability_map"):
         shutil.copyfile(out_dir / f"{name}.png", figures_dir / f"{name}.png")
+    for name in ("realistic_tradeoff", "realistic_corners"):  # shown by the README's lqg section
+        if (out_dir / f"{name}.png").exists():
+            shutil.copyfile(out_dir / f"{name}.png", figures_dir / f"{name}.png")
     rel = figures_dir.relative_to(readme.parent)
     block = "\n".join([README_BEGIN, "",
                        f"Last run: {result['generated']['date']} ({result['generated']['wall_time_s']} s). "
