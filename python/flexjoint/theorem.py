@@ -154,6 +154,25 @@ def check_gains(config) -> dict:
             if kind == "adsc":
                 say("  The linearization freezes theta_hat: with adaptation on, the nonlinear loop can diverge "
                     "for filter constants it calls stable; simulate to confirm.")
+    elif kind == "lqg":
+        import numpy as np
+
+        from .lqg.design import design
+        dt = cfg.data["simulation"]["dt"]
+        d = design(dt, plant["I"], plant["J"], plant["K"], plant["Mgl"], ctrl["bandwidth"], ctrl["observer_bandwidth"])
+        worst = max(float(np.abs(d.closed_loop_eigenvalues(j)).max()) for j in range(len(d.feedback)))
+        m = float(np.log(worst) / dt)
+        out["max_real_eigenvalue"] = m
+        obs = (np.eye(5) - np.outer(d.kalman, np.eye(5)[0])) @ d.phi
+        radii = np.sort(np.abs(np.log(np.linalg.eigvals(obs))) / dt)
+        say(f"lqg (known nominal model I = {plant['I']:g}, J = {plant['J']:g}, K = {plant['K']:g}, "
+            f"Mgl = {plant['Mgl']:g}): plant poles placed on the Butterworth circle of radius "
+            f"{ctrl['bandwidth']:g} rad/s; Kalman filter pole radii {', '.join(f'{r:.3g}' for r in radii)} rad/s "
+            f"(observer_bandwidth {ctrl['observer_bandwidth']:g}).")
+        verdict = "stable" if m < 0 else "UNSTABLE"
+        say(f"Sampled loop linearized at the origin (nominal plant, every supervisor rung): spectral radius "
+            f"{worst:.6g}, i.e. max Re = {m:.4g} 1/s: {verdict}. The design assumes the nominal model: a plant "
+            "off nominal moves these poles (simulate the uncertainty you expect).")
     else:
         say(f"Controller kind {kind}: no filter constants or adaptation to check (backstepping: e' = M e, "
             "exponentially stable for any c_i > 0 with exact parameters).")

@@ -95,3 +95,11 @@ def test_bad_values_are_rejected_with_the_key(key, value, words):
 def test_bandwidth_type_error_names_the_key():
     with pytest.raises(flexjoint.ConfigError, match="controller.bandwidth"):
         flexjoint.simulate({"controller": {"kind": "lqg", "bandwidth": "fast"}})
+
+
+def test_check_gains_reports_the_lqg_design():
+    from flexjoint.theorem import check_gains
+    r = check_gains(flexjoint.Config.load("lqg"))
+    assert r["max_real_eigenvalue"] < 0
+    text = " ".join(r["explanations"])
+    assert "Butterworth circle of radius 12" in text and "stable" in text
