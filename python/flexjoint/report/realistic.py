@@ -159,15 +159,18 @@ def _knob(base: dict, s: float) -> dict:
     c = d["controller"]
     if c["kind"] == "adsc":  # the DSC filter constants: noise gain 1/(tau2 tau3 tau4)
         c["filter_time_constants"] = [max(tau / s, d["simulation"]["dt"]) for tau in c["filter_time_constants"]]
-    else:  # lqg and any kind with bandwidth keys
+    else:  # lqg (controller.bandwidth, ...) or a kind with its own table (controller.<kind>.bandwidth, ...)
+        table = c[c["kind"]] if isinstance(c.get(c["kind"]), dict) else c
         for key in ("bandwidth", "observer_bandwidth"):
-            if key in c:
-                c[key] = c[key] * s
+            if key in table:
+                table[key] = table[key] * s
     return d
 
 
 def knob_name(kind: str) -> str:
-    return ("filter constants tau / s" if kind == "adsc" else "bandwidth and observer_bandwidth x s")
+    if kind == "adsc":
+        return "filter constants tau / s"
+    return f"{kind}: bandwidth and observer_bandwidth x s"
 
 
 def tradeoff(base: dict, duration: float) -> dict:
