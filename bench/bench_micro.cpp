@@ -72,11 +72,11 @@ BENCHMARK(BM_AdscStep)->UseRealTime();
 
 // lqg (known-model baseline) on the issue-4 scenario (quantized noisy q1, |u| <= 20 N m):
 // Kalman predict/correct with the mid-sample gravity term, flat feedforward, feedback and the
-// saturation supervisor, from the recorded readings y_k and y_d^(m) at t_k and t_k + dt/2.
+// saturation supervisor, from the recorded readings y_k and y_d^(m)(t_k).
 struct LqgReplay {
   flexjoint::SimConfig cfg;
   std::vector<double> y;
-  std::vector<double> yd[5], yh[5];
+  std::vector<double> yd[5];
 };
 
 const LqgReplay& lqg_replay() {
@@ -92,14 +92,10 @@ const LqgReplay& lqg_replay() {
     Sample s;
     for (std::size_t k = 0; k < kRunSamples; ++k) {
       if (loop.step(&s) != Status::ok) break;
-      double d[5], h[5];
+      double d[5];
       out.cfg.reference.derivatives(s.t, 4, d);
-      out.cfg.reference.derivatives(s.t + 0.5 * out.cfg.dt, 4, h);
       out.y.push_back(s.y_meas);
-      for (int m = 0; m < 5; ++m) {
-        out.yd[m].push_back(d[m]);
-        out.yh[m].push_back(h[m]);
-      }
+      for (int m = 0; m < 5; ++m) out.yd[m].push_back(d[m]);
     }
     return out;
   }();
@@ -119,8 +115,7 @@ void BM_LqgStep(benchmark::State& state) {
       k = 0;
     }
     const double yd[5] = {r.yd[0][k], r.yd[1][k], r.yd[2][k], r.yd[3][k], r.yd[4][k]};
-    const double yh[5] = {r.yh[0][k], r.yh[1][k], r.yh[2][k], r.yh[3][k], r.yh[4][k]};
-    const Status s = lqg.step(r.y[k], yd, yh, &u);
+    const Status s = lqg.step(r.y[k], yd, &u);  // mid-sample reference from the Taylor series, as in the loop
     benchmark::DoNotOptimize(s);
     benchmark::DoNotOptimize(u);
     ++k;

@@ -42,7 +42,7 @@ Eigen::Matrix<double, 9, 9> closed_loop_matrix(const Lqg& c, double dt, int rung
   m(3, 0) = K / J;
   m(3, 2) = -K / J;
   m(3, 4) = 1.0 / J;
-  const Eigen::Matrix<double, 5, 5> e = (m * dt).exp();
+  const Eigen::Matrix<double, 5, 5> e = expm(Eigen::Matrix<double, 5, 5>(m * dt));
   const Mat4 ap = e.block<4, 4>(0, 0);
   const Vec4 bp = e.block<4, 1>(0, 4);
   Vec5 w;
@@ -165,7 +165,7 @@ TEST(Lqg, SupervisorReducesTheBandwidthOnlyWhileNeeded) {
   }
   EXPECT_TRUE(reduced_early);  // the 0.5 rad start from an unknown x(0) asks for more than 20 N m
   EXPECT_FALSE(reduced_late);
-  EXPECT_EQ(loop.lqg().rung(), 0);
+  EXPECT_EQ(loop.controller().lqg().rung(), 0);
   // Without a limit the supervisor never acts.
   cfg.controller.torque_limit = std::numeric_limits<double>::infinity();
   ASSERT_EQ(loop.configure(cfg, &diag), Status::ok);

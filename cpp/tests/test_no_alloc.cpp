@@ -64,13 +64,14 @@ TEST_P(NoAllocationPerKind, HundredThousandClosedLoopSteps) {
 
 INSTANTIATE_TEST_SUITE_P(AllKinds, NoAllocationPerKind,
                          ::testing::Values(ControllerKind::open_loop, ControllerKind::backstepping,
-                                           ControllerKind::dsc, ControllerKind::adsc),
+                                           ControllerKind::dsc, ControllerKind::adsc, ControllerKind::lqg),
                          [](const ::testing::TestParamInfo<ControllerKind>& param_info) {
                            switch (param_info.param) {
                              case ControllerKind::open_loop: return std::string("open_loop");
                              case ControllerKind::backstepping: return std::string("backstepping");
                              case ControllerKind::dsc: return std::string("dsc");
                              case ControllerKind::adsc: return std::string("adsc");
+                             case ControllerKind::lqg: return std::string("lqg");
                            }
                            return std::string("unknown");
                          });

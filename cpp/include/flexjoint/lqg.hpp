@@ -15,6 +15,10 @@
 //    x_d(t) = [y_d, y_d', q2(y_d), q2'(y_d)] at the sample time t_k, and
 //    u_ff = u(y_d, ..., y_d'''') at t_k + dt/2: the torque is held over
 //    [t_k, t_k + dt) (ZOH), whose mean is the mid-sample value to O(dt^2).
+//    The controller is given y_d^(m)(t_k), m = 0..4, only; the mid-sample
+//    values are their Taylor series, y_d^(j)(t_k + h) = sum_{m=j..4}
+//    y_d^(m)(t_k) h^(m-j)/(m-j)!, h = dt/2 (the y_d'''' term, weighted I J/K,
+//    is first order: 1e-5 N m for sin t at 1 kHz).
 //
 // 2. Discrete model. Linearized about q1 = 0 with the gravity residue
 //    g(q1) = sin q1 - q1 kept as an input, xi = [x, d], d' = 0:
@@ -79,10 +83,10 @@
 
 #include <Eigen/Core>
 #include <Eigen/LU>
-#include <unsupported/Eigen/MatrixFunctions>
 
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
+#include "flexjoint/expm.hpp"
 #include "flexjoint/params.hpp"
 #include "flexjoint/types.hpp"
 
@@ -136,7 +140,9 @@ class Lqg {
   static constexpr double kDwellTimeConstants = 1.0;
   static constexpr double kPi = 3.141592653589793;
   /// Bits of flags().
-  enum : std::int32_t { kFlagSaturated = 1, kFlagReducedBandwidth = 4 };
+  enum : std::int32_t { kFlagSaturated = 1, kFlagReducedBandwidth = 16 };
+  /// Doubles of get_state: xi (5), u_prev, rung, calm, first, flags, e (4).
+  static constexpr int kStateSize = 14;
 
   /// Validates (kind is ignored), computes the discretization and every gain;
   /// on failure nothing changes. `model` = the nominal plant the controller
@@ -167,7 +173,7 @@ class Lqg {
     m(3, 4) = -1.0 / J;
     m(3, 5) = 1.0 / J;   // Be
     m(1, 6) = -Mgl / I;  // Ee
-    const Eigen::Matrix<double, 7, 7> e = (m * dt).exp();
+    const Eigen::Matrix<double, 7, 7> e = expm(Eigen::Matrix<double, 7, 7>(m * dt));  // expm.hpp: heap-free
     next.phi_ = e.block<5, 5>(0, 0);
     next.gu_ = e.block<5, 1>(0, 5);
     next.gg_ = e.block<5, 1>(0, 6);
@@ -228,23 +234,31 @@ class Lqg {
     rung_ = 0;
     calm_ = 0;
     xi_.setZero();
+    err_.setZero();
     u_prev_ = 0.0;
     flags_ = 0;
   }
 
-  /// u_k from y_k, yd[0..4] = y_d derivatives at t_k and yd_half[0..4] at
-  /// t_k + dt/2. Clamped to the torque limit. Real-time safe.
+  /// u_k from y_k and yd[0..4] = y_d derivatives at t_k. Clamped to the
+  /// torque limit. Real-time safe.
+  Status step(double y, const double* yd, double* u) noexcept {
+    const double h = 0.5 * dt_;
+    const double h2 = h * h / 2.0, h3 = h * h * h / 6.0, h4 = h * h * h * h / 24.0;
+    const double yd_half[5] = {yd[0] + h * yd[1] + h2 * yd[2] + h3 * yd[3] + h4 * yd[4],
+                               yd[1] + h * yd[2] + h2 * yd[3] + h3 * yd[4], yd[2] + h * yd[3] + h2 * yd[4],
+                               yd[3] + h * yd[4], yd[4]};
+    return step(y, yd, yd_half, u);
+  }
+
+  /// The same with the mid-sample reference yd_half[0..4] = y_d^(m)(t_k + dt/2)
+  /// given by the caller. Real-time safe.
   Status step(double y, const double* yd, const double* yd_half, double* u) noexcept {
     const double I = model_.link_inertia, J = model_.motor_inertia, K = model_.stiffness,
                  Mgl = model_.gravity_torque;
     if (first_) {
       xi_ << y, 0.0, y + Mgl * std::sin(y) / K, 0.0, 0.0;
     } else {
-      const double qm = xi_(0) + 0.5 * dt_ * xi_(1);
-      const double g = std::sin(qm) - qm;
-      Vec5 pred;
-      pred.noalias() = phi_ * xi_;
-      pred += gu_ * u_prev_ + gg_ * g;
+      const Vec5 pred = predict();
       xi_ = pred + kalman_ * (y - pred(0));
     }
     // Reference state at t_k and the flat feedforward at t_k + dt/2.
@@ -255,6 +269,7 @@ class Lqg {
     const double q2dd = yd_half[2] + (I * yd_half[4] + Mgl * (ch * yd_half[2] - sh * yd_half[1] * yd_half[1])) / K;
     const double u_ff = J * q2dd + I * yd_half[2] + Mgl * sh;
     const Vec4 err = xi_.head<4>() - xd;
+    err_ = err;
     const double base = u_ff + xi_(4);
 
     // Supervisor (see top of file).
@@ -290,6 +305,44 @@ class Lqg {
     return Status::ok;
   }
 
+  /// A sample without a usable reading: the filter predicts over the period
+  /// with the held torque and skips the correction (nothing else changes).
+  /// Real-time safe.
+  void hold() noexcept {
+    if (!first_) xi_ = predict();
+  }
+
+  /// The changing state as kStateSize doubles (set_state(get_state()) continues bit-identically).
+  void get_state(double* v) const noexcept {
+    for (int i = 0; i < 5; ++i) v[i] = xi_(i);
+    v[5] = u_prev_;
+    v[6] = rung_;
+    v[7] = calm_;
+    v[8] = first_ ? 1.0 : 0.0;
+    v[9] = flags_;
+    for (int i = 0; i < 4; ++i) v[10 + i] = err_(i);
+  }
+  void set_state(const double* v) noexcept {
+    for (int i = 0; i < 5; ++i) xi_(i) = v[i];
+    u_prev_ = v[5];
+    rung_ = static_cast<int>(v[6]);
+    calm_ = static_cast<std::int32_t>(v[7]);
+    first_ = v[8] != 0.0;
+    flags_ = static_cast<std::int32_t>(v[9]);
+    for (int i = 0; i < 4; ++i) err_(i) = v[10 + i];
+  }
+  /// The counters and booleans of a flat state are in range.
+  static bool state_valid(const double* v) noexcept {
+    const bool rung_ok = v[6] >= 0.0 && v[6] < kRungs && v[6] == std::floor(v[6]);
+    const bool calm_ok = v[7] >= 0.0 && v[7] <= 2147483647.0 && v[7] == std::floor(v[7]);
+    const bool first_ok = v[8] == 0.0 || v[8] == 1.0;
+    const bool flags_ok = v[9] == 0.0 || v[9] == kFlagSaturated || v[9] == kFlagReducedBandwidth ||
+                          v[9] == (kFlagSaturated | kFlagReducedBandwidth);
+    return rung_ok && calm_ok && first_ok && flags_ok;
+  }
+
+  /// Tracking error x_hat - x_d of the last step.
+  const Vec4& tracking_error() const noexcept { return err_; }
   /// [q1, q1', q2, q2'] estimate after the last correction.
   Vec4 state_estimate() const noexcept { return xi_.head<4>(); }
   /// Estimated motor-side disturbance torque [N m].
@@ -306,6 +359,15 @@ class Lqg {
   const Vec4& feedback_gain(int j = 0) const noexcept { return feedback_[j < 0 ? 0 : (j >= kRungs ? kRungs - 1 : j)]; }
 
  private:
+  Vec5 predict() const noexcept {
+    const double qm = xi_(0) + 0.5 * dt_ * xi_(1);
+    const double g = std::sin(qm) - qm;
+    Vec5 pred;
+    pred.noalias() = phi_ * xi_;
+    pred += gu_ * u_prev_ + gg_ * g;
+    return pred;
+  }
+
   PlantParams model_{};
   double dt_ = 1e-3;
   double limit_ = std::numeric_limits<double>::infinity();
@@ -317,6 +379,7 @@ class Lqg {
   Vec4 feedback_[kRungs] = {Vec4::Zero(), Vec4::Zero(), Vec4::Zero()};
   std::int32_t dwell_[kRungs] = {1, 1, 1};
   Vec5 xi_ = Vec5::Zero();
+  Vec4 err_ = Vec4::Zero();
   double u_prev_ = 0.0;
   int rung_ = 0;
   std::int32_t calm_ = 0;

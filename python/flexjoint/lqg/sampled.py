@@ -15,6 +15,12 @@ from .design import CLIMB_FRACTION, RUNGS, design
 NAN = float("nan")
 
 
+def half_sample(yd, dt):
+    """y_d^(j)(t + dt/2) from y_d^(m)(t), m = 0..4, by the truncated Taylor series (lqg.hpp)."""
+    hh = 0.5 * dt
+    return [sum(yd[m] * hh ** (m - j) / math.factorial(m - j) for m in range(j, 5)) for j in range(5)]
+
+
 class LqgReference:
     """One lqg controller: step(y, yd, yd_half) -> (u, flags)."""
 
@@ -59,7 +65,7 @@ class LqgReference:
                     self.calm = 0
                     out = up
         self.first = False
-        flags = 4 if self.rung > 0 else 0
+        flags = 16 if self.rung > 0 else 0
         if abs(out) > self.limit:
             out = math.copysign(self.limit, out)
             flags |= 1
@@ -105,8 +111,7 @@ def simulate_lqg_sampled(config=None, trace=False) -> dict:
             e0, e1 = y - yd_user[0], -yd_user[1]
         yd = list(yd_user)
         _transition(T_tr, e0, e1, t, 4, yd)
-        yd_half = sine_sum(data["reference"], t + 0.5 * h, 4)
-        _transition(T_tr, e0, e1, t + 0.5 * h, 4, yd_half)
+        yd_half = half_sample(yd, h)
         u, flags = c.step(y, yd, yd_half)
         out["x"][i], out["u"][i], out["y_ref"][i], out["y_meas"][i], out["flags"][i] = x, u, yd_user[0], y, flags
         out["x_hat"][i], out["d_hat"][i], out["rung"][i] = c.xi[:4], c.xi[4], c.rung
