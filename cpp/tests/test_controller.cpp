@@ -173,7 +173,8 @@ TEST(Expm, KnownValuesAndFloat) {
 
 TEST(Controller, ClosedLoopRunsTheComponent) {
   // ClosedLoop's controller is this component: the same samples from both.
-  for (ControllerKind kind : {ControllerKind::backstepping, ControllerKind::dsc, ControllerKind::adsc}) {
+  for (ControllerKind kind :
+       {ControllerKind::backstepping, ControllerKind::dsc, ControllerKind::adsc, ControllerKind::lqg}) {
     SimConfig cfg;
     cfg.controller.kind = kind;
     cfg.controller.filter_time_constants = Vec3::Constant(kind == ControllerKind::dsc ? 0.01 : 0.005);
@@ -208,7 +209,9 @@ TEST(Controller, OpenLoopAndUnknownKindsAreRejected) {
   s.controller.kind = ControllerKind::open_loop;
   EXPECT_EQ(c.configure(s, &d), Status::bad_kind);
   EXPECT_NE(std::string(d.message).find("open-loop"), std::string::npos) << d.message;
-  s.controller.kind = static_cast<ControllerKind>(4);
+  s.controller.kind = static_cast<ControllerKind>(5);  // reserved (adaptive output feedback)
+  EXPECT_EQ(c.configure(s, &d), Status::bad_kind);
+  s.controller.kind = static_cast<ControllerKind>(17);
   EXPECT_EQ(c.configure(s, &d), Status::bad_kind);
   EXPECT_EQ(c.kind(), ControllerKind::adsc);  // unchanged
 }
@@ -228,6 +231,10 @@ TEST(Controller, ReferenceOrderAndInputPerKind) {
   s.controller.kind = ControllerKind::adsc;
   ASSERT_EQ(c.configure(s, &d), Status::ok);
   EXPECT_EQ(c.reference_order(), 1);
+  EXPECT_FALSE(c.reads_full_state());
+  s.controller.kind = ControllerKind::lqg;
+  ASSERT_EQ(c.configure(s, &d), Status::ok);
+  EXPECT_EQ(c.reference_order(), 4);
   EXPECT_FALSE(c.reads_full_state());
 }
 
@@ -289,7 +296,8 @@ TEST(Controller, ConfigureIsValidateThenCommit) {
 }
 
 TEST(Controller, StateRoundTripContinuesBitIdentically) {
-  for (ControllerKind kind : {ControllerKind::backstepping, ControllerKind::dsc, ControllerKind::adsc}) {
+  for (ControllerKind kind :
+       {ControllerKind::backstepping, ControllerKind::dsc, ControllerKind::adsc, ControllerKind::lqg}) {
     ControllerSetup s = kind == ControllerKind::adsc ? recommended_adsc() : ControllerSetup{};
     s.controller.kind = kind;
     if (kind == ControllerKind::dsc) s.controller.filter_time_constants = Vec3::Constant(0.01);

@@ -69,7 +69,7 @@ TEST(CtrlApi, StatusTableHasNamesForEveryCode) {
     ASSERT_NE(fj_status_name(s), nullptr) << s;
     EXPECT_STRNE(fj_status_string(s), "unknown status code") << s;
   }
-  EXPECT_EQ(fj_abi_version(), 3);
+  EXPECT_EQ(fj_abi_version(), FJ_ABI_VERSION);
 }
 
 TEST(CtrlApi, SizeAndInitInCallerMemory) {
@@ -124,7 +124,7 @@ TEST(CtrlApi, SizeAndInitInCallerMemory) {
 TEST(CtrlApi, CallerMemoryConfigureAndHundredThousandStepsDoNotAllocate) {
   if (!flexjoint::testing::allocation_counting_available()) GTEST_SKIP() << "no allocation counting under sanitizers";
   alignas(FJ_CTRL_STORAGE_ALIGN) static unsigned char mem[FJ_CTRL_STORAGE_BYTES];
-  for (int32_t kind : {FJ_CONTROLLER_ADSC, FJ_CONTROLLER_DSC, FJ_CONTROLLER_BACKSTEPPING}) {
+  for (int32_t kind : {FJ_CONTROLLER_ADSC, FJ_CONTROLLER_DSC, FJ_CONTROLLER_BACKSTEPPING, FJ_CONTROLLER_LQG}) {
     fj_ctrl_config cfg = corrected();
     cfg.controller.kind = kind;
     for (double& tau : cfg.controller.filter_time_constants) tau = 0.01;
@@ -250,7 +250,7 @@ TEST(CtrlApi, StepBadInputsAndStatuses) {
 }
 
 TEST(CtrlApi, RunEqualsStepsAndChecksItsArrays) {
-  for (int32_t kind : {FJ_CONTROLLER_ADSC, FJ_CONTROLLER_DSC, FJ_CONTROLLER_BACKSTEPPING}) {
+  for (int32_t kind : {FJ_CONTROLLER_ADSC, FJ_CONTROLLER_DSC, FJ_CONTROLLER_BACKSTEPPING, FJ_CONTROLLER_LQG}) {
     fj_ctrl_config cfg = corrected();
     cfg.controller.kind = kind;
     for (double& tau : cfg.controller.filter_time_constants) tau = 0.01;
@@ -298,14 +298,14 @@ TEST(CtrlApi, RunEqualsStepsAndChecksItsArrays) {
     EXPECT_EQ(fj_ctrl_run(b.h, n, &bad, sizeof(bad), nullptr), FJ_ERR_BAD_LENGTH);
     EXPECT_NE(std::string(fj_ctrl_last_error(b.h)).find("u holds"), std::string::npos);
     bad = rb;
-    bad.y_ref_order = kind == FJ_CONTROLLER_BACKSTEPPING ? 3 : 0;
+    bad.y_ref_order = kind == FJ_CONTROLLER_BACKSTEPPING || kind == FJ_CONTROLLER_LQG ? 3 : 0;
     EXPECT_EQ(fj_ctrl_run(b.h, n, &bad, sizeof(bad), nullptr), FJ_ERR_OUT_OF_RANGE);
     bad = rb;
     ref[5 * 1234 + 1] = kNan;
     EXPECT_EQ(fj_ctrl_run(b.h, n, &bad, sizeof(bad), nullptr), FJ_ERR_NOT_FINITE);
     ref[5 * 1234 + 1] = std::cos(1.234);
     bad = rb;
-    if (kind == FJ_CONTROLLER_ADSC) {
+    if (kind == FJ_CONTROLLER_ADSC || kind == FJ_CONTROLLER_LQG) {
       bad.y = nullptr;
       bad.y_len = 0;
     } else {
@@ -330,6 +330,8 @@ TEST(CtrlApi, RunEqualsStepsAndChecksItsArrays) {
     EXPECT_EQ(state_of(a.h), state_of(b.h));
     if (kind == FJ_CONTROLLER_ADSC) {
       EXPECT_TRUE(std::isfinite(th[4 * (n - 1)]) && std::isfinite(zh[4 * (n - 1)]));
+    } else if (kind == FJ_CONTROLLER_LQG) {  // Kalman estimate in z, no theta
+      EXPECT_TRUE(std::isnan(th[4 * (n - 1)]) && std::isfinite(zh[4 * (n - 1)]));
     } else {
       EXPECT_TRUE(std::isnan(th[4 * (n - 1)]));
     }
