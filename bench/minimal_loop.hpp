@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cmath>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "flexjoint/flexjoint.hpp"
 
