@@ -54,7 +54,7 @@ FLAG_SATURATED = 1
 FLAG_PROJECTION = 2
 FLAG_REJECTED = 4
 FLAG_REACQUIRED = 8
-FLAG_REDUCED_BANDWIDTH = 16  # lqg: the saturation supervisor runs a lower rung
+FLAG_REDUCED_BANDWIDTH = 64  # lqg (16, 32: main's frozen, restarted): the saturation supervisor runs a lower rung
 DISTURBANCE_KINDS = {"none": 0, "sine": 1, "step": 2}
 
 

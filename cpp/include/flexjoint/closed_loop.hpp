@@ -103,7 +103,7 @@ struct SimConfig {
 /// One logged sample (at t, before the plant integrates).
 struct Sample {
   /// Bits of `flags`.
-  enum : std::int32_t { kSaturated = 1, kProjection = 2, kRejected = 4, kReacquired = 8, kReducedBandwidth = 16 };
+  enum : std::int32_t { kSaturated = 1, kProjection = 2, kRejected = 4, kReacquired = 8, kReducedBandwidth = 64 };
 
   double t = 0.0;
   Vec4 x = Vec4::Zero();

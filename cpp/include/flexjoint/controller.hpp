@@ -260,7 +260,7 @@ class Controller {
     kFlagProjection = 2,
     kFlagRejected = 4,
     kFlagReacquired = 8,
-    kFlagReducedBandwidth = 16  ///< lqg: the saturation supervisor runs a lower rung
+    kFlagReducedBandwidth = 64  ///< lqg: the saturation supervisor runs a lower rung
   };
 
   /// Doubles of the common part of the flat state (see get_state).
@@ -415,7 +415,7 @@ class Controller {
                   controller_kind_name(kind()));
     const bool common_ok = (v[1] == 0.0 || v[1] == 1.0) && v[6] >= 0.0 && v[6] == std::floor(v[6]) &&
                            v[6] <= static_cast<double>(std::numeric_limits<std::int32_t>::max()) &&
-                           v[8] >= 0.0 && v[8] <= 31.0 && v[8] == std::floor(v[8]) &&
+                           v[8] >= 0.0 && v[8] <= 127.0 && v[8] == std::floor(v[8]) &&
                            (v[9] == 0.0 || v[9] == static_cast<double>(Status::measurement_rejected) ||
                             v[9] == static_cast<double>(Status::controller_fault));
     const bool kind_ok = dispatch(*this, kind(), [&](const auto& impl) noexcept {

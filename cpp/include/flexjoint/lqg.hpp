@@ -140,7 +140,7 @@ class Lqg {
   static constexpr double kDwellTimeConstants = 1.0;
   static constexpr double kPi = 3.141592653589793;
   /// Bits of flags().
-  enum : std::int32_t { kFlagSaturated = 1, kFlagReducedBandwidth = 16 };
+  enum : std::int32_t { kFlagSaturated = 1, kFlagReducedBandwidth = 64 };
   /// Doubles of get_state: xi (5), u_prev, rung, calm, first, flags, e (4).
   static constexpr int kStateSize = 14;
 

@@ -65,7 +65,7 @@ class LqgReference:
                     self.calm = 0
                     out = up
         self.first = False
-        flags = 16 if self.rung > 0 else 0
+        flags = 64 if self.rung > 0 else 0
         if abs(out) > self.limit:
             out = math.copysign(self.limit, out)
             flags |= 1

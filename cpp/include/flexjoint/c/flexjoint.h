@@ -224,7 +224,7 @@ typedef struct fj_sample {
 #define FJ_FLAG_PROJECTION 2  /**< theta_hat was clamped to its bounds */
 #define FJ_FLAG_REJECTED 4    /**< the reading was rejected: u held (status FJ_MEASUREMENT_REJECTED) */
 #define FJ_FLAG_REACQUIRED 8  /**< accepted after max_rejections rejections despite its jump */
-#define FJ_FLAG_REDUCED_BANDWIDTH 16  /**< lqg: the saturation supervisor runs a lower bandwidth rung */
+#define FJ_FLAG_REDUCED_BANDWIDTH 64  /**< lqg: the saturation supervisor runs a lower bandwidth rung (16, 32: left to main's FROZEN, RESTARTED) */
 
 /** Caller-owned output arrays for fj_sim_run; a NULL pointer with length 0
  *  skips that signal. Row-major: x is n x 4. A non-NULL array must hold at
