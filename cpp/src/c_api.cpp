@@ -33,7 +33,10 @@ static_assert(FJ_FLAG_SATURATED == flexjoint::Sample::kSaturated &&
                   FJ_FLAG_FROZEN == flexjoint::Controller::kFlagFrozen &&
                   FJ_FLAG_RESTARTED == flexjoint::Controller::kFlagRestarted &&
                   FJ_FLAG_REJECTED == flexjoint::Sample::kRejected &&
-                  FJ_FLAG_REACQUIRED == flexjoint::Sample::kReacquired,
+                  FJ_FLAG_REACQUIRED == flexjoint::Sample::kReacquired &&
+                  FJ_FLAG_REDUCED_BANDWIDTH == flexjoint::Sample::kReducedBandwidth &&
+                  FJ_FLAG_REDUCED_BANDWIDTH == flexjoint::Controller::kFlagReducedBandwidth &&
+                  FJ_FLAG_REDUCED_BANDWIDTH == flexjoint::Lqg::kFlagReducedBandwidth,
               "flag bits differ");
 static_assert(FJ_MAX_SINE_TERMS == flexjoint::kMaxSineTerms, "sine-term capacity differs");
 static_assert(FJ_MAX_PLANT_CHANGES == flexjoint::kMaxPlantChanges, "plant-change capacity differs");
@@ -58,6 +61,7 @@ static_assert(FJ_CONTROLLER_OPEN_LOOP == static_cast<int>(ControllerKind::open_l
                   FJ_CONTROLLER_BACKSTEPPING == static_cast<int>(ControllerKind::backstepping) &&
                   FJ_CONTROLLER_DSC == static_cast<int>(ControllerKind::dsc) &&
                   FJ_CONTROLLER_ADSC == static_cast<int>(ControllerKind::adsc) &&
+                  FJ_CONTROLLER_LQG == static_cast<int>(ControllerKind::lqg),
                   FJ_CONTROLLER_AOF == static_cast<int>(ControllerKind::aof),
               "controller kinds differ");
 static_assert(FJ_DISTURBANCE_NONE == static_cast<int>(DisturbanceKind::none) &&
@@ -168,6 +172,8 @@ ControllerConfig to_cpp(const fj_controller_config& c) {
   r.max_rejections = c.max_rejections;
   r.frozen_samples = c.frozen_samples;
   r.frozen_reference_change = c.frozen_reference_change;
+  r.bandwidth = c.bandwidth;
+  r.observer_bandwidth = c.observer_bandwidth;
   return r;
 }
 
@@ -198,6 +204,8 @@ fj_controller_config to_c(const ControllerConfig& c) {
   r.max_rejections = c.max_rejections;
   r.frozen_samples = c.frozen_samples;
   r.frozen_reference_change = c.frozen_reference_change;
+  r.bandwidth = c.bandwidth;
+  r.observer_bandwidth = c.observer_bandwidth;
   return r;
 }
 

@@ -48,7 +48,7 @@ STATUS_NAMES = {
     ERR_STOPPED: "stopped",
 }
 
-CONTROLLER_KINDS = {"open-loop": 0, "backstepping": 1, "dsc": 2, "adsc": 3, "aof": 5}
+CONTROLLER_KINDS = {"open-loop": 0, "backstepping": 1, "dsc": 2, "adsc": 3, "lqg": 4, "aof": 5}
 KFILTER_INITS = {"zero": 0, "rest": 1}
 FLAG_SATURATED = 1
 FLAG_PROJECTION = 2
@@ -56,6 +56,7 @@ FLAG_REJECTED = 4
 FLAG_REACQUIRED = 8
 FLAG_FROZEN = 16
 FLAG_RESTARTED = 32
+FLAG_REDUCED_BANDWIDTH = 64  # lqg: the saturation supervisor runs a lower rung
 DISTURBANCE_KINDS = {"none": 0, "sine": 1, "step": 2}
 
 
@@ -104,7 +105,8 @@ class ControllerConfig(ctypes.Structure):
                 ("theta_max", c_double * 4), ("kfilter_init", c_int32),
                 ("max_velocity", c_double), ("max_measurement_step", c_double), ("max_rejections", c_int32),
                 ("frozen_samples", c_int32), ("frozen_reference_change", c_double),
-                ("aof", AofParams)]
+                ("aof", AofParams),
+                ("bandwidth", c_double), ("observer_bandwidth", c_double)]
 
 
 class Config(ctypes.Structure):

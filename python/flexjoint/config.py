@@ -59,7 +59,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "step_time": (0.0, "float"),          # s
     },
     "controller": {
-        "kind": ("adsc", "str:open-loop,backstepping,dsc,adsc,aof"),
+        "kind": ("adsc", "str:open-loop,backstepping,dsc,adsc,lqg,aof"),
         "observer_gains": ([10.0, 50.0, 110.0, 80.0], ("floats", 4)),     # k
         "surface_gains": ([10.0, 9.0, 6.0, 4.0], ("floats", 4)),          # l (ADSC) / c (baselines)
         "filter_time_constants": ([0.2, 0.2, 0.2], ("floats", 3)),        # tau2..tau4 [s]
@@ -89,6 +89,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
         "max_rejections": (100, "int"),                                   # re-acquire after this many rejections
         "frozen_samples": (50, "int"),                                    # frozen-sensor run length; 0: off
         "frozen_reference_change": (0.01, "float"),                       # ... while y_d moved more [rad]
+        "bandwidth": (12.0, "float"),                                     # lqg: closed-loop bandwidth [rad/s]
+        "observer_bandwidth": (14.0, "float"),                            # lqg: Kalman filter bandwidth [rad/s]
     },
 }
 PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
@@ -524,6 +526,8 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
         raise ConfigError(f"controller.frozen_samples must be >= 0 (got {ctrl['frozen_samples']})")
     c.frozen_samples = ctrl["frozen_samples"]
     c.frozen_reference_change = ctrl["frozen_reference_change"]
+    c.bandwidth = ctrl["bandwidth"]
+    c.observer_bandwidth = ctrl["observer_bandwidth"]
     return c
 
 

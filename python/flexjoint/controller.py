@@ -65,7 +65,7 @@ def _dp(a: np.ndarray | None, ctype=ctypes.c_double):
 
 
 class Controller:
-    """One controller (kind backstepping, dsc or adsc) behind the C handle
+    """One controller (kind backstepping, dsc, adsc or lqg) behind the C handle
     fj_ctrl. `step` per sample; `replay` for a whole logged run in one C call.
     Use as a context manager or call `close()`; it is also freed when garbage
     collected."""
@@ -140,17 +140,21 @@ class Controller:
             self._check(status, "step")
         return self._out.u
 
-    def step(self, y: float, y_ref: float, y_ref_dot: float = 0.0) -> float:
+    def step(self, y: float, y_ref: float, y_ref_dot: float = 0.0, *y_ref_higher: float) -> float:
         """One sample from the measured q1 = y [rad] and the reference y_d,
-        y_d' at this sample (ADSC); returns u [N m] to hold until the next
-        sample. A rejected reading returns the held u (see `status`); a
-        non-finite reference raises FlexjointError."""
+        y_d' at this sample (ADSC), followed by y_d'', y_d''', y_d'''' for the
+        kinds that read them (lqg: `reference_order` 4); returns u [N m] to hold
+        until the next sample. A rejected reading returns the held u (see
+        `status`); a non-finite reference raises FlexjointError."""
         if self.reads_full_state:
             raise FlexjointError(f"step: kind {self.kind} reads the full state; use step_state(x, y_ref_derivs)",
                                  _lib.ERR_BAD_KIND)
+        d = [y_ref, y_ref_dot, *y_ref_higher]
+        if len(d) > 5 or len(d) < self.reference_order + 1:
+            raise FlexjointError(f"step: kind {self.kind} needs the reference and its derivatives up to order "
+                                 f"{self.reference_order} (got {len(d)} values)", _lib.ERR_BAD_LENGTH)
         self._in.y = y
-        self._in.y_ref[0] = y_ref
-        self._in.y_ref[1] = y_ref_dot
+        self._in.y_ref[:] = [float(v) for v in d] + [0.0] * (5 - len(d))
         return self._step()
 
     def step_state(self, x, y_ref_derivs) -> float:
@@ -187,7 +191,8 @@ class Controller:
 
     @property
     def flags(self) -> int:
-        """Bits: 1 u clamped, 2 theta_hat projected, 4 reading rejected, 8 re-acquired."""
+        """Bits: 1 u clamped, 2 theta_hat projected, 4 reading rejected, 8 re-acquired,
+        64 lqg supervisor on a reduced bandwidth."""
         return self._out.flags
 
     @property

@@ -33,7 +33,7 @@ from . import __version__
 from .api import canonical_params, simulate, x_to_z
 from .claims import TOLERANCE, build_claims
 from .config import Config, defaults
-from .metrics import DEFINITIONS, practical_metrics, scenario_metrics, settling_time_all
+from .metrics import DEFINITIONS, practical_metrics, scenario_metrics, settling_time_all, u_hf_rms
 from .theorem import theorem_conditions
 
 TAU_LADDER = (0.2, 0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001)
@@ -303,6 +303,9 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
     theorem = theorem_conditions(defaults()["controller"], plant)
     log("recommended configuration ...")
     recommended = run_recommended(duration, log)
+    log("controllers under realistic sensing ...")
+    from .report import realistic
+    sensing = realistic.run_section(duration, log)
 
     result = {
         "scenarios": metrics,
@@ -320,6 +323,16 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
         result["recommended"] = {"targets": recommended["targets"], "config": recommended["config"]}
         metrics.update(recommended["scenarios"])
     result["duration_s"] = duration
+    if sensing is not None:
+        # ids <controller>_<scenario>; recommended_* entries of the same run gain the new metrics
+        for sid, m in sensing["scenarios"].items():
+            if sid in metrics:
+                metrics[sid].update({k: v for k, v in m.items() if k != "description"})
+            else:
+                metrics[sid] = m
+        result["realistic"] = {k: sensing[k] for k in ("controllers", "uncertainty", "tradeoff", "table", "notes",
+                                                       "wall_time_s")}
+        result["realistic"]["ids"] = sorted(sensing["scenarios"])
     result["claims"] = build_claims(result)
 
     log("figures ...")
@@ -354,12 +367,22 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
                                      "constants equal. Positive: the origin is unstable.")
 
     if recommended is not None:
-        cap = ("Recommended configuration: quantized noisy q1, torque limit 20 N m, theta_hat(0) 50 % off, "
-               "projection on 0.5x..2x theta; see docs/recommended.md.")
+        rec = recommended["runs"]["recommended_nominal"]
+        n_rec = int(rec["n_valid"])
+        hf = u_hf_rms(rec["t"][:n_rec], rec["u"][:n_rec])
+        band = (f"The dense band on u (HF RMS {hf:.2g} N m over 10-19.5 s) is the encoder noise passed to u by the "
+                "three DSC filter derivatives (gain about theta_hat4 l1 / (tau2 tau3 tau4)); its slow part is the "
+                "2.17 N m that tracking sin t needs. " if hf is not None else "")
+        cap_theta = ("Recommended configuration: quantized noisy q1, torque limit 20 N m, theta_hat(0) 50 % off, "
+                     "projection on 0.5x..2x theta; see docs/recommended.md.")
+        cap = cap_theta + " " + band
         figures.tracking_figure(recommended["runs"]["recommended_nominal"], out_dir / "fig8_recommended.png",
                                 "Recommended ADSC: tracking and input (y_d = sin t)", caption=cap, velocity=False)
         figures.theta_figure(recommended["runs"]["recommended_pe"], theta, out_dir / "fig9_recommended_pe.png",
-                             "Recommended ADSC: estimates with y_d = sin t + 0.5 sin 2.3 t", caption=cap)
+                             "Recommended ADSC: estimates with y_d = sin t + 0.5 sin 2.3 t", caption=cap_theta)
+
+    if sensing is not None:
+        realistic.figures(sensing, out_dir)
 
     result["generated"] = {"flexjoint": __version__, "python": platform.python_version(),
                            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "duration_s": duration,
@@ -423,7 +446,10 @@ def render_report(r: dict) -> str:
            "## Scenarios", "",
            "| scenario | " + " | ".join(SCENARIO_COLUMNS) + " |",
            "|---|" + "---|" * len(SCENARIO_COLUMNS)]
+    sensing_ids = set(r.get("realistic", {}).get("ids", ()))
     for sid, m in s.items():
+        if sid in sensing_ids:
+            continue  # in the "controllers under realistic sensing" table
         out.append(f"| `{sid}` ({m['description']}) | " + " | ".join(_f(m.get(c)) for c in SCENARIO_COLUMNS) + " |")
     out += ["", "Observer (`fig4_observer`): settling (1 %) "
             f"{_f(s['fig4_observer'].get('observer_settling_time_1pct'), 's')}, max abs(z~i) "
@@ -481,9 +507,12 @@ def render_report(r: dict) -> str:
                 "state_estimate_settling_time_5pct", "recovered_at", "diverged_at")
         out += ["", "| scenario | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
         for sid, m in s.items():
-            if sid.startswith("recommended_"):
+            if sid.startswith("recommended_") and "max_abs_error_after_2_5s" in m:
                 out.append(f"| `{sid}` ({m['description']}) | " + " | ".join(_f(m.get(c)) for c in cols) + " |")
         out += ["", "![recommended](fig8_recommended.png)", "", "![recommended, PE](fig9_recommended_pe.png)"]
+    if "realistic" in r:
+        from .report import realistic
+        out += realistic.render(r["realistic"])
     out += ["", "## Figures", ""]
     for name, caption in (("fig4_observer", "Fig. 4: observer states"), ("fig5_observer_error", "Fig. 5: observer errors"),
                           ("fig6_backstepping", "Fig. 6: backstepping"), ("fig7_dsc_paper", "Fig. 7: DSC, printed tau"),
@@ -505,6 +534,9 @@ def update_readme(readme: Path, result: dict, out_dir: Path, figures_dir: Path) 
     figures_dir.mkdir(parents=True, exist_ok=True)
     for name in ("fig8_adsc_corrected", "stability_map"):
         shutil.copyfile(out_dir / f"{name}.png", figures_dir / f"{name}.png")
+    for name in ("realistic_tradeoff", "realistic_corners"):  # shown by the README's lqg section
+        if (out_dir / f"{name}.png").exists():
+            shutil.copyfile(out_dir / f"{name}.png", figures_dir / f"{name}.png")
     rel = figures_dir.relative_to(readme.parent)
     block = "\n".join([README_BEGIN, "",
                        f"Last run: {result['generated']['date']} (wall-clock time of that whole `flexjoint reproduce` "

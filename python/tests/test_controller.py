@@ -28,9 +28,11 @@ def _run_own_loop(cfg: dict, duration: float):
         for k in range(n):
             t = k * dt
             xs.append(x)
+            derivs = [math.sin(t), math.cos(t), -math.sin(t), -math.cos(t), math.sin(t)]
             if ctrl.reads_full_state:
-                derivs = [math.sin(t), math.cos(t), -math.sin(t), -math.cos(t), math.sin(t)]
                 u = ctrl.step_state(x, derivs)
+            elif ctrl.reference_order > 1:  # lqg reads y_d .. y_d''''
+                u = ctrl.step(x[0], *derivs)
             else:
                 u = ctrl.step(x[0], math.sin(t), math.cos(t))
             assert ctrl.status == _lib.OK
@@ -51,7 +53,8 @@ def _recommended_without_sensor_model():
     (_recommended_without_sensor_model(), 1e-9),
     ({"controller": {"kind": "dsc", "filter_time_constants": [0.01] * 3}}, 1e-12),
     ({"controller": {"kind": "backstepping"}}, 1e-12),
-], ids=["adsc", "adsc-recommended", "dsc", "backstepping"])
+    ({"controller": {"kind": "lqg", "torque_limit": 20.0}}, 1e-9),
+], ids=["adsc", "adsc-recommended", "dsc", "backstepping", "lqg"])
 def test_controller_around_the_reference_plant_matches_simulate(cfg, u_rtol):
     # Same trajectory to 1e-12 of each state's peak (two independent RK4s differ by
     # rounding only). u: 1e-12 of its peak, except with the torque limit, whose

@@ -116,14 +116,14 @@ struct SimConfig {
 /// One logged sample (at t, before the plant integrates).
 struct Sample {
   /// Bits of `flags`.
-  enum : std::int32_t { kSaturated = 1, kProjection = 2, kRejected = 4, kReacquired = 8 };
+  enum : std::int32_t { kSaturated = 1, kProjection = 2, kRejected = 4, kReacquired = 8, kReducedBandwidth = 64 };
 
   double t = 0.0;
   Vec4 x = Vec4::Zero();
   double u = 0.0;          ///< torque held over [t, t + dt) [N m] (after the limit)
   double y_ref = 0.0;      ///< the user's y_d(t) [rad]
   double y_meas = 0.0;     ///< what the controller read of q1 [rad]
-  std::int32_t flags = 0;  ///< kSaturated: u clamped; kProjection: theta_hat clamped; kRejected: reading rejected (u held); kReacquired
+  std::int32_t flags = 0;  ///< kSaturated: u clamped; kProjection: theta_hat clamped; kRejected: reading rejected (u held); kReacquired; kReducedBandwidth: lqg supervisor on a lower rung
   Vec4 z_hat = Vec4::Zero();              ///< NaN where the controller has no K-filters
   Vec4 z_hat_true_params = Vec4::Zero();  ///< NaN where the controller has no K-filters
   Vec4 theta_hat = Vec4::Zero();          ///< NaN unless ADSC
@@ -213,7 +213,7 @@ class ClosedLoop {
     if (!x.allFinite() || x.cwiseAbs().maxCoeff() > config_.divergence_bound) return stop(Status::diverged, t);
 
     const ControllerKind kind = config_.controller.kind;
-    const int order = kind == ControllerKind::backstepping || kind == ControllerKind::aof ? 4 : 1;
+    const int order = kind == ControllerKind::open_loop ? 1 : controller_.reference_order();
     double yd_user[5];
     config_.reference.derivatives(t, order, yd_user);
     const double y = measurement_.measure(x(0));
@@ -314,6 +314,11 @@ class ClosedLoop {
       case ControllerKind::open_loop:
         out->z_hat = observer_.estimate(true_canon_);
         out->z_hat_true_params = out->z_hat;
+        out->theta_hat.setConstant(nan);
+        break;
+      case ControllerKind::lqg:  // the Kalman estimate in z-coordinates of the nominal model
+        out->z_hat = x_to_z(controller_.lqg().state_estimate(), controller_.lqg().model());
+        out->z_hat_true_params.setConstant(nan);
         out->theta_hat.setConstant(nan);
         break;
       case ControllerKind::adsc:

@@ -4,9 +4,10 @@
 //   Controller c;  c.configure(setup, &diag);      // may be slow; no heap
 //   each tick:     c.step(input, &output);         // noexcept, O(1), no heap
 //
-// Kinds (ControllerKind): backstepping (1), dsc (2), adsc (3), aof (5, adaptive
-// output feedback: reads y = q1 and y_d up to its 4th derivative). Open-loop (0)
-// is a simulation mode of ClosedLoop, not a controller. Value 4 (lqg) is reserved.
+// Kinds (ControllerKind): backstepping (1), dsc (2), adsc (3), lqg (4, the
+// known-model baseline, lqg.hpp), aof (5, adaptive output feedback, aof.hpp);
+// lqg and aof read y = q1 and y_d up to its 4th derivative. Open-loop (0) is a
+// simulation mode of ClosedLoop, not a controller.
 //
 // Input (ControllerInput), all at the sample time t_k:
 //   - the measurement: y = q1 [rad] for ADSC (it reads nothing else); the full
@@ -70,6 +71,7 @@
 #include "flexjoint/baselines.hpp"
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
+#include "flexjoint/lqg.hpp"
 #include "flexjoint/params.hpp"
 #include "flexjoint/types.hpp"
 #include "flexjoint/validation.hpp"
@@ -222,6 +224,33 @@ struct AofKind {
   static bool state_valid(const double* v) noexcept { return Aof::state_valid(v); }
 };
 
+/// lqg: reads y = q1 and y_d..y_d''''; the mid-sample feedforward comes from
+/// the Taylor series of those derivatives (lqg.hpp). A rejected reading: the
+/// Kalman filter predicts with the held torque and skips its correction.
+struct LqgKind {
+  static constexpr bool kFullState = false;
+  static constexpr bool kClampsItself = true;  // the supervisor needs the limit inside the law
+  static constexpr int kReferenceOrder = 4;
+  static constexpr int kStateSize = Lqg::kStateSize;
+  Lqg law{};
+  Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
+    return law.configure(s.controller, s.model, s.dt, diag);
+  }
+  void reset() noexcept { law.reset(); }
+  Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.y, in.yd, u); }
+  void hold(double u_next) noexcept { law.hold(u_next); }
+  void restart() noexcept { law.restart(); }
+  std::int32_t flags() const noexcept { return law.flags(); }
+  void diagnostics(ControllerOutput* out) const noexcept {
+    out->theta_hat.setConstant(std::numeric_limits<double>::quiet_NaN());
+    out->z_hat = x_to_z(law.state_estimate(), law.model());
+    out->surfaces = law.tracking_error();
+  }
+  void get_state(double* v) const noexcept { law.get_state(v); }
+  void set_state(const double* v) noexcept { law.set_state(v); }
+  static bool state_valid(const double* v) noexcept { return Lqg::state_valid(v); }
+};
+
 /// Stands for a kind the component does not run: configure rejects it.
 struct UnsupportedKind {
   static constexpr bool kFullState = false;
@@ -231,7 +260,7 @@ struct UnsupportedKind {
   Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
     if (s.controller.kind == ControllerKind::open_loop)
       return fail(diag, Status::bad_kind,
-                  "controller.kind open-loop is a simulation mode, not a controller (use backstepping, dsc or adsc)");
+                  "controller.kind open-loop is a simulation mode, not a controller (use backstepping, dsc, adsc or lqg)");
     return fail(diag, Status::bad_kind, "controller.kind %d is not a controller kind of this library",
                 static_cast<int>(s.controller.kind));
   }
@@ -266,6 +295,7 @@ class Controller {
       case ControllerKind::dsc: return f(self.dsc_);
       case ControllerKind::adsc: return f(self.adsc_);
       case ControllerKind::aof: return f(self.aof_);
+      case ControllerKind::lqg: return f(self.lqg_);
       default: return f(self.unsupported_);
     }
   }
@@ -278,7 +308,8 @@ class Controller {
     kFlagRejected = 4,
     kFlagReacquired = 8,
     kFlagFrozen = 16,
-    kFlagRestarted = 32
+    kFlagRestarted = 32,
+    kFlagReducedBandwidth = 64  ///< lqg: the saturation supervisor runs a lower rung
   };
 
   /// Doubles of the common part of the flat state (see get_state).
@@ -468,7 +499,7 @@ class Controller {
                   controller_kind_name(kind()));
     const bool common_ok = (v[1] == 0.0 || v[1] == 1.0) && v[6] >= 0.0 && v[6] == std::floor(v[6]) &&
                            v[6] <= static_cast<double>(std::numeric_limits<std::int32_t>::max()) &&
-                           v[8] >= 0.0 && v[8] <= 63.0 && v[8] == std::floor(v[8]) && v[10] >= 0.0 &&
+                           v[8] >= 0.0 && v[8] <= 127.0 && v[8] == std::floor(v[8]) && v[10] >= 0.0 &&
                            v[10] == std::floor(v[10]) &&
                            v[10] <= static_cast<double>(std::numeric_limits<std::int32_t>::max()) &&
                            (v[9] == 0.0 || v[9] == static_cast<double>(Status::measurement_rejected) ||
@@ -506,6 +537,8 @@ class Controller {
   const Adsc& adsc() const noexcept { return adsc_.law; }
   /// The adaptive output-feedback law (valid when kind() == aof).
   const Aof& aof() const noexcept { return aof_.law; }
+  /// The lqg law (valid when kind() == lqg).
+  const Lqg& lqg() const noexcept { return lqg_.law; }
 
   /// Which derivatives of y_d the configured kind reads (yd[0..order]).
   int reference_order() const noexcept {
@@ -533,6 +566,7 @@ class Controller {
   detail::DscKind dsc_{};
   detail::AdscKind adsc_{};
   detail::AofKind aof_{};
+  detail::LqgKind lqg_{};
   detail::UnsupportedKind unsupported_{};
   double bound_ = 0.0;
   Vec4 last_ = Vec4::Zero();

@@ -106,7 +106,8 @@ enum fj_controller_kind {
     FJ_CONTROLLER_BACKSTEPPING = 1,  /**< full state, known parameters, analytic derivatives */
     FJ_CONTROLLER_DSC = 2,           /**< full state, known parameters, first-order filters */
     FJ_CONTROLLER_ADSC = 3,          /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
-    /* 4: reserved (LQG) */
+    FJ_CONTROLLER_LQG = 4,           /**< y = q1 only, known nominal model: flatness feedforward,
+                                          Kalman filter with a disturbance state, pole placement (lqg.hpp) */
     FJ_CONTROLLER_AOF = 5            /**< y = q1 only, adaptive output feedback for hardware (aof.hpp) */
 };
 
@@ -185,6 +186,8 @@ typedef struct fj_controller_config {
     double frozen_reference_change;     /**< this [rad] (> 0, default 0.01) is rejected, u held at the
                                              torque before the frozen run began */
     fj_aof_params aof;                  /**< FJ_CONTROLLER_AOF; it needs finite theta_min/theta_max */
+    double bandwidth;                   /**< lqg: closed-loop bandwidth [rad/s], 0 < bandwidth dt <= 1 */
+    double observer_bandwidth;          /**< lqg: Kalman filter bandwidth [rad/s], 0 < it dt <= 1 */
 } fj_controller_config;
 
 typedef struct fj_config {
@@ -247,6 +250,7 @@ typedef struct fj_sample {
 #define FJ_FLAG_REACQUIRED 8  /**< accepted after max_rejections rejections despite its jump */
 #define FJ_FLAG_FROZEN 16     /**< rejected as a frozen sensor (with FJ_FLAG_REJECTED) */
 #define FJ_FLAG_RESTARTED 32  /**< first reading after a gap >= 0.1 s: filters restarted at rest on it */
+#define FJ_FLAG_REDUCED_BANDWIDTH 64  /**< lqg: the saturation supervisor runs a lower bandwidth rung */
 
 /** Caller-owned output arrays for fj_sim_run; a NULL pointer with length 0
  *  skips that signal. Row-major: x is n x 4. A non-NULL array must hold at
