@@ -109,6 +109,13 @@ void BM_AofStep(benchmark::State& state) {
       k = 0;
     }
     const Status s = aof.step(y[k], &yd[5 * k], &u);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(u);
+    ++k;
+  }
+  set_steps(state, 1.0);
+}
+
 // lqg (known-model baseline) on the issue-4 scenario (quantized noisy q1, |u| <= 20 N m):
 // Kalman predict/correct with the mid-sample gravity term, flat feedforward, feedback and the
 // saturation supervisor, from the recorded readings y_k and y_d^(m)(t_k).

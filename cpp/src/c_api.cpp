@@ -61,7 +61,7 @@ static_assert(FJ_CONTROLLER_OPEN_LOOP == static_cast<int>(ControllerKind::open_l
                   FJ_CONTROLLER_BACKSTEPPING == static_cast<int>(ControllerKind::backstepping) &&
                   FJ_CONTROLLER_DSC == static_cast<int>(ControllerKind::dsc) &&
                   FJ_CONTROLLER_ADSC == static_cast<int>(ControllerKind::adsc) &&
-                  FJ_CONTROLLER_LQG == static_cast<int>(ControllerKind::lqg),
+                  FJ_CONTROLLER_LQG == static_cast<int>(ControllerKind::lqg) &&
                   FJ_CONTROLLER_AOF == static_cast<int>(ControllerKind::aof),
               "controller kinds differ");
 static_assert(FJ_DISTURBANCE_NONE == static_cast<int>(DisturbanceKind::none) &&
