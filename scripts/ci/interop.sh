@@ -13,6 +13,8 @@ cd "$(dirname "$0")/../.."
 ROOT=$PWD
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/flexjoint-interop.XXXXXX")
 trap 'rm -rf "$WORK"' EXIT
+t0=$SECONDS
+lap() { echo "   ($((SECONDS - t0)) s)"; }
 
 echo "== interop: CMake install into a temporary prefix"
 cmake -S . -B "$WORK/build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON \
@@ -27,6 +29,7 @@ echo "installed $(basename "$lib"), SONAME $soname"
 
 cp -r examples/consumers "$WORK/consumers"
 
+lap
 echo "== interop: consumer through find_package(flexjoint CONFIG)"
 cmake -S "$WORK/consumers/find_package" -B "$WORK/fp" -G Ninja -DCMAKE_PREFIX_PATH="$WORK/prefix" >/dev/null
 cmake --build "$WORK/fp" --parallel 2 >/dev/null
@@ -41,11 +44,13 @@ fi
 grep -q "version: 0.1.0" "$WORK/fp9.log" || { cat "$WORK/fp9.log"; exit 1; }
 echo "find_package(flexjoint 9.0) refused, as it should"
 
+lap
 echo "== interop: consumer through pkg-config"
 PKG_CONFIG_PATH="$(dirname "$lib")/pkgconfig" make -s -C "$WORK/consumers/pkg_config" >/dev/null
 "$WORK/consumers/pkg_config/consumer_c"
 "$WORK/consumers/pkg_config/consumer_cpp"
 
+lap
 echo "== interop: consumer through FetchContent (local source dir)"
 cmake -S "$WORK/consumers/subdirectory" -B "$WORK/sub" -G Ninja -DFLEXJOINT_SOURCE_DIR="$ROOT" \
   -DFLEXJOINT_WERROR=ON >/dev/null
@@ -53,6 +58,7 @@ cmake --build "$WORK/sub" --parallel 2 >/dev/null
 "$WORK/sub/consumer_c"
 "$WORK/sub/consumer_cpp"
 
+lap
 echo "== interop: wheel (scripts/wheel.sh), checked, installed into a fresh venv, C example built against it"
 whl=$(bash scripts/wheel.sh "$WORK/dist" 2>"$WORK/wheel.log" | tail -1) || { cat "$WORK/wheel.log"; exit 1; }
 grep -A1 "is consistent with" "$WORK/wheel.log" | tr -s ' \n' ' '; echo
@@ -68,7 +74,10 @@ assert "flexjoint/integrations/fmi_binaries/flexjoint_fmu.so" in names, "FMU bin
 print(f"wheel ok: {whl.rsplit('/', 1)[-1]}: {libs[0]} and flexjoint/include/flexjoint/c/flexjoint.h")
 PYEOF
 python3 -m venv "$WORK/venv"
-"$WORK/venv/bin/python" -m pip install -q "$whl" 2>&1 | grep -v "^WARNING: Location" || true
+# The wheel without its plotting/analysis dependencies (matplotlib, scipy: not
+# needed to import flexjoint, compile against it or export an FMU), + numpy.
+"$WORK/venv/bin/python" -m pip install -q --no-deps "$whl" 2>&1 | grep -v "^WARNING: Location" || true
+"$WORK/venv/bin/python" -m pip install -q "numpy>=1.22" 2>&1 | grep -v "^WARNING: Location" || true
 inc=$(cd "$WORK" && venv/bin/python -c "import flexjoint; print(flexjoint.get_include())")
 wlib=$(cd "$WORK" && venv/bin/python -c "import flexjoint; print(flexjoint.get_library())")
 case "$inc$wlib" in *"$WORK/venv/"*"$WORK/venv/"*) ;; *) echo "get_include/get_library not in the venv: $inc $wlib"; exit 1;; esac
@@ -76,9 +85,8 @@ wsoname=$(objdump -p "$wlib" | awk '/SONAME/ {print $2}')
 [ "$wsoname" = "libflexjoint.so.$abi" ] || { echo "wheel library SONAME $wsoname"; exit 1; }
 cc -std=c99 -Wall -Wextra -Wpedantic -Werror -I"$inc" examples/c/loop.c "$wlib" \
   -Wl,-rpath,"$(dirname "$wlib")" -lm -o "$WORK/loop_from_wheel"
-(cd "$WORK" && venv/bin/flexjoint export-fmu --what closed-loop --set "controller.filter_time_constants=[0.005, 0.005, 0.005]" --out "$WORK/loop.fmu")
-python3 -c "import sys, zipfile; n = zipfile.ZipFile(sys.argv[1]).namelist(); assert 'binaries/linux64/flexjoint_closed_loop.so' in n and 'modelDescription.xml' in n, n" "$WORK/loop.fmu"
 objdump -p "$WORK/loop_from_wheel" | grep -q "NEEDED *libflexjoint.so.$abi" || { echo "loop does not need libflexjoint.so.$abi"; exit 1; }
 "$WORK/loop_from_wheel"
 (cd "$WORK" && venv/bin/flexjoint export-fmu --what closed-loop --set "controller.filter_time_constants=[0.005, 0.005, 0.005]" --out "$WORK/loop.fmu")
 python3 -c "import sys, zipfile; n = zipfile.ZipFile(sys.argv[1]).namelist(); assert 'binaries/linux64/flexjoint_closed_loop.so' in n and 'modelDescription.xml' in n, n" "$WORK/loop.fmu"
+lap
