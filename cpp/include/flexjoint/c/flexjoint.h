@@ -22,6 +22,15 @@
  *    (sizeof as the caller compiled it), so a caller built against another
  *    layout gets FJ_ERR_ABI_MISMATCH instead of memory corruption.
  *  - A call that fails validation leaves the handle exactly as it was.
+ *  - Threading: distinct handles (fj_sim or fj_ctrl) are fully independent
+ *    (no shared mutable state, no locks): each may be driven from its own
+ *    thread. One handle is NOT thread-safe: calls on the same handle must not
+ *    overlap (serialize them, e.g. own the handle in the control thread). The
+ *    calls without a handle (fj_status_string, fj_version, fj_abi_version,
+ *    fj_config_default, fj_ctrl_config_default, fj_ctrl_size,
+ *    fj_canonical_params, fj_x_to_z, fj_z_to_x) are safe from any thread. The
+ *    string of fj_sim_last_error() / fj_ctrl_last_error() belongs to the handle.
+ *    Tested under ThreadSanitizer (cpp/harden/tsan_two_handles.cpp).
  *
  * Units: SI throughout (rad, rad/s, s, N m, kg m^2, N m/rad).
  */
@@ -160,6 +169,10 @@ typedef struct fj_controller_config {
                                              max_velocity dt; INFINITY: no jump check */
     int32_t max_rejections;             /**< after this many consecutive rejections (>= 1, default 100) the
                                              next finite reading is accepted (re-acquired) */
+    int32_t frozen_samples;             /**< frozen sensor: a reading bit-identical for more than this many
+                                             samples (default 50; 0: off) while y_d moved more than */
+    double frozen_reference_change;     /**< this [rad] (> 0, default 0.01) is rejected, u held at the
+                                             torque before the frozen run began */
 } fj_controller_config;
 
 typedef struct fj_config {
@@ -210,7 +223,7 @@ typedef struct fj_sample {
     double u;                     /**< torque applied over [t, t + dt) [N m] */
     double y_ref;                 /**< y_d(t) [rad] */
     double y_meas;                /**< the controller's reading of q1 [rad] */
-    int32_t flags;                /**< FJ_FLAG_SATURATED | FJ_FLAG_PROJECTION */
+    int32_t flags;                /**< FJ_FLAG_SATURATED | FJ_FLAG_PROJECTION | FJ_FLAG_REJECTED | ... */
     double z_hat[4];              /**< K-filter estimate: true params (open loop), estimated (ADSC), else NaN */
     double z_hat_true_params[4];  /**< K-filter estimate with the plant's true parameters (open loop, ADSC), else NaN */
     double theta_hat[4];          /**< ADSC estimate, else NaN */
@@ -220,6 +233,8 @@ typedef struct fj_sample {
 #define FJ_FLAG_PROJECTION 2  /**< theta_hat was clamped to its bounds */
 #define FJ_FLAG_REJECTED 4    /**< the reading was rejected: u held (status FJ_MEASUREMENT_REJECTED) */
 #define FJ_FLAG_REACQUIRED 8  /**< accepted after max_rejections rejections despite its jump */
+#define FJ_FLAG_FROZEN 16     /**< rejected as a frozen sensor (with FJ_FLAG_REJECTED) */
+#define FJ_FLAG_RESTARTED 32  /**< first reading after a gap >= 0.1 s: filters restarted at rest on it */
 
 /** Caller-owned output arrays for fj_sim_run; a NULL pointer with length 0
  *  skips that signal. Row-major: x is n x 4. A non-NULL array must hold at
@@ -297,7 +312,10 @@ FJ_API const char* fj_sim_last_error(const fj_sim* sim);
  * reading was non-finite or moved a position by more than
  * max_measurement_step (n + 1), n = rejections just before: u = the last
  * applied torque, held; the K-filters advance with y held at the last accepted
- * reading; theta_hat and the surface filters are frozen; after max_rejections
+ * reading; theta_hat and the surface filters are frozen; a reading frozen
+ * (bit-identical) for more than frozen_samples samples while y_d moved more
+ * than frozen_reference_change is rejected too, u held at the torque from
+ * before the frozen run; after max_rejections
  * rejections in a row the next finite reading is accepted: never locked out);
  * FJ_CONTROLLER_FAULT (the law produced a non-finite u: u = 0; call
  * fj_ctrl_reset); FJ_ERR_NOT_FINITE (a reference value the kind reads is not
