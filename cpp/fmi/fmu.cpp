@@ -157,7 +157,10 @@ struct Instance {
   FJ_PR("controller.max_velocity", c.max_velocity, "bound on the measured positions' speed [rad/s]"),      \
   FJ_PR("controller.max_measurement_step", c.max_measurement_step,                                          \
         "largest accepted jump per sample [rad]; 0: max_velocity dt"),                                      \
-  FJ_PI("controller.max_rejections", c.max_rejections, "re-acquire after this many rejections in a row")
+  FJ_PI("controller.max_rejections", c.max_rejections, "re-acquire after this many rejections in a row"),  \
+  FJ_PI("controller.frozen_samples", c.frozen_samples, "frozen-sensor run length [samples]; 0: off"),        \
+  FJ_PR("controller.frozen_reference_change", c.frozen_reference_change,                                    \
+        "a frozen reading is rejected while y_d moved more than this [rad]")
 
 const Var kClosedLoopVars[] = {
     FJ_PR("simulation.dt", cfg.dt, "sample period [s]"),

@@ -54,6 +54,8 @@ MODEL_KEYS = {"closed-loop": lambda name: True,
 NOT_VARIABLES = {
     "simulation.duration": "the DefaultExperiment stopTime",
     "controller.parameter_ranges": "folded into the controller.theta_bounds start values",
+    "simulation.log_every": "flexjoint.simulate's output thinning (the importer picks the output interval)",
+    "simulation.max_output_bytes": "flexjoint.simulate's output memory bound (the importer stores the outputs)",
 }
 
 
