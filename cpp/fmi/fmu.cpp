@@ -133,7 +133,7 @@ struct Instance {
 
 // Controller keys (shared by every model that has a controller).
 #define FJ_CONTROLLER_VARS(c)                                                                          \
-  FJ_PE("controller.kind", "open-loop,backstepping,dsc,adsc", c.kind, "controller"),                   \
+  FJ_PE("controller.kind", "open-loop,backstepping,dsc,adsc,lqg,aof", c.kind, "controller"),                   \
   FJ_VEC4("controller.observer_gains", c.observer_gains, "observer gain k"),                           \
   FJ_VEC4("controller.surface_gains", c.surface_gains, "surface gain l (ADSC) / c (baselines)"),       \
   FJ_PR("controller.filter_time_constants[1]", c.filter_time_constants[0], "filter time constant tau2 [s]"), \
@@ -160,7 +160,15 @@ struct Instance {
   FJ_PI("controller.max_rejections", c.max_rejections, "re-acquire after this many rejections in a row"),  \
   FJ_PI("controller.frozen_samples", c.frozen_samples, "frozen-sensor run length [samples]; 0: off"),        \
   FJ_PR("controller.frozen_reference_change", c.frozen_reference_change,                                    \
-        "a frozen reading is rejected while y_d moved more than this [rad]")
+        "a frozen reading is rejected while y_d moved more than this [rad]"),                               \
+  FJ_PR("controller.bandwidth", c.bandwidth, "lqg: closed-loop bandwidth [rad/s]"),                         \
+  FJ_PR("controller.observer_bandwidth", c.observer_bandwidth, "lqg: Kalman filter bandwidth [rad/s]"),     \
+  FJ_PR("controller.aof.bandwidth", c.aof.bandwidth, "aof: tracking-error poles (s + w_c)^4 [rad/s]"),      \
+  FJ_PR("controller.aof.observer_bandwidth", c.aof.observer_bandwidth, "aof: observer poles [rad/s]"),      \
+  FJ_PR("controller.aof.regressor_bandwidth", c.aof.regressor_bandwidth, "aof: regression filter [rad/s]"), \
+  FJ_PR("controller.aof.forgetting_time", c.aof.forgetting_time, "aof: covariance drift time T_f [s]"),     \
+  FJ_PR("controller.aof.dead_zone", c.aof.dead_zone, "aof: dead zone on the prediction error [N m]"),       \
+  FJ_VEC4("controller.aof.covariance", c.aof.covariance, "aof: diagonal of P(0)")
 
 const Var kClosedLoopVars[] = {
     FJ_PR("simulation.dt", cfg.dt, "sample period [s]"),
