@@ -167,6 +167,9 @@ def _modes(kind, tau, dt):
     else:
         ctrl = {"kind": "dsc", "filter_time_constants": [tau] * 3}
         jac = reference.linearize_closed_loop("dsc", **P, c=c["surface_gains"], tau=tau, which="analytic")
+    # The frozen-sensor detector counts identical readings (a counter in the state): at rest at the
+    # origin the reading never changes, so the loop has no fixed point with it on. Off here.
+    ctrl["frozen_samples"] = 0
     loop = fjc.closed_loop_system({"controller": ctrl, "simulation": {"duration": 1.0, "dt": dt}})
     op = _equilibrium(loop, loop.ninputs)
     lin = ct.linearize(loop, op.states, op.inputs, eps=1e-7)
@@ -217,7 +220,9 @@ def test_linearized_loop_matches_stability_map(kind, tau):
     assert abs(sd_max - s_max) <= 0.02 * abs(s_max)
     assert (sd_max.real > 0) == (s_max.real > 0) == (tau == 0.2)
     at_one = np.abs(rest - 1.0) < 1e-6
-    assert np.sum(at_one) == (4 if kind == "adsc" else 0)
+    # lambda = 1 also for the two memories of the frozen-sensor detector (y_d and u when a run of
+    # identical readings began: held, read only when such a run starts), in every kind
+    assert np.sum(at_one) == (4 if kind == "adsc" else 0) + 2
     assert np.all(np.abs(rest[~at_one]) < 1e-12)
 
 

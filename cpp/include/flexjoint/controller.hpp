@@ -396,7 +396,9 @@ class Controller {
       plausible = std::fabs(m(0) - last_(0)) <= allowed && (!full || std::fabs(m(2) - last_(2)) <= allowed);
     }
     // Frozen-sensor run: readings bit-identical to the last accepted one.
-    const bool same = finite && have_last_ && (full ? m == last_ : m(0) == last_(0));
+    // (Not counted when the detector is off, so a loop at rest has a fixed point.)
+    const bool same = setup_.controller.frozen_samples > 0 && finite && have_last_ &&
+                      (full ? m == last_ : m(0) == last_(0));
     if (same) {
       if (frozen_run_ == 0) {
         frozen_yd_ = in.yd[0];
