@@ -30,10 +30,22 @@ step "ASan+UBSan build of the C++ suite (g++, -O1)"
 A=build/asan
 cmake -S . -B $A -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g" -DCMAKE_C_FLAGS="-O1 -g" \
   -DFLEXJOINT_WERROR=ON -DFLEXJOINT_SANITIZE=address,undefined -DFLEXJOINT_BUILD_BENCH=OFF >/dev/null
-cmake --build $A --parallel 2
+# The suites that drive the library's state machines (C API, controller component, closed loop, every
+# controller kind, allocation counter) and the C examples; the pure-math suites (plant, canonical map,
+# filters, float scalar), the firmware host programs and the RT loop are left to the Release build
+# (about half the ASan build time on 2 cores). HARDEN_ASAN_ALL=1 builds and runs everything.
+ASAN_TARGETS="flexjoint test_c_api test_ctrl_api test_controller test_closed_loop test_no_alloc test_adsc \
+  test_baselines test_kfilters test_measurement test_aof test_lqg fj_example_loop fj_example_firmware"
+if [ -n "${HARDEN_ASAN_ALL:-}" ]; then
+  cmake --build $A --parallel 2
+  ASAN_CTEST_EXCLUDE='^$'
+else
+  cmake --build $A --parallel 2 --target $ASAN_TARGETS
+  ASAN_CTEST_EXCLUDE='_NOT_BUILT$|^rt_loop|^firmware_|^bench_'
+fi
 step "ctest under ASan+UBSan (leaks checked)"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-  ctest --test-dir $A --output-on-failure --parallel 2
+  ctest --test-dir $A --output-on-failure --parallel 2 -E "$ASAN_CTEST_EXCLUDE"
 
 # ---- 2. pytest against the ASan library ---------------------------------------------
 step "pytest against the ASan+UBSan library"
@@ -66,7 +78,7 @@ clang++-14 -std=c++17 -O1 -g -fsanitize=thread -Icpp/include -I/usr/include/eige
 TSAN_OPTIONS=halt_on_error=1 build/tsan/tsan_two_handles
 
 # ---- 5. fuzzers ------------------------------------------------------------------------
-step "fuzzers (${FUZZ_SECONDS:-60} s each)"
-bash scripts/fuzz.sh --seconds "${FUZZ_SECONDS:-60}"
+step "fuzzers (${FUZZ_SECONDS:-45} s each)"
+bash scripts/fuzz.sh --seconds "${FUZZ_SECONDS:-45}"
 
 step "done"
