@@ -151,7 +151,9 @@ def test_long_run_with_log_every_has_bounded_peak_rss(tmp_path):
         run = flexjoint.simulate({"simulation": {"duration": 2000.0, "log_every": 1000},
                                   "controller": {"kind": "dsc", "filter_time_constants": [0.005] * 3}})
         assert run.t.size == 2001 and not run.diverged, (run.t.size, run.diverged_at)
-        print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+        # VmHWM: this process's own peak RSS [kB]. ru_maxrss keeps the parent's RSS at fork across
+        # exec (pytest's, hundreds of MB late in the suite), so it measured the runner, not the run.
+        print([line.split()[1] for line in open("/proc/self/status") if line.startswith("VmHWM:")][0])
     """)
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
