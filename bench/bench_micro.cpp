@@ -355,6 +355,31 @@ BENCHMARK_CAPTURE(BM_Run20s, backstepping, ControllerKind::backstepping)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
+// The same 20 s run through the batch call ClosedLoop::run (every stage
+// inlined into one loop): logged into a Sample array, and with nothing logged
+// (the hand-written loop's outputs: u only, kept inside the loop).
+void BM_Run20sBatch(benchmark::State& state, ControllerKind kind, bool logged) {
+  ClosedLoop loop;
+  Diagnostic diag;
+  if (loop.configure(fjbench::scenario(kind), &diag) != Status::ok) state.SkipWithError(diag.message);
+  std::vector<Sample> log(kRunSamples);
+  for (auto _ : state) {
+    loop.reset();
+    std::size_t done = 0;
+    if (loop.run(logged ? log.data() : nullptr, kRunSamples, &done) != Status::ok || done != kRunSamples) {
+      state.SkipWithError("the run stopped");
+      break;
+    }
+    benchmark::DoNotOptimize(log.data());
+    benchmark::ClobberMemory();
+  }
+  set_steps(state, static_cast<double>(kRunSamples));
+}
+BENCHMARK_CAPTURE(BM_Run20sBatch, adsc, ControllerKind::adsc, true)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Run20sBatch, adsc_nolog, ControllerKind::adsc, false)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
 // The same 20 s run through the C API's batch call with every output array,
 // i.e. what flexjoint.simulate does below Python.
 void BM_Run20sCApi(benchmark::State& state, ControllerKind kind) {

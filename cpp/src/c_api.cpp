@@ -569,40 +569,44 @@ int32_t fj_sim_run(fj_sim* sim, size_t n_steps, const fj_run_buffers* b, size_t 
   }
   if (sim->loop.stopped())
     return record(sim, Status::stopped, "fj_sim_run: the run has stopped (diverged or faulted); call fj_sim_reset");
-  Sample s;
+  // The batch loop (ClosedLoop::run_into, every stage inlined) scatters each
+  // sample into the caller's arrays; the estimates are computed only when
+  // one of their arrays is given.
+  const bool estimates = b->z_hat != nullptr || b->z_hat_true_params != nullptr || b->theta_hat != nullptr;
   size_t i = 0;
-  Status st = Status::ok;
-  for (; i < n_steps; ++i) {
+  const Status st = sim->loop.run_into(
+      n_steps, estimates,
+      [b](std::size_t k, const Sample& s) noexcept {
+        if (b->t) b->t[k] = s.t;
+        if (b->x) copy_out(b->x + 4 * k, s.x);
+        if (b->u) b->u[k] = s.u;
+        if (b->y_ref) b->y_ref[k] = s.y_ref;
+        if (b->z_hat) copy_out(b->z_hat + 4 * k, s.z_hat);
+        if (b->z_hat_true_params) copy_out(b->z_hat_true_params + 4 * k, s.z_hat_true_params);
+        if (b->theta_hat) copy_out(b->theta_hat + 4 * k, s.theta_hat);
+        if (b->status) b->status[k] = FJ_OK;
+        if (b->y_meas) b->y_meas[k] = s.y_meas;
+        if (b->flags) b->flags[k] = s.flags;
+      },
+      &i);
+  if (st != Status::ok) {
+    // Fill the rest: NaN, the stop code, times continuing on the grid (the
+    // loop's time is the stopped sample's).
     const double t = sim->loop.time();
-    st = sim->loop.step(&s);
-    if (st != Status::ok) {
-      // Fill the rest: NaN, the stop code, times continuing on the grid.
-      for (size_t j = i; j < n_steps; ++j) {
-        const double tj = t + static_cast<double>(j - i) * sim->loop.config().dt;
-        if (b->t) b->t[j] = tj;
-        if (b->x) for (int c = 0; c < 4; ++c) b->x[4 * j + c] = kNan;
-        if (b->u) b->u[j] = kNan;
-        if (b->y_ref) b->y_ref[j] = kNan;
-        if (b->z_hat) for (int c = 0; c < 4; ++c) b->z_hat[4 * j + c] = kNan;
-        if (b->z_hat_true_params) for (int c = 0; c < 4; ++c) b->z_hat_true_params[4 * j + c] = kNan;
-        if (b->theta_hat) for (int c = 0; c < 4; ++c) b->theta_hat[4 * j + c] = kNan;
-        if (b->status) b->status[j] = code(st);
-        if (b->y_meas) b->y_meas[j] = kNan;
-        if (b->flags) b->flags[j] = 0;
-      }
-      record_stop(sim);
-      break;
+    for (size_t j = i; j < n_steps; ++j) {
+      const double tj = t + static_cast<double>(j - i) * sim->loop.config().dt;
+      if (b->t) b->t[j] = tj;
+      if (b->x) for (int c = 0; c < 4; ++c) b->x[4 * j + c] = kNan;
+      if (b->u) b->u[j] = kNan;
+      if (b->y_ref) b->y_ref[j] = kNan;
+      if (b->z_hat) for (int c = 0; c < 4; ++c) b->z_hat[4 * j + c] = kNan;
+      if (b->z_hat_true_params) for (int c = 0; c < 4; ++c) b->z_hat_true_params[4 * j + c] = kNan;
+      if (b->theta_hat) for (int c = 0; c < 4; ++c) b->theta_hat[4 * j + c] = kNan;
+      if (b->status) b->status[j] = code(st);
+      if (b->y_meas) b->y_meas[j] = kNan;
+      if (b->flags) b->flags[j] = 0;
     }
-    if (b->t) b->t[i] = s.t;
-    if (b->x) copy_out(b->x + 4 * i, s.x);
-    if (b->u) b->u[i] = s.u;
-    if (b->y_ref) b->y_ref[i] = s.y_ref;
-    if (b->z_hat) copy_out(b->z_hat + 4 * i, s.z_hat);
-    if (b->z_hat_true_params) copy_out(b->z_hat_true_params + 4 * i, s.z_hat_true_params);
-    if (b->theta_hat) copy_out(b->theta_hat + 4 * i, s.theta_hat);
-    if (b->status) b->status[i] = FJ_OK;
-    if (b->y_meas) b->y_meas[i] = s.y_meas;
-    if (b->flags) b->flags[i] = s.flags;
+    record_stop(sim);
   }
   if (n_valid != nullptr) *n_valid = i;
   return code(st);

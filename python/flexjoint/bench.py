@@ -554,6 +554,15 @@ def targets(result: dict) -> list[dict]:
     counting = (cpp.get("jitter") or {}).get("allocation_counting", True)
     add("heap allocations per closed-loop step", adsc["allocations_per_step"] if adsc and counting else None,
         0.0, "")
+    # Issue 12: the library's 20 s run against the hand-written loop of the same
+    # algorithm (bench/minimal_loop.hpp), medians of the same run.
+    floor = get("BM_MinimalRun20s") if micro else None
+    for name, what in (("BM_Run20sBatch/adsc_nolog", "batch call, same outputs as the loop (u only)"),
+                       ("BM_Run20sBatch/adsc", "batch call, every sample logged"),
+                       ("BM_Run20s/adsc", "per-sample step(), every sample logged")):
+        v = get(name) if micro else None
+        add(f"20 s ADSC run, {what}, vs the hand-written loop (CPU-time medians)",
+            v / floor if v and floor else None, 1.15, "x")
     py = result["python"]["peers"]
     dur = result["scenario"]["duration"]
     add(f"{dur:g} s run at 1 kHz through flexjoint.simulate, median", py["simulate"]["median_s"] * 1e3,
@@ -601,6 +610,8 @@ MICRO_ROWS = [
     ("BM_Run20s/adsc", "20 s run (20001 samples), C++ API, logged, per sample"),
     ("BM_Run20s/dsc", "20 s run, DSC, per sample"),
     ("BM_Run20s/backstepping", "20 s run, backstepping, per sample"),
+    ("BM_Run20sBatch/adsc", "20 s run, batch call ClosedLoop::run, logged, per sample"),
+    ("BM_Run20sBatch/adsc_nolog", "20 s run, batch call, nothing logged (u only, as the hand-written loop)"),
     ("BM_Run20sCApi/adsc", "20 s run through fj_sim_run (all buffers), per sample"),
     ("BM_MinimalRun20s", "20 s run, hand-written scalar loop, per sample"),
 ]
@@ -685,7 +696,8 @@ def render_markdown(result: dict, findings: str | None, before_after: dict | Non
             if name not in seen:
                 L.append(f"| `{name}` | | {_fmt_ns(row.get('median_ns'))} | {_fmt_ns(row.get('cpu_median_ns'))} | - |")
         L.append("")
-        for name in ("BM_Run20s/adsc", "BM_Run20sCApi/adsc", "BM_MinimalRun20s"):
+        for name in ("BM_Run20s/adsc", "BM_Run20sBatch/adsc", "BM_Run20sBatch/adsc_nolog", "BM_Run20sCApi/adsc",
+                     "BM_MinimalRun20s"):
             if name in micro and micro[name].get("median_ns"):
                 run_ms = micro[name]["median_ns"] * micro[name]["steps"] / 1e6
                 L.append(f"- `{name}`: {run_ms:.2f} ms for the 20 s run ({20e3 / run_ms:,.0f}x real time)")

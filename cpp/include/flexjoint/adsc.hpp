@@ -121,25 +121,36 @@ class AdscT {
     const Mat45T<S>& xi = kfilters_.states();
     // columns: 0 omega, 1 phi1, 2 phi2, 3 phi3, 4 v; row 1 is the "_2" component.
     const S s1 = y - yd;
-    const Vec4T<S> psi(xi(1, 1), xi(1, 2), xi(1, 3), l(0) * s1 + xi(1, 0) - yd_dot);
-    const Vec4T<S> g = psi * s1;
+    // Scalar form of psi, g = psi s1, the update and theta_hat^T psi (the same
+    // operations and summation order as the 4-vector expressions: Eigen sums a
+    // 4-vector dot product as (p0 + p2) + (p1 + p3)). A 4-vector assembled
+    // from scalars in memory and loaded as packed pairs stalls store
+    // forwarding on the loop's critical path (bench/findings.md).
+    const S psi[4] = {xi(1, 1), xi(1, 2), xi(1, 3), l(0) * s1 + xi(1, 0) - yd_dot};
+    S g[4];
+    for (int i = 0; i < 4; ++i) g[i] = psi[i] * s1;
     flags_ = 0;
     if (!first_) {
-      if (saturated_) {
-        theta_hat_ = theta_decay_.cwiseProduct(theta_hat_);  // anti-windup: leakage only
+      if (saturated_) {  // anti-windup: leakage only
+        for (int i = 0; i < 4; ++i) theta_hat_(i) = theta_decay_(i) * theta_hat_(i);
       } else {
-        theta_hat_ = theta_decay_.cwiseProduct(theta_hat_) + theta_gain_.cwiseProduct(g_prev_ + g);
+        for (int i = 0; i < 4; ++i)
+          theta_hat_(i) = theta_decay_(i) * theta_hat_(i) + theta_gain_(i) * (g_prev_(i) + g[i]);
       }
       if (bounded_) {  // an unbounded box (the default) changes no finite theta_hat
-        const Vec4T<S> projected = theta_hat_.cwiseMax(theta_min_).cwiseMin(theta_max_);
-        if (projected != theta_hat_) flags_ |= kFlagProjection;
-        theta_hat_ = projected;
+        bool moved = false;
+        for (int i = 0; i < 4; ++i) {
+          const S p = std::min(std::max(theta_hat_(i), theta_min_(i)), theta_max_(i));
+          moved = moved || p != theta_hat_(i);
+          theta_hat_(i) = p;
+        }
+        if (moved) flags_ |= kFlagProjection;
       }
     }
-    g_prev_ = g;
+    for (int i = 0; i < 4; ++i) g_prev_(i) = g[i];
 
     const S v1 = xi(0, 4), v2 = xi(1, 4), v3 = xi(2, 4), v4 = xi(3, 4);
-    const S v2_bar = -theta_hat_.dot(psi);
+    const S v2_bar = -((theta_hat_(0) * psi[0] + theta_hat_(2) * psi[2]) + (theta_hat_(1) * psi[1] + theta_hat_(3) * psi[3]));
     filters_[0].feed(v2_bar, first_);
     const S s2 = v2 - filters_[0].value();
     const S v3_bar = -l(1) * s2 + k(1) * v1 + filters_[0].rate();

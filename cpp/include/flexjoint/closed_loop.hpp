@@ -16,6 +16,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 
@@ -29,6 +30,13 @@
 #include "flexjoint/plant.hpp"
 #include "flexjoint/signals.hpp"
 #include "flexjoint/types.hpp"
+
+// Inline every call of the function into it (GCC, Clang); no-op elsewhere.
+#if defined(__GNUC__) || defined(__clang__)
+#define FJ_FLATTEN __attribute__((flatten))
+#else
+#define FJ_FLATTEN
+#endif
 
 namespace flexjoint {
 
@@ -200,7 +208,58 @@ class ClosedLoop {
   /// One sample (see top of file). Returns ok, or the stop status
   /// (diverged / controller_fault) at the sample where the run stops (then
   /// *out is not written), or Status::stopped afterwards. Real-time safe.
-  Status step(Sample* out) noexcept {
+  Status step(Sample* out) noexcept { return step_impl(out, true); }
+
+  /// n samples, as n calls of step() (bit-identical), into out[0, n) (out
+  /// may be nullptr: nothing is logged). Stops at the first sample that is
+  /// not ok and returns its status; *n_done (optional) = the samples
+  /// written. The batch form of the loop: one function with every stage
+  /// inlined, which the compiler schedules across the stages (measured in
+  /// bench/: BM_Run20sBatch against BM_Run20s). Real-time safe.
+  FJ_FLATTEN Status run(Sample* out, std::size_t n, std::size_t* n_done = nullptr) noexcept {
+    std::size_t i = 0;
+    Status s = Status::ok;
+    for (; i < n; ++i) {
+      s = step_impl(out != nullptr ? out + i : nullptr, true);
+      if (s != Status::ok) break;
+    }
+    if (n_done != nullptr) *n_done = i;
+    return s;
+  }
+
+  /// The same batch, each sample handed to sink(i, sample) (e.g. scattered
+  /// into the caller's arrays, as fj_sim_run does) instead of stored. With
+  /// estimates = false the sample's z_hat, z_hat_true_params and theta_hat
+  /// are not computed (left unspecified): a caller that records only t, x,
+  /// u, y_ref, y_meas and flags skips their cost. Real-time safe when sink is.
+  template <typename Sink>
+  FJ_FLATTEN Status run_into(std::size_t n, bool estimates, Sink&& sink, std::size_t* n_done = nullptr) noexcept {
+    Sample sample;
+    std::size_t i = 0;
+    Status s = Status::ok;
+    for (; i < n; ++i) {
+      s = step_impl(&sample, estimates);
+      if (s != Status::ok) break;
+      sink(i, static_cast<const Sample&>(sample));
+    }
+    if (n_done != nullptr) *n_done = i;
+    return s;
+  }
+  double time() const noexcept { return static_cast<double>(k_) * config_.dt; }
+  std::int64_t sample_index() const noexcept { return k_; }
+  bool stopped() const noexcept { return stop_status_ != Status::ok; }
+  Status stop_status() const noexcept { return stop_status_; }
+  /// Time of the sample at which the run stopped; NaN while running.
+  double stopped_at() const noexcept { return stopped_at_; }
+  const SimConfig& config() const noexcept { return config_; }
+  const Plant& plant() const noexcept { return plant_; }
+  const Adsc& adsc() const noexcept { return controller_.adsc(); }
+  const Aof& aof() const noexcept { return controller_.aof(); }
+  const Controller& controller() const noexcept { return controller_; }
+  const KFilters& observer() const noexcept { return observer_; }
+
+ private:
+  Status step_impl(Sample* out, bool estimates) noexcept {
     if (stop_status_ != Status::ok) return Status::stopped;
     const double t = static_cast<double>(k_) * config_.dt;
     while (next_change_ < config_.n_plant_changes &&
@@ -262,7 +321,7 @@ class ClosedLoop {
       out->y_ref = yd_user[0];
       out->y_meas = y;
       out->flags = flags;
-      log_estimates(out);
+      if (estimates) log_estimates(out);
     }
     // The K-filters have just computed sin y; when y is q1 itself (ideal
     // measurement) the plant's first RK4 stage reuses it (bit-identical).
@@ -279,20 +338,6 @@ class ClosedLoop {
     return Status::ok;
   }
 
-  double time() const noexcept { return static_cast<double>(k_) * config_.dt; }
-  std::int64_t sample_index() const noexcept { return k_; }
-  bool stopped() const noexcept { return stop_status_ != Status::ok; }
-  Status stop_status() const noexcept { return stop_status_; }
-  /// Time of the sample at which the run stopped; NaN while running.
-  double stopped_at() const noexcept { return stopped_at_; }
-  const SimConfig& config() const noexcept { return config_; }
-  const Plant& plant() const noexcept { return plant_; }
-  const Adsc& adsc() const noexcept { return controller_.adsc(); }
-  const Aof& aof() const noexcept { return controller_.aof(); }
-  const Controller& controller() const noexcept { return controller_; }
-  const KFilters& observer() const noexcept { return observer_; }
-
- private:
   Status install_controller(const ControllerConfig& c, Diagnostic* diag) noexcept {
     switch (c.kind) {
       case ControllerKind::open_loop: return observer_.configure(c.observer, config_.dt, diag);

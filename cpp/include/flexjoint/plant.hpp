@@ -75,11 +75,21 @@ class Plant {
         dm = disturbance_.value(t0 + half);
         d1 = disturbance_.value(t0 + h);
       }
-      const Vec4 k1 = derivative(x_, n == 0 ? sin_q1 : std::sin(x_(0)), u, d0);
-      const Vec4 k2 = derivative(x_ + half * k1, u, dm);
-      const Vec4 k3 = derivative(x_ + half * k2, u, dm);
-      const Vec4 k4 = derivative(x_ + h * k3, u, d1);
-      x_ += sixth_h_ * (k1 + 2.0 * (k2 + k3) + k4);
+      // Written component by component (the same operations, in the same
+      // order, as x += h/6 (k1 + 2 (k2 + k3) + k4) with k_i = f(x + c_i k_{i-1})):
+      // a 4-vector assembled from scalars in memory and then loaded as packed
+      // pairs cannot be store-forwarded, a stall on every stage of the loop's
+      // critical path (bench/findings.md).
+      double x0[4], k1[4], k2[4], k3[4], k4[4], xs[4];
+      for (int i = 0; i < 4; ++i) x0[i] = x_(i);
+      rhs(x0, n == 0 ? sin_q1 : std::sin(x0[0]), u, d0, k1);
+      for (int i = 0; i < 4; ++i) xs[i] = x0[i] + half * k1[i];
+      rhs(xs, std::sin(xs[0]), u, dm, k2);
+      for (int i = 0; i < 4; ++i) xs[i] = x0[i] + half * k2[i];
+      rhs(xs, std::sin(xs[0]), u, dm, k3);
+      for (int i = 0; i < 4; ++i) xs[i] = x0[i] + h * k3[i];
+      rhs(xs, std::sin(xs[0]), u, d1, k4);
+      for (int i = 0; i < 4; ++i) x_(i) = x0[i] + sixth_h_ * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
     }
   }
 
@@ -89,6 +99,15 @@ class Plant {
   int substeps() const noexcept { return substeps_; }
 
  private:
+  /// dx = f(x, u, d) with sin x1 given, on plain arrays (the RK4 stages).
+  void rhs(const double* x, double sin_x1, double u, double d, double* dx) const noexcept {
+    const double spring = p_.stiffness * (x[0] - x[2]);
+    dx[0] = x[1];
+    dx[1] = -(p_.gravity_torque * sin_x1 + spring) * inv_i_;
+    dx[2] = x[3];
+    dx[3] = (u + spring - d) * inv_j_;
+  }
+
   /// f(x, u, d) with sin x1 given.
   Vec4 derivative(const Vec4& x, double sin_x1, double u, double d) const noexcept {
     const double spring = p_.stiffness * (x(0) - x(2));
