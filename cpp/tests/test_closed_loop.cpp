@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <vector>
 
@@ -46,6 +47,80 @@ TEST(ClosedLoop, ResetGivesBitIdenticalRuns) {
     const auto b = run(loop, 2000);
     ASSERT_EQ(a.size(), b.size());
     EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(Sample)), 0) << controller_kind_name(kind);
+  }
+}
+
+// The batch calls are the per-sample loop, bit for bit, including a stop in
+// the middle of the batch (the printed ADSC design diverges near t = 0.7 s).
+TEST(ClosedLoop, BatchRunEqualsSteps) {
+  struct Case {
+    ControllerKind kind;
+    double tau;
+  };
+  for (const Case c : {Case{ControllerKind::open_loop, 0.005}, Case{ControllerKind::backstepping, 0.005},
+                       Case{ControllerKind::dsc, 0.02}, Case{ControllerKind::adsc, 0.005},
+                       Case{ControllerKind::adsc, 0.2}, Case{ControllerKind::lqg, 0.005},
+                       Case{ControllerKind::aof, 0.005}}) {
+    SimConfig cfg;
+    cfg.controller.kind = c.kind;
+    cfg.controller.filter_time_constants = Vec3::Constant(c.tau);
+    if (c.kind == ControllerKind::dsc || c.kind == ControllerKind::lqg || c.kind == ControllerKind::aof) {
+      cfg.measurement.noise_std = 1e-4;  // y != q1: the plant computes its own sin q1
+      cfg.measurement.noise_seed = 3;
+    }
+    cfg.n_plant_changes = 1;
+    cfg.plant_changes[0].time = 0.5;
+    cfg.plant_changes[0].mask = PlantChange::kMgl;
+    cfg.plant_changes[0].params.gravity_torque = 7.5;
+    if (c.kind == ControllerKind::aof) {  // aof needs a finite theta box: +-20 % around the truth
+      const Vec4 th = CanonicalParams::from_plant(cfg.plant).theta();
+      cfg.controller.theta0 = th;
+      cfg.controller.theta_min = th / 1.2;
+      cfg.controller.theta_max = th * 1.2;
+      cfg.reference_transition_time = 0.3;
+    }
+    ClosedLoop loop;
+    Diagnostic diag;
+    ASSERT_EQ(loop.configure(cfg, &diag), Status::ok) << diag.message;
+    const std::size_t n = 3000;
+    std::vector<Sample> a(n), b(n);
+    std::size_t n_a = 0;
+    Status sa = Status::ok;
+    for (; n_a < n; ++n_a) {
+      sa = loop.step(&a[n_a]);
+      if (sa != Status::ok) break;
+    }
+    loop.reset();
+    std::size_t n_b = 12345;
+    const Status sb = loop.run(b.data(), n, &n_b);
+    const char* name = controller_kind_name(c.kind);
+    EXPECT_EQ(sa, sb) << name;
+    ASSERT_EQ(n_a, n_b) << name;
+    EXPECT_EQ(std::memcmp(a.data(), b.data(), n_a * sizeof(Sample)), 0) << name;
+    if (c.tau == 0.2) {
+      EXPECT_EQ(sb, Status::diverged);  // the printed design: the stop lands inside the batch
+      EXPECT_LT(n_b, n);
+      EXPECT_EQ(loop.run(b.data(), 10, &n_b), Status::stopped);
+      EXPECT_EQ(n_b, 0u);
+    } else {
+      EXPECT_EQ(sb, Status::ok) << name;
+    }
+    // run_into without the estimates: the same t, x, u, y_ref, y_meas, flags.
+    loop.reset();
+    std::size_t n_c = 0, seen = 0;
+    bool same = true;
+    const Status sc = loop.run_into(
+        n, false,
+        [&](std::size_t k, const Sample& s) noexcept {
+          same = same && k == seen && s.t == a[k].t && s.x == a[k].x && s.u == a[k].u && s.y_ref == a[k].y_ref &&
+                 s.y_meas == a[k].y_meas && s.flags == a[k].flags;
+          ++seen;
+        },
+        &n_c);
+    EXPECT_EQ(sc, sa) << name;
+    EXPECT_EQ(n_c, n_a) << name;
+    EXPECT_EQ(seen, n_a) << name;
+    EXPECT_TRUE(same) << name;
   }
 }
 

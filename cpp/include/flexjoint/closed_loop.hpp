@@ -269,7 +269,10 @@ class ClosedLoop {
       ++next_change_;
     }
     const Vec4& x = plant_.state();
-    if (!x.allFinite() || x.cwiseAbs().maxCoeff() > config_.divergence_bound) return stop(Status::diverged, t);
+    // Component by component: x was stored so by the plant (a packed load of
+    // it would stall store forwarding).
+    for (int i = 0; i < 4; ++i)
+      if (!std::isfinite(x(i)) || std::fabs(x(i)) > config_.divergence_bound) return stop(Status::diverged, t);
 
     const ControllerKind kind = config_.controller.kind;
     const int order = kind == ControllerKind::open_loop ? 1 : controller_.reference_order();
@@ -301,7 +304,7 @@ class ClosedLoop {
       // The baselines read the true full state, the ADSC the measured q1.
       ControllerInput in;
       in.y = y;
-      in.x = x;
+      if (controller_.reads_full_state()) in.x = x;  // ADSC, lqg, aof read y only
       for (int m = 0; m <= order; ++m) in.yd[m] = yd[m];
       ControllerOutput co;
       s = controller_.step(in, &co);
