@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 
+import flexjoint
+
 from flexjoint.report import realistic as R
 
 
@@ -75,3 +77,34 @@ def test_corners_and_random_points_are_fixed():
     a, b = R.random_points(), R.random_points()
     np.testing.assert_array_equal(a, b)
     assert a.shape == (R.N_RANDOM, 4) and np.all((a >= 0.7) & (a <= 1.3))
+
+
+def test_studies_are_the_shipped_sweep_specs(section):
+    """The corner / interior / tradeoff studies run the shipped specs: their constants agree with the
+    module's, the corners come in corners() order, and a corner row is the run simulate gives."""
+    from flexjoint.sweep import parse_spec
+    configs = R.shipped_configs()
+    for p in section["controllers"]:
+        corners = section["uncertainty"][p]["corners"]
+        assert corners["spec"] == f"realistic_corners_{p}"
+        assert [tuple(f) for f in corners["factors"]] == [tuple(c) for c in R.corners()]
+        interior = R.study_spec("interior", p)
+        assert interior["random"]["n"] == R.N_RANDOM and interior["random"]["seed"] == R.RANDOM_SEED
+        np.testing.assert_allclose(section["uncertainty"][p]["random"]["factors"], R.random_points(configs[p], p),
+                                   rtol=1e-12)
+        factors = [pt["factor"] for pt in section["tradeoff"][p]["points"]]
+        assert factors == pytest.approx(list(R.SWEEP_FACTORS), rel=1e-9), p
+        assert parse_spec(f"realistic_tradeoff_{p}").n_runs == len(R.SWEEP_FACTORS)
+    # a corner row of the spec is the run simulate gives for that true plant, by hand: the plant
+    # change at t = 0 with the corner's factors, lqg on its nominal model (6 s runs)
+    base = configs["lqg"]
+    spec = R.study_spec("corners", "lqg", base, 6.0)
+    rows = flexjoint.sweep(spec, quiet=True).to_pylist()
+    for i in (0, 5, 15):
+        cfg = R._variant(base, simulation__duration=6.0)
+        cfg["plant_change"] = [{"t": 0.0, **{k: f * base["plant"][k] for k, f in zip(R.PARAMS, R.corners()[i])}}]
+        m = R.run_metrics(cfg, 5.0)
+        assert (m["diverged_at"] is None) == math.isnan(rows[i]["diverged_at"]), i
+        if m["diverged_at"] is None:
+            assert rows[i]["max_abs_error"] == m["max_abs_error_after"], i
+            assert rows[i]["saturated_samples"] == m["saturated_samples_after_3s"], i

@@ -157,6 +157,12 @@ def test_distributions_and_zip():
     ({"metrics": {"rms_error": {"from": 3.0, "to": 1.0}}}, "metrics.rms_error"),
     ({"base": "no-such-config"}, "base"),
     ({"grids": {}}, "grids"),
+    ({"grid": {"plant_change[1].K": [40.0]}}, "plant_change[1].K"),          # the base has no change 0
+    ({"grid": {"plant_change[0].Q": [40.0]}}, "plant_change[0].Q"),
+    ({"grid": {"plant_change[0].K": [-4.0]}}, "plant_change[0].K"),          # the library rejects K < 0
+    ({"grid": {"plant.K": {"scale": []}}}, "grid.'plant.K'"),
+    ({"grid": {"plant.K": {"scale": [1.0], "x": 1}}}, "grid.'plant.K'"),
+    ({"zip": {"controller.filter_time_constants[*]": {"scale": [1.0]}}}, "filter_time_constants[*]"),
     ({"set": {"simulation.durationn": 1.0}}, "simulation.durationn"),
 ])
 def test_bad_spec_names_the_key(change, words):
@@ -165,6 +171,35 @@ def test_bad_spec_names_the_key(change, words):
     with pytest.raises(SpecError) as exc:
         parse_spec(spec)
     assert words in str(exc.value)
+
+
+def test_true_plant_keys_and_scaled_values():
+    """plant_change[i].X sets the true plant from a plant change (the controller keeps the plant
+    section as its nominal model); { scale = [...] } is the base value times each factor."""
+    spec = parse_spec({"base": "lqg", "set": {"simulation.duration": 0.5},
+                       "grid": {"plant_change[0].K": {"scale": [0.7, 1.3]}, "plant_change[0].t": [0.0, 0.2]},
+                       "zip": {"controller.bandwidth": {"scale": [0.5, 2.0]}},
+                       "metrics": {"max_abs_error": {}}})
+    assert spec.grid[0][1] == [0.7 * 40.0, 1.3 * 40.0] and spec.zipped[0][1] == [6.0, 24.0]
+    d = spec.config(7).data   # K 1.3x, t = 0.2, bandwidth 2x
+    assert d["plant_change"] == [{"t": 0.2, "I": 1.0, "J": 1.0, "K": 52.0, "Mgl": 5.0}] and d["plant"]["K"] == 40.0
+    assert d["controller"]["bandwidth"] == 24.0
+    from flexjoint.config import SHIPPED
+    assert Config.load(SHIPPED / "lqg.toml").data["plant_change"] == []   # the shipped base is not modified
+    assert spec.config(0).data["plant_change"][0]["K"] == 28.0 and spec.config(0).data["plant_change"][0]["t"] == 0.0
+    # the row's run is the run simulate gives for that configuration
+    row = flexjoint.sweep(spec, quiet=True).to_pylist()[7]
+    run = flexjoint.simulate(spec.config(7))
+    assert row["max_abs_error"] == M.max_abs_error_after(run["t"], run["x"][:, 0] - run["y_ref"], 0.0)
+    # an existing change is edited in place; a field it does not set reads as the plant's value
+    s2 = parse_spec({"base": "recommended", "set": {"simulation.duration": 0.5, "plant_change[0].t": 0.25,
+                                                       "plant_change[1].t": 0.4},
+                     "grid": {"plant_change[0].Mgl": {"scale": [2.0]}, "plant_change[1].I": [1.2]},
+                     "metrics": {"max_abs_error": {}}})
+    assert s2.config(0).data["plant_change"] == [{"t": 0.25, "I": 1.0, "J": 1.0, "K": 40.0, "Mgl": 10.0},
+                                                 {"t": 0.4, "I": 1.2, "J": 1.0, "K": 40.0, "Mgl": 5.0}]
+    with pytest.raises(SpecError, match=r"plant_change\[1\]\.I"):
+        parse_spec({"base": "recommended", "grid": {"plant_change[1].I": [1.2]}, "metrics": {"max_abs_error": {}}})
 
 
 def test_cli_bad_spec_exit_2_one_line(tmp_path):

@@ -8,6 +8,11 @@ Every scenario is derived from each controller's shipped configuration by the sa
 a true plant off nominal is applied as a plant change at t = 0 (so lqg keeps its nominal model and
 the adaptive controllers keep their nominal-derived bounds). Metrics are the ones of
 flexjoint.metrics (max_abs_error_after, rms_error_window, u_hf_rms).
+
+The corner, random-interior and tradeoff studies are sweep specs shipped in the package
+(flexjoint/sweep/specs/realistic_{corners,interior,tradeoff}_<prefix>.toml), run here through
+`flexjoint.sweep` with the section's duration and the controller's configuration as base, so a
+user reruns or extends them with `flexjoint sweep realistic_corners_lqg --out DIR`.
 """
 from __future__ import annotations
 
@@ -22,6 +27,8 @@ import numpy as np
 from ..api import simulate
 from ..config import SHIPPED, Config
 from ..metrics import max_abs_error_after, rms_error_window, u_hf_rms
+from ..sweep import spec_data
+from ..sweep.core import sweep as run_sweep
 
 CONTROLLERS = (("recommended", "paper ADSC (recommended)"), ("hardware", "adaptive (hardware)"),
                ("lqg", "known model (lqg)"))
@@ -53,21 +60,45 @@ def _variant(base: dict, **changes) -> dict:
     return d
 
 
-def _true_plant(base: dict, factors) -> dict:
-    nominal = {k: base["plant"][k] for k in PARAMS}
-    d = copy.deepcopy(base)
-    d["plant_change"] = [{"t": 0.0, **{k: f * nominal[k] for k, f in zip(PARAMS, factors)}}]
-    return d
-
-
 def corners():
     """The 16 corners of I, J, K, Mgl at +-30 %, in the order (I, J, K, Mgl) of itertools.product."""
     return list(itertools.product((1 - CORNER_SPREAD, 1 + CORNER_SPREAD), repeat=4))
 
 
-def random_points(n: int = N_RANDOM, seed: int = RANDOM_SEED):
-    rng = np.random.default_rng(seed)
-    return rng.uniform(1 - CORNER_SPREAD, 1 + CORNER_SPREAD, size=(n, 4))
+def study_spec(study: str, prefix: str, base: dict | None = None, duration: float | None = None) -> dict:
+    """The shipped sweep spec realistic_<study>_<prefix> (study: corners, interior, tradeoff) as a
+    mapping; with `base` (a configuration mapping) and `duration` substituted when given."""
+    d = spec_data(f"realistic_{study}_{prefix}")
+    if base is not None:
+        d["base"] = copy.deepcopy(base)
+    if duration is not None:
+        d.setdefault("set", {})["simulation.duration"] = float(duration)
+    return d
+
+
+def _rows(spec: dict) -> list[dict]:
+    return run_sweep(spec, quiet=True).to_pylist()
+
+
+def _num(v):
+    """A metric cell: None for NaN (a stopped run, or a window the run does not reach)."""
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) else v
+
+
+def _factors(rows: list[dict], base: dict) -> list[list[float]]:
+    nominal = [base["plant"][k] for k in PARAMS]
+    return [[round(float(r[f"plant_change[0].{k}"]) / nominal[i], 12) for i, k in enumerate(PARAMS)] for r in rows]
+
+
+def random_points(base: dict | None = None, prefix: str = "recommended"):
+    """The random interior points (factors of the nominal I, J, K, Mgl) of the shipped interior spec,
+    in run order: the spec's seeded samples (flexjoint.sweep's per-run generator)."""
+    from ..sweep import parse_spec
+    base = shipped_configs()[prefix] if base is None else base
+    spec = parse_spec(study_spec("interior", prefix, base))
+    nominal = [base["plant"][k] for k in PARAMS]
+    return np.array([[spec.values(r)[f"plant_change[0].{k}"] / nominal[i] for i, k in enumerate(PARAMS)]
+                     for r in range(spec.n_runs)])
 
 
 def _theta_other_side(base: dict):
@@ -136,35 +167,20 @@ def run_metrics(cfg: dict, t_after: float) -> dict:
     return m
 
 
-def _ok(m: dict, tol: float = 0.01) -> bool:
-    return (m["diverged_at"] is None and m["max_abs_error_after"] is not None and m["max_abs_error_after"] <= tol
-            and m["saturated_samples_after_3s"] == 0)
-
-
-def _uncertainty(base: dict, duration: float, points, t_after: float = 5.0) -> dict:
-    per = [run_metrics(_true_plant(_variant(base, simulation__duration=duration), f), t_after) for f in points]
-    errs = [m["max_abs_error_after"] for m in per]
-    return {"factors": [list(map(float, f)) for f in points],
+def _uncertainty(prefix: str, base: dict, duration: float, study: str) -> dict:
+    """The corner or interior study: the shipped spec run with this base and duration."""
+    rows = _rows(study_spec(study, prefix, base, duration))
+    errs = [_num(r["max_abs_error"]) for r in rows]
+    diverged = [not math.isnan(r["diverged_at"]) for r in rows]
+    sat = [int(r["saturated_samples"]) if _num(r["saturated_samples"]) is not None else 0 for r in rows]
+    ok = [not d and e is not None and e <= 0.01 and n == 0 for d, e, n in zip(diverged, errs, sat)]
+    return {"factors": _factors(rows, base),
             "max_abs_error_after_5s": errs,
-            "diverged": [m["diverged_at"] is not None for m in per],
-            "saturated_samples_after_3s": [m["saturated_samples_after_3s"] for m in per],
-            "n_ok": int(sum(_ok(m) for m in per)), "n": len(per),
+            "diverged": diverged,
+            "saturated_samples_after_3s": sat,
+            "n_ok": int(sum(ok)), "n": len(rows),
             "worst_max_abs_error_after_5s": (None if any(e is None for e in errs) else float(max(errs))),
-            "duration_s": duration}
-
-
-def _knob(base: dict, s: float) -> dict:
-    """The controller's bandwidth knob scaled by s (s > 1: faster, more noise)."""
-    d = copy.deepcopy(base)
-    c = d["controller"]
-    if c["kind"] == "adsc":  # the DSC filter constants: noise gain 1/(tau2 tau3 tau4)
-        c["filter_time_constants"] = [max(tau / s, d["simulation"]["dt"]) for tau in c["filter_time_constants"]]
-    else:  # lqg (controller.bandwidth, ...) or a kind with its own table (controller.<kind>.bandwidth, ...)
-        table = c[c["kind"]] if isinstance(c.get(c["kind"]), dict) else c
-        for key in ("bandwidth", "observer_bandwidth"):
-            if key in table:
-                table[key] = table[key] * s
-    return d
+            "duration_s": duration, "spec": f"realistic_{study}_{prefix}"}
 
 
 def knob_name(kind: str) -> str:
@@ -173,17 +189,26 @@ def knob_name(kind: str) -> str:
     return f"{kind}: bandwidth and observer_bandwidth x s"
 
 
-def tradeoff(base: dict, duration: float) -> dict:
+def tradeoff(base: dict, duration: float, prefix: str = "recommended") -> dict:
+    """The shipped tradeoff spec of `prefix` with this base: one point per knob value, labelled by
+    the factor s (the knob's value over the base's; for the ADSC filter constants, base over value)."""
+    spec = study_spec("tradeoff", prefix, base, duration)
+    first = next(iter(spec["zip"]))
+    rows = _rows(spec)
+    from ..sweep import parse_spec
+    key = parse_spec(spec).zipped[0][0]
+    base_value = key.get(Config(base).data)
     pts = []
-    for s in SWEEP_FACTORS:
-        try:
-            m = run_metrics(_knob(_variant(base, simulation__duration=duration), s), 2.5)
-        except Exception as exc:  # a knob value the controller rejects (e.g. above 1/dt) is reported, not fatal
-            pts.append({"factor": s, "error": str(exc)})
+    for r in rows:
+        v = float(r[first])
+        s = base_value / v if base["controller"]["kind"] == "adsc" else v / base_value
+        if r["status"] == "config_error":
+            pts.append({"factor": round(s, 6), "error": r["message"]})
             continue
-        pts.append({"factor": s, "rms_error_10_20": m["rms_error_10_20"], "u_hf_rms": m["u_hf_rms"],
-                    "max_abs_error_after_2_5s": m["max_abs_error_after"], "diverged_at": m["diverged_at"]})
-    return {"knob": knob_name(base["controller"]["kind"]), "points": pts}
+        pts.append({"factor": round(s, 6), "rms_error_10_20": _num(r["rms_error"]), "u_hf_rms": _num(r["u_hf_rms"]),
+                    "max_abs_error_after_2_5s": _num(r["max_abs_error"]),
+                    "diverged_at": None if math.isnan(r["diverged_at"]) else float(r["diverged_at"])})
+    return {"knob": knob_name(base["controller"]["kind"]), "points": pts, "spec": f"realistic_tradeoff_{prefix}"}
 
 
 def run_section(duration: float = 20.0, log=print, configs: dict | None = None) -> dict | None:
@@ -207,14 +232,14 @@ def run_section(duration: float = 20.0, log=print, configs: dict | None = None) 
             out["runs"][sid] = m.pop("_run")
             m["description"] = what
             out["scenarios"][sid] = m
-        corner = _uncertainty(base, duration, corners())
-        rand = _uncertainty(base, min(duration, RANDOM_DURATION), random_points())
+        corner = _uncertainty(prefix, base, duration, "corners")
+        rand = _uncertainty(prefix, base, min(duration, RANDOM_DURATION), "interior")
         out["uncertainty"][prefix] = {"corners": corner, "random": rand}
         out["scenarios"][f"{prefix}_corners"] = {k: v for k, v in corner.items()}
         out["scenarios"][f"{prefix}_corners"]["description"] = "true plant at the 16 corners of +-30 %"
         out["scenarios"][f"{prefix}_random_interior"] = {k: v for k, v in rand.items()}
         out["scenarios"][f"{prefix}_random_interior"]["description"] = out["notes"]["random"]
-        out["tradeoff"][prefix] = tradeoff(base, duration)
+        out["tradeoff"][prefix] = tradeoff(base, duration, prefix)
         log(f"  {prefix}: {len(out['scenarios'])} scenario entries so far ({time.perf_counter() - t0:.1f} s)")
     out["table"] = table_rows(out)
     out["wall_time_s"] = round(time.perf_counter() - t_start, 2)

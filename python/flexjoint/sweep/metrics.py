@@ -80,6 +80,9 @@ METRICS: dict[str, Metric] = {
     "saturated_fraction": Metric(lambda r, **a: M.saturated_fraction_after(r.t, r.flags, a["after"]),
                                  {"after": 0.0}, ("flags",),
                                  "fraction of samples (t >= after) with u clamped to the torque limit"),
+    "saturated_samples": Metric(lambda r, **a: int(np.sum((r.flags[r.t >= a["after"] - 1e-12] & 1) != 0)),
+                                {"after": 0.0}, ("flags",),
+                                "number of samples (t >= after) with u clamped to the torque limit"),
     "projection_fraction": Metric(lambda r, **a: float(np.mean((r.flags[r.t >= a["after"] - 1e-12] & 2) != 0))
                                   if np.any(r.t >= a["after"] - 1e-12) else None, {"after": 0.0}, ("flags",),
                                   "fraction of samples (t >= after) at which the projection clamped theta_hat"),

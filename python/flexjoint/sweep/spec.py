@@ -8,6 +8,14 @@ A spec (TOML file or mapping) has
   index: ``"controller.surface_gains[0]" = 2.0``; ``[*]`` sets every item to the value:
   ``"controller.filter_time_constants[*]" = 0.02``);
 - ``[grid]``: ``"key" = [v0, v1, ...]``, every combination of these values;
+  ``"key" = { scale = [f0, f1, ...] }`` gives the values ``f * base value`` (the shipped
+  gains x 0.5..2, whatever they are; resolved when the spec is read, so the table holds the
+  absolute values); also in ``[zip]``;
+- the true plant off the controller's nominal model: ``"plant_change[i].K"`` (``t``, ``I``,
+  ``J``, ``K``, ``Mgl``) sets a field of the i-th plant change (``i`` up to the number the
+  base has; a new change starts at ``t = 0`` with the plant's values, a change that changes
+  nothing until its swept fields are set), so ``"plant_change[0].K" = { scale = [0.7, 1.3] }`` is K +-30 % from t = 0 while
+  the controller keeps its nominal model, as `flexjoint reproduce` runs its corners);
 - ``[zip]``: ``"key" = [v0, v1, ...]`` lists of one common length that vary
   together as ONE axis (e.g. all three filter constants scaled by one knob),
   crossed with the grid;
@@ -44,12 +52,15 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .. import _lib
 from .._lib import FlexjointError
 from ..config import SCHEMA, SHIPPED, Config, ConfigError, _coerce, load_toml
 
 SPEC_KEYS = ("base", "set", "grid", "zip", "random", "metrics", "options", "description", "name")
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+|\*)\])?$")
+_CHANGE_RE = re.compile(r"^plant_change\[(\d+)\]\.([A-Za-z_][A-Za-z0-9_]*)$")
+CHANGE_FIELDS = ("t", "I", "J", "K", "Mgl")
 ALL = -1   # KeyPath.index of key[*]: every item
 _RESERVED_COLUMNS = ("run", "status", "diverged_at", "wall_time", "message")
 
@@ -65,8 +76,15 @@ class KeyPath:
     path: tuple[str, ...]
     index: int | None
     kind: Any   # the schema kind of the leaf
+    change: tuple[int, str] | None = None   # plant_change[i].field: (i, field)
 
     def get(self, data: Mapping):
+        if self.change is not None:
+            i, name = self.change
+            changes = data.get("plant_change") or []
+            if i < len(changes) and name in changes[i]:
+                return changes[i][name]
+            return 0.0 if name == "t" else data["plant"][name]
         node = data
         for k in self.path:
             node = node[k]
@@ -75,6 +93,15 @@ class KeyPath:
         return node if self.index is None else node[self.index]
 
     def set(self, data: dict, value) -> None:
+        if self.change is not None:
+            i, name = self.change
+            changes = [dict(c) for c in (data.get("plant_change") or [])]   # copies: the base is shared
+            plant = data.get("plant") or {}
+            while len(changes) <= i:   # a new change changes nothing until its fields are set
+                changes.append({"t": 0.0, **{k: plant[k] for k in CHANGE_FIELDS[1:] if k in plant}})
+            changes[i][name] = value
+            data["plant_change"] = changes
+            return
         node = data
         for k in self.path[:-1]:
             node = node.setdefault(k, {})
@@ -92,6 +119,16 @@ def parse_key(text: str, where: str, resolved_base: Mapping) -> KeyPath:
     list-valued key, within its length)."""
     if not isinstance(text, str):
         raise SpecError(f"{where}: key {text!r} is not a string")
+    c = _CHANGE_RE.match(text.strip())
+    if c:
+        i, name = int(c.group(1)), c.group(2)
+        if name not in CHANGE_FIELDS:
+            raise SpecError(f"{where}: {text!r}: a plant change has the fields {', '.join(CHANGE_FIELDS)}")
+        have = len(resolved_base.get("plant_change") or [])
+        if i > have or i >= _lib.MAX_PLANT_CHANGES:
+            raise SpecError(f"{where}: {text!r}: index {i} out of range (the base has {have} plant "
+                            f"change(s); a new one is index {have}, at most {_lib.MAX_PLANT_CHANGES} in all)")
+        return KeyPath(text.strip(), ("plant_change", str(i), name), None, "float", (i, name))
     m = _KEY_RE.match(text.strip())
     if not m:
         raise SpecError(f"{where}: {text!r} is not a configuration key (expected section.key or "
@@ -317,6 +354,8 @@ class SweepSpec:
     @property
     def _fast(self) -> bool:
         simple = ("float", "int", "float?")
+        if any(k.change is not None for k in self._keypaths()):
+            return False   # a plant change is checked against the whole configuration
         return all(k.kind in simple or (isinstance(k.kind, str) and k.kind.startswith("str:")) or
                    (isinstance(k.kind, tuple) and k.kind[0] == "floats") for k in self._keypaths())
 
@@ -335,6 +374,16 @@ class SweepSpec:
 def _apply(data: dict, key: KeyPath, value, resolved_base: Mapping) -> None:
     """Set key (with an index: the list is first filled from the resolved base, so
     the other items keep their base values)."""
+    if key.change is not None:
+        if "plant_change" not in data and resolved_base.get("plant_change"):
+            data["plant_change"] = copy.deepcopy(resolved_base["plant_change"])
+        if len(data.get("plant_change") or []) <= key.change[0]:
+            # a new change starts from the resolved plant (the raw data may not spell it out)
+            plant = resolved_base["plant"]
+            data["plant_change"] = list(data.get("plant_change") or []) + [
+                {"t": 0.0, **{k: plant[k] for k in CHANGE_FIELDS[1:]}}]
+        key.set(data, value)
+        return
     if key.index is not None:
         node = data
         for k in key.path[:-1]:
@@ -434,10 +483,30 @@ def parse_spec(spec: Mapping | str | Path, spec_dir: Path | None = None) -> Swee
             raise SpecError(f"{section}.{key.text!r}: name clashes with a result column")
         seen[key] = section
 
+    def scaled(section: str, text: str, key: KeyPath, values):
+        """{ scale = [f, ...] }: the base value times each f."""
+        if not isinstance(values, Mapping):
+            return values
+        if set(values) != {"scale"}:
+            raise SpecError(f"{section}.{text!r}: expected a list of values or {{ scale = [f0, f1, ...] }}, "
+                            f"got {values!r}")
+        factors = values["scale"]
+        if not (isinstance(factors, list) and factors and all(_is_number(f) and math.isfinite(f) for f in factors)):
+            raise SpecError(f"{section}.{text!r}: scale needs a non-empty list of finite numbers, got {factors!r}")
+        if key.index == ALL:
+            raise SpecError(f"{section}.{text!r}: scale applies to one value; give each item its own key "
+                            f"({text[:-3]}[0], [1], ...) in [zip]")
+        base_value = key.get(resolved)
+        if not _is_number(base_value):
+            raise SpecError(f"{section}.{text!r}: scale needs a numeric base value, the base has {base_value!r}")
+        out = [float(f) * float(base_value) for f in factors]
+        return [int(round(v)) for v in out] if key.kind == "int" else out
+
     grid = []
     for text, values in _table(spec, "grid").items():
         key = parse_key(text, "grid", resolved)
         claim(key, "grid")
+        values = scaled("grid", text, key, values)
         if not isinstance(values, list) or not values:
             raise SpecError(f"grid.{text!r}: expected a non-empty list of values, got {values!r}")
         for v in values:
@@ -448,6 +517,7 @@ def parse_spec(spec: Mapping | str | Path, spec_dir: Path | None = None) -> Swee
     for text, values in _table(spec, "zip").items():
         key = parse_key(text, "zip", resolved)
         claim(key, "zip")
+        values = scaled("zip", text, key, values)
         if not isinstance(values, list) or not values:
             raise SpecError(f"zip.{text!r}: expected a non-empty list of values, got {values!r}")
         if zipped and len(values) != len(zipped[0][1]):
