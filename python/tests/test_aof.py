@@ -31,7 +31,7 @@ def _worst(run, t0):
     return float(np.max(np.abs(e[run.t >= t0])))
 
 
-@pytest.mark.parametrize("case", ["noise_limit", "disturbance_payload", "substeps_500Hz"])
+@pytest.mark.parametrize("case", ["noise_limit", "disturbance_payload", "substeps_500Hz", "stiff_corner"])
 def test_cpp_matches_numpy_reference(case):
     cfg = {"simulation": {"duration": 3.0},
            "plant": {"encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4},
@@ -45,16 +45,29 @@ def test_cpp_matches_numpy_reference(case):
                             "transition_time": 0.0}
     if case == "substeps_500Hz":
         cfg["simulation"].update(dt=0.002, plant_substeps=3)
+    if case == "stiff_corner":  # b0 = 2.5 b0_c: the start-up gains end early, the supervisor steps down
+        # 3.5 s: the rung steps at 2 s; from 3 s the estimator's first updates on this plant
+        # amplify the last-bit differences further (x 1e-7 at 4 s, 5e-5 at 5 s, flags equal)
+        cfg["simulation"]["duration"] = 3.5
+        cfg["plant"].update(I=0.7, J=0.7, K=52.0, Mgl=6.5)
     a = flexjoint.simulate(cfg)
     b = simulate_sampled(cfg)
     assert math.isnan(a.diverged_at) and math.isnan(b["diverged_at"])
     for key in ("x", "u", "theta_hat", "z_hat", "z_hat_true_params"):
         ref = b[key]
         scale = np.max(np.abs(ref), axis=0)
-        assert np.max(np.abs(np.asarray(getattr(a, key)) - ref) / scale) < 1e-8, key
+        # ~1e-10 before the start-up gains; their 1.5x bandwidths (observer L5 x 7.6) amplify the
+        # last-bit differences of the two matrix exponentials through the saturated start: u
+        # 2.5e-7 relative at one sample where the command crosses the limit (4e-11 N m at the
+        # end), x 1.2e-8; 5e-10 with the limit off. stiff_corner: 2 s of limit cycle against the
+        # limit before the supervisor steps down (theta_hat 1.0e-7).
+        tol = 1e-6 if key == "u" or case == "stiff_corner" else 1e-7
+        assert np.max(np.abs(np.asarray(getattr(a, key)) - ref) / scale) < tol, key
     assert np.array_equal(a.flags, b["flags"])
     if case == "disturbance_payload":
         assert np.any(a.flags & 1)  # the limit was active: anti-windup path compared too
+    if case == "stiff_corner":
+        assert np.any(a.flags & 64)  # the limit-cycle supervisor's lower rung was compared too
 
 
 def test_shipped_hardware_configuration_runs_clean():
@@ -70,6 +83,36 @@ def test_shipped_hardware_configuration_runs_clean():
     e = run.x[:, 0] - run.y_ref
     assert np.sqrt(np.mean(e[run.t >= 10.0] ** 2)) < 1e-3
     assert u_hf_rms(run.t, run.u) < 0.1
+
+
+@pytest.mark.parametrize("scale", [0.5, 1.5])
+def test_hardware_start_up_within_one_centiradian_after_2_5_s(scale):
+    """Shipped configuration, theta_hat(0) 50 % off on either side: the start-up gains bring the
+    saturated start from the unknown x(0) within 0.01 rad by 2.5 s (docs/hardware.md: 0.0092 rad),
+    then the nominal gains hold the u noise band (u HF 0.081-0.084 N m)."""
+    cfg = load_toml("hardware")
+    cfg["controller"]["theta0"] = [scale * v for v in THETA_NOM]
+    run = flexjoint.simulate(cfg)
+    assert math.isnan(run.diverged_at)
+    assert _worst(run, 2.5) < 0.01
+    assert u_hf_rms(run.t, run.u) < 0.1
+    assert not np.any(run.flags[run.t >= 3.0] & 1)  # no saturation after the start
+    assert not np.any(run.flags & 64)  # nominal plant: the supervisor never steps down
+
+
+def test_limit_cycle_supervisor_stops_the_stiff_corner():
+    """I = J = 0.7, K = 52 (b0 = 2.5 b0_c, beyond the fixed feedback's gain margin): without the
+    supervisor it limit-cycles against the torque limit (15 600 saturated samples after 3 s, u HF
+    9.7 N m); the supervisor steps down at 2.7 s and the limit is not hit after 3.6 s."""
+    cfg = load_toml("hardware")
+    cfg["plant"].update(I=0.7, J=0.7, K=52.0, Mgl=6.5)
+    cfg["controller"]["theta0"] = THETA_NOM
+    run = flexjoint.simulate(cfg)
+    assert math.isnan(run.diverged_at)
+    assert np.any(run.flags & 64)
+    assert not np.any(run.flags[run.t >= 4.0] & 1)
+    assert u_hf_rms(run.t, run.u) < 0.1
+    assert _worst(run, 17.0) < 0.01
 
 
 def test_nominal_tracking_within_one_centiradian():
@@ -109,7 +152,7 @@ def test_sixteen_corners_coarse():
         assert np.max(np.abs(run.u)) <= 20.0
         within += _worst(run, 5.0) <= 0.01
     assert diverged == []
-    assert within >= 10  # docs/hardware.md: 11 of 16 at 1 kHz, 20 s (target: 16)
+    assert within >= 10  # docs/hardware.md: 12 of 16 at 1 kHz, 20 s (target: 16)
 
 
 def test_bad_configuration_names_the_key():

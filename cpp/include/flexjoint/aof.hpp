@@ -49,16 +49,32 @@
 //    eps_p - delta sign(eps_p) when abs(eps_p) > delta; inside it nothing moves, P
 //    neither), trace(P) <= trace(P0), and projection of theta_hat onto
 //    [theta_min, theta_max] (required: finite, theta_min4 > 0; theta_hat(0) is
-//    theta0 projected onto the box). No update before lambda t = 10: the filters start at
+//    theta0 projected onto the box). No update before lambda t = 15: the filters start at
 //    rest, the joint does not, and that start-up error decays as e^{-lambda t} times a
-//    cubic in lambda t (1e-2 at lambda t = 10). P is in units of the prediction-error variance:
+//    cubic in lambda t (5e-5 at lambda t = 15); the estimator then also sees a loop
+//    already settled by the start-up gains (5). P is in units of the prediction-error variance:
 //      g = P phi / (1 + phi^T P phi),  theta_hat += g eps_p,  P -= g phi^T P.
+// 5. Start-up gains. The joint starts at an unknown x(0) and the first ~0.5 s saturate
+//    the torque; with (s + 5)^4 the error chain needs > 2.5 s to bring that back within
+//    0.01 rad even with the true theta (measured), while the u noise band is judged only
+//    later. For kStartTime after reset/restart the observer runs (s + 1.5 w_o)^5 and the
+//    feedback (s + 1.5 w_c)^4 (each capped at pi/dt), where their command fits the limit
+//    (else the nominal gains); the feedback then blends linearly to (s + w_c)^4 over
+//    kBlendTime, the observer switches at once. The first saturated sample after
+//    kStartGraceTime ends the start-up gains early (on the low-b0 corners the start-up
+//    loop limit-cycles otherwise).
+// 6. Limit-cycle supervisor. A plant whose b0 exceeds the feedback model's b0_c by more
+//    than ~1.6 (the gain margin of this design; the +-30 % box spans b0 / b0_c = 0.4 .. 2.5)
+//    limit-cycles against the torque limit. After kStartGraceTime, kMinAlternations
+//    saturations at alternating limits within one kWindowTime window step b0_c up by
+//    kRungRatio (kRungs rungs, back to rung 0 at reset only): u = u_ff + Df^ - theta_c4 r^-j (...).
 //
 // Sampled order at t_k: observer and filters advanced with e_k, y_k (w_{k-1},
 // u_{k-1} held), estimator, then u_k with the new theta_hat. step() is
 // noexcept, O(1), no heap.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -75,15 +91,45 @@ namespace flexjoint {
 class Aof {
  public:
   static constexpr int kN = 5;  ///< observer order: the error chain and sigma
+  static constexpr double kPi = 3.141592653589793;
   /// The estimator starts after lambda t = kHoldLambdaTimes: the regression filters start
   /// at rest while the joint does not, and that start-up error decays as
-  /// e^{-lambda t} (1 + lambda t + (lambda t)^2/2 + (lambda t)^3/6), 1e-2 at lambda t = 10.
-  static constexpr double kHoldLambdaTimes = 10.0;
+  /// e^{-lambda t} (1 + lambda t + (lambda t)^2/2 + (lambda t)^3/6), 5e-5 at lambda t = 15
+  /// (3 s at lambda = 5: the estimator then sees the loop already settled by the start-up gains).
+  static constexpr double kHoldLambdaTimes = 15.0;
+  /// Start-up gains: for kStartTime after reset/restart the observer has poles
+  /// (s + kStartBoost w_o)^5 and the feedback (s + kStartBoost w_c)^4 (each at most pi/dt);
+  /// the feedback blends linearly to (s + w_c)^4 over the next kBlendTime, the observer
+  /// switches at kStartTime. Measured (docs/hardware.md): the start from the unknown x(0)
+  /// saturates the torque for ~0.5 s, and the nominal (s + 5)^4 chain needs > 2.5 s to
+  /// bring that back within 0.01 rad even with the true theta; u HF counts only later.
+  static constexpr double kStartBoost = 1.5;
+  static constexpr double kStartTime = 6.0;   ///< [s]
+  static constexpr double kBlendTime = 1.0;   ///< [s]
+  /// Saturation supervisor of the start-up gains: the first saturated sample after
+  /// kStartGraceTime ends them early (blend from there); on the low-b0 corners (b0 / b0_c ~ 0.4)
+  /// the start-up loop limit-cycles against the torque limit otherwise (measured: 3.4 rad).
+  static constexpr double kStartGraceTime = 1.5;  ///< [s]
+  /// Limit-cycle supervisor: after kStartGraceTime, as soon as the command has saturated at
+  /// alternating limits (+ then -, or - then +) kMinAlternations times within one window of
+  /// kWindowTime (windows aligned to the sample count), the feedback model's b0_c = 1 / theta_c4 grows by kRungRatio
+  /// (at most kRungs - 1 times; back to rung 0 only at reset). A plant whose b0 exceeds b0_c by
+  /// more than ~1.6 (the gain margin of the (s + w_c)^4 (s + w_o)^5 design) limit-cycles
+  /// against the torque limit at ~10 rad/s (5-7 alternations per second, measured at
+  /// I = J = 0.7, K = 52); each rung lowers the loop gain b0 / b0_c by kRungRatio. A slow
+  /// saturated start (|u| <= 3 N m, 10x noise) alternates at most 3 times per second, the
+  /// nominal start twice in its first second, and the nominal runs never after 1 s.
+  static constexpr int kRungs = 4;
+  static constexpr double kWindowTime = 1.0;  ///< [s]
+  static constexpr int kMinAlternations = 4;
+  static constexpr double kRungRatio = 1.4142135623730951;
   using Vec5 = Eigen::Matrix<double, kN, 1>;
   using Mat5 = Eigen::Matrix<double, kN, kN>;
   using Mat43 = Eigen::Matrix<double, 4, 3>;
 
-  enum : std::int32_t { kFlagSaturated = 1, kFlagProjection = 2 };
+  /// Bits of flags(); kFlagReducedGain = the limit-cycle supervisor runs a lower rung
+  /// (same bit as the lqg's reduced-bandwidth flag).
+  enum : std::int32_t { kFlagSaturated = 1, kFlagProjection = 2, kFlagReducedGain = 64 };
 
   /// Validates (kind is ignored) and installs; on failure nothing changes. No heap use.
   Status configure(const ControllerConfig& config, double dt, Diagnostic* diag) noexcept {
@@ -95,29 +141,14 @@ class Aof {
     const double h = dt;
     // feedback gains on [e, e', e'', e''']: (s + wc)^4
     const double wc = a.bandwidth;
-    next.kfb_ = Vec4(wc * wc * wc * wc, 4.0 * wc * wc * wc, 6.0 * wc * wc, 4.0 * wc);
-    // observer
-    const double wo = a.observer_bandwidth;
-    Vec5 l;  // (s + wo)^N: l_i = C(N, i) wo^i
-    double binom = 1.0, power = 1.0;
-    for (int i = 1; i <= kN; ++i) {
-      binom = binom * (kN - i + 1) / i;
-      power *= wo;
-      l(i - 1) = binom * power;
-    }
-    Mat5 a0 = Mat5::Zero();
-    for (int i = 0; i < kN - 1; ++i) a0(i, i + 1) = 1.0;
-    a0.col(0) = -l;
-    Eigen::Matrix<double, 3 * kN, 3 * kN> m = Eigen::Matrix<double, 3 * kN, 3 * kN>::Zero();
-    m.template block<kN, kN>(0, 0) = a0 * h;
-    m.template block<kN, kN>(0, kN) = Mat5::Identity() * h;
-    m.template block<kN, kN>(kN, 2 * kN) = Mat5::Identity();
-    const Eigen::Matrix<double, 3 * kN, 3 * kN> e = m.exp();
-    const Mat5 g0 = e.template block<kN, kN>(0, kN), g1 = e.template block<kN, kN>(0, 2 * kN);
-    next.ophi_ = e.template block<kN, kN>(0, 0);
-    next.og0l_.noalias() = g0 * l;
-    next.og1l_.noalias() = g1 * l;
-    next.og0e4_ = g0.col(3);
+    next.kfb_ = chain_gains(wc);
+    const double nyquist = kPi / h;
+    next.kfb_start_ = chain_gains(std::min(kStartBoost * wc, std::max(wc, nyquist)));
+    // observer: the nominal poles (s + wo)^5 and the start-up ones (s + kStartBoost wo)^5
+    if (!next.discretize_observer(a.observer_bandwidth, h, &next.obs_[0]) ||
+        !next.discretize_observer(std::min(kStartBoost * a.observer_bandwidth, std::max(a.observer_bandwidth, nyquist)),
+                                  h, &next.obs_[1]))
+      return fail(diag, Status::internal, "aof discretization is not finite for dt = %g", dt);
     // regression filter lambda^4 / (s + lambda)^4
     const double lam = a.regressor_bandwidth;
     next.lam4_ = lam * lam * lam * lam;
@@ -131,12 +162,17 @@ class Aof {
     next.fphi_ = ef.block<4, 4>(0, 0);
     next.fg0_ = ef.block<4, 1>(0, 4);
     next.fg1_ = ef.block<4, 1>(0, 5);
-    if (!next.ophi_.allFinite() || !g0.allFinite() || !g1.allFinite() || !ef.allFinite())
+    if (!ef.allFinite())
       return fail(diag, Status::internal, "aof discretization is not finite for dt = %g", dt);
     const double tf = a.forgetting_time;
     next.drift_ = std::isfinite(tf) ? h / tf : 0.0;
     next.half_dt_ = 0.5 * h;
     next.k_hold_ = static_cast<std::int64_t>(std::ceil(kHoldLambdaTimes / (lam * h)));
+    next.k_start_ = static_cast<std::int64_t>(std::ceil(kStartTime / h));
+    next.k_blend_ = static_cast<std::int64_t>(std::ceil(kBlendTime / h));
+    next.k_grace_ = static_cast<std::int64_t>(std::ceil(kStartGraceTime / h));
+    next.k_window_ = static_cast<std::int64_t>(std::ceil(kWindowTime / h));
+    for (int j = 0; j < kRungs; ++j) next.rung_scale_[j] = std::pow(kRungRatio, -j);
     next.p0_ = a.covariance.asDiagonal();
     next.p_trace_max_ = a.covariance.sum();
     next.config_ = c;
@@ -161,6 +197,10 @@ class Aof {
     y_prev_ = s_prev_ = u_prev_ = e_prev_ = w_prev_ = 0.0;
     flags_ = 0;
     k_ = 0;
+    k_start_end_ = k_start_;
+    rung_ = 0;
+    sat_count_ = 0;
+    last_sat_sign_ = 0;
   }
 
   /// u_k from y_k [rad] and y_d, its derivatives 0..4 at t_k (yd[5]). The
@@ -185,7 +225,8 @@ class Aof {
       fx_(0, 0) = y;
       fx_(0, 1) = sy;
     } else {
-      eps_ = (ophi_ * eps_).eval() + og0l_ * e_prev_ + og1l_ * (e - e_prev_) + og0e4_ * w_prev_;
+      const ObserverDisc& o = obs_[k_ < k_start_end_ ? 1 : 0];
+      eps_ = (o.phi * eps_).eval() + o.g0l * e_prev_ + o.g1l * (e - e_prev_) + o.g0e4 * w_prev_;
       const Eigen::Matrix<double, 1, 3> w(y_prev_, s_prev_, u_prev_);
       const Eigen::Matrix<double, 1, 3> dw(y - y_prev_, sy - s_prev_, 0.0);
       fx_ = (fphi_ * fx_).eval() + fg0_ * w + fg1_ * dw;
@@ -214,7 +255,7 @@ class Aof {
     }
     const Vec4& tf = theta_fb_;  // the feedback's model: fixed (see top of file)
     const Vec4& th = theta_hat_;  // the feedforward's
-    const double th4 = tf(3);
+    const double th4 = tf(3) * rung_scale_[rung_];
     // estimated flat-output derivatives and the model along the error (torque units)
     eta_ = Vec4(yd[0] + eps_(0), yd[1] + eps_(1), yd[2] + eps_(2), yd[3] + eps_(3));
     const double s1 = std::sin(eta_(0)), c1 = std::cos(eta_(0));
@@ -225,7 +266,17 @@ class Aof {
     const double sa = std::sin(yd_ahead[0]), ca = std::cos(yd_ahead[0]);
     const double u_ff = th(0) * yd_ahead[2] + th(1) * (ca * yd_ahead[2] - sa * yd_ahead[1] * yd_ahead[1]) +
                         th(2) * sa + th(3) * yd_ahead[4];
-    const double command = u_ff + model - th4 * (kfb_.dot(eps_.head<4>()) + eps_(4));
+    // feedback gains: the start-up ones until k_start, then blended to the nominal over k_blend samples
+    double fb = kfb_.dot(eps_.head<4>());
+    if (k_ < k_start_end_ + k_blend_) {
+      const double fs = kfb_start_.dot(eps_.head<4>());
+      const double r =
+          k_ <= k_start_end_ ? 1.0 : static_cast<double>(k_start_end_ + k_blend_ - k_) / static_cast<double>(k_blend_);
+      const double mixed = fb + r * (fs - fb);
+      // the start-up gains only where their command fits the limit (else the nominal ones)
+      if (std::abs(u_ff + model - th4 * (mixed + eps_(4))) <= config_.torque_limit) fb = mixed;
+    }
+    const double command = u_ff + model - th4 * (fb + eps_(4));
     first_ = false;
     if (!std::isfinite(command)) {
       u_prev_ = 0.0;
@@ -235,7 +286,24 @@ class Aof {
     }
     const double limit = config_.torque_limit;
     const double applied = command > limit ? limit : (command < -limit ? -limit : command);
-    if (applied != command) flags_ |= kFlagSaturated;
+    if (k_ > k_grace_) {  // limit-cycle supervisor (after the saturated start)
+      if (applied != command) {
+        const int sign = command > 0.0 ? 1 : -1;
+        if (sign == -last_sat_sign_) ++sat_count_;  // saturated at the opposite limit: one alternation
+        last_sat_sign_ = sign;
+        if (sat_count_ >= kMinAlternations) {  // a limit cycle: one rung down at once
+          if (rung_ < kRungs - 1) ++rung_;
+          sat_count_ = 0;
+        }
+      }
+      if (k_ % k_window_ == 0) sat_count_ = 0;
+    }
+    if (rung_ > 0) flags_ |= kFlagReducedGain;
+    if (applied != command) {
+      flags_ |= kFlagSaturated;
+      // the start-up gains end at the first saturated sample after kStartGraceTime
+      if (k_ > k_grace_ && k_ < k_start_end_) k_start_end_ = k_;
+    }
     u_prev_ = applied;
     w_prev_ = (applied - u_ff - model) / th4;
     *u = applied;
@@ -248,7 +316,8 @@ class Aof {
   /// the first accepted sample nothing moves. Returns the held torque. Real-time safe.
   double hold() noexcept {
     if (!first_) {
-      eps_ = (ophi_ * eps_).eval() + og0l_ * e_prev_ + og0e4_ * w_prev_;
+      const ObserverDisc& o = obs_[k_ < k_start_end_ ? 1 : 0];
+      eps_ = (o.phi * eps_).eval() + o.g0l * e_prev_ + o.g0e4 * w_prev_;
       const Eigen::Matrix<double, 1, 3> w(y_prev_, s_prev_, u_prev_);
       fx_ = (fphi_ * fx_).eval() + fg0_ * w;
     }
@@ -262,7 +331,7 @@ class Aof {
   void hold(double u_next) noexcept {
     if (first_) return;
     (void)hold();
-    w_prev_ += (u_next - u_prev_) / theta_fb_(3);
+    w_prev_ += (u_next - u_prev_) / (theta_fb_(3) * rung_scale_[rung_]);
     u_prev_ = u_next;
   }
 
@@ -273,48 +342,61 @@ class Aof {
   void restart() noexcept {
     first_ = true;
     k_ = 0;
+    k_start_end_ = k_start_;
   }
 
   /// Size of the flat state of get_state / set_state.
   static constexpr int kStateSize = 49;
-  /// Every changing quantity (not the configuration) as doubles: [eps (5), eta (4),
-  /// filters (12, column-major), P (16, column-major), theta_hat (4), y_prev, sin y_prev,
-  /// u_prev, e_prev, w_prev, samples since reset, flags, first].
+  /// Every changing quantity (not the configuration) as doubles: [eps (5), filters (12,
+  /// column-major), P (16, column-major), theta_hat (4), y_prev, sin y_prev, u_prev, e_prev,
+  /// w_prev, samples since reset, flags, first, sample at which the start-up gains end,
+  /// supervisor rung, alternations in the current window, sign of the last saturated command].
+  /// (eta, the estimated
+  /// derivatives, is recomputed from eps and y_d at every step and is not part of it.)
   void get_state(double* v) const noexcept {
     for (int i = 0; i < 5; ++i) v[i] = eps_(i);
-    for (int i = 0; i < 4; ++i) v[5 + i] = eta_(i);
-    for (int i = 0; i < 12; ++i) v[9 + i] = fx_(i);
-    for (int i = 0; i < 16; ++i) v[21 + i] = p_(i);
-    for (int i = 0; i < 4; ++i) v[37 + i] = theta_hat_(i);
-    v[41] = y_prev_;
-    v[42] = s_prev_;
-    v[43] = u_prev_;
-    v[44] = e_prev_;
-    v[45] = w_prev_;
-    v[46] = static_cast<double>(k_);
-    v[47] = static_cast<double>(flags_);
-    v[48] = first_ ? 1.0 : 0.0;
+    for (int i = 0; i < 12; ++i) v[5 + i] = fx_(i);
+    for (int i = 0; i < 16; ++i) v[17 + i] = p_(i);
+    for (int i = 0; i < 4; ++i) v[33 + i] = theta_hat_(i);
+    v[37] = y_prev_;
+    v[38] = s_prev_;
+    v[39] = u_prev_;
+    v[40] = e_prev_;
+    v[41] = w_prev_;
+    v[42] = static_cast<double>(k_);
+    v[43] = static_cast<double>(flags_);
+    v[44] = first_ ? 1.0 : 0.0;
+    v[45] = static_cast<double>(k_start_end_);
+    v[46] = static_cast<double>(rung_);
+    v[47] = static_cast<double>(sat_count_);
+    v[48] = static_cast<double>(last_sat_sign_);
   }
   /// Inverse of get_state (validated by the caller with state_valid). Real-time safe.
   void set_state(const double* v) noexcept {
     for (int i = 0; i < 5; ++i) eps_(i) = v[i];
-    for (int i = 0; i < 4; ++i) eta_(i) = v[5 + i];
-    for (int i = 0; i < 12; ++i) fx_(i) = v[9 + i];
-    for (int i = 0; i < 16; ++i) p_(i) = v[21 + i];
-    for (int i = 0; i < 4; ++i) theta_hat_(i) = v[37 + i];
-    y_prev_ = v[41];
-    s_prev_ = v[42];
-    u_prev_ = v[43];
-    e_prev_ = v[44];
-    w_prev_ = v[45];
-    k_ = static_cast<std::int64_t>(v[46]);
-    flags_ = static_cast<std::int32_t>(v[47]);
-    first_ = v[48] != 0.0;
+    for (int i = 0; i < 12; ++i) fx_(i) = v[5 + i];
+    for (int i = 0; i < 16; ++i) p_(i) = v[17 + i];
+    for (int i = 0; i < 4; ++i) theta_hat_(i) = v[33 + i];
+    y_prev_ = v[37];
+    s_prev_ = v[38];
+    u_prev_ = v[39];
+    e_prev_ = v[40];
+    w_prev_ = v[41];
+    k_ = static_cast<std::int64_t>(v[42]);
+    flags_ = static_cast<std::int32_t>(v[43]);
+    first_ = v[44] != 0.0;
+    k_start_end_ = static_cast<std::int64_t>(v[45]);
+    rung_ = static_cast<int>(v[46]);
+    sat_count_ = static_cast<std::int64_t>(v[47]);
+    last_sat_sign_ = static_cast<int>(v[48]);
   }
   /// The counters and booleans of a flat state are in range.
   static bool state_valid(const double* v) noexcept {
-    return v[46] >= 0.0 && v[46] == std::floor(v[46]) && v[46] < 9.0e15 && v[47] >= 0.0 && v[47] <= 3.0 &&
-           v[47] == std::floor(v[47]) && (v[48] == 0.0 || v[48] == 1.0);
+    auto count = [](double x) noexcept { return x >= 0.0 && x == std::floor(x) && x < 9.0e15; };
+    const double f = v[43];
+    return count(v[42]) && count(f) && (f <= 3.0 || (f >= kFlagReducedGain && f <= kFlagReducedGain + 3.0)) &&
+           (v[44] == 0.0 || v[44] == 1.0) && count(v[45]) && count(v[46]) && v[46] < kRungs && count(v[47]) &&
+           (v[48] == -1.0 || v[48] == 0.0 || v[48] == 1.0);
   }
 
   const Vec4& theta_hat() const noexcept { return theta_hat_; }
@@ -340,8 +422,44 @@ class Aof {
 
  private:
   ControllerConfig config_{};
-  Mat5 ophi_ = Mat5::Identity();
-  Vec5 og0l_ = Vec5::Zero(), og1l_ = Vec5::Zero(), og0e4_ = Vec5::Zero();
+  struct ObserverDisc {  // exact discretization of the observer (see configure)
+    Mat5 phi = Mat5::Identity();
+    Vec5 g0l = Vec5::Zero(), g1l = Vec5::Zero(), g0e4 = Vec5::Zero();
+  };
+  /// Gains on [e, e', e'', e'''] of (s + w)^4.
+  static Vec4 chain_gains(double w) noexcept { return Vec4(w * w * w * w, 4.0 * w * w * w, 6.0 * w * w, 4.0 * w); }
+  /// Observer with poles (s + wo)^5 (L_i = C(5, i) wo^i), discretized for e linear between samples, w held.
+  static bool discretize_observer(double wo, double h, ObserverDisc* out) noexcept {
+    Vec5 l;
+    double binom = 1.0, power = 1.0;
+    for (int i = 1; i <= kN; ++i) {
+      binom = binom * (kN - i + 1) / i;
+      power *= wo;
+      l(i - 1) = binom * power;
+    }
+    Mat5 a0 = Mat5::Zero();
+    for (int i = 0; i < kN - 1; ++i) a0(i, i + 1) = 1.0;
+    a0.col(0) = -l;
+    Eigen::Matrix<double, 3 * kN, 3 * kN> m = Eigen::Matrix<double, 3 * kN, 3 * kN>::Zero();
+    m.template block<kN, kN>(0, 0) = a0 * h;
+    m.template block<kN, kN>(0, kN) = Mat5::Identity() * h;
+    m.template block<kN, kN>(kN, 2 * kN) = Mat5::Identity();
+    const Eigen::Matrix<double, 3 * kN, 3 * kN> e = m.exp();
+    const Mat5 g0 = e.template block<kN, kN>(0, kN), g1 = e.template block<kN, kN>(0, 2 * kN);
+    out->phi = e.template block<kN, kN>(0, 0);
+    out->g0l.noalias() = g0 * l;
+    out->g1l.noalias() = g1 * l;
+    out->g0e4 = g0.col(3);
+    return out->phi.allFinite() && g0.allFinite() && g1.allFinite();
+  }
+  ObserverDisc obs_[2]{};  // [0] nominal (s + wo)^5, [1] start-up (s + kStartBoost wo)^5
+  Vec4 kfb_start_ = Vec4::Zero();
+  std::int64_t k_start_ = 0, k_blend_ = 0, k_grace_ = 0;
+  std::int64_t k_start_end_ = 0;
+  std::int64_t k_window_ = 1, sat_count_ = 0;  // window length; alternations in the current window
+  int last_sat_sign_ = 0;                        // sign of the last saturated command (0: none yet)
+  double rung_scale_[kRungs] = {1.0, 1.0, 1.0, 1.0};
+  int rung_ = 0;  // sample at which the start-up gains end (k_start_, or earlier on saturation)
   Mat4 fphi_ = Mat4::Identity();
   Vec4 fg0_ = Vec4::Zero(), fg1_ = Vec4::Zero();
   Vec4 fc_ = Vec4::Zero();
