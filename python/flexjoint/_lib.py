@@ -56,7 +56,7 @@ FLAG_REJECTED = 4
 FLAG_REACQUIRED = 8
 FLAG_FROZEN = 16
 FLAG_RESTARTED = 32
-FLAG_REDUCED_BANDWIDTH = 64  # lqg: the saturation supervisor runs a lower rung
+FLAG_REDUCED_BANDWIDTH = 64  # lqg: the saturation supervisor runs a lower rung; aof: the limit-cycle supervisor does
 DISTURBANCE_KINDS = {"none": 0, "sine": 1, "step": 2}
 
 

@@ -192,7 +192,7 @@ class Controller:
     @property
     def flags(self) -> int:
         """Bits: 1 u clamped, 2 theta_hat projected, 4 reading rejected, 8 re-acquired,
-        64 lqg supervisor on a reduced bandwidth."""
+        64 lqg supervisor on a reduced bandwidth / aof limit-cycle supervisor on a reduced loop gain."""
         return self._out.flags
 
     @property
