@@ -36,7 +36,8 @@ static_assert(FJ_FLAG_SATURATED == flexjoint::Sample::kSaturated &&
                   FJ_FLAG_REACQUIRED == flexjoint::Sample::kReacquired &&
                   FJ_FLAG_REDUCED_BANDWIDTH == flexjoint::Sample::kReducedBandwidth &&
                   FJ_FLAG_REDUCED_BANDWIDTH == flexjoint::Controller::kFlagReducedBandwidth &&
-                  FJ_FLAG_REDUCED_BANDWIDTH == flexjoint::Lqg::kFlagReducedBandwidth,
+                  FJ_FLAG_REDUCED_BANDWIDTH == flexjoint::Lqg::kFlagReducedBandwidth &&
+                  FJ_FLAG_REDUCED_BANDWIDTH == flexjoint::Aof::kFlagReducedGain,
               "flag bits differ");
 static_assert(FJ_MAX_SINE_TERMS == flexjoint::kMaxSineTerms, "sine-term capacity differs");
 static_assert(FJ_MAX_PLANT_CHANGES == flexjoint::kMaxPlantChanges, "plant-change capacity differs");

@@ -131,7 +131,7 @@ struct Sample {
   double u = 0.0;          ///< torque held over [t, t + dt) [N m] (after the limit)
   double y_ref = 0.0;      ///< the user's y_d(t) [rad]
   double y_meas = 0.0;     ///< what the controller read of q1 [rad]
-  std::int32_t flags = 0;  ///< kSaturated: u clamped; kProjection: theta_hat clamped; kRejected: reading rejected (u held); kReacquired; kReducedBandwidth: lqg supervisor on a lower rung
+  std::int32_t flags = 0;  ///< kSaturated: u clamped; kProjection: theta_hat clamped; kRejected: reading rejected (u held); kReacquired; kReducedBandwidth: lqg / aof supervisor on a lower rung
   Vec4 z_hat = Vec4::Zero();              ///< NaN where the controller has no K-filters
   Vec4 z_hat_true_params = Vec4::Zero();  ///< NaN where the controller has no K-filters
   Vec4 theta_hat = Vec4::Zero();          ///< NaN unless ADSC

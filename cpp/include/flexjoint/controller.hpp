@@ -309,7 +309,7 @@ class Controller {
     kFlagReacquired = 8,
     kFlagFrozen = 16,
     kFlagRestarted = 32,
-    kFlagReducedBandwidth = 64  ///< lqg: the saturation supervisor runs a lower rung
+    kFlagReducedBandwidth = 64  ///< lqg: the saturation supervisor runs a lower rung; aof: the limit-cycle supervisor
   };
 
   /// Doubles of the common part of the flat state (see get_state).

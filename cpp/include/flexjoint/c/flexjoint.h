@@ -250,7 +250,7 @@ typedef struct fj_sample {
 #define FJ_FLAG_REACQUIRED 8  /**< accepted after max_rejections rejections despite its jump */
 #define FJ_FLAG_FROZEN 16     /**< rejected as a frozen sensor (with FJ_FLAG_REJECTED) */
 #define FJ_FLAG_RESTARTED 32  /**< first reading after a gap >= 0.1 s: filters restarted at rest on it */
-#define FJ_FLAG_REDUCED_BANDWIDTH 64  /**< lqg: the saturation supervisor runs a lower bandwidth rung */
+#define FJ_FLAG_REDUCED_BANDWIDTH 64  /**< lqg: the saturation supervisor runs a lower bandwidth rung; aof: the limit-cycle supervisor runs a lower gain rung */
 
 /** Caller-owned output arrays for fj_sim_run; a NULL pointer with length 0
  *  skips that signal. Row-major: x is n x 4. A non-NULL array must hold at
