@@ -20,6 +20,10 @@ target_include_directories(fj_bench_micro PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 # flexjoint_core: the header library; flexjoint: the C API (fj_sim_run benchmark).
 target_link_libraries(fj_bench_micro PRIVATE flexjoint_core flexjoint flexjoint_warnings benchmark::benchmark)
 
+# The library's 20 s run against the hand-written loop as paired per-round ratios.
+add_executable(fj_bench_ratio bench_ratio.cpp)
+target_link_libraries(fj_bench_ratio PRIVATE flexjoint_core flexjoint flexjoint_warnings)
+
 # The allocation counter of the tests replaces malloc/new for this program.
 add_executable(fj_bench_jitter bench_jitter.cpp ${PROJECT_SOURCE_DIR}/cpp/tests/alloc_counter.cpp)
 target_include_directories(fj_bench_jitter PRIVATE ${CMAKE_CURRENT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/cpp/tests)

@@ -481,6 +481,13 @@ def run_cpp(build: Path, quick: bool, repeat: int, pin: int | None, log=print) -
         log("c++: " + " ".join(jcmd[:-2]))
         _run_checked(jcmd)
         out["jitter"] = json.loads(jfile.read_text())
+        ratio_bin = build / "bench" / "fj_bench_ratio"
+        if ratio_bin.is_file():  # the issue-12 ratios, paired per round (bench_ratio.cpp)
+            rfile = Path(tmp) / "ratio.json"
+            rcmd = [str(ratio_bin), "--rounds", str(5 if quick else 200), "--json", str(rfile)]
+            log("c++: " + " ".join(rcmd[:-2]))
+            _run_checked(rcmd)
+            out["ratio"] = json.loads(rfile.read_text())
     out["micro_context"] = raw.get("context", {})
     out["micro"] = _micro_table(raw)
     out["micro_repetitions"] = reps
@@ -555,14 +562,15 @@ def targets(result: dict) -> list[dict]:
     add("heap allocations per closed-loop step", adsc["allocations_per_step"] if adsc and counting else None,
         0.0, "")
     # Issue 12: the library's 20 s run against the hand-written loop of the same
-    # algorithm (bench/minimal_loop.hpp), medians of the same run.
-    floor = get("BM_MinimalRun20s") if micro else None
-    for name, what in (("BM_Run20sBatch/adsc_nolog", "batch call, same outputs as the loop (u only)"),
-                       ("BM_Run20sBatch/adsc", "batch call, every sample logged"),
-                       ("BM_Run20s/adsc", "per-sample step(), every sample logged")):
-        v = get(name) if micro else None
-        add(f"20 s ADSC run, {what}, vs the hand-written loop (CPU-time medians)",
-            v / floor if v and floor else None, 1.15, "x")
+    # algorithm (bench/minimal_loop.hpp): medians of per-round paired ratios
+    # (fj_bench_ratio), which the VM's speed drift does not move.
+    ratios = (cpp.get("ratio") or {}).get("variants", {})
+    for name, what in (("batch_nolog", "batch call, same outputs as the loop (u only)"),
+                       ("batch_logged", "batch call, every sample logged"),
+                       ("step_logged", "per-sample step(), every sample logged"),
+                       ("c_api", "fj_sim_run, all ten output arrays")):
+        v = ratios.get(name, {}).get("ratio_median")
+        add(f"20 s ADSC run, {what}, vs the hand-written loop (median of paired ratios)", v, 1.15, "x")
     py = result["python"]["peers"]
     dur = result["scenario"]["duration"]
     add(f"{dur:g} s run at 1 kHz through flexjoint.simulate, median", py["simulate"]["median_s"] * 1e3,
@@ -702,6 +710,18 @@ def render_markdown(result: dict, findings: str | None, before_after: dict | Non
                 run_ms = micro[name]["median_ns"] * micro[name]["steps"] / 1e6
                 L.append(f"- `{name}`: {run_ms:.2f} ms for the 20 s run ({20e3 / run_ms:,.0f}x real time)")
         L.append("")
+        rt = cpp.get("ratio")
+        if rt:
+            L.append(f"Paired ratios (`fj_bench_ratio`, {rt['rounds']} rounds; each round times one 20 s run of every "
+                     "variant and of the hand-written loop back to back in shuffled order; median and quartiles of "
+                     "the per-round ratio variant / loop):")
+            L.append("")
+            L.append("| variant | median ns/sample | ratio to the loop (p50) | p25 | p75 |")
+            L.append("|---|---:|---:|---:|---:|")
+            for name, row in rt["variants"].items():
+                L.append(f"| {name} | {row['median_ns_per_sample']:.1f} | {row['ratio_median']:.3f} | "
+                         f"{row['ratio_p25']:.3f} | {row['ratio_p75']:.3f} |")
+            L.append("")
         L.append("`BM_MinimalLoopSample` keeps its state in memory between samples, as a controller object (and a "
                  "firmware tick) does; `BM_MinimalRun20s` is the same code inlined into one 20 s loop, where GCC "
                  "keeps the state in registers across samples. The machine's speed drifts over the day (other "
