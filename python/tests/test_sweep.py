@@ -202,6 +202,25 @@ def test_true_plant_keys_and_scaled_values():
         parse_spec({"base": "recommended", "grid": {"plant_change[1].I": [1.2]}, "metrics": {"max_abs_error": {}}})
 
 
+def test_run_rows_needs_no_pyarrow(monkeypatch):
+    """flexjoint reproduce runs its shipped studies through run_rows: the same rows as sweep(), and
+    no pyarrow (the sweep extra) needed."""
+    spec = small_spec(random={"n": 2, "seed": 3, "plant.Mgl": {"uniform": [3.5, 6.5]}})
+    pytest.importorskip("pyarrow")
+    expected = flexjoint.sweep(spec, quiet=True).to_pylist()
+    monkeypatch.setitem(sys.modules, "pyarrow", None)          # import pyarrow now fails
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
+    with pytest.raises(Exception, match="pyarrow"):
+        flexjoint.sweep(spec, quiet=True)
+    rows = flexjoint.sweep.run_rows(spec, workers=2)
+    assert len(rows) == len(expected) == 8
+    for a, b in zip(rows, expected):
+        for k, v in b.items():
+            if k == "wall_time":
+                continue
+            assert a[k] == v or (isinstance(v, float) and math.isnan(v) and math.isnan(a[k])), (k, a[k], v)
+
+
 def test_cli_bad_spec_exit_2_one_line(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text('base = "recommended"\n[grid]\n"controller.surface_gains[7]" = [1.0]\n[metrics]\nmax_abs_error = {}\n')

@@ -28,7 +28,7 @@ from ..api import simulate
 from ..config import SHIPPED, Config
 from ..metrics import max_abs_error_after, rms_error_window, u_hf_rms
 from ..sweep import spec_data
-from ..sweep.core import sweep as run_sweep
+from ..sweep.core import run_rows
 
 CONTROLLERS = (("recommended", "paper ADSC (recommended)"), ("hardware", "adaptive (hardware)"),
                ("lqg", "known model (lqg)"))
@@ -77,7 +77,7 @@ def study_spec(study: str, prefix: str, base: dict | None = None, duration: floa
 
 
 def _rows(spec: dict) -> list[dict]:
-    return run_sweep(spec, quiet=True).to_pylist()
+    return run_rows(spec)   # threads, in memory: no pyarrow needed
 
 
 def _num(v):

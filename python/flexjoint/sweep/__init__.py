@@ -18,7 +18,7 @@ from __future__ import annotations
 import sys
 import types
 
-from .core import SCHEDULERS, SweepInterrupted, SweepResult, default_workers, sweep
+from .core import SCHEDULERS, SweepInterrupted, SweepResult, default_workers, run_rows, sweep
 from .metrics import METRICS
 from .results import read_meta, read_results
 from .spec import SHIPPED_SPECS, SpecError, SweepSpec, parse_spec, shipped_specs
@@ -48,4 +48,4 @@ class _CallableModule(types.ModuleType):
 sys.modules[__name__].__class__ = _CallableModule
 
 __all__ = ["METRICS", "SCHEDULERS", "SpecError", "SweepInterrupted", "SweepResult", "SweepSpec", "default_workers",
-           "parse_spec", "read_meta", "read_results", "shipped_specs", "spec_data", "spec_path", "sweep"]
+           "run_rows", "parse_spec", "read_meta", "read_results", "shipped_specs", "spec_data", "spec_path", "sweep"]

@@ -175,3 +175,23 @@ def sweep(spec: Mapping | str | Path | SweepSpec, out: str | Path | None = None,
                              _lib.ERR_INTERNAL)
     return SweepResult(table=table, spec=s, out=Path(out) if out is not None else None, ran=state["ran"],
                        seconds=seconds, scheduler=scheduler, workers=workers, info=info)
+
+
+def run_rows(spec: Mapping | str | Path | SweepSpec, *, workers: int | None = None) -> list[dict]:
+    """The rows of a sweep (dicts as in the table, sorted by run), run on `workers` threads
+    and kept in memory: no output directory, no progress bar, and no pyarrow needed (what
+    `flexjoint reproduce` uses for its shipped studies, so that it runs without the sweep
+    extra). Same rows, bit for bit, as ``sweep(spec).to_pylist()``."""
+    s = parse_spec(spec)
+    workers = default_workers() if workers is None else workers
+    if not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"--workers: expected an integer >= 1, got {workers!r}")
+    runs = list(range(s.n_runs))
+    tasks = list(batches(runs, default_batch_size(len(runs), workers, 16, 256)))
+    rows: list[dict] = []
+    execute_threads(s, tasks, workers, False, lambda results: rows.extend(row for row, _ in results))
+    rows.sort(key=lambda r: r["run"])
+    if len(rows) != s.n_runs:
+        raise FlexjointError(f"sweep: {len(rows)} rows for {s.n_runs} runs (runs lost)", _lib.ERR_INTERNAL)
+    return rows
+
