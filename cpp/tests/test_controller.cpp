@@ -346,6 +346,46 @@ TEST(Controller, StateRoundTripContinuesBitIdentically) {
   }
 }
 
+// A fault (a huge finite reading overflows the law) then reset(): the saved
+// state is at rest and finite, so it round-trips (found by the C API fuzzer:
+// DSC kept its overflowed filter values through reset).
+TEST(Controller, StateAfterFaultAndResetRoundTrips) {
+  for (ControllerKind kind : {ControllerKind::backstepping, ControllerKind::dsc, ControllerKind::adsc,
+                              ControllerKind::lqg}) {
+    ControllerSetup s = kind == ControllerKind::adsc ? recommended_adsc() : ControllerSetup{};
+    s.controller.kind = kind;
+    s.controller.max_measurement_step = std::numeric_limits<double>::infinity();  // no jump check
+    if (kind == ControllerKind::dsc) s.controller.filter_time_constants = Vec3::Constant(0.01);
+    Controller a, b;
+    Diagnostic d;
+    ASSERT_EQ(a.configure(s, &d), Status::ok) << d.message;
+    ASSERT_EQ(b.configure(s, &d), Status::ok);
+    bool faulted = false;
+    for (int k = 0; k < 50; ++k) {
+      ControllerInput in;
+      const double t = k * 1e-3;
+      in.y = k == 30 ? 1e308 : 0.3 * std::sin(2 * t);
+      in.x = Vec4(in.y, 0.0, k == 30 ? 1e308 : 0.0, 0.0);
+      for (int m = 0; m < 5; ++m) in.yd[m] = std::sin(t + m * 1.5707963267948966);
+      ControllerOutput out;
+      const Status st = a.step(in, &out);
+      ASSERT_TRUE(std::isfinite(out.u));
+      if (st == Status::controller_fault) {
+        faulted = true;
+        a.reset();
+        break;
+      }
+    }
+    std::vector<double> v(static_cast<size_t>(a.state_size()));
+    a.get_state(v.data());
+    if (faulted) {
+      for (double x : v) EXPECT_TRUE(std::isfinite(x)) << controller_kind_name(kind);
+    }
+    EXPECT_EQ(b.set_state(v.data(), static_cast<int>(v.size()), &d), Status::ok)
+        << controller_kind_name(kind) << ": " << d.message;
+  }
+}
+
 // ---- measurement faults against the plant ---------------------------------------
 
 TEST(ControllerFaults, RawAdscIsPoisonedByOneNan) {

@@ -97,6 +97,10 @@ class AdscT {
   void reset() noexcept {
     first_ = true;
     restarted_ = false;
+    // The filters restart on the first sample anyway; clearing them here keeps
+    // no stale (possibly non-finite, after a fault) value in the state.
+    kfilters_.reset(S(0));
+    for (auto& f : filters_) f.start(S(0));
     theta_hat_ = theta0_;
     u_prev_ = S(0);
     saturated_ = false;

@@ -125,8 +125,13 @@ class DscT {
     return Status::ok;
   }
 
-  /// Filters start at rest at the next sample. Real-time safe.
-  void reset() noexcept { first_ = true; }
+  /// Filters start at rest at the next sample (cleared now, so that no stale,
+  /// possibly non-finite value stays in the state). Real-time safe.
+  void reset() noexcept {
+    first_ = true;
+    for (auto& f : filters_) f.start(S(0));
+    e_.setZero();
+  }
 
   /// u from the full state x and yd[0..1] = y_d, y_d'. Real-time safe.
   Status step(const Vec4T<S>& x, const S* yd, S* u) noexcept {
