@@ -219,6 +219,23 @@ class _KFilters:
         return xi[:, 0] + a1 * xi[:, 1] + a2 * xi[:, 2] + a3 * xi[:, 3] + b0 * xi[:, 4]
 
 
+def plant_step(x, u, t, h, substeps, p, disturbance):
+    """x after one sample period h from time t with u held: `substeps` classic RK4 steps, d(t) at
+    each stage time (as Plant::step)."""
+    hs = h / substeps
+    for m in range(substeps):
+        t0 = t + m * hs
+        d0 = _disturbance(disturbance, t0)
+        dm = _disturbance(disturbance, t0 + 0.5 * hs)
+        d1 = _disturbance(disturbance, t0 + hs)
+        k1 = _plant_rhs(x, u, d0, p)
+        k2 = _plant_rhs(x + 0.5 * hs * k1, u, dm, p)
+        k3 = _plant_rhs(x + 0.5 * hs * k2, u, dm, p)
+        k4 = _plant_rhs(x + hs * k3, u, d1, p)
+        x = x + (hs / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    return x
+
+
 def _plant_rhs(x, u, d, p):
     spring = p["K"] * (x[0] - x[2])
     return np.array([x[1], -(p["Mgl"] * math.sin(x[0]) + spring) / p["I"], x[3], (u + spring - d) / p["J"]])
@@ -394,17 +411,7 @@ def simulate_sampled(config=None) -> dict:
             out["z_hat_true_params"][i] = aof.estimate(*true_c)
             out["theta_hat"][i] = th
 
-        hs = h / substeps
-        for m in range(substeps):
-            t0 = t + m * hs
-            d0 = _disturbance(data["disturbance"], t0)
-            dm = _disturbance(data["disturbance"], t0 + 0.5 * hs)
-            d1 = _disturbance(data["disturbance"], t0 + hs)
-            k1 = _plant_rhs(x, u, d0, p)
-            k2 = _plant_rhs(x + 0.5 * hs * k1, u, dm, p)
-            k3 = _plant_rhs(x + 0.5 * hs * k2, u, dm, p)
-            k4 = _plant_rhs(x + hs * k3, u, d1, p)
-            x = x + (hs / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        x = plant_step(x, u, t, h, substeps, p, data["disturbance"])
         u_prev = u
 
     out["t"][n_valid:] = np.arange(n_valid, n) * h

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from ..config import Config
-from ..sampled import _Measurement, _disturbance, _plant_rhs, _transition, sine_sum
+from ..sampled import _Measurement, _transition, plant_step, sine_sum
 from .design import CLIMB_FRACTION, RUNGS, design
 
 NAN = float("nan")
@@ -115,17 +115,7 @@ def simulate_lqg_sampled(config=None, trace=False) -> dict:
         u, flags = c.step(y, yd, yd_half)
         out["x"][i], out["u"][i], out["y_ref"][i], out["y_meas"][i], out["flags"][i] = x, u, yd_user[0], y, flags
         out["x_hat"][i], out["d_hat"][i], out["rung"][i] = c.xi[:4], c.xi[4], c.rung
-        hs = h / substeps
-        for m in range(substeps):
-            t0 = t + m * hs
-            d0 = _disturbance(data["disturbance"], t0)
-            dm = _disturbance(data["disturbance"], t0 + 0.5 * hs)
-            d1 = _disturbance(data["disturbance"], t0 + hs)
-            k1 = _plant_rhs(x, u, d0, p)
-            k2 = _plant_rhs(x + 0.5 * hs * k1, u, dm, p)
-            k3 = _plant_rhs(x + 0.5 * hs * k2, u, dm, p)
-            k4 = _plant_rhs(x + hs * k3, u, d1, p)
-            x = x + (hs / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        x = plant_step(x, u, t, h, substeps, p, data["disturbance"])
     out["diverged_at"] = diverged_at
     out["n_valid"] = n_valid
     return out
