@@ -168,7 +168,11 @@ struct Instance {
   FJ_PR("controller.aof.regressor_bandwidth", c.aof.regressor_bandwidth, "aof: regression filter [rad/s]"), \
   FJ_PR("controller.aof.forgetting_time", c.aof.forgetting_time, "aof: covariance drift time T_f [s]"),     \
   FJ_PR("controller.aof.dead_zone", c.aof.dead_zone, "aof: dead zone on the prediction error [N m]"),       \
-  FJ_VEC4("controller.aof.covariance", c.aof.covariance, "aof: diagonal of P(0)")
+  FJ_VEC4("controller.aof.covariance", c.aof.covariance, "aof: diagonal of P0"),                          \
+  FJ_PR("controller.aof.identified_bandwidth", c.aof.identified_bandwidth,                                  \
+        "aof: Butterworth feedback radius after identification [rad/s]; 0: off"),                           \
+  FJ_PR("controller.aof.identified_observer_bandwidth", c.aof.identified_observer_bandwidth,                \
+        "aof: Butterworth observer radius after identification [rad/s]; 0: off")
 
 const Var kClosedLoopVars[] = {
     FJ_PR("simulation.dt", cfg.dt, "sample period [s]"),

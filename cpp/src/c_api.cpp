@@ -168,6 +168,8 @@ ControllerConfig to_cpp(const fj_controller_config& c) {
   r.aof.forgetting_time = c.aof.forgetting_time;
   r.aof.dead_zone = c.aof.dead_zone;
   copy_in(r.aof.covariance, c.aof.covariance);
+  r.aof.identified_bandwidth = c.aof.identified_bandwidth;
+  r.aof.identified_observer_bandwidth = c.aof.identified_observer_bandwidth;
   r.max_velocity = c.max_velocity;
   r.max_measurement_step = c.max_measurement_step;
   r.max_rejections = c.max_rejections;
@@ -200,6 +202,8 @@ fj_controller_config to_c(const ControllerConfig& c) {
   r.aof.forgetting_time = c.aof.forgetting_time;
   r.aof.dead_zone = c.aof.dead_zone;
   copy_out(r.aof.covariance, c.aof.covariance);
+  r.aof.identified_bandwidth = c.aof.identified_bandwidth;
+  r.aof.identified_observer_bandwidth = c.aof.identified_observer_bandwidth;
   r.max_velocity = c.max_velocity;
   r.max_measurement_step = c.max_measurement_step;
   r.max_rejections = c.max_rejections;

@@ -140,6 +140,11 @@ TEST(Aof, RejectsInvalidConfigurationAndKeepsTheOldOne) {
       {[](ControllerConfig& c) { c.theta_min(3) = 0.0; }, Status::non_positive, "theta4"},
       {[](ControllerConfig& c) { c.theta0(0) = NAN; }, Status::not_finite, "controller.theta0[0]"},
       {[](ControllerConfig& c) { c.torque_limit = -1.0; }, Status::non_positive, "controller.torque_limit"},
+      {[](ControllerConfig& c) { c.aof.identified_bandwidth = -1.0; }, Status::negative,
+       "controller.aof.identified_bandwidth"},
+      {[](ControllerConfig& c) { c.aof.identified_observer_bandwidth = NAN; }, Status::not_finite,
+       "controller.aof.identified_observer_bandwidth"},
+      {[](ControllerConfig& c) { c.aof.identified_bandwidth = 4000.0; }, Status::out_of_range, "Nyquist"},
   };
   for (const Case& k : cases) {
     ControllerConfig c = good.controller;
@@ -153,4 +158,92 @@ TEST(Aof, RejectsInvalidConfigurationAndKeepsTheOldOne) {
   ControllerConfig c = good.controller;
   c.aof.forgetting_time = INFINITY;
   EXPECT_EQ(ctrl.configure(c, 1e-3, &diag), Status::ok) << diag.message;
+}
+
+// The shipped hardware design (issue 9) at the stiff corner of the +-30 % box (I = J = 0.7,
+// K = 52: b0 = 2.6 b0 of the box centre, beyond the binomial design's gain margin), from the
+// unknown x(0) = [0.5, 0, 0, 0], quantized noisy q1, |u| <= 20 N m, theta_hat(0) = nominal:
+// the start-up transient identifies 1 / b0 within 10 % by the end of the identification
+// window (3 s), the feedback model follows theta_hat in the window and stays frozen after it,
+// and the loop then runs the identified Butterworth gains without saturating.
+TEST(Aof, StartUpIdentificationSchedulesTheFeedbackModel) {
+  SimConfig cfg;
+  cfg.controller.kind = ControllerKind::aof;
+  const PlantParams p0 = cfg.plant;
+  // theta box of +-35 % ranges of I, J, K, Mgl (theta is monotone in each)
+  const double lo = 0.65, hi = 1.35;
+  cfg.controller.theta_min = Vec4(2 * lo * p0.link_inertia, lo * p0.gravity_torque * lo * p0.motor_inertia / (hi * p0.stiffness),
+                                  lo * p0.gravity_torque, lo * p0.link_inertia * lo * p0.motor_inertia / (hi * p0.stiffness));
+  cfg.controller.theta_max = Vec4(2 * hi * p0.link_inertia, hi * p0.gravity_torque * hi * p0.motor_inertia / (lo * p0.stiffness),
+                                  hi * p0.gravity_torque, hi * p0.link_inertia * hi * p0.motor_inertia / (lo * p0.stiffness));
+  cfg.controller.theta0 = CanonicalParams::from_plant(p0).theta();
+  cfg.controller.torque_limit = 20.0;
+  cfg.controller.aof.identified_bandwidth = 10.0;
+  cfg.controller.aof.identified_observer_bandwidth = 11.5;
+  cfg.reference_transition_time = 0.3;
+  cfg.measurement.noise_std = 1e-4;
+  cfg.measurement.encoder_counts_per_rev = 65536;
+  cfg.plant.link_inertia = 0.7;
+  cfg.plant.motor_inertia = 0.7;
+  cfg.plant.stiffness = 52.0;
+  cfg.plant.gravity_torque = 6.5;
+  const Vec4 truth = CanonicalParams::from_plant(cfg.plant).theta();
+  ClosedLoop loop;
+  Diagnostic diag;
+  ASSERT_EQ(loop.configure(cfg, &diag), Status::ok) << diag.message;
+  const Vec4 centre = loop.aof().feedback_model();
+  EXPECT_GT(centre(3) / truth(3), 2.0);  // b0 of the plant > 2x the box centre's
+  Sample s;
+  Vec4 frozen = Vec4::Zero();
+  double worst = 0.0;
+  int saturated_after_3s = 0;
+  for (int k = 0; k <= 10000; ++k) {
+    ASSERT_EQ(loop.step(&s), Status::ok) << "t = " << s.t;
+    ASSERT_TRUE(std::isfinite(s.u));
+    if (k == 3000) {  // end of the identification window (lambda t = 15, lambda = 5)
+      frozen = loop.aof().feedback_model();
+      EXPECT_EQ(frozen, loop.aof().theta_hat());
+      EXPECT_LT(std::abs(frozen(3) / truth(3) - 1.0), 0.1) << frozen.transpose();
+    }
+    if (k > 3000) {
+      ASSERT_EQ(loop.aof().feedback_model(), frozen) << "t = " << s.t;
+      saturated_after_3s += (s.flags & Sample::kSaturated) != 0;
+    }
+    if (s.t >= 5.0) worst = std::max(worst, std::abs(s.x(0) - s.y_ref));
+  }
+  EXPECT_EQ(saturated_after_3s, 0);
+  EXPECT_LT(worst, 0.01);
+  EXPECT_EQ(loop.aof().flags() & Aof::kFlagReducedGain, 0);
+}
+
+// restart() (a long measurement gap) keeps what was learned (theta_hat, theta_c) and runs the
+// identification window again with a new free response: the state after it round-trips.
+TEST(Aof, RestartKeepsTheEstimateAndClearsTheFreeResponse) {
+  SimConfig cfg = aof_config();
+  cfg.measurement.noise_std = 1e-4;
+  ClosedLoop loop;
+  Diagnostic diag;
+  ASSERT_EQ(loop.configure(cfg, &diag), Status::ok) << diag.message;
+  Sample s;
+  for (int k = 0; k < 1000; ++k) ASSERT_EQ(loop.step(&s), Status::ok);
+  Aof a = loop.aof();
+  double before[Aof::kStateSize];
+  a.get_state(before);
+  for (int i = 0; i < 4; ++i) EXPECT_NE(before[89 + i], 0.0);  // nu learned in the window
+  a.restart();
+  double after[Aof::kStateSize];
+  a.get_state(after);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(after[81 + i], before[81 + i]);  // theta_hat
+    EXPECT_EQ(after[93 + i], before[93 + i]);  // theta_c
+    EXPECT_EQ(after[89 + i], 0.0);             // nu
+    EXPECT_EQ(a.covariance()(i, i), before[17 + 9 * i]);
+  }
+  EXPECT_EQ(after[102], 0.0);  // k: the window starts again
+  EXPECT_TRUE(Aof::state_valid(after));
+  Aof b = a;
+  b.set_state(after);
+  double again[Aof::kStateSize];
+  b.get_state(again);
+  EXPECT_EQ(std::memcmp(after, again, sizeof(after)), 0);
 }

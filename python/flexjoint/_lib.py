@@ -94,7 +94,8 @@ class PlantChange(ctypes.Structure):
 
 class AofParams(ctypes.Structure):
     _fields_ = [("bandwidth", c_double), ("observer_bandwidth", c_double), ("regressor_bandwidth", c_double),
-                ("forgetting_time", c_double), ("dead_zone", c_double), ("covariance", c_double * 4)]
+                ("forgetting_time", c_double), ("dead_zone", c_double), ("covariance", c_double * 4),
+                ("identified_bandwidth", c_double), ("identified_observer_bandwidth", c_double)]
 
 
 class ControllerConfig(ctypes.Structure):

@@ -7,13 +7,19 @@ In short (y = q1 measured, e = y - y_d, theta = [I + J, Mgl J/K, Mgl, I J/K]):
   u_ff      = theta_hat . [y_d(2), (sin y_d)(2), sin y_d, y_d(4)] at t + h/2 (Taylor shift)
               (x(n) = n-th time derivative);
   eps_hat   = extended-state observer of [e, e(1), e(2), e(3), sigma], poles (s + w_o)^5,
-              model-assisted with the fixed feedback model theta_c (centre of the box);
+              model-assisted with the feedback model theta_c (centre of the box; theta_hat from
+              0.5 s to the end of the identification window lambda t = 15; then frozen);
   u         = u_ff + theta_c4 (Df_hat - k . eps_hat - sigma_hat), k from (s + w_c)^4, clamped;
-  theta_hat = least squares (random-walk drift P0 h / T_f, dead zone, projection) on
-              F[u] = theta . [s^2 F[y], s^2 F[sin y], F[sin y], s^4 F[y]], F = lambda^4 / (s + lambda)^4.
+  theta_hat = the projection onto the box of the least-squares estimate theta_ls of
+              F[u] = theta . [s^2 F[y], s^2 F[sin y], F[sin y], s^4 F[y]] (+ nu . psi(t) in the
+              window: the filters' free response e^(-lambda t) (lambda t)^j / j!, j = 0..3),
+              F = lambda^4 / (s + lambda)^4, P(0) = diag(10 P0, 1e6 I), random walk P0_3 h / T_f
+              along the load direction [0, theta_c2 / theta_c3, 1, 0], dead zone;
   start-up: for 6 s after reset the observer (s + 1.5 w_o)^5 and the feedback (s + 1.5 w_c)^4
               where their command fits the limit, blended back over 1 s, ended early by the first
-              saturation after 1.5 s; the estimator waits for lambda t = 15;
+              saturation after 1.5 s;
+  identified gains: after the window a Butterworth observer of radius w_io and feedback of
+              radius w_ic (blended in over 1 s), where configured;
   supervisor: 4 saturations at alternating limits within a 1 s window raise b0_c by sqrt 2 (3 rungs).
 """
 from __future__ import annotations
@@ -30,8 +36,14 @@ def _chain_gains(w: float, n: int) -> np.ndarray:
     return np.array([math.comb(n, i) * w ** i for i in range(1, n + 1)])
 
 
-# Start-up gains and the estimator's hold-off (constants of aof.hpp, same values).
-HOLD_LAMBDA_TIMES = 15.0
+# Constants of aof.hpp, same values.
+IDENT_LAMBDA_TIMES = 15.0
+SCHEDULE_TIME = 0.5
+START_PRIOR = 10.0
+NU_VARIANCE = 1.0e6
+# unit Butterworth polynomials of order 4 and 5: coefficients after the leading s^n
+BUTTER4 = (2.6131259297527532, 3.4142135623730950, 2.6131259297527532, 1.0)
+BUTTER5 = (3.2360679774997897, 5.2360679774997897, 5.2360679774997897, 3.2360679774997897, 1.0)
 START_BOOST = 1.5
 START_TIME = 6.0
 BLEND_TIME = 1.0
@@ -43,9 +55,15 @@ RUNG_RATIO = math.sqrt(2.0)
 FLAG_REDUCED_GAIN = 64
 
 
-def _observer(wo: float, h: float):
-    """Exact discretization of the (s + wo)^5 observer: phi, G0 L, G1 L, G0 e4."""
-    L = _chain_gains(wo, 5)
+def _butterworth_gains(w: float, n: int) -> np.ndarray:
+    """Coefficients c_1..c_n of the Butterworth polynomial of order n (4 or 5) and radius w."""
+    c = BUTTER4 if n == 4 else BUTTER5
+    return np.array([c[i - 1] * w ** i for i in range(1, n + 1)])
+
+
+def _observer(wo: float, h: float, butterworth: bool = False):
+    """Exact discretization of the (s + wo)^5 (or Butterworth) observer: phi, G0 L, G1 L, G0 e4."""
+    L = _butterworth_gains(wo, 5) if butterworth else _chain_gains(wo, 5)
     ao = np.zeros((5, 5))
     for i in range(4):
         ao[i, i + 1] = 1.0
@@ -73,10 +91,15 @@ class AofController:
         wc, wo, lam = g["bandwidth"], g["observer_bandwidth"], g["regressor_bandwidth"]
         nyquist = math.pi / h
         c = _chain_gains(wc, 4)
-        self.kfb = np.array([c[3], c[2], c[1], c[0]])  # on [e, e', e'', e''']
+        self.kfb_robust = np.array([c[3], c[2], c[1], c[0]])  # on [e, e', e'', e''']
         c = _chain_gains(min(START_BOOST * wc, max(wc, nyquist)), 4)
         self.kfb_start = np.array([c[3], c[2], c[1], c[0]])
-        self.obs = [_observer(wo, h), _observer(min(START_BOOST * wo, max(wo, nyquist)), h)]
+        wic, wio = g.get("identified_bandwidth", 0.0), g.get("identified_observer_bandwidth", 0.0)
+        c = _butterworth_gains(wic, 4)
+        self.kfb_ident = np.array([c[3], c[2], c[1], c[0]]) if wic > 0 else self.kfb_robust
+        # [identified, start-up, robust], indexed as in aof.hpp
+        self.obs = [_observer(wio, h, True) if wio > 0 else _observer(wo, h),
+                    _observer(min(START_BOOST * wo, max(wo, nyquist)), h), _observer(wo, h)]
         self.k_start = math.ceil(START_TIME / h)
         self.k_blend = math.ceil(BLEND_TIME / h)
         self.k_grace = math.ceil(START_GRACE_TIME / h)
@@ -95,21 +118,27 @@ class AofController:
         self.fphi, self.fg0, self.fg1 = e[0:4, 0:4], e[0:4, 4].copy(), e[0:4, 5].copy()
         tf = g["forgetting_time"]
         self.drift = h / tf if math.isfinite(tf) else 0.0
-        self.k_hold = math.ceil(HOLD_LAMBDA_TIMES / (lam * h))  # no update before lambda t = 15 (aof.hpp)
+        self.k_ident = math.ceil(IDENT_LAMBDA_TIMES / (lam * h))  # identification window (aof.hpp 4.)
+        self.k_schedule = math.ceil(SCHEDULE_TIME / h)
+        self.lam_h = lam * h
         self.dead_zone = g["dead_zone"]
         self.p0 = np.diag(np.asarray(g["covariance"], dtype=float))
         self.p_trace_max = float(np.sum(g["covariance"]))
         self.theta0 = np.asarray(ctrl["theta0"], dtype=float)
         self.th_min = np.array([b[0] for b in bounds], dtype=float)
         self.th_max = np.array([b[1] for b in bounds], dtype=float)
-        self.theta_fb = feedback_model(bounds)
+        self.theta_fb0 = feedback_model(bounds)
         self.limit = math.inf if ctrl["torque_limit"] is None else ctrl["torque_limit"]
         self.reset()
 
     def reset(self):
         self.first = True
         self.theta = np.minimum(np.maximum(self.theta0, self.th_min), self.th_max)
-        self.P = self.p0.copy()
+        self.theta_ls = self.theta.copy()
+        self.theta_fb = self.theta_fb0.copy()
+        self.P = np.zeros((8, 8))
+        self.P[:4, :4] = START_PRIOR * self.p0
+        self.restart_free_response()
         self.eps = np.zeros(5)
         self.eta = np.zeros(4)
         self.fx = np.zeros((4, 3))  # columns: F[y], F[sin y], F[u] and their derivatives
@@ -120,6 +149,33 @@ class AofController:
         self.rung = 0
         self.sat_count = 0  # alternations of the saturated sign in the current window
         self.last_sat_sign = 0
+
+    def restart_free_response(self):
+        """nu = 0 with covariance NU_VARIANCE I, uncorrelated with theta."""
+        self.nu = np.zeros(4)
+        self.P[:4, 4:] = 0.0
+        self.P[4:, :4] = 0.0
+        self.P[4:, 4:] = NU_VARIANCE * np.eye(4)
+
+    def restart(self):
+        """After a long measurement gap (aof.hpp restart())."""
+        self.first = True
+        self.k = 0
+        self.k_start_end = self.k_start
+        self.restart_free_response()
+
+    def _drift(self):
+        """Random walk along the load direction [0, theta_c2 / theta_c3, 1, 0]."""
+        tc = self.theta_fb
+        r = tc[1] / tc[2] if tc[2] != 0.0 else 0.0
+        q = self.drift * self.p0[2, 2]
+        self.P[1, 1] += q * r * r
+        self.P[1, 2] += q * r
+        self.P[2, 1] += q * r
+        self.P[2, 2] += q
+
+    def _observer_index(self) -> int:
+        return 1 if self.k < self.k_start_end else (2 if self.k <= self.k_ident else 0)
 
     def estimate(self, a1, a2, a3, b0):
         """Canonical state z (canonical.hpp) implied by the estimated derivatives."""
@@ -143,7 +199,7 @@ class AofController:
             self.fx = np.zeros((4, 3))
             self.fx[0, 0], self.fx[0, 1] = y, sy
         else:
-            ophi, og0l, og1l, og0e4 = self.obs[1 if self.k < self.k_start_end else 0]
+            ophi, og0l, og1l, og0e4 = self.obs[self._observer_index()]
             self.eps = (ophi @ self.eps + og0l * self.e_prev + og1l * (e - self.e_prev)
                         + og0e4 * self.w_prev)
             w = np.array([self.y_prev, self.s_prev, self.u_prev])
@@ -155,22 +211,39 @@ class AofController:
         self.flags = 0
         if not self.first:
             self.k += 1
-        if not self.first and self.k > self.k_hold:
-            err = fu[0] - self.theta @ phi
-            if abs(err) > self.dead_zone:
-                err -= math.copysign(self.dead_zone, err)
-                self.P = self.P + self.drift * self.p0
-                pphi = self.P @ phi
-                gain = pphi / (1.0 + phi @ pphi)
-                self.theta = self.theta + gain * err
-                self.P = self.P - np.outer(gain, pphi)
-                tr = np.trace(self.P)
-                if tr > self.p_trace_max:
-                    self.P = self.P * (self.p_trace_max / tr)
-            projected = np.minimum(np.maximum(self.theta, self.th_min), self.th_max)
-            if np.any(projected != self.theta):
+            if self.k <= self.k_ident:  # identification window: [theta, nu] (aof.hpp 4.)
+                lt = self.lam_h * self.k
+                ex = math.exp(-lt)
+                psi = np.array([ex, ex * lt, ex * lt * lt * 0.5, ex * lt * lt * lt * (1.0 / 6.0)])
+                phi8 = np.concatenate([phi, psi])
+                err = fu[0] - self.theta_ls @ phi - self.nu @ psi
+                if abs(err) > self.dead_zone:
+                    err -= math.copysign(self.dead_zone, err)
+                    self._drift()
+                    pphi = self.P @ phi8
+                    gain = pphi / (1.0 + phi8 @ pphi)
+                    self.theta_ls = self.theta_ls + gain[:4] * err
+                    self.nu = self.nu + gain[4:] * err
+                    self.P = self.P - np.outer(gain, pphi)
+            else:
+                err = fu[0] - self.theta_ls @ phi
+                if abs(err) > self.dead_zone:
+                    err -= math.copysign(self.dead_zone, err)
+                    self._drift()
+                    p = self.P[:4, :4]
+                    pphi = p @ phi
+                    gain = pphi / (1.0 + phi @ pphi)
+                    self.theta_ls = self.theta_ls + gain * err
+                    p = p - np.outer(gain, pphi)
+                    tr = np.trace(p)
+                    if tr > self.p_trace_max:
+                        p = p * (self.p_trace_max / tr)
+                    self.P[:4, :4] = p
+            self.theta = np.minimum(np.maximum(self.theta_ls, self.th_min), self.th_max)
+            if np.any(self.theta != self.theta_ls):
                 self.flags |= 2
-            self.theta = projected
+            if self.k_schedule <= self.k <= self.k_ident:  # the feedback model follows (aof.hpp 3.)
+                self.theta_fb = self.theta.copy()
         tc, th, eps = self.theta_fb, self.theta, self.eps
         self.eta = np.array([yd[0] + eps[0], yd[1] + eps[1], yd[2] + eps[2], yd[3] + eps[3]])
         s1, c1 = math.sin(self.eta[0]), math.cos(self.eta[0])
@@ -181,12 +254,19 @@ class AofController:
         d0, d1, d2, _, d4 = yd_ahead
         sa, ca = math.sin(d0), math.cos(d0)
         u_ff = th[0] * d2 + th[1] * (ca * d2 - sa * d1 * d1) + th[2] * sa + th[3] * d4
-        fb = self.kfb @ eps[0:4]
+        if self.k <= self.k_ident:
+            fb = self.kfb_robust @ eps[0:4]
+        elif self.k < self.k_ident + self.k_blend:
+            r = (self.k - self.k_ident) / self.k_blend
+            fr = self.kfb_robust @ eps[0:4]
+            fb = fr + r * (self.kfb_ident @ eps[0:4] - fr)
+        else:
+            fb = self.kfb_ident @ eps[0:4]
         if self.k < self.k_start_end + self.k_blend:
             fs = self.kfb_start @ eps[0:4]
             r = 1.0 if self.k <= self.k_start_end else (self.k_start_end + self.k_blend - self.k) / self.k_blend
             mixed = fb + r * (fs - fb)
-            # the start-up gains only where their command fits the limit (else the nominal ones)
+            # the start-up gains only where their command fits the limit (else the others)
             if abs(u_ff + model - tc[3] * self.rung_scale[self.rung] * (mixed + eps[4])) <= self.limit:
                 fb = mixed
         th4 = tc[3] * self.rung_scale[self.rung]

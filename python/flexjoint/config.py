@@ -82,7 +82,9 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
             "regressor_bandwidth": (5.0, "float"),                        # lambda [rad/s]
             "forgetting_time": (20.0, "float"),                           # T_f [s] of the drift (inf: none)
             "dead_zone": (0.0, "float"),                                  # [N m]
-            "covariance": ([1000.0, 10.0, 4000.0, 0.1], ("floats", 4)),   # diag P(0)
+            "covariance": ([1000.0, 10.0, 4000.0, 0.1], ("floats", 4)),   # diag P0
+            "identified_bandwidth": (0.0, "float"),                       # w_ic [rad/s]: Butterworth after identification; 0: off
+            "identified_observer_bandwidth": (0.0, "float"),              # w_io [rad/s]: Butterworth after identification; 0: off
         },
         "max_velocity": (100.0, "float"),                                 # measured-position speed bound [rad/s]
         "max_measurement_step": (0.0, "float"),                           # jump bound per sample [rad]; 0: max_velocity dt
@@ -514,7 +516,8 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
         c.theta_max[i] = math.inf if bounds is None else bounds[i][1]
     c.kfilter_init = _lib.KFILTER_INITS[ctrl["kfilter_init"]]
     aof = ctrl["aof"]
-    for key in ("bandwidth", "observer_bandwidth", "regressor_bandwidth", "forgetting_time", "dead_zone"):
+    for key in ("bandwidth", "observer_bandwidth", "regressor_bandwidth", "forgetting_time", "dead_zone",
+                "identified_bandwidth", "identified_observer_bandwidth"):
         setattr(c.aof, key, aof[key])
     c.aof.covariance[:] = aof["covariance"]
     c.max_velocity = ctrl["max_velocity"]

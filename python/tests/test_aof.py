@@ -31,12 +31,22 @@ def _worst(run, t0):
     return float(np.max(np.abs(e[run.t >= t0])))
 
 
-@pytest.mark.parametrize("case", ["noise_limit", "disturbance_payload", "substeps_500Hz", "stiff_corner"])
+@pytest.mark.parametrize("case", ["noise_limit", "disturbance_payload", "substeps_500Hz", "stiff_corner",
+                                  "outside_box_limit_cycle"])
 def test_cpp_matches_numpy_reference(case):
-    cfg = {"simulation": {"duration": 3.0},
-           "plant": {"encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4},
+    # Measurement noise on, quantization off: with 65536 counts/rev a last-bit difference
+    # of the two implementations (their matrix exponentials differ in the last bits) that
+    # lands q1 on the other side of a count boundary changes y by one count (9.6e-5 rad),
+    # which the observer then amplifies; measured: a flip at 2-5 s in 4.5 s runs, 1e-7 .. 4e-3
+    # relative afterwards. Without it the two agree to ~2e-9 (u: 1.2e-7 at one sample where the
+    # command crosses the torque limit). The quantizer has its own mirror test (test_sampled_mirror).
+    # 4.5 s: the identification window (3 s), the blend to the identified gains (1 s), and
+    # 0.5 s of those.
+    cfg = {"simulation": {"duration": 4.5},
+           "plant": {"measurement_noise_std": 1e-4},
            "reference": {"transition_time": 0.3},
-           "controller": _aof(theta0=[1.0, 0.0625, 2.5, 0.0125])}
+           "controller": _aof(theta0=[1.0, 0.0625, 2.5, 0.0125],
+                              aof={"identified_bandwidth": 10.0, "identified_observer_bandwidth": 11.5})}
     if case == "disturbance_payload":
         cfg["disturbance"] = {"kind": "sine", "amplitude": 0.5, "frequency": 3.0}
         cfg["plant_change"] = [{"t": 1.5, "Mgl": 7.5}]
@@ -45,28 +55,25 @@ def test_cpp_matches_numpy_reference(case):
                             "transition_time": 0.0}
     if case == "substeps_500Hz":
         cfg["simulation"].update(dt=0.002, plant_substeps=3)
-    if case == "stiff_corner":  # b0 = 2.5 b0_c: the start-up gains end early, the supervisor steps down
-        # 3.5 s: the rung steps at 2 s; from 3 s the estimator's first updates on this plant
-        # amplify the last-bit differences further (x 1e-7 at 4 s, 5e-5 at 5 s, flags equal)
-        cfg["simulation"]["duration"] = 3.5
+    if case == "stiff_corner":  # b0 = 2.5 b0_c(0): the feedback model is scheduled during the window
         cfg["plant"].update(I=0.7, J=0.7, K=52.0, Mgl=6.5)
+    if case == "outside_box_limit_cycle":  # b0 = 375 outside the box: the supervisor steps down at 2.4 s
+        # (a limit cycle against the torque limit: 3 s, before it amplifies the last bits further)
+        cfg["simulation"]["duration"] = 3.0
+        cfg["plant"].update(I=0.4, J=0.4, K=60.0, Mgl=6.5)
     a = flexjoint.simulate(cfg)
     b = simulate_sampled(cfg)
     assert math.isnan(a.diverged_at) and math.isnan(b["diverged_at"])
     for key in ("x", "u", "theta_hat", "z_hat", "z_hat_true_params"):
         ref = b[key]
         scale = np.max(np.abs(ref), axis=0)
-        # ~1e-10 before the start-up gains; their 1.5x bandwidths (observer L5 x 7.6) amplify the
-        # last-bit differences of the two matrix exponentials through the saturated start: u
-        # 2.5e-7 relative at one sample where the command crosses the limit (4e-11 N m at the
-        # end), x 1.2e-8; 5e-10 with the limit off. stiff_corner: 2 s of limit cycle against the
-        # limit before the supervisor steps down (theta_hat 1.0e-7).
-        tol = 1e-6 if key == "u" or case == "stiff_corner" else 1e-7
+        tol = 5e-7 if key == "u" else 1e-8
+        if case == "outside_box_limit_cycle":  # saturated at alternating limits 5-7 times a second,
+            tol *= 100  # each crossing amplifies the last bits (measured: x 4e-7, u 4.5e-6 at 3 s)
         assert np.max(np.abs(np.asarray(getattr(a, key)) - ref) / scale) < tol, key
     assert np.array_equal(a.flags, b["flags"])
-    if case == "disturbance_payload":
-        assert np.any(a.flags & 1)  # the limit was active: anti-windup path compared too
-    if case == "stiff_corner":
+    assert np.any(a.flags & 1)  # the limit was active: anti-windup path compared too
+    if case == "outside_box_limit_cycle":
         assert np.any(a.flags & 64)  # the limit-cycle supervisor's lower rung was compared too
 
 
@@ -100,19 +107,36 @@ def test_hardware_start_up_within_one_centiradian_after_2_5_s(scale):
     assert not np.any(run.flags & 64)  # nominal plant: the supervisor never steps down
 
 
-def test_limit_cycle_supervisor_stops_the_stiff_corner():
-    """I = J = 0.7, K = 52 (b0 = 2.5 b0_c, beyond the fixed feedback's gain margin): without the
-    supervisor it limit-cycles against the torque limit (15 600 saturated samples after 3 s, u HF
-    9.7 N m); the supervisor steps down at 2.7 s and the limit is not hit after 3.6 s."""
+def test_scheduled_feedback_model_holds_the_stiff_corner():
+    """I = J = 0.7, K = 52 (b0 = 2.5 b0_c at the centre of the box, beyond the binomial design's gain
+    margin): the previous fixed feedback model limit-cycled there until the supervisor stepped down
+    (146-210 saturated samples after 3 s, 0.08 rad after 5 s). The feedback model scheduled during
+    the start-up identification holds it without the supervisor (measured: last saturation 0.76 s,
+    3e-4 rad after 5 s, u HF 0.021 N m)."""
     cfg = load_toml("hardware")
     cfg["plant"].update(I=0.7, J=0.7, K=52.0, Mgl=6.5)
     cfg["controller"]["theta0"] = THETA_NOM
     run = flexjoint.simulate(cfg)
     assert math.isnan(run.diverged_at)
-    assert np.any(run.flags & 64)
-    assert not np.any(run.flags[run.t >= 4.0] & 1)
+    assert not np.any(run.flags & 64)
+    assert not np.any(run.flags[run.t >= 3.0] & 1)
     assert u_hf_rms(run.t, run.u) < 0.1
-    assert _worst(run, 17.0) < 0.01
+    assert _worst(run, 5.0) < 0.01
+    theta = np.array([1.4, 6.5 * 0.7 / 52.0, 6.5, 0.49 / 52.0])
+    assert np.all(np.abs(run.theta_hat[run.t >= 3.0][:, [0, 2, 3]] / theta[[0, 2, 3]] - 1.0) < 0.1)
+
+
+def test_supervisor_steps_down_outside_the_box():
+    """A plant outside controller.parameter_ranges (I = J = 0.4, K = 60: b0 = 375, 2.9x the box's
+    largest) limit-cycles against the torque limit; the supervisor steps b0_c down (flag 64) and
+    the run stays bounded and finite (it does not track: outside the stated uncertainty)."""
+    cfg = load_toml("hardware")
+    cfg["plant"].update(I=0.4, J=0.4, K=60.0)
+    cfg["controller"]["theta0"] = THETA_NOM
+    run = flexjoint.simulate(cfg)
+    assert math.isnan(run.diverged_at)
+    assert np.any(run.flags & 64)
+    assert np.all(np.isfinite(run.u)) and np.max(np.abs(run.u)) <= 20.0
 
 
 def test_nominal_tracking_within_one_centiradian():

@@ -21,8 +21,9 @@
 //    theta_c and the estimate):
 //      eps^' = A5 eps^ + e4 w + L (e - eps^1),   w = (u - u_ff) / theta_c4 - Df^,
 //    A0 = A5 - L e1^T with characteristic polynomial (s + w_o)^5, L_i = C(5, i) w_o^i
-//    (closed form, independent of the parameters). Exact discretization for e linear
-//    between samples and w held (15x15 Van Loan exponential, as in kfilters.hpp):
+//    (closed form, independent of the parameters; 7. for the other patterns). Exact
+//    discretization for e linear between samples and w held (15x15 Van Loan
+//    exponential, as in kfilters.hpp):
 //      eps^_k = Phi eps^_{k-1} + G0 L e_{k-1} + G1 L (e_k - e_{k-1}) + G0 e4 w_{k-1}.
 // 3. Control (feedback linearization with the estimate, pole placement (s + w_c)^4
 //    of the error chain):
@@ -31,35 +32,44 @@
 //    (anti-windup); unclamped, w = -(k . eps^ + eps^5): observer and feedback are one
 //    fixed linear filter from e, with poles (s + w_c)^4 (s + w_o)^5 when theta_c is
 //    the truth (separation). Df^ uses y^ = y_d + eps^1, y^' = y_d' + eps^2, y^'' = y_d'' + eps^3.
-//    The feedback model theta_c is FIXED at the centre of the theta box (geometric
-//    mean of the bounds where both are > 0): scheduling the feedback gain 1/b0^ on
-//    theta_hat4 lets the poorly excited directions of the estimate (one sine excites
-//    one combination of theta) move the loop gain, which was measured to destabilize
-//    the loop (docs/hardware.md); theta_hat acts through the feedforward only, so the
-//    estimator cannot destabilize the loop and sigma^ absorbs what u_ff misses.
+//    The feedback model theta_c starts at the centre of the theta box (geometric mean
+//    of the bounds where both are > 0), follows theta_hat during the start-up
+//    identification window (4.) from kScheduleTime on, and is frozen at its end: over
+//    the +-30 % box b0 / b0_c spans 0.4 .. 2.5, beyond the gain margin of any fixed
+//    design, while the start-up transient determines theta4 = 1 / b0 within ~10 % by 3 s
+//    (measured, docs/hardware.md). After the window a single sine excites one
+//    combination of theta only, and scheduling on the running estimate was measured to
+//    destabilize the loop: there theta_hat acts through the feedforward only.
 // 4. Estimator (modular / swapping, decoupled from the tracking error): with
 //    F(s) = lambda^4 / (s + lambda)^4 (unit DC gain),
-//      F[u] = theta^T phi - F[d],   phi = [s^2 F[y], s^2 F[sin y], F[sin y], s^4 F[y]],
+//      F[u] = theta^T phi + nu^T psi(t) - F[d],   phi = [s^2 F[y], s^2 F[sin y], F[sin y], s^4 F[y]],
 //    three 4-state filters (y, sin y: linear between samples; u: held) in
-//    controllable canonical form, exact discretization. Least squares as a Kalman
-//    filter on a random-walk theta: P += (h / T_f) P0 each sample (the prior
-//    uncertainty returns over T_f, so the estimate tracks a payload change without
-//    the wind-up of exponential forgetting in unexcited directions), a dead zone
-//    delta on the prediction error eps_p = F[u] - theta_hat^T phi (the update uses
-//    eps_p - delta sign(eps_p) when abs(eps_p) > delta; inside it nothing moves, P
-//    neither), trace(P) <= trace(P0), and projection of theta_hat onto
-//    [theta_min, theta_max] (required: finite, theta_min4 > 0; theta_hat(0) is
-//    theta0 projected onto the box). No update before lambda t = 15: the filters start at
-//    rest, the joint does not, and that start-up error decays as e^{-lambda t} times a
-//    cubic in lambda t (5e-5 at lambda t = 15); the estimator then also sees a loop
-//    already settled by the start-up gains (5). P is in units of the prediction-error variance:
-//      g = P phi / (1 + phi^T P phi),  theta_hat += g eps_p,  P -= g phi^T P.
+//    controllable canonical form, exact discretization, started at rest at y(0). The
+//    joint does not start at rest: the filters' free response, the span of
+//    psi_j(t) = e^{-lambda t} (lambda t)^j / j!, j = 0..3, carries the unknown initial
+//    conditions (Laplace: F(s) times a polynomial of degree 3 in s). Its coefficients nu
+//    are estimated beside theta during the identification window lambda t <=
+//    kIdentLambdaTimes, at whose end psi_3 = 1.7e-4 and nu is dropped. So the estimator
+//    uses the saturated start-up transient, which excites every parameter (theta4
+//    included) as no smooth reference does. Least squares as a Kalman filter on
+//    [theta, nu]: P(0) = diag(kStartPrior P0, kNuVariance I),
+//      g = P phi / (1 + phi^T P phi),  x += g eps_p,  P -= g phi^T P,
+//    on the prediction error eps_p = F[u] - theta_ls^T phi - nu^T psi, with a dead zone
+//    delta (the update uses eps_p - delta sign(eps_p) when abs(eps_p) > delta; inside it
+//    nothing moves, P neither); after the window the theta block alone, with
+//    trace(P) <= trace(P0). theta_ls is the unconstrained estimate; theta_hat, which the
+//    control uses, its projection onto [theta_min, theta_max] (required: finite,
+//    theta_min4 > 0; theta_hat(0) = theta0 projected). Projecting the estimator's own
+//    state made the start-up estimates bang between the bounds (measured). Load
+//    changes: a random walk along the direction a change of Mgl moves theta,
+//    v = [0, theta_c2 / theta_c3, 1, 0] (theta2 = Mgl J / K, theta3 = Mgl; I + J and
+//    I J / K do not depend on the load): P += (h / T_f) P0_3 v v^T each sample.
 // 5. Start-up gains. The joint starts at an unknown x(0) and the first ~0.5 s saturate
 //    the torque; with (s + 5)^4 the error chain needs > 2.5 s to bring that back within
 //    0.01 rad even with the true theta (measured), while the u noise band is judged only
 //    later. For kStartTime after reset/restart the observer runs (s + 1.5 w_o)^5 and the
 //    feedback (s + 1.5 w_c)^4 (each capped at pi/dt), where their command fits the limit
-//    (else the nominal gains); the feedback then blends linearly to (s + w_c)^4 over
+//    (else the other gains); the feedback then blends linearly to the gains of 7. over
 //    kBlendTime, the observer switches at once. The first saturated sample after
 //    kStartGraceTime ends the start-up gains early (on the low-b0 corners the start-up
 //    loop limit-cycles otherwise).
@@ -68,6 +78,15 @@
 //    limit-cycles against the torque limit. After kStartGraceTime, kMinAlternations
 //    saturations at alternating limits within one kWindowTime window step b0_c up by
 //    kRungRatio (kRungs rungs, back to rung 0 at reset only): u = u_ff + Df^ - theta_c4 r^-j (...).
+// 7. Identified-model gains. Until the end of the identification window the robust
+//    binomial gains (w_c, w_o) run (outside the start-up gains of 5.). Then the observer
+//    switches to the 5th-order Butterworth pattern of radius w_io
+//    (identified_observer_bandwidth), L_i = c_i w_io^i, and the feedback blends over
+//    kBlendTime to the 4th-order Butterworth pattern of radius w_ic (identified_bandwidth).
+//    With b0_c identified the loop no longer needs the binomial pattern's wide gain
+//    margin (b0 / b0_c in 0.65 .. 1.55; Butterworth: 0.84 .. 1.15, linear analysis) and
+//    gets the Butterworth pattern's rejection of sigma at equal noise. w_ic = w_io = 0
+//    (the default): the robust gains throughout.
 //
 // Sampled order at t_k: observer and filters advanced with e_k, y_k (w_{k-1},
 // u_{k-1} held), estimator, then u_k with the new theta_hat. step() is
@@ -92,23 +111,33 @@ class Aof {
  public:
   static constexpr int kN = 5;  ///< observer order: the error chain and sigma
   static constexpr double kPi = 3.141592653589793;
-  /// The estimator starts after lambda t = kHoldLambdaTimes: the regression filters start
-  /// at rest while the joint does not, and that start-up error decays as
-  /// e^{-lambda t} (1 + lambda t + (lambda t)^2/2 + (lambda t)^3/6), 5e-5 at lambda t = 15
-  /// (3 s at lambda = 5: the estimator then sees the loop already settled by the start-up gains).
-  static constexpr double kHoldLambdaTimes = 15.0;
+  /// Identification window lambda t <= kIdentLambdaTimes (3 s at lambda = 5): the regression
+  /// carries the filters' free response (psi_3 = e^{-15} 15^3 / 6 = 1.7e-4 at its end, where
+  /// it is dropped) and the feedback model follows theta_hat from kScheduleTime on.
+  static constexpr double kIdentLambdaTimes = 15.0;
+  /// The feedback model follows theta_hat from this time on (the estimate of the first few
+  /// hundred samples is not yet determined by the data). Measured (docs/hardware.md): 0.3 /
+  /// 0.5 / 0.7 s gave 29 / 30 / 30 class runs and 16 / 16 / 15 corners within the targets.
+  static constexpr double kScheduleTime = 0.5;  ///< [s]
+  /// P(0) of theta = kStartPrior P0: the start-up transient determines theta better than the
+  /// prior. Measured: x1: 1 of 40 seed runs above RMS 2e-4 rad (median 1.5e-4); x10: none
+  /// (median 4.9e-5); x100 and x1000 lose class runs (the first estimates are too free).
+  static constexpr double kStartPrior = 10.0;
+  /// P(0) of nu, the free-response coefficients, in units of the prediction-error variance
+  /// (like P0). Measured: 1e4: 23 of 30 class runs within the targets; 1e5 and 1e6: 30.
+  static constexpr double kNuVariance = 1.0e6;
   /// Start-up gains: for kStartTime after reset/restart the observer has poles
   /// (s + kStartBoost w_o)^5 and the feedback (s + kStartBoost w_c)^4 (each at most pi/dt);
-  /// the feedback blends linearly to (s + w_c)^4 over the next kBlendTime, the observer
+  /// the feedback blends linearly to the gains of 7. over the next kBlendTime, the observer
   /// switches at kStartTime. Measured (docs/hardware.md): the start from the unknown x(0)
   /// saturates the torque for ~0.5 s, and the nominal (s + 5)^4 chain needs > 2.5 s to
   /// bring that back within 0.01 rad even with the true theta; u HF counts only later.
   static constexpr double kStartBoost = 1.5;
   static constexpr double kStartTime = 6.0;   ///< [s]
-  static constexpr double kBlendTime = 1.0;   ///< [s]
+  static constexpr double kBlendTime = 1.0;   ///< [s] (also the blend to the identified gains)
   /// Saturation supervisor of the start-up gains: the first saturated sample after
   /// kStartGraceTime ends them early (blend from there); on the low-b0 corners (b0 / b0_c ~ 0.4)
-  /// the start-up loop limit-cycles against the torque limit otherwise (measured: 3.4 rad).
+  /// the start-up loop limit-cycles otherwise (measured: 3.4 rad).
   static constexpr double kStartGraceTime = 1.5;  ///< [s]
   /// Limit-cycle supervisor: after kStartGraceTime, as soon as the command has saturated at
   /// alternating limits (+ then -, or - then +) kMinAlternations times within one window of
@@ -123,9 +152,18 @@ class Aof {
   static constexpr double kWindowTime = 1.0;  ///< [s]
   static constexpr int kMinAlternations = 4;
   static constexpr double kRungRatio = 1.4142135623730951;
+  /// Coefficients of s^3, s^2, s^1 of the unit 4th-order Butterworth polynomial
+  /// s^4 + 2.6131 s^3 + 3.4142 s^2 + 2.6131 s + 1 (poles e^{j pi (2k + 3) / 8}).
+  static constexpr double kButter4[3] = {2.6131259297527532, 3.4142135623730950, 2.6131259297527532};
+  /// Coefficients of s^4 .. s^0 of the unit 5th-order Butterworth polynomial
+  /// s^5 + 3.2361 s^4 + 5.2361 s^3 + 5.2361 s^2 + 3.2361 s + 1.
+  static constexpr double kButter5[5] = {3.2360679774997897, 5.2360679774997897, 5.2360679774997897,
+                                         3.2360679774997897, 1.0};
   using Vec5 = Eigen::Matrix<double, kN, 1>;
   using Mat5 = Eigen::Matrix<double, kN, kN>;
   using Mat43 = Eigen::Matrix<double, 4, 3>;
+  using Vec8 = Eigen::Matrix<double, 8, 1>;
+  using Mat8 = Eigen::Matrix<double, 8, 8>;
 
   /// Bits of flags(); kFlagReducedGain = the limit-cycle supervisor runs a lower rung
   /// (same bit as the lqg's reduced-bandwidth flag).
@@ -139,15 +177,19 @@ class Aof {
     Aof next = *this;
     const AofParams& a = c.aof;
     const double h = dt;
-    // feedback gains on [e, e', e'', e''']: (s + wc)^4
+    // feedback gains on [e, e', e'', e''']: robust (s + wc)^4, start-up (s + kStartBoost wc)^4,
+    // identified: Butterworth of radius w_ic (the robust ones when it is 0)
     const double wc = a.bandwidth;
-    next.kfb_ = chain_gains(wc);
     const double nyquist = kPi / h;
+    next.kfb_robust_ = chain_gains(wc);
     next.kfb_start_ = chain_gains(std::min(kStartBoost * wc, std::max(wc, nyquist)));
-    // observer: the nominal poles (s + wo)^5 and the start-up ones (s + kStartBoost wo)^5
-    if (!next.discretize_observer(a.observer_bandwidth, h, &next.obs_[0]) ||
-        !next.discretize_observer(std::min(kStartBoost * a.observer_bandwidth, std::max(a.observer_bandwidth, nyquist)),
-                                  h, &next.obs_[1]))
+    next.kfb_ident_ = a.identified_bandwidth > 0.0 ? butterworth_gains(a.identified_bandwidth) : next.kfb_robust_;
+    // observer: start-up (s + kStartBoost wo)^5, robust (s + wo)^5, identified Butterworth w_io
+    const double wo = a.observer_bandwidth;
+    const bool ident_obs = a.identified_observer_bandwidth > 0.0;
+    if (!discretize_observer(std::min(kStartBoost * wo, std::max(wo, nyquist)), h, false, &next.obs_[kObsStart]) ||
+        !discretize_observer(wo, h, false, &next.obs_[kObsRobust]) ||
+        !discretize_observer(ident_obs ? a.identified_observer_bandwidth : wo, h, ident_obs, &next.obs_[kObsIdent]))
       return fail(diag, Status::internal, "aof discretization is not finite for dt = %g", dt);
     // regression filter lambda^4 / (s + lambda)^4
     const double lam = a.regressor_bandwidth;
@@ -167,7 +209,9 @@ class Aof {
     const double tf = a.forgetting_time;
     next.drift_ = std::isfinite(tf) ? h / tf : 0.0;
     next.half_dt_ = 0.5 * h;
-    next.k_hold_ = static_cast<std::int64_t>(std::ceil(kHoldLambdaTimes / (lam * h)));
+    next.lam_h_ = lam * h;
+    next.k_ident_ = static_cast<std::int64_t>(std::ceil(kIdentLambdaTimes / (lam * h)));
+    next.k_schedule_ = static_cast<std::int64_t>(std::ceil(kScheduleTime / h));
     next.k_start_ = static_cast<std::int64_t>(std::ceil(kStartTime / h));
     next.k_blend_ = static_cast<std::int64_t>(std::ceil(kBlendTime / h));
     next.k_grace_ = static_cast<std::int64_t>(std::ceil(kStartGraceTime / h));
@@ -181,16 +225,20 @@ class Aof {
   }
 
 
-  /// theta_hat = theta0 projected onto [theta_min, theta_max], P = P0; observer
-  /// and filters start at the next sample. Real-time safe.
+  /// theta_hat = theta_ls = theta0 projected onto [theta_min, theta_max], P as in 4., the
+  /// feedback model at the centre of the box; observer and filters start at the next
+  /// sample. Real-time safe.
   void reset() noexcept {
     first_ = true;
     theta_hat_ = config_.theta0.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
+    theta_ls_ = theta_hat_;
     for (int i = 0; i < 4; ++i) {  // centre of the box (geometric where both bounds are > 0)
       const double lo = config_.theta_min(i), hi = config_.theta_max(i);
       theta_fb_(i) = lo > 0.0 ? std::sqrt(lo * hi) : 0.5 * (lo + hi);
     }
-    p_ = p0_;
+    p_.setZero();
+    p_.topLeftCorner<4, 4>() = kStartPrior * p0_;
+    restart_free_response();
     eps_.setZero();
     eta_.setZero();
     fx_.setZero();
@@ -225,7 +273,7 @@ class Aof {
       fx_(0, 0) = y;
       fx_(0, 1) = sy;
     } else {
-      const ObserverDisc& o = obs_[k_ < k_start_end_ ? 1 : 0];
+      const ObserverDisc& o = obs_[observer_index()];
       eps_ = (o.phi * eps_).eval() + o.g0l * e_prev_ + o.g1l * (e - e_prev_) + o.g0e4 * w_prev_;
       const Eigen::Matrix<double, 1, 3> w(y_prev_, s_prev_, u_prev_);
       const Eigen::Matrix<double, 1, 3> dw(y - y_prev_, sy - s_prev_, 0.0);
@@ -236,24 +284,45 @@ class Aof {
     s_prev_ = sy;
     const Vec4 phi(fx_(2, 0), fx_(2, 1), fx_(0, 1), lam4_ * y - fc_.dot(fx_.col(0)));
     flags_ = 0;
-    if (!first_ && ++k_ > k_hold_) {
-      double err = fx_(0, 2) - theta_hat_.dot(phi);
+    if (!first_) {
+      ++k_;
       const double dz = config_.aof.dead_zone;
-      if (std::abs(err) > dz) {
-        err -= std::copysign(dz, err);
-        p_ += drift_ * p0_;  // random-walk drift: the prior uncertainty returns over T_f
-        const Vec4 pphi = p_ * phi;
-        const Vec4 gain = pphi / (1.0 + phi.dot(pphi));
-        theta_hat_ += gain * err;
-        p_ -= gain * pphi.transpose();
-        const double tr = p_.trace();
-        if (tr > p_trace_max_) p_ *= p_trace_max_ / tr;
+      if (k_ <= k_ident_) {
+        // identification window: [theta, nu] with the filters' free response psi (4.)
+        const double lt = lam_h_ * static_cast<double>(k_);
+        const double ex = std::exp(-lt);
+        Vec8 phi8;
+        phi8 << phi, ex, ex * lt, ex * lt * lt * 0.5, ex * lt * lt * lt * (1.0 / 6.0);
+        double err = fx_(0, 2) - theta_ls_.dot(phi) - nu_.dot(phi8.tail<4>());
+        if (std::abs(err) > dz) {
+          err -= std::copysign(dz, err);
+          drift();
+          const Vec8 pphi = p_ * phi8;
+          const Vec8 gain = pphi / (1.0 + phi8.dot(pphi));
+          theta_ls_ += gain.head<4>() * err;
+          nu_ += gain.tail<4>() * err;
+          p_ -= gain * pphi.transpose();
+        }
+      } else {
+        double err = fx_(0, 2) - theta_ls_.dot(phi);
+        if (std::abs(err) > dz) {
+          err -= std::copysign(dz, err);
+          drift();
+          auto p = p_.topLeftCorner<4, 4>();
+          const Vec4 pphi = p * phi;
+          const Vec4 gain = pphi / (1.0 + phi.dot(pphi));
+          theta_ls_ += gain * err;
+          p -= gain * pphi.transpose();
+          const double tr = p.trace();
+          if (tr > p_trace_max_) p *= p_trace_max_ / tr;
+        }
       }
-      const Vec4 projected = theta_hat_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
-      if (projected != theta_hat_) flags_ |= kFlagProjection;
-      theta_hat_ = projected;
+      theta_hat_ = theta_ls_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
+      if (theta_hat_ != theta_ls_) flags_ |= kFlagProjection;
+      // the feedback model follows the estimate during the identification window (3.)
+      if (k_ >= k_schedule_ && k_ <= k_ident_) theta_fb_ = theta_hat_;
     }
-    const Vec4& tf = theta_fb_;  // the feedback's model: fixed (see top of file)
+    const Vec4& tf = theta_fb_;   // the feedback's model (3.)
     const Vec4& th = theta_hat_;  // the feedforward's
     const double th4 = tf(3) * rung_scale_[rung_];
     // estimated flat-output derivatives and the model along the error (torque units)
@@ -266,14 +335,25 @@ class Aof {
     const double sa = std::sin(yd_ahead[0]), ca = std::cos(yd_ahead[0]);
     const double u_ff = th(0) * yd_ahead[2] + th(1) * (ca * yd_ahead[2] - sa * yd_ahead[1] * yd_ahead[1]) +
                         th(2) * sa + th(3) * yd_ahead[4];
-    // feedback gains: the start-up ones until k_start, then blended to the nominal over k_blend samples
-    double fb = kfb_.dot(eps_.head<4>());
+    // feedback gains: robust until the end of the identification window, then blended to the
+    // identified ones over k_blend samples (7.); on top, the start-up ones until k_start_end,
+    // then blended to those over k_blend samples (5.)
+    double fb;
+    if (k_ <= k_ident_) {
+      fb = kfb_robust_.dot(eps_.head<4>());
+    } else if (k_ < k_ident_ + k_blend_) {
+      const double r = static_cast<double>(k_ - k_ident_) / static_cast<double>(k_blend_);
+      const double fr = kfb_robust_.dot(eps_.head<4>());
+      fb = fr + r * (kfb_ident_.dot(eps_.head<4>()) - fr);
+    } else {
+      fb = kfb_ident_.dot(eps_.head<4>());
+    }
     if (k_ < k_start_end_ + k_blend_) {
       const double fs = kfb_start_.dot(eps_.head<4>());
       const double r =
           k_ <= k_start_end_ ? 1.0 : static_cast<double>(k_start_end_ + k_blend_ - k_) / static_cast<double>(k_blend_);
       const double mixed = fb + r * (fs - fb);
-      // the start-up gains only where their command fits the limit (else the nominal ones)
+      // the start-up gains only where their command fits the limit (else the others)
       if (std::abs(u_ff + model - th4 * (mixed + eps_(4))) <= config_.torque_limit) fb = mixed;
     }
     const double command = u_ff + model - th4 * (fb + eps_(4));
@@ -316,7 +396,7 @@ class Aof {
   /// the first accepted sample nothing moves. Returns the held torque. Real-time safe.
   double hold() noexcept {
     if (!first_) {
-      const ObserverDisc& o = obs_[k_ < k_start_end_ ? 1 : 0];
+      const ObserverDisc& o = obs_[observer_index()];
       eps_ = (o.phi * eps_).eval() + o.g0l * e_prev_ + o.g0e4 * w_prev_;
       const Eigen::Matrix<double, 1, 3> w(y_prev_, s_prev_, u_prev_);
       fx_ = (fphi_ * fx_).eval() + fg0_ * w;
@@ -336,70 +416,85 @@ class Aof {
   }
 
   /// After a long measurement gap: the observer and the regression filters
-  /// restart on the next reading as at the first sample, and the estimator
-  /// waits out their start-up transient again (k = 0); theta_hat and P (what
-  /// was learned) are kept. Real-time safe.
+  /// restart on the next reading as at the first sample, and the start-up
+  /// sequence runs again (k = 0: an identification window with a new, unknown free
+  /// response nu; the start-up gains); theta_hat, theta_ls, theta_c and the theta block
+  /// of P (what was learned) are kept. Real-time safe.
   void restart() noexcept {
     first_ = true;
     k_ = 0;
     k_start_end_ = k_start_;
+    restart_free_response();
   }
 
   /// Size of the flat state of get_state / set_state.
-  static constexpr int kStateSize = 49;
+  static constexpr int kStateSize = 109;
   /// Every changing quantity (not the configuration) as doubles: [eps (5), filters (12,
-  /// column-major), P (16, column-major), theta_hat (4), y_prev, sin y_prev, u_prev, e_prev,
-  /// w_prev, samples since reset, flags, first, sample at which the start-up gains end,
-  /// supervisor rung, alternations in the current window, sign of the last saturated command].
-  /// (eta, the estimated
-  /// derivatives, is recomputed from eps and y_d at every step and is not part of it.)
+  /// column-major), P (64, column-major, over [theta, nu]), theta_hat (4), theta_ls (4), nu (4),
+  /// theta_c (4), y_prev, sin y_prev, u_prev, e_prev, w_prev, samples since reset, flags, first,
+  /// sample at which the start-up gains end, supervisor rung, alternations in the current window,
+  /// sign of the last saturated command]. (eta, the estimated derivatives, is recomputed from
+  /// eps and y_d at every step and is not part of it.)
   void get_state(double* v) const noexcept {
     for (int i = 0; i < 5; ++i) v[i] = eps_(i);
     for (int i = 0; i < 12; ++i) v[5 + i] = fx_(i);
-    for (int i = 0; i < 16; ++i) v[17 + i] = p_(i);
-    for (int i = 0; i < 4; ++i) v[33 + i] = theta_hat_(i);
-    v[37] = y_prev_;
-    v[38] = s_prev_;
-    v[39] = u_prev_;
-    v[40] = e_prev_;
-    v[41] = w_prev_;
-    v[42] = static_cast<double>(k_);
-    v[43] = static_cast<double>(flags_);
-    v[44] = first_ ? 1.0 : 0.0;
-    v[45] = static_cast<double>(k_start_end_);
-    v[46] = static_cast<double>(rung_);
-    v[47] = static_cast<double>(sat_count_);
-    v[48] = static_cast<double>(last_sat_sign_);
+    for (int i = 0; i < 64; ++i) v[17 + i] = p_(i);
+    for (int i = 0; i < 4; ++i) {
+      v[81 + i] = theta_hat_(i);
+      v[85 + i] = theta_ls_(i);
+      v[89 + i] = nu_(i);
+      v[93 + i] = theta_fb_(i);
+    }
+    v[97] = y_prev_;
+    v[98] = s_prev_;
+    v[99] = u_prev_;
+    v[100] = e_prev_;
+    v[101] = w_prev_;
+    v[102] = static_cast<double>(k_);
+    v[103] = static_cast<double>(flags_);
+    v[104] = first_ ? 1.0 : 0.0;
+    v[105] = static_cast<double>(k_start_end_);
+    v[106] = static_cast<double>(rung_);
+    v[107] = static_cast<double>(sat_count_);
+    v[108] = static_cast<double>(last_sat_sign_);
   }
   /// Inverse of get_state (validated by the caller with state_valid). Real-time safe.
   void set_state(const double* v) noexcept {
     for (int i = 0; i < 5; ++i) eps_(i) = v[i];
     for (int i = 0; i < 12; ++i) fx_(i) = v[5 + i];
-    for (int i = 0; i < 16; ++i) p_(i) = v[17 + i];
-    for (int i = 0; i < 4; ++i) theta_hat_(i) = v[33 + i];
-    y_prev_ = v[37];
-    s_prev_ = v[38];
-    u_prev_ = v[39];
-    e_prev_ = v[40];
-    w_prev_ = v[41];
-    k_ = static_cast<std::int64_t>(v[42]);
-    flags_ = static_cast<std::int32_t>(v[43]);
-    first_ = v[44] != 0.0;
-    k_start_end_ = static_cast<std::int64_t>(v[45]);
-    rung_ = static_cast<int>(v[46]);
-    sat_count_ = static_cast<std::int64_t>(v[47]);
-    last_sat_sign_ = static_cast<int>(v[48]);
+    for (int i = 0; i < 64; ++i) p_(i) = v[17 + i];
+    for (int i = 0; i < 4; ++i) {
+      theta_hat_(i) = v[81 + i];
+      theta_ls_(i) = v[85 + i];
+      nu_(i) = v[89 + i];
+      theta_fb_(i) = v[93 + i];
+    }
+    y_prev_ = v[97];
+    s_prev_ = v[98];
+    u_prev_ = v[99];
+    e_prev_ = v[100];
+    w_prev_ = v[101];
+    k_ = static_cast<std::int64_t>(v[102]);
+    flags_ = static_cast<std::int32_t>(v[103]);
+    first_ = v[104] != 0.0;
+    k_start_end_ = static_cast<std::int64_t>(v[105]);
+    rung_ = static_cast<int>(v[106]);
+    sat_count_ = static_cast<std::int64_t>(v[107]);
+    last_sat_sign_ = static_cast<int>(v[108]);
   }
-  /// The counters and booleans of a flat state are in range.
+  /// The counters and booleans of a flat state are in range, and theta_c4 > 0 (the
+  /// feedback divides by it).
   static bool state_valid(const double* v) noexcept {
     auto count = [](double x) noexcept { return x >= 0.0 && x == std::floor(x) && x < 9.0e15; };
-    const double f = v[43];
-    return count(v[42]) && count(f) && (f <= 3.0 || (f >= kFlagReducedGain && f <= kFlagReducedGain + 3.0)) &&
-           (v[44] == 0.0 || v[44] == 1.0) && count(v[45]) && count(v[46]) && v[46] < kRungs && count(v[47]) &&
-           (v[48] == -1.0 || v[48] == 0.0 || v[48] == 1.0);
+    const double f = v[103];
+    return count(v[102]) && count(f) && (f <= 3.0 || (f >= kFlagReducedGain && f <= kFlagReducedGain + 3.0)) &&
+           (v[104] == 0.0 || v[104] == 1.0) && count(v[105]) && count(v[106]) && v[106] < kRungs &&
+           count(v[107]) && (v[108] == -1.0 || v[108] == 0.0 || v[108] == 1.0) && v[96] > 0.0;
   }
 
   const Vec4& theta_hat() const noexcept { return theta_hat_; }
+  /// The unconstrained least-squares estimate (theta_hat is its projection onto the box).
+  const Vec4& theta_ls() const noexcept { return theta_ls_; }
   /// kFlagSaturated | kFlagProjection of the last step.
   std::int32_t flags() const noexcept { return flags_; }
   /// Observer state of the last step: estimates of [e, e', e'', e''', sigma].
@@ -414,10 +509,10 @@ class Aof {
     return Vec4(eta_(0), eta_(1), eta_(2) + c.a1 * eta_(0) + c.a2 * s,
                 eta_(3) + c.a1 * eta_(1) + c.a2 * co * eta_(1));
   }
-  /// The feedback model theta_c (centre of the theta box).
+  /// The feedback model theta_c (3.).
   const Vec4& feedback_model() const noexcept { return theta_fb_; }
-  /// Least-squares covariance P.
-  const Mat4& covariance() const noexcept { return p_; }
+  /// Least-squares covariance of theta (the theta block of P).
+  Mat4 covariance() const noexcept { return p_.topLeftCorner<4, 4>(); }
   const ControllerConfig& config() const noexcept { return config_; }
 
  private:
@@ -426,16 +521,44 @@ class Aof {
     Mat5 phi = Mat5::Identity();
     Vec5 g0l = Vec5::Zero(), g1l = Vec5::Zero(), g0e4 = Vec5::Zero();
   };
+  enum { kObsIdent = 0, kObsStart = 1, kObsRobust = 2 };
+  /// The observer that runs: the start-up one until k_start_end, the robust one until the
+  /// end of the identification window, then the identified one (7.).
+  int observer_index() const noexcept {
+    return k_ < k_start_end_ ? kObsStart : (k_ <= k_ident_ ? kObsRobust : kObsIdent);
+  }
+  /// nu = 0 with covariance kNuVariance I, uncorrelated with theta (reset, restart).
+  void restart_free_response() noexcept {
+    nu_.setZero();
+    p_.topRightCorner<4, 4>().setZero();
+    p_.bottomLeftCorner<4, 4>().setZero();
+    p_.bottomRightCorner<4, 4>() = Mat4::Identity() * kNuVariance;
+  }
+  /// Random walk along the load direction v = [0, theta_c2 / theta_c3, 1, 0] (4.).
+  void drift() noexcept {
+    const double r = theta_fb_(2) != 0.0 ? theta_fb_(1) / theta_fb_(2) : 0.0;  // Mgl = 0: theta3 alone
+    const double q = drift_ * p0_(2, 2);
+    p_(1, 1) += q * r * r;
+    p_(1, 2) += q * r;
+    p_(2, 1) += q * r;
+    p_(2, 2) += q;
+  }
   /// Gains on [e, e', e'', e'''] of (s + w)^4.
   static Vec4 chain_gains(double w) noexcept { return Vec4(w * w * w * w, 4.0 * w * w * w, 6.0 * w * w, 4.0 * w); }
-  /// Observer with poles (s + wo)^5 (L_i = C(5, i) wo^i), discretized for e linear between samples, w held.
-  static bool discretize_observer(double wo, double h, ObserverDisc* out) noexcept {
+  /// Gains on [e, e', e'', e'''] of the 4th-order Butterworth polynomial of radius w.
+  static Vec4 butterworth_gains(double w) noexcept {
+    return Vec4(w * w * w * w, kButter4[2] * w * w * w, kButter4[1] * w * w, kButter4[0] * w);
+  }
+  /// Observer with poles (s + wo)^5 (L_i = C(5, i) wo^i) or, if butterworth, the 5th-order
+  /// Butterworth pattern of radius wo (L_i = c_i wo^i); discretized for e linear between
+  /// samples, w held.
+  static bool discretize_observer(double wo, double h, bool butterworth, ObserverDisc* out) noexcept {
     Vec5 l;
     double binom = 1.0, power = 1.0;
     for (int i = 1; i <= kN; ++i) {
       binom = binom * (kN - i + 1) / i;
       power *= wo;
-      l(i - 1) = binom * power;
+      l(i - 1) = (butterworth ? kButter5[i - 1] : binom) * power;
     }
     Mat5 a0 = Mat5::Zero();
     for (int i = 0; i < kN - 1; ++i) a0(i, i + 1) = 1.0;
@@ -452,32 +575,36 @@ class Aof {
     out->g0e4 = g0.col(3);
     return out->phi.allFinite() && g0.allFinite() && g1.allFinite();
   }
-  ObserverDisc obs_[2]{};  // [0] nominal (s + wo)^5, [1] start-up (s + kStartBoost wo)^5
+  ObserverDisc obs_[3]{};  // [kObsIdent], [kObsStart], [kObsRobust] (observer_index)
   Vec4 kfb_start_ = Vec4::Zero();
+  Vec4 kfb_robust_ = Vec4::Zero(), kfb_ident_ = Vec4::Zero();
   std::int64_t k_start_ = 0, k_blend_ = 0, k_grace_ = 0;
-  std::int64_t k_start_end_ = 0;
+  std::int64_t k_start_end_ = 0;  // sample at which the start-up gains end (k_start_, or earlier on saturation)
   std::int64_t k_window_ = 1, sat_count_ = 0;  // window length; alternations in the current window
   int last_sat_sign_ = 0;                        // sign of the last saturated command (0: none yet)
   double rung_scale_[kRungs] = {1.0, 1.0, 1.0, 1.0};
-  int rung_ = 0;  // sample at which the start-up gains end (k_start_, or earlier on saturation)
+  int rung_ = 0;  // limit-cycle supervisor rung
   Mat4 fphi_ = Mat4::Identity();
   Vec4 fg0_ = Vec4::Zero(), fg1_ = Vec4::Zero();
   Vec4 fc_ = Vec4::Zero();
-  Vec4 kfb_ = Vec4::Zero();
   Mat4 p0_ = Mat4::Zero();
   double lam4_ = 0.0;
+  double lam_h_ = 0.0;  // lambda h
   double drift_ = 0.0;
   double half_dt_ = 0.0;
   double p_trace_max_ = 0.0;
   Vec5 eps_ = Vec5::Zero();   // [e, e', e'', e''', sigma] estimate
   Vec4 eta_ = Vec4::Zero();   // [y, y', y'', y'''] estimate
   Mat43 fx_ = Mat43::Zero();  // F[y], F[sin y], F[u] and their derivatives
-  Mat4 p_ = Mat4::Zero();
+  Mat8 p_ = Mat8::Zero();     // covariance of [theta, nu]
   Vec4 theta_hat_ = Vec4::Zero();
+  Vec4 theta_ls_ = Vec4::Zero();  // unconstrained least-squares estimate
+  Vec4 nu_ = Vec4::Zero();        // free-response coefficients (identification window)
   Vec4 theta_fb_ = Vec4::Zero();
   double y_prev_ = 0.0, s_prev_ = 0.0, u_prev_ = 0.0, e_prev_ = 0.0, w_prev_ = 0.0;
-  std::int64_t k_ = 0;       // samples since reset
-  std::int64_t k_hold_ = 0;  // samples without estimator updates after reset
+  std::int64_t k_ = 0;           // samples since reset
+  std::int64_t k_ident_ = 0;     // last sample of the identification window
+  std::int64_t k_schedule_ = 0;  // first sample at which theta_c follows theta_hat
   std::int32_t flags_ = 0;
   bool first_ = true;
 };

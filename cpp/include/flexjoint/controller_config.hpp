@@ -41,7 +41,9 @@ struct AofParams {
   double regressor_bandwidth = 5.0;   ///< lambda [rad/s] > 0: regression filter lambda^4/(s + lambda)^4
   double forgetting_time = 20.0;      ///< T_f [s] > 0 (inf: none): P grows by P(0) dt/T_f per sample
   double dead_zone = 0.0;             ///< delta [N m] >= 0 on the filtered prediction error
-  Vec4 covariance = Vec4(1000.0, 10.0, 4000.0, 0.1);  ///< diagonal of P(0), >= 0; trace(P) <= trace(P(0))
+  Vec4 covariance = Vec4(1000.0, 10.0, 4000.0, 0.1);  ///< diagonal of P0, >= 0 (aof.hpp 4.); trace(P) <= trace(P0)
+  double identified_bandwidth = 0.0;           ///< w_ic [rad/s] >= 0: Butterworth feedback after identification; 0: w_c
+  double identified_observer_bandwidth = 0.0;  ///< w_io [rad/s] >= 0: Butterworth observer after identification; 0: w_o
 };
 
 /// Defaults: the paper's printed gains (section 4.2).
@@ -172,6 +174,18 @@ struct ControllerConfig {
       return fail(diag, Status::out_of_range,
                   "controller.aof: bandwidths (%g, %g, %g rad/s) must not exceed the Nyquist rate pi/dt = %g rad/s",
                   aof.bandwidth, aof.observer_bandwidth, aof.regressor_bandwidth, nyquist);
+    if (Status s = check_non_negative(aof.identified_bandwidth, "controller.aof.identified_bandwidth", diag);
+        s != Status::ok)
+      return s;
+    if (Status s = check_non_negative(aof.identified_observer_bandwidth, "controller.aof.identified_observer_bandwidth",
+                                      diag);
+        s != Status::ok)
+      return s;
+    if (aof.identified_bandwidth > nyquist || aof.identified_observer_bandwidth > nyquist)
+      return fail(diag, Status::out_of_range,
+                  "controller.aof: identified bandwidths (%g, %g rad/s) must not exceed the Nyquist rate pi/dt = %g "
+                  "rad/s",
+                  aof.identified_bandwidth, aof.identified_observer_bandwidth, nyquist);
     if (std::isnan(aof.forgetting_time) || !(aof.forgetting_time > 0.0))
       return fail(diag, std::isnan(aof.forgetting_time) ? Status::not_finite : Status::non_positive,
                   "controller.aof.forgetting_time must be > 0 s (or inf: no forgetting) (got %g)",

@@ -186,6 +186,8 @@ def _uncertainty(prefix: str, base: dict, duration: float, study: str) -> dict:
 def knob_name(kind: str) -> str:
     if kind == "adsc":
         return "filter constants tau / s"
+    if kind == "aof":
+        return "aof: identified_bandwidth and identified_observer_bandwidth x s"
     return f"{kind}: bandwidth and observer_bandwidth x s"
 
 

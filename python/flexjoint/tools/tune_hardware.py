@@ -16,6 +16,7 @@ Usage (from the repository root):
   python -m flexjoint.tools.tune_hardware evaluate [CONFIG] [--json OUT] [--random N]
       # the target table of docs/hardware.md (default CONFIG: the shipped hardware.toml)
   python -m flexjoint.tools.tune_hardware sweep [CONFIG]   # bandwidth sweeps (gain reasoning)
+  python -m flexjoint.tools.tune_hardware robustness [CONFIG]   # 40 noise-seed runs, 2 x 100 class runs
 
 Targets (issue 9): see TARGETS below; "class" rows are the randomized scenario
 class: references sum of 1-3 sines, amplitudes summing to <= 1.5 rad,
@@ -270,7 +271,8 @@ def table(rows: dict) -> str:
 def sweep(cfg: dict) -> str:
     """RMS e and u HF of the nominal 0.5x run as each bandwidth is scaled."""
     lines = ["| knob | value | max abs(e) [rad] | RMS e [rad] | u HF [N m] | corners ok |", "|---|---|---|---|---|---|"]
-    for key in ("bandwidth", "observer_bandwidth", "regressor_bandwidth", "forgetting_time"):
+    for key in ("bandwidth", "observer_bandwidth", "identified_bandwidth", "identified_observer_bandwidth",
+                "regressor_bandwidth", "forgetting_time"):
         v0 = cfg["controller"]["aof"][key]
         for f in (0.5, 0.75, 1.0, 1.5, 2.0):
             c = with_(cfg, controller={"aof": {key: v0 * f}, "theta0": theta0_scaled(0.5)})
@@ -288,6 +290,36 @@ def sweep(cfg: dict) -> str:
     return "\n".join(lines)
 
 
+def robustness(cfg: dict, class_seeds=(11, 12), n_class: int = 100) -> str:
+    """Beyond the target table: noise seeds 7-26 at both signs of theta_hat(0) (40 nominal runs)
+    and n_class further randomized class runs per seed (class_seeds)."""
+    res = []
+    for seed in range(7, 27):
+        for s in (0.5, 1.5):
+            c = with_(cfg, plant={"noise_seed": seed}, controller={"theta0": theta0_scaled(s)})
+            r = run_metrics(c)
+            res.append((r["max_e"], r["rms"], r["u_hf"], r["u_peak"]))
+    a = np.array(res)
+    lines = [f"noise seeds 7-26 x theta_hat(0) 0.5x / 1.5x (40 runs): worst max abs(e) after 2.5 s {_fmt(a[:, 0].max())} rad; "
+             f"RMS median {_fmt(float(np.median(a[:, 1])))}, worst {_fmt(a[:, 1].max())} rad "
+             f"({int((a[:, 1] > 2e-4).sum())} above 2e-4); u HF worst {_fmt(a[:, 2].max())} N m; "
+             f"u peak median {_fmt(float(np.median(a[:, 3])))}, worst {_fmt(a[:, 3].max())} N m "
+             f"({int((np.abs(a[:, 3] / U_PHYSICAL - 1) > 0.1).sum())} outside 2.17 +-10 %)"]
+    for seed in class_seeds:
+        bad = []
+        worst = 0.0
+        for i, (c, meta) in enumerate(random_class(cfg, n_class, seed)):
+            r = run_metrics(c)
+            worst = max(worst, r["max_e"])
+            if r["diverged"] or r["max_e"] > 0.01:
+                p = meta["p"]
+                bad.append(f"#{i} {_fmt(r['max_e'])} rad (I {p['I']:.2f}, J {p['J']:.2f}, K {p['K']:.1f}, "
+                           f"Mgl {p['Mgl']:.2f}, {meta['scale']}x)")
+        lines.append(f"class seed {seed}: {n_class - len(bad)}/{n_class} within 0.01 rad after 2.5 s, worst "
+                     f"{_fmt(worst)} rad" + (": " + "; ".join(bad) if bad else ""))
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m flexjoint.tools.tune_hardware")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -298,6 +330,8 @@ def main(argv=None) -> int:
     e.add_argument("--class-runs", type=int, default=30)
     s = sub.add_parser("sweep")
     s.add_argument("config", nargs="?", default="hardware")
+    r = sub.add_parser("robustness")
+    r.add_argument("config", nargs="?", default="hardware")
     a = ap.parse_args(argv)
     cfg = base_config(a.config)
     if a.cmd == "evaluate":
@@ -306,6 +340,8 @@ def main(argv=None) -> int:
         if a.json:
             with open(a.json, "w") as fh:
                 json.dump(rows, fh, indent=1, default=float)
+    elif a.cmd == "robustness":
+        print(robustness(cfg))
     else:
         print(sweep(cfg))
     return 0

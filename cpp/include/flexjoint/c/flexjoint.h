@@ -116,9 +116,11 @@ typedef struct fj_aof_params {
     double bandwidth;            /**< w_c [rad/s] > 0: tracking-error poles (s + w_c)^4 */
     double observer_bandwidth;   /**< w_o [rad/s] > 0: observer poles (s + w_o)^5 */
     double regressor_bandwidth;  /**< lambda [rad/s] > 0: regression filter lambda^4/(s + lambda)^4 */
-    double forgetting_time;      /**< T_f [s] > 0 (INFINITY: none): the estimator's covariance drifts by P(0) dt/T_f per sample */
+    double forgetting_time;      /**< T_f [s] > 0 (INFINITY: none): the estimator's covariance drifts by P0_3 dt/T_f per sample along the load direction */
     double dead_zone;            /**< [N m] >= 0 on the filtered prediction error */
-    double covariance[4];        /**< diagonal of P(0), >= 0 */
+    double covariance[4];        /**< diagonal of P0, >= 0 (aof.hpp section 4) */
+    double identified_bandwidth;          /**< w_ic [rad/s] >= 0: Butterworth feedback poles after the start-up identification; 0: keep (s + w_c)^4 */
+    double identified_observer_bandwidth; /**< w_io [rad/s] >= 0: Butterworth observer poles after the start-up identification; 0: keep (s + w_o)^5 */
 } fj_aof_params;
 
 /** Disturbance kinds: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
@@ -376,7 +378,7 @@ typedef struct fj_ctrl_output {
 #define FJ_CTRL_STORAGE_BYTES 8192
 #define FJ_CTRL_STORAGE_ALIGN 64
 /** Largest fj_ctrl_state_size of the kinds of this version. */
-#define FJ_CTRL_MAX_STATE 64
+#define FJ_CTRL_MAX_STATE 128
 
 /** Caller arrays of fj_ctrl_run (n samples). Inputs: y (n; ADSC) or x (4 n,
  *  row-major; backstepping, DSC), y_ref (n (y_ref_order + 1), row-major rows
