@@ -72,8 +72,10 @@ BENCHMARK(BM_AdscStep)->UseRealTime();
 
 // Adaptive output feedback (aof.hpp): observer, regression filters, least
 // squares, feedforward, from y = q1 and y_d..y_d''''. Scenario: the shipped
-// hardware configuration's (noise, quantization, +-35 % box, 20 N m), inputs
-// replayed from a recorded closed-loop run.
+// hardware configuration's (noise, quantization, +-35 % box, 20 N m, identified
+// gains 10 / 11.5 rad/s), inputs replayed from a recorded closed-loop run.
+// Arg 0: the whole 20 s run; arg 1: the identification window only (the first
+// 3 s, where the least squares runs on 8 unknowns: the per-step worst phase).
 void BM_AofStep(benchmark::State& state) {
   SimConfig cfg = fjbench::scenario(ControllerKind::adsc);
   cfg.controller.kind = ControllerKind::aof;
@@ -82,6 +84,8 @@ void BM_AofStep(benchmark::State& state) {
   cfg.controller.theta_min = Vec4(1.3, th(1) * 0.65 * 0.65 / 1.35, 3.25, th(3) * 0.65 * 0.65 / 1.35);
   cfg.controller.theta_max = Vec4(2.7, th(1) * 1.35 * 1.35 / 0.65, 6.75, th(3) * 1.35 * 1.35 / 0.65);
   cfg.controller.torque_limit = 20.0;
+  cfg.controller.aof.identified_bandwidth = 10.0;
+  cfg.controller.aof.identified_observer_bandwidth = 11.5;
   cfg.measurement.noise_std = 1e-4;
   cfg.measurement.encoder_counts_per_rev = 65536;
   static std::vector<double> y, yd;  // recorded once
@@ -101,10 +105,11 @@ void BM_AofStep(benchmark::State& state) {
   Diagnostic diag;
   if (aof.configure(cfg.controller, cfg.dt, &diag) != Status::ok) state.SkipWithError(diag.message);
   aof.reset();
+  const std::size_t n = state.range(0) == 1 ? std::min<std::size_t>(y.size(), 3000) : y.size();
   std::size_t k = 0;
   double u = 0.0;
   for (auto _ : state) {
-    if (k == y.size()) {
+    if (k == n) {
       aof.reset();
       k = 0;
     }
@@ -168,7 +173,7 @@ void BM_LqgStep(benchmark::State& state) {
   }
   set_steps(state, 1.0);
 }
-BENCHMARK(BM_AofStep)->UseRealTime();
+BENCHMARK(BM_AofStep)->Arg(0)->Arg(1)->UseRealTime();
 BENCHMARK(BM_LqgStep)->UseRealTime();
 
 // The K-filter update alone (part of the ADSC step).

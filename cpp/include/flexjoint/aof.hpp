@@ -238,6 +238,7 @@ class Aof {
     }
     p_.setZero();
     p_.topLeftCorner<4, 4>() = kStartPrior * p0_;
+    p4_ = p_.topLeftCorner<4, 4>();
     restart_free_response();
     eps_.setZero();
     eta_.setZero();
@@ -296,25 +297,25 @@ class Aof {
         double err = fx_(0, 2) - theta_ls_.dot(phi) - nu_.dot(phi8.tail<4>());
         if (std::abs(err) > dz) {
           err -= std::copysign(dz, err);
-          drift();
+          drift(p_);
           const Vec8 pphi = p_ * phi8;
           const Vec8 gain = pphi / (1.0 + phi8.dot(pphi));
           theta_ls_ += gain.head<4>() * err;
           nu_ += gain.tail<4>() * err;
           p_ -= gain * pphi.transpose();
         }
+        if (k_ == k_ident_) p4_ = p_.topLeftCorner<4, 4>();  // nu is dropped: theta's block goes on alone
       } else {
         double err = fx_(0, 2) - theta_ls_.dot(phi);
         if (std::abs(err) > dz) {
           err -= std::copysign(dz, err);
-          drift();
-          auto p = p_.topLeftCorner<4, 4>();
-          const Vec4 pphi = p * phi;
+          drift(p4_);
+          const Vec4 pphi = p4_ * phi;
           const Vec4 gain = pphi / (1.0 + phi.dot(pphi));
           theta_ls_ += gain * err;
-          p -= gain * pphi.transpose();
-          const double tr = p.trace();
-          if (tr > p_trace_max_) p *= p_trace_max_ / tr;
+          p4_ -= gain * pphi.transpose();
+          const double tr = p4_.trace();
+          if (tr > p_trace_max_) p4_ *= p_trace_max_ / tr;
         }
       }
       theta_hat_ = theta_ls_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
@@ -421,6 +422,7 @@ class Aof {
   /// response nu; the start-up gains); theta_hat, theta_ls, theta_c and the theta block
   /// of P (what was learned) are kept. Real-time safe.
   void restart() noexcept {
+    if (k_ > k_ident_) p_.topLeftCorner<4, 4>() = p4_;  // the window's least squares goes on from it
     first_ = true;
     k_ = 0;
     k_start_end_ = k_start_;
@@ -439,6 +441,9 @@ class Aof {
     for (int i = 0; i < 5; ++i) v[i] = eps_(i);
     for (int i = 0; i < 12; ++i) v[5 + i] = fx_(i);
     for (int i = 0; i < 64; ++i) v[17 + i] = p_(i);
+    if (k_ > k_ident_)  // after the window the theta block is p4_
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i) v[17 + 8 * j + i] = p4_(i, j);
     for (int i = 0; i < 4; ++i) {
       v[81 + i] = theta_hat_(i);
       v[85 + i] = theta_ls_(i);
@@ -463,6 +468,7 @@ class Aof {
     for (int i = 0; i < 5; ++i) eps_(i) = v[i];
     for (int i = 0; i < 12; ++i) fx_(i) = v[5 + i];
     for (int i = 0; i < 64; ++i) p_(i) = v[17 + i];
+    p4_ = p_.topLeftCorner<4, 4>();
     for (int i = 0; i < 4; ++i) {
       theta_hat_(i) = v[81 + i];
       theta_ls_(i) = v[85 + i];
@@ -512,7 +518,7 @@ class Aof {
   /// The feedback model theta_c (3.).
   const Vec4& feedback_model() const noexcept { return theta_fb_; }
   /// Least-squares covariance of theta (the theta block of P).
-  Mat4 covariance() const noexcept { return p_.topLeftCorner<4, 4>(); }
+  Mat4 covariance() const noexcept { return k_ > k_ident_ ? p4_ : Mat4(p_.topLeftCorner<4, 4>()); }
   const ControllerConfig& config() const noexcept { return config_; }
 
  private:
@@ -534,14 +540,16 @@ class Aof {
     p_.bottomLeftCorner<4, 4>().setZero();
     p_.bottomRightCorner<4, 4>() = Mat4::Identity() * kNuVariance;
   }
-  /// Random walk along the load direction v = [0, theta_c2 / theta_c3, 1, 0] (4.).
-  void drift() noexcept {
+  /// Random walk along the load direction v = [0, theta_c2 / theta_c3, 1, 0] (4.) on the theta
+  /// block of p (the 8x8 covariance of the window or the 4x4 one after it).
+  template <typename P>
+  void drift(P& p) const noexcept {
     const double r = theta_fb_(2) != 0.0 ? theta_fb_(1) / theta_fb_(2) : 0.0;  // Mgl = 0: theta3 alone
     const double q = drift_ * p0_(2, 2);
-    p_(1, 1) += q * r * r;
-    p_(1, 2) += q * r;
-    p_(2, 1) += q * r;
-    p_(2, 2) += q;
+    p(1, 1) += q * r * r;
+    p(1, 2) += q * r;
+    p(2, 1) += q * r;
+    p(2, 2) += q;
   }
   /// Gains on [e, e', e'', e'''] of (s + w)^4.
   static Vec4 chain_gains(double w) noexcept { return Vec4(w * w * w * w, 4.0 * w * w * w, 6.0 * w * w, 4.0 * w); }
@@ -596,7 +604,8 @@ class Aof {
   Vec5 eps_ = Vec5::Zero();   // [e, e', e'', e''', sigma] estimate
   Vec4 eta_ = Vec4::Zero();   // [y, y', y'', y'''] estimate
   Mat43 fx_ = Mat43::Zero();  // F[y], F[sin y], F[u] and their derivatives
-  Mat8 p_ = Mat8::Zero();     // covariance of [theta, nu]
+  Mat8 p_ = Mat8::Zero();     // covariance of [theta, nu] (identification window)
+  Mat4 p4_ = Mat4::Zero();    // covariance of theta after the window
   Vec4 theta_hat_ = Vec4::Zero();
   Vec4 theta_ls_ = Vec4::Zero();  // unconstrained least-squares estimate
   Vec4 nu_ = Vec4::Zero();        // free-response coefficients (identification window)
