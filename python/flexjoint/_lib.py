@@ -15,7 +15,7 @@ import os
 from ctypes import POINTER, c_char_p, c_double, c_int32, c_size_t, c_uint32, c_void_p
 from pathlib import Path
 
-ABI_VERSION = 4
+ABI_VERSION = 5
 MAX_SINE_TERMS = 8
 MAX_PLANT_CHANGES = 16
 
