@@ -23,6 +23,29 @@ SimConfig aof_config(double frac = 1.2) {
   return cfg;
 }
 
+// The hardware scenario (python/flexjoint/configs/hardware.toml): the theta box of +-35 %
+// ranges of I, J, K, Mgl around the nominal plant (theta is monotone in each), theta_hat(0)
+// = theta0_scale x the nominal theta, |u| <= 20 N m, the identified gains, 65536 counts/rev
+// and 1e-4 rad noise.
+SimConfig hardware_config(double theta0_scale) {
+  SimConfig cfg;
+  cfg.controller.kind = ControllerKind::aof;
+  const PlantParams p0 = cfg.plant;
+  const double lo = 0.65, hi = 1.35;
+  cfg.controller.theta_min = Vec4(2 * lo * p0.link_inertia, lo * p0.gravity_torque * lo * p0.motor_inertia / (hi * p0.stiffness),
+                                  lo * p0.gravity_torque, lo * p0.link_inertia * lo * p0.motor_inertia / (hi * p0.stiffness));
+  cfg.controller.theta_max = Vec4(2 * hi * p0.link_inertia, hi * p0.gravity_torque * hi * p0.motor_inertia / (lo * p0.stiffness),
+                                  hi * p0.gravity_torque, hi * p0.link_inertia * hi * p0.motor_inertia / (lo * p0.stiffness));
+  cfg.controller.theta0 = theta0_scale * CanonicalParams::from_plant(p0).theta();
+  cfg.controller.torque_limit = 20.0;
+  cfg.controller.aof.identified_bandwidth = 10.0;
+  cfg.controller.aof.identified_observer_bandwidth = 11.5;
+  cfg.reference_transition_time = 0.3;
+  cfg.measurement.noise_std = 1e-4;
+  cfg.measurement.encoder_counts_per_rev = 65536;
+  return cfg;
+}
+
 double max_error_after(ClosedLoop& loop, int n, double t_from, bool* ok) {
   Sample s;
   double worst = 0.0;
@@ -167,22 +190,7 @@ TEST(Aof, RejectsInvalidConfigurationAndKeepsTheOldOne) {
 // window (3 s), the feedback model follows theta_hat in the window and stays frozen after it,
 // and the loop then runs the identified Butterworth gains without saturating.
 TEST(Aof, StartUpIdentificationSchedulesTheFeedbackModel) {
-  SimConfig cfg;
-  cfg.controller.kind = ControllerKind::aof;
-  const PlantParams p0 = cfg.plant;
-  // theta box of +-35 % ranges of I, J, K, Mgl (theta is monotone in each)
-  const double lo = 0.65, hi = 1.35;
-  cfg.controller.theta_min = Vec4(2 * lo * p0.link_inertia, lo * p0.gravity_torque * lo * p0.motor_inertia / (hi * p0.stiffness),
-                                  lo * p0.gravity_torque, lo * p0.link_inertia * lo * p0.motor_inertia / (hi * p0.stiffness));
-  cfg.controller.theta_max = Vec4(2 * hi * p0.link_inertia, hi * p0.gravity_torque * hi * p0.motor_inertia / (lo * p0.stiffness),
-                                  hi * p0.gravity_torque, hi * p0.link_inertia * hi * p0.motor_inertia / (lo * p0.stiffness));
-  cfg.controller.theta0 = CanonicalParams::from_plant(p0).theta();
-  cfg.controller.torque_limit = 20.0;
-  cfg.controller.aof.identified_bandwidth = 10.0;
-  cfg.controller.aof.identified_observer_bandwidth = 11.5;
-  cfg.reference_transition_time = 0.3;
-  cfg.measurement.noise_std = 1e-4;
-  cfg.measurement.encoder_counts_per_rev = 65536;
+  SimConfig cfg = hardware_config(1.0);
   cfg.plant.link_inertia = 0.7;
   cfg.plant.motor_inertia = 0.7;
   cfg.plant.stiffness = 52.0;
@@ -246,4 +254,44 @@ TEST(Aof, RestartKeepsTheEstimateAndClearsTheFreeResponse) {
   double again[Aof::kStateSize];
   b.get_state(again);
   EXPECT_EQ(std::memcmp(after, again, sizeof(after)), 0);
+}
+
+// Disturbance-activity scheduling (aof.hpp 8.): the shipped identified gains on the nominal
+// plant; without a disturbance rho stays 0 (the quiet gains, the u noise band of the nominal
+// scenario), with 0.5 sin 3t it goes to the rejecting gains and the error after 7 s stays
+// within the 0.01 rad (the quiet pair alone: 0.019 rad, docs/hardware.md).
+TEST(Aof, DisturbanceActivitySchedulesTheRejectingGains) {
+  for (const bool disturbed : {false, true}) {
+    SimConfig cfg = hardware_config(0.5);
+    if (disturbed) {
+      cfg.disturbance.kind = DisturbanceKind::sine;
+      cfg.disturbance.amplitude = 0.5;
+      cfg.disturbance.frequency = 3.0;
+    }
+    ClosedLoop loop;
+    Diagnostic diag;
+    ASSERT_EQ(loop.configure(cfg, &diag), Status::ok) << diag.message;
+    Sample s;
+    double rho_max = 0.0, rho_window = 0.0, worst = 0.0;
+    for (int k = 0; k <= 12000; ++k) {
+      ASSERT_EQ(loop.step(&s), Status::ok) << "t = " << s.t;
+      ASSERT_TRUE(std::isfinite(s.u));
+      const double rho = loop.aof().rejection();
+      ASSERT_GE(rho, 0.0);
+      ASSERT_LE(rho, 1.0);
+      if (k < 4000) rho_window = std::max(rho_window, rho);  // window and blend: not scheduled
+      rho_max = std::max(rho_max, rho);
+      if (s.t >= 7.0) worst = std::max(worst, std::abs(s.x(0) - s.y_ref));
+    }
+    EXPECT_EQ(rho_window, 0.0);
+    if (disturbed) {
+      EXPECT_GT(loop.aof().rejection(), 0.9);
+      EXPECT_GT(loop.aof().activity(), Aof::kActivityHigh);
+      EXPECT_LT(worst, 0.01);
+    } else {
+      EXPECT_EQ(rho_max, 0.0) << "activity " << loop.aof().activity();
+      EXPECT_LT(loop.aof().activity(), Aof::kActivityLow);
+      EXPECT_LT(worst, 0.002);
+    }
+  }
 }

@@ -15,11 +15,15 @@ In short (y = q1 measured, e = y - y_d, theta = [I + J, Mgl J/K, Mgl, I J/K]):
               window: the filters' free response e^(-lambda t) (lambda t)^j / j!, j = 0..3),
               F = lambda^4 / (s + lambda)^4, P(0) = diag(10 P0, 1e6 I), random walk P0_3 h / T_f
               along the load direction [0, theta_c2 / theta_c3, 1, 0], dead zone;
-  start-up: for 6 s after reset the observer (s + 1.5 w_o)^5 and the feedback (s + 1.5 w_c)^4
-              where their command fits the limit, blended back over 1 s, ended early by the first
-              saturation after 1.5 s;
+  start-up: for 6 s after reset the observer (s + 1.85 w_o)^5 and the feedback (s + 1.5 w_c)^4
+              where their command fits the limit, both blended back over 1 s, ended early by the
+              first saturation after 1.5 s;
   identified gains: after the window a Butterworth observer of radius w_io and feedback of
               radius w_ic (blended in over 1 s), where configured;
+  disturbance-activity scheduling (with the identified gains): the activity a of
+              theta_c4 sigma_hat (low-passed at 5 rad/s; 1 rad/s mean and variance) moves rho in [0, 1] from 0.08 to
+              0.2 N m; observer and feedback interpolated by rho toward the patterns at 1.2x
+              radius; rho > 1/2 ends the start-up gains;
   supervisor: 4 saturations at alternating limits within a 1 s window raise b0_c by sqrt 2 (3 rungs).
 """
 from __future__ import annotations
@@ -45,6 +49,14 @@ NU_VARIANCE = 1.0e6
 BUTTER4 = (2.6131259297527532, 3.4142135623730950, 2.6131259297527532, 1.0)
 BUTTER5 = (3.2360679774997897, 5.2360679774997897, 5.2360679774997897, 3.2360679774997897, 1.0)
 START_BOOST = 1.5
+START_OBSERVER_BOOST = 1.85
+ACTIVITY_LOW = 0.08  # N m
+ACTIVITY_HIGH = 0.2  # N m
+REJECT_BOOST = 1.2
+ACTIVITY_RATE = 1.0  # rad/s
+ACTIVITY_BAND = 5.0  # rad/s
+RHO_RISE = 0.2  # s
+RHO_FALL = 2.0  # s
 START_TIME = 6.0
 BLEND_TIME = 1.0
 START_GRACE_TIME = 1.5
@@ -97,9 +109,16 @@ class AofController:
         wic, wio = g.get("identified_bandwidth", 0.0), g.get("identified_observer_bandwidth", 0.0)
         c = _butterworth_gains(wic, 4)
         self.kfb_ident = np.array([c[3], c[2], c[1], c[0]]) if wic > 0 else self.kfb_robust
-        # [identified, start-up, robust], indexed as in aof.hpp
+        c = _butterworth_gains(min(REJECT_BOOST * wic, max(wic, nyquist)), 4)
+        self.kfb_reject = np.array([c[3], c[2], c[1], c[0]]) if wic > 0 else self.kfb_robust
+        # [identified, start-up, robust, rejecting], indexed as in aof.hpp
         self.obs = [_observer(wio, h, True) if wio > 0 else _observer(wo, h),
-                    _observer(min(START_BOOST * wo, max(wo, nyquist)), h), _observer(wo, h)]
+                    _observer(min(START_OBSERVER_BOOST * wo, max(wo, nyquist)), h), _observer(wo, h),
+                    _observer(min(REJECT_BOOST * wio, max(wio, nyquist)), h, True) if wio > 0 else _observer(wo, h)]
+        self.schedule = wic > 0 and wio > 0
+        self.act_gain = ACTIVITY_RATE * h
+        self.band_gain = ACTIVITY_BAND * h
+        self.rho_rise, self.rho_fall = h / RHO_RISE, h / RHO_FALL
         self.k_start = math.ceil(START_TIME / h)
         self.k_blend = math.ceil(BLEND_TIME / h)
         self.k_grace = math.ceil(START_GRACE_TIME / h)
@@ -143,6 +162,7 @@ class AofController:
         self.eta = np.zeros(4)
         self.fx = np.zeros((4, 3))  # columns: F[y], F[sin y], F[u] and their derivatives
         self.y_prev = self.s_prev = self.u_prev = self.e_prev = self.w_prev = 0.0
+        self.rho = self.act_mean = self.act_var = self.act_band = 0.0
         self.flags = 0
         self.k = 0
         self.k_start_end = self.k_start
@@ -162,6 +182,7 @@ class AofController:
         self.first = True
         self.k = 0
         self.k_start_end = self.k_start
+        self.rho = self.act_mean = self.act_var = self.act_band = 0.0
         self.restart_free_response()
 
     def _drift(self):
@@ -176,6 +197,42 @@ class AofController:
 
     def _observer_index(self) -> int:
         return 1 if self.k < self.k_start_end else (2 if self.k <= self.k_ident else 0)
+
+    def _current_observer(self):
+        """obs[index], interpolated toward the rejecting one by rho after the window and from
+        the start-up one over the blend after the start-up gains end (aof.hpp)."""
+        i = self._observer_index()
+        start_blend = self.k < self.k_start_end + self.k_blend
+        if i == 1 or ((i != 0 or self.rho <= 0.0) and not start_blend):
+            return self.obs[i]
+        o = [np.array(m, dtype=float, copy=True) for m in self.obs[i]]
+
+        def lerp(b, r):
+            for j in range(4):
+                o[j] = o[j] + r * (b[j] - o[j])
+
+        if i == 0 and self.rho > 0.0:
+            lerp(self.obs[3], self.rho)
+        if start_blend:
+            lerp(self.obs[1], (self.k_start_end + self.k_blend - self.k) / self.k_blend)
+        return o
+
+    def _update_activity(self, th4):
+        d_raw = th4 * self.eps[4]
+        if self.k == self.k_ident + 1:
+            self.act_band = self.act_mean = d_raw
+        self.act_band += self.band_gain * (d_raw - self.act_band)
+        d = self.act_band
+        self.act_mean += self.act_gain * (d - self.act_mean)
+        dev = d - self.act_mean
+        self.act_var += self.act_gain * (dev * dev - self.act_var)
+        target = (math.sqrt(self.act_var) - ACTIVITY_LOW) / (ACTIVITY_HIGH - ACTIVITY_LOW)
+        target = min(max(target, 0.0), 1.0)
+        if self.k < self.k_ident + self.k_blend:
+            target = 0.0
+        self.rho += (self.rho_rise if target > self.rho else self.rho_fall) * (target - self.rho)
+        if self.rho > 0.5 and self.k < self.k_start_end:
+            self.k_start_end = self.k
 
     def estimate(self, a1, a2, a3, b0):
         """Canonical state z (canonical.hpp) implied by the estimated derivatives."""
@@ -199,7 +256,7 @@ class AofController:
             self.fx = np.zeros((4, 3))
             self.fx[0, 0], self.fx[0, 1] = y, sy
         else:
-            ophi, og0l, og1l, og0e4 = self.obs[self._observer_index()]
+            ophi, og0l, og1l, og0e4 = self._current_observer()
             self.eps = (ophi @ self.eps + og0l * self.e_prev + og1l * (e - self.e_prev)
                         + og0e4 * self.w_prev)
             w = np.array([self.y_prev, self.s_prev, self.u_prev])
@@ -254,18 +311,17 @@ class AofController:
         d0, d1, d2, _, d4 = yd_ahead
         sa, ca = math.sin(d0), math.cos(d0)
         u_ff = th[0] * d2 + th[1] * (ca * d2 - sa * d1 * d1) + th[2] * sa + th[3] * d4
-        if self.k <= self.k_ident:
-            fb = self.kfb_robust @ eps[0:4]
-        elif self.k < self.k_ident + self.k_blend:
-            r = (self.k - self.k_ident) / self.k_blend
-            fr = self.kfb_robust @ eps[0:4]
-            fb = fr + r * (self.kfb_ident @ eps[0:4] - fr)
-        else:
-            fb = self.kfb_ident @ eps[0:4]
+        if self.schedule and self.k > self.k_ident:
+            self._update_activity(tc[3])
+        kfb = self.kfb_robust
+        if self.k > self.k_ident:
+            kid = self.kfb_ident + self.rho * (self.kfb_reject - self.kfb_ident) if self.rho > 0.0 else self.kfb_ident
+            r = (self.k - self.k_ident) / self.k_blend if self.k < self.k_ident + self.k_blend else 1.0
+            kfb = self.kfb_robust + r * (kid - self.kfb_robust)
+        fb = kfb @ eps[0:4]
         if self.k < self.k_start_end + self.k_blend:
-            fs = self.kfb_start @ eps[0:4]
             r = 1.0 if self.k <= self.k_start_end else (self.k_start_end + self.k_blend - self.k) / self.k_blend
-            mixed = fb + r * (fs - fb)
+            mixed = (kfb + r * (self.kfb_start - kfb)) @ eps[0:4]
             # the start-up gains only where their command fits the limit (else the others)
             if abs(u_ff + model - tc[3] * self.rung_scale[self.rung] * (mixed + eps[4])) <= self.limit:
                 fb = mixed

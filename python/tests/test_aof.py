@@ -32,8 +32,8 @@ def _worst(run, t0):
 
 
 @pytest.mark.parametrize("case", ["noise_limit", "disturbance_payload", "substeps_500Hz", "stiff_corner",
-                                  "outside_box_limit_cycle"])
-def test_cpp_matches_numpy_reference(case):
+                                  "outside_box_limit_cycle", "disturbance_rejection"])
+def test_cpp_matches_numpy_reference(case, monkeypatch):
     # Measurement noise on, quantization off: with 65536 counts/rev a last-bit difference
     # of the two implementations (their matrix exponentials differ in the last bits) that
     # lands q1 on the other side of a count boundary changes y by one count (9.6e-5 rad),
@@ -53,6 +53,9 @@ def test_cpp_matches_numpy_reference(case):
         cfg["controller"]["torque_limit"] = 4.0
         cfg["reference"] = {"amplitudes": [1.0, 0.5], "frequencies": [1.0, 2.3], "phases": [0.0, 0.0],
                             "transition_time": 0.0}
+    if case == "disturbance_rejection":  # the activity scheduling (aof.hpp 8.): rho rises from 4 s on
+        cfg["simulation"]["duration"] = 6.5
+        cfg["disturbance"] = {"kind": "sine", "amplitude": 0.5, "frequency": 3.0}
     if case == "substeps_500Hz":
         cfg["simulation"].update(dt=0.002, plant_substeps=3)
     if case == "stiff_corner":  # b0 = 2.5 b0_c(0): the feedback model is scheduled during the window
@@ -61,8 +64,21 @@ def test_cpp_matches_numpy_reference(case):
         # (a limit cycle against the torque limit: 3 s, before it amplifies the last bits further)
         cfg["simulation"]["duration"] = 3.0
         cfg["plant"].update(I=0.4, J=0.4, K=60.0, Mgl=6.5)
+    from flexjoint.aof import AofController
+    rho_seen = []
+    update = AofController._update_activity
+
+    def recording(self, th4):
+        update(self, th4)
+        rho_seen.append(self.rho)
+
+    monkeypatch.setattr(AofController, "_update_activity", recording)
     a = flexjoint.simulate(cfg)
     b = simulate_sampled(cfg)
+    if case in ("disturbance_rejection", "disturbance_payload"):  # the scheduled gains were compared too
+        assert max(rho_seen) > 0.9
+    else:
+        assert max(rho_seen, default=0.0) < 0.5
     assert math.isnan(a.diverged_at) and math.isnan(b["diverged_at"])
     for key in ("x", "u", "theta_hat", "z_hat", "z_hat_true_params"):
         ref = b[key]
@@ -70,6 +86,8 @@ def test_cpp_matches_numpy_reference(case):
         tol = 5e-7 if key == "u" else 1e-8
         if case == "outside_box_limit_cycle":  # saturated at alternating limits 5-7 times a second,
             tol *= 100  # each crossing amplifies the last bits (measured: x 4e-7, u 4.5e-6 at 3 s)
+        if case == "disturbance_payload":  # |u| <= 4 N m: saturated at the payload step (theta_hat 1.2e-8 measured)
+            tol *= 2
         assert np.max(np.abs(np.asarray(getattr(a, key)) - ref) / scale) < tol, key
     assert np.array_equal(a.flags, b["flags"])
     assert np.any(a.flags & 1)  # the limit was active: anti-windup path compared too

@@ -67,12 +67,13 @@
 // 5. Start-up gains. The joint starts at an unknown x(0) and the first ~0.5 s saturate
 //    the torque; with (s + 5)^4 the error chain needs > 2.5 s to bring that back within
 //    0.01 rad even with the true theta (measured), while the u noise band is judged only
-//    later. For kStartTime after reset/restart the observer runs (s + 1.5 w_o)^5 and the
+//    later. For kStartTime after reset/restart the observer runs (s + 1.85 w_o)^5 and the
 //    feedback (s + 1.5 w_c)^4 (each capped at pi/dt), where their command fits the limit
-//    (else the other gains); the feedback then blends linearly to the gains of 7. over
-//    kBlendTime, the observer switches at once. The first saturated sample after
-//    kStartGraceTime ends the start-up gains early (on the low-b0 corners the start-up
-//    loop limit-cycles otherwise).
+//    (else the other gains); both then blend linearly to the gains of 7. over kBlendTime
+//    (the observer by interpolating its matrices, as in 8.; switching it at once left a
+//    0.01 rad bump at 500 Hz, measured). The first saturated sample after kStartGraceTime
+//    ends the start-up gains early (on the low-b0 corners the start-up loop limit-cycles
+//    otherwise), and so does rho > 1/2 (8.).
 // 6. Limit-cycle supervisor. A plant whose b0 exceeds the feedback model's b0_c by more
 //    than ~1.6 (the gain margin of this design; the +-30 % box spans b0 / b0_c = 0.4 .. 2.5)
 //    limit-cycles against the torque limit. After kStartGraceTime, kMinAlternations
@@ -87,6 +88,26 @@
 //    margin (b0 / b0_c in 0.65 .. 1.55; Butterworth: 0.84 .. 1.15, linear analysis) and
 //    gets the Butterworth pattern's rejection of sigma at equal noise. w_ic = w_io = 0
 //    (the default): the robust gains throughout.
+// 8. Disturbance-activity scheduling (with 7. only). The noise band of u and the rejection
+//    of a varying sigma trade against each other through (w_ic, w_io): the quiet pair
+//    (10, 11.5) rad/s leaves 0.019 rad under 0.5 sin 3t, the pair that rejects it within
+//    0.01 rad doubles the noise band of u (docs/hardware.md). So after the identification
+//    window the controller measures the activity of the lumped term in torque units,
+//    d^ = theta_c4 sigma^, low-passed at kActivityBand (the disturbances' band, not the
+//    noise of sigma^), with mean m and variance a2 at rate w_a = kActivityRate:
+//      d_f' = w_b (d^ - d_f),  m' = w_a (d_f - m),  a2' = w_a ((d_f - m)^2 - a2),  a = sqrt(a2),
+//    d_f and m starting at the first d^ after the window and a2 at 0 (a constant d^, which the
+//    extended state removes at any bandwidth, does not count), and moves rho in [0, 1]
+//    toward clamp((a - kActivityLow) / (kActivityHigh - kActivityLow), 0, 1) (rising with
+//    time constant kRhoRise, falling with kRhoFall; held at 0 until the blend of 7. is over).
+//    Feedback gains and observer are interpolated by rho between the identified patterns and
+//    the same Butterworth patterns at kRejectBoost times their radii (the observer's Phi,
+//    G0 L, G1 L, G0 e4 are affine in L to first order in h, so the interpolation is the
+//    observer of the interpolated gains to that order). rho > 1/2 also ends the start-up
+//    gains (5.). Measured (NumPy mirror, 20 s): quiet runs (nominal, PE, 500 Hz, corners,
+//    class) a <= 0.073 N m over 4-10 s (the start-up residue) and <= 0.008 N m from 10 s,
+//    rho = 0 throughout; 0.5 sin 3t: a = 0.36-0.40 N m, rho = 1 from ~4.3 s; payload step
+//    Mgl 5 -> 7.5: a = 0.48-0.50 N m after the step, rho = 1.
 //
 // Sampled order at t_k: observer and filters advanced with e_k, y_k (w_{k-1},
 // u_{k-1} held), estimator, then u_k with the new theta_hat. step() is
@@ -133,6 +154,12 @@ class Aof {
   /// saturates the torque for ~0.5 s, and the nominal (s + 5)^4 chain needs > 2.5 s to
   /// bring that back within 0.01 rad even with the true theta; u HF counts only later.
   static constexpr double kStartBoost = 1.5;
+  /// The start-up observer runs (s + kStartObserverBoost w_o)^5: it sets the disturbance
+  /// rejection of the identification window. Measured (0.5 sin 3t, seeds 1-8, both signs of
+  /// theta_hat(0)): 1.5 / 1.8 / 1.85 / 1.9 give worst max abs(e) after 2.5 s 0.013 / 0.0098 /
+  /// 0.0092 / 0.0088 rad; 1.9 / 2.0 raise the nominal start-up residue (0.0043 / 0.0044 rad
+  /// at 2.5 s against 0.001) and the worst interior point (0.0093 rad at 1.9).
+  static constexpr double kStartObserverBoost = 1.85;
   static constexpr double kStartTime = 6.0;   ///< [s]
   static constexpr double kBlendTime = 1.0;   ///< [s] (also the blend to the identified gains)
   /// Saturation supervisor of the start-up gains: the first saturated sample after
@@ -159,6 +186,20 @@ class Aof {
   /// s^5 + 3.2361 s^4 + 5.2361 s^3 + 5.2361 s^2 + 3.2361 s + 1.
   static constexpr double kButter5[5] = {3.2360679774997897, 5.2360679774997897, 5.2360679774997897,
                                          3.2360679774997897, 1.0};
+  /// Disturbance-activity scheduling (8.): activity thresholds [N m] between which rho goes
+  /// from 0 to 1, the radius ratio of the rejecting patterns, the filter rate of the
+  /// activity measure and the time constants of rho. Measured (8.): quiet runs a <= 0.073 N m,
+  /// 0.5 sin 3t 0.36-0.40 N m, payload step 0.48-0.50 N m. kRejectBoost 1.2 gives (12, 13.8)
+  /// rad/s from (10, 11.5): 0.5 sin 3t within 0.0092 rad after 2.5 s (worst of noise seeds 1-8
+  /// x both signs of theta_hat(0)), the payload recovery 0.0063 rad, at u HF 0.15 N m while it
+  /// is active (tune_hardware, docs/hardware.md).
+  static constexpr double kActivityLow = 0.08;   ///< [N m]
+  static constexpr double kActivityHigh = 0.2;   ///< [N m]
+  static constexpr double kRejectBoost = 1.2;
+  static constexpr double kActivityRate = 1.0;   ///< [rad/s]
+  static constexpr double kActivityBand = 5.0;   ///< [rad/s] first-order low-pass of d^ before the measure
+  static constexpr double kRhoRise = 0.2;        ///< [s]
+  static constexpr double kRhoFall = 2.0;        ///< [s]
   using Vec5 = Eigen::Matrix<double, kN, 1>;
   using Mat5 = Eigen::Matrix<double, kN, kN>;
   using Mat43 = Eigen::Matrix<double, 4, 3>;
@@ -183,13 +224,21 @@ class Aof {
     const double nyquist = kPi / h;
     next.kfb_robust_ = chain_gains(wc);
     next.kfb_start_ = chain_gains(std::min(kStartBoost * wc, std::max(wc, nyquist)));
-    next.kfb_ident_ = a.identified_bandwidth > 0.0 ? butterworth_gains(a.identified_bandwidth) : next.kfb_robust_;
+    const bool ident_fb = a.identified_bandwidth > 0.0;
+    next.kfb_ident_ = ident_fb ? butterworth_gains(a.identified_bandwidth) : next.kfb_robust_;
+    next.kfb_reject_ = ident_fb ? butterworth_gains(std::min(kRejectBoost * a.identified_bandwidth,
+                                                             std::max(a.identified_bandwidth, nyquist)))
+                                : next.kfb_robust_;
     // observer: start-up (s + kStartBoost wo)^5, robust (s + wo)^5, identified Butterworth w_io
     const double wo = a.observer_bandwidth;
     const bool ident_obs = a.identified_observer_bandwidth > 0.0;
-    if (!discretize_observer(std::min(kStartBoost * wo, std::max(wo, nyquist)), h, false, &next.obs_[kObsStart]) ||
+    const double wio = ident_obs ? a.identified_observer_bandwidth : wo;
+    if (!discretize_observer(std::min(kStartObserverBoost * wo, std::max(wo, nyquist)), h, false,
+                             &next.obs_[kObsStart]) ||
         !discretize_observer(wo, h, false, &next.obs_[kObsRobust]) ||
-        !discretize_observer(ident_obs ? a.identified_observer_bandwidth : wo, h, ident_obs, &next.obs_[kObsIdent]))
+        !discretize_observer(wio, h, ident_obs, &next.obs_[kObsIdent]) ||
+        !discretize_observer(ident_obs ? std::min(kRejectBoost * wio, std::max(wio, nyquist)) : wo, h, ident_obs,
+                             &next.obs_[kObsReject]))
       return fail(diag, Status::internal, "aof discretization is not finite for dt = %g", dt);
     // regression filter lambda^4 / (s + lambda)^4
     const double lam = a.regressor_bandwidth;
@@ -209,6 +258,12 @@ class Aof {
     const double tf = a.forgetting_time;
     next.drift_ = std::isfinite(tf) ? h / tf : 0.0;
     next.half_dt_ = 0.5 * h;
+    // scheduling of 8. only with both identified patterns
+    next.schedule_ = ident_fb && ident_obs;
+    next.act_gain_ = kActivityRate * h;
+    next.band_gain_ = kActivityBand * h;
+    next.rho_rise_ = h / kRhoRise;
+    next.rho_fall_ = h / kRhoFall;
     next.lam_h_ = lam * h;
     next.k_ident_ = static_cast<std::int64_t>(std::ceil(kIdentLambdaTimes / (lam * h)));
     next.k_schedule_ = static_cast<std::int64_t>(std::ceil(kScheduleTime / h));
@@ -244,6 +299,7 @@ class Aof {
     eta_.setZero();
     fx_.setZero();
     y_prev_ = s_prev_ = u_prev_ = e_prev_ = w_prev_ = 0.0;
+    rho_ = act_mean_ = act_var_ = act_band_ = 0.0;
     flags_ = 0;
     k_ = 0;
     k_start_end_ = k_start_;
@@ -274,7 +330,8 @@ class Aof {
       fx_(0, 0) = y;
       fx_(0, 1) = sy;
     } else {
-      const ObserverDisc& o = obs_[observer_index()];
+      ObserverDisc blend;
+      const ObserverDisc& o = current_observer(&blend);
       eps_ = (o.phi * eps_).eval() + o.g0l * e_prev_ + o.g1l * (e - e_prev_) + o.g0e4 * w_prev_;
       const Eigen::Matrix<double, 1, 3> w(y_prev_, s_prev_, u_prev_);
       const Eigen::Matrix<double, 1, 3> dw(y - y_prev_, sy - s_prev_, 0.0);
@@ -336,24 +393,24 @@ class Aof {
     const double sa = std::sin(yd_ahead[0]), ca = std::cos(yd_ahead[0]);
     const double u_ff = th(0) * yd_ahead[2] + th(1) * (ca * yd_ahead[2] - sa * yd_ahead[1] * yd_ahead[1]) +
                         th(2) * sa + th(3) * yd_ahead[4];
+    if (schedule_ && k_ > k_ident_) update_activity(tf(3));
     // feedback gains: robust until the end of the identification window, then blended to the
-    // identified ones over k_blend samples (7.); on top, the start-up ones until k_start_end,
-    // then blended to those over k_blend samples (5.)
-    double fb;
-    if (k_ <= k_ident_) {
-      fb = kfb_robust_.dot(eps_.head<4>());
-    } else if (k_ < k_ident_ + k_blend_) {
-      const double r = static_cast<double>(k_ - k_ident_) / static_cast<double>(k_blend_);
-      const double fr = kfb_robust_.dot(eps_.head<4>());
-      fb = fr + r * (kfb_ident_.dot(eps_.head<4>()) - fr);
-    } else {
-      fb = kfb_ident_.dot(eps_.head<4>());
+    // identified ones over k_blend samples (7.), those interpolated by rho toward the
+    // rejecting ones (8.); on top, the start-up ones until k_start_end, then blended to those
+    // over k_blend samples (5.)
+    Vec4 kfb = kfb_robust_;
+    if (k_ > k_ident_) {
+      const Vec4 kid = rho_ > 0.0 ? Vec4(kfb_ident_ + rho_ * (kfb_reject_ - kfb_ident_)) : kfb_ident_;
+      const double r = k_ < k_ident_ + k_blend_
+                           ? static_cast<double>(k_ - k_ident_) / static_cast<double>(k_blend_)
+                           : 1.0;
+      kfb += r * (kid - kfb_robust_);
     }
+    double fb = kfb.dot(eps_.head<4>());
     if (k_ < k_start_end_ + k_blend_) {
-      const double fs = kfb_start_.dot(eps_.head<4>());
       const double r =
           k_ <= k_start_end_ ? 1.0 : static_cast<double>(k_start_end_ + k_blend_ - k_) / static_cast<double>(k_blend_);
-      const double mixed = fb + r * (fs - fb);
+      const double mixed = (kfb + r * (kfb_start_ - kfb)).dot(eps_.head<4>());
       // the start-up gains only where their command fits the limit (else the others)
       if (std::abs(u_ff + model - th4 * (mixed + eps_(4))) <= config_.torque_limit) fb = mixed;
     }
@@ -397,7 +454,8 @@ class Aof {
   /// the first accepted sample nothing moves. Returns the held torque. Real-time safe.
   double hold() noexcept {
     if (!first_) {
-      const ObserverDisc& o = obs_[observer_index()];
+      ObserverDisc blend;
+      const ObserverDisc& o = current_observer(&blend);
       eps_ = (o.phi * eps_).eval() + o.g0l * e_prev_ + o.g0e4 * w_prev_;
       const Eigen::Matrix<double, 1, 3> w(y_prev_, s_prev_, u_prev_);
       fx_ = (fphi_ * fx_).eval() + fg0_ * w;
@@ -426,16 +484,17 @@ class Aof {
     first_ = true;
     k_ = 0;
     k_start_end_ = k_start_;
+    rho_ = act_mean_ = act_var_ = act_band_ = 0.0;  // measured again after the new window
     restart_free_response();
   }
 
   /// Size of the flat state of get_state / set_state.
-  static constexpr int kStateSize = 109;
+  static constexpr int kStateSize = 112;
   /// Every changing quantity (not the configuration) as doubles: [eps (5), filters (12,
   /// column-major), P (64, column-major, over [theta, nu]), theta_hat (4), theta_ls (4), nu (4),
   /// theta_c (4), y_prev, sin y_prev, u_prev, e_prev, w_prev, samples since reset, flags, first,
   /// sample at which the start-up gains end, supervisor rung, alternations in the current window,
-  /// sign of the last saturated command]. (eta, the estimated derivatives, is recomputed from
+  /// sign of the last saturated command, rho, activity mean m, activity variance a2 (8.)]. (eta, the estimated derivatives, is recomputed from
   /// eps and y_d at every step and is not part of it.)
   void get_state(double* v) const noexcept {
     for (int i = 0; i < 5; ++i) v[i] = eps_(i);
@@ -462,6 +521,9 @@ class Aof {
     v[106] = static_cast<double>(rung_);
     v[107] = static_cast<double>(sat_count_);
     v[108] = static_cast<double>(last_sat_sign_);
+    v[109] = rho_;
+    v[110] = act_mean_;
+    v[111] = act_var_;
   }
   /// Inverse of get_state (validated by the caller with state_valid). Real-time safe.
   void set_state(const double* v) noexcept {
@@ -487,15 +549,19 @@ class Aof {
     rung_ = static_cast<int>(v[106]);
     sat_count_ = static_cast<std::int64_t>(v[107]);
     last_sat_sign_ = static_cast<int>(v[108]);
+    rho_ = v[109];
+    act_mean_ = v[110];
+    act_var_ = v[111];
   }
-  /// The counters and booleans of a flat state are in range, and theta_c4 > 0 (the
-  /// feedback divides by it).
+  /// The counters and booleans of a flat state are in range, theta_c4 > 0 (the
+  /// feedback divides by it), rho in [0, 1] and the activity variance >= 0.
   static bool state_valid(const double* v) noexcept {
     auto count = [](double x) noexcept { return x >= 0.0 && x == std::floor(x) && x < 9.0e15; };
     const double f = v[103];
     return count(v[102]) && count(f) && (f <= 3.0 || (f >= kFlagReducedGain && f <= kFlagReducedGain + 3.0)) &&
            (v[104] == 0.0 || v[104] == 1.0) && count(v[105]) && count(v[106]) && v[106] < kRungs &&
-           count(v[107]) && (v[108] == -1.0 || v[108] == 0.0 || v[108] == 1.0) && v[96] > 0.0;
+           count(v[107]) && (v[108] == -1.0 || v[108] == 0.0 || v[108] == 1.0) && v[96] > 0.0 &&
+           v[109] >= 0.0 && v[109] <= 1.0 && v[111] >= 0.0;
   }
 
   const Vec4& theta_hat() const noexcept { return theta_hat_; }
@@ -515,6 +581,10 @@ class Aof {
     return Vec4(eta_(0), eta_(1), eta_(2) + c.a1 * eta_(0) + c.a2 * s,
                 eta_(3) + c.a1 * eta_(1) + c.a2 * co * eta_(1));
   }
+  /// Disturbance-activity scheduling (8.): rho in [0, 1] (0: the identified gains, 1: the
+  /// rejecting ones) and the activity a [N m].
+  double rejection() const noexcept { return rho_; }
+  double activity() const noexcept { return std::sqrt(act_var_); }
   /// The feedback model theta_c (3.).
   const Vec4& feedback_model() const noexcept { return theta_fb_; }
   /// Least-squares covariance of theta (the theta block of P).
@@ -527,11 +597,51 @@ class Aof {
     Mat5 phi = Mat5::Identity();
     Vec5 g0l = Vec5::Zero(), g1l = Vec5::Zero(), g0e4 = Vec5::Zero();
   };
-  enum { kObsIdent = 0, kObsStart = 1, kObsRobust = 2 };
+  enum { kObsIdent = 0, kObsStart = 1, kObsRobust = 2, kObsReject = 3 };
   /// The observer that runs: the start-up one until k_start_end, the robust one until the
   /// end of the identification window, then the identified one (7.).
   int observer_index() const noexcept {
     return k_ < k_start_end_ ? kObsStart : (k_ <= k_ident_ ? kObsRobust : kObsIdent);
+  }
+  /// The observer of this sample: obs_[observer_index()]; after the window with rho > 0 its
+  /// interpolation toward the rejecting one (8.); over the k_blend samples after the start-up
+  /// gains end, the interpolation from the start-up observer to that (5.). Interpolated
+  /// matrices are written to *scratch (Phi, G0 L, G1 L, G0 e4 are affine in L to first order
+  /// in h, so the interpolation is the observer of the interpolated gains to that order).
+  const ObserverDisc& current_observer(ObserverDisc* scratch) const noexcept {
+    const int i = observer_index();
+    if (i == kObsStart) return obs_[i];
+    const bool start_blend = k_ < k_start_end_ + k_blend_;
+    if ((i != kObsIdent || rho_ <= 0.0) && !start_blend) return obs_[i];
+    *scratch = obs_[i];
+    if (i == kObsIdent && rho_ > 0.0) lerp(obs_[kObsReject], rho_, scratch);
+    if (start_blend) {
+      const double r = static_cast<double>(k_start_end_ + k_blend_ - k_) / static_cast<double>(k_blend_);
+      lerp(obs_[kObsStart], r, scratch);
+    }
+    return *scratch;
+  }
+  /// *o += r (b - *o).
+  static void lerp(const ObserverDisc& b, double r, ObserverDisc* o) noexcept {
+    o->phi += r * (b.phi - o->phi);
+    o->g0l += r * (b.g0l - o->g0l);
+    o->g1l += r * (b.g1l - o->g1l);
+    o->g0e4 += r * (b.g0e4 - o->g0e4);
+  }
+  /// One sample of the activity measure and of rho (8.); th4 = theta_c4.
+  void update_activity(double th4) noexcept {
+    const double d_raw = th4 * eps_(4);
+    if (k_ == k_ident_ + 1) act_band_ = act_mean_ = d_raw;  // a constant does not count
+    act_band_ += band_gain_ * (d_raw - act_band_);  // the band of disturbances, not the noise of sigma^
+    const double d = act_band_;
+    act_mean_ += act_gain_ * (d - act_mean_);
+    const double dev = d - act_mean_;
+    act_var_ += act_gain_ * (dev * dev - act_var_);
+    double target = (std::sqrt(act_var_) - kActivityLow) / (kActivityHigh - kActivityLow);
+    target = target < 0.0 ? 0.0 : (target > 1.0 ? 1.0 : target);
+    if (k_ < k_ident_ + k_blend_) target = 0.0;  // the blend to the identified gains first
+    rho_ += (target > rho_ ? rho_rise_ : rho_fall_) * (target - rho_);
+    if (rho_ > 0.5 && k_ < k_start_end_) k_start_end_ = k_;  // the start-up gains end (5.)
   }
   /// nu = 0 with covariance kNuVariance I, uncorrelated with theta (reset, restart).
   void restart_free_response() noexcept {
@@ -583,9 +693,9 @@ class Aof {
     out->g0e4 = g0.col(3);
     return out->phi.allFinite() && g0.allFinite() && g1.allFinite();
   }
-  ObserverDisc obs_[3]{};  // [kObsIdent], [kObsStart], [kObsRobust] (observer_index)
+  ObserverDisc obs_[4]{};  // [kObsIdent], [kObsStart], [kObsRobust], [kObsReject]
   Vec4 kfb_start_ = Vec4::Zero();
-  Vec4 kfb_robust_ = Vec4::Zero(), kfb_ident_ = Vec4::Zero();
+  Vec4 kfb_robust_ = Vec4::Zero(), kfb_ident_ = Vec4::Zero(), kfb_reject_ = Vec4::Zero();
   std::int64_t k_start_ = 0, k_blend_ = 0, k_grace_ = 0;
   std::int64_t k_start_end_ = 0;  // sample at which the start-up gains end (k_start_, or earlier on saturation)
   std::int64_t k_window_ = 1, sat_count_ = 0;  // window length; alternations in the current window
@@ -601,6 +711,13 @@ class Aof {
   double drift_ = 0.0;
   double half_dt_ = 0.0;
   double p_trace_max_ = 0.0;
+  bool schedule_ = false;    // 8. runs (both identified patterns configured)
+  double act_gain_ = 0.0;    // kActivityRate h
+  double rho_rise_ = 0.0, rho_fall_ = 0.0;  // h / kRhoRise, h / kRhoFall
+  double rho_ = 0.0;         // disturbance-activity schedule (8.)
+  double act_mean_ = 0.0, act_var_ = 0.0;
+  double act_band_ = 0.0;    // d^ low-passed at kActivityBand
+  double band_gain_ = 0.0;   // kActivityBand h
   Vec5 eps_ = Vec5::Zero();   // [e, e', e'', e''', sigma] estimate
   Vec4 eta_ = Vec4::Zero();   // [y, y', y'', y'''] estimate
   Mat43 fx_ = Mat43::Zero();  // F[y], F[sin y], F[u] and their derivatives
