@@ -75,7 +75,9 @@ BENCHMARK(BM_AdscStep)->UseRealTime();
 // hardware configuration's (noise, quantization, +-35 % box, 20 N m, identified
 // gains 10 / 11.5 rad/s), inputs replayed from a recorded closed-loop run.
 // Arg 0: the whole 20 s run; arg 1: the identification window only (the first
-// 3 s, where the least squares runs on 8 unknowns: the per-step worst phase).
+// 3 s, where the least squares runs on 8 unknowns); arg 2: the whole run under the
+// disturbance 0.5 sin 3t, where the activity scheduling interpolates the observer
+// and the feedback gains (aof.hpp 8.) from ~4 s on.
 void BM_AofStep(benchmark::State& state) {
   SimConfig cfg = fjbench::scenario(ControllerKind::adsc);
   cfg.controller.kind = ControllerKind::aof;
@@ -88,7 +90,15 @@ void BM_AofStep(benchmark::State& state) {
   cfg.controller.aof.identified_observer_bandwidth = 11.5;
   cfg.measurement.noise_std = 1e-4;
   cfg.measurement.encoder_counts_per_rev = 65536;
-  static std::vector<double> y, yd;  // recorded once
+  const bool disturbed = state.range(0) == 2;
+  if (disturbed) {
+    cfg.disturbance.kind = flexjoint::DisturbanceKind::sine;
+    cfg.disturbance.amplitude = 0.5;
+    cfg.disturbance.frequency = 3.0;
+  }
+  static std::vector<double> recorded_y[2], recorded_yd[2];  // recorded once per case
+  std::vector<double>& y = recorded_y[disturbed ? 1 : 0];
+  std::vector<double>& yd = recorded_yd[disturbed ? 1 : 0];
   if (y.empty()) {
     ClosedLoop loop;
     Diagnostic d;
@@ -173,7 +183,7 @@ void BM_LqgStep(benchmark::State& state) {
   }
   set_steps(state, 1.0);
 }
-BENCHMARK(BM_AofStep)->Arg(0)->Arg(1)->UseRealTime();
+BENCHMARK(BM_AofStep)->Arg(0)->Arg(1)->Arg(2)->UseRealTime();
 BENCHMARK(BM_LqgStep)->UseRealTime();
 
 // The K-filter update alone (part of the ADSC step).
