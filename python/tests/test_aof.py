@@ -216,3 +216,35 @@ def test_cli_simulate_hardware_and_bad_key(tmp_path):
                         "--set", "controller.aof.dead_zone=-1"], capture_output=True, text=True)
     assert r.returncode == 2
     assert "controller.aof.dead_zone" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_numpy_mirror_constants_match_the_header():
+    """One source of truth for the constants the NumPy reference repeats: every
+    `static constexpr` scalar of flexjoint::Aof (aof.hpp) that the mirror uses is read from the
+    header and compared with the mirror's module constant (kStartObserverBoost ->
+    START_OBSERVER_BOOST), and the Butterworth coefficient arrays element by element. The
+    trajectory comparison above ties them only indirectly (a constant that acts after 4.5 s, or
+    only in some scenario, would escape it)."""
+    import pathlib
+    import re
+
+    from flexjoint import aof as mirror
+
+    header = pathlib.Path(__file__).resolve().parents[2] / "cpp" / "include" / "flexjoint" / "aof.hpp"
+    text = header.read_text()
+    scalars = dict(re.findall(r"static constexpr (?:double|int) (k\w+) = ([^;{]+);", text))
+    arrays = dict(re.findall(r"static constexpr double (k\w+)\[\d+\] = \{([^}]*)\};", text))
+    not_mirrored = {"kN", "kPi", "kStateSize"}  # the mirror's own structure, not tuning constants
+    compared = 0
+    for name, value in scalars.items():
+        if name in not_mirrored:
+            continue
+        py = re.sub(r"(?<!^)(?=[A-Z])", "_", name[1:]).upper()
+        assert hasattr(mirror, py), f"aof.py has no {py} for aof.hpp {name}"
+        assert getattr(mirror, py) == pytest.approx(float(value), rel=1e-15), name
+        compared += 1
+    assert compared >= 20
+    b4 = [float(v) for v in arrays["kButter4"].split(",")]
+    b5 = [float(v) for v in arrays["kButter5"].split(",")]
+    assert list(mirror.BUTTER4) == pytest.approx(b4 + [1.0], rel=1e-15)  # the mirror keeps the s^0 term
+    assert list(mirror.BUTTER5) == pytest.approx(b5, rel=1e-15)
