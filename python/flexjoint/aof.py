@@ -185,15 +185,26 @@ class AofController:
         self.rho = self.act_mean = self.act_var = self.act_band = 0.0
         self.restart_free_response()
 
-    def _drift(self):
-        """Random walk along the load direction [0, theta_c2 / theta_c3, 1, 0]."""
+    def _drift(self, p):
+        """Random walk along the load direction [0, theta_c2 / theta_c3, 1, 0] on p's theta block."""
         tc = self.theta_fb
         r = tc[1] / tc[2] if tc[2] != 0.0 else 0.0
         q = self.drift * self.p0[2, 2]
-        self.P[1, 1] += q * r * r
-        self.P[1, 2] += q * r
-        self.P[2, 1] += q * r
-        self.P[2, 2] += q
+        p[1, 1] += q * r * r
+        p[1, 2] += q * r
+        p[2, 1] += q * r
+        p[2, 2] += q
+
+    def _ls_update(self, err, phi, p):
+        """One least-squares update (aof.hpp ls_update): None inside the dead zone, else the new
+        covariance and the change of the estimate (p itself gets the random walk)."""
+        if not abs(err) > self.dead_zone:
+            return None
+        err -= math.copysign(self.dead_zone, err)
+        self._drift(p)
+        pphi = p @ phi
+        gain = pphi / (1.0 + phi @ pphi)
+        return p - np.outer(gain, pphi), gain * err
 
     def _observer_index(self) -> int:
         return 1 if self.k < self.k_start_end else (2 if self.k <= self.k_ident else 0)
@@ -273,25 +284,16 @@ class AofController:
                 ex = math.exp(-lt)
                 psi = np.array([ex, ex * lt, ex * lt * lt * 0.5, ex * lt * lt * lt * (1.0 / 6.0)])
                 phi8 = np.concatenate([phi, psi])
-                err = fu[0] - self.theta_ls @ phi - self.nu @ psi
-                if abs(err) > self.dead_zone:
-                    err -= math.copysign(self.dead_zone, err)
-                    self._drift()
-                    pphi = self.P @ phi8
-                    gain = pphi / (1.0 + phi8 @ pphi)
-                    self.theta_ls = self.theta_ls + gain[:4] * err
-                    self.nu = self.nu + gain[4:] * err
-                    self.P = self.P - np.outer(gain, pphi)
+                upd = self._ls_update(fu[0] - self.theta_ls @ phi - self.nu @ psi, phi8, self.P)
+                if upd is not None:
+                    self.P, dx = upd
+                    self.theta_ls = self.theta_ls + dx[:4]
+                    self.nu = self.nu + dx[4:]
             else:
-                err = fu[0] - self.theta_ls @ phi
-                if abs(err) > self.dead_zone:
-                    err -= math.copysign(self.dead_zone, err)
-                    self._drift()
-                    p = self.P[:4, :4]
-                    pphi = p @ phi
-                    gain = pphi / (1.0 + phi @ pphi)
-                    self.theta_ls = self.theta_ls + gain * err
-                    p = p - np.outer(gain, pphi)
+                upd = self._ls_update(fu[0] - self.theta_ls @ phi, phi, self.P[:4, :4])
+                if upd is not None:
+                    p, dx = upd
+                    self.theta_ls = self.theta_ls + dx
                     tr = np.trace(p)
                     if tr > self.p_trace_max:
                         p = p * (self.p_trace_max / tr)

@@ -344,33 +344,22 @@ class Aof {
     flags_ = 0;
     if (!first_) {
       ++k_;
-      const double dz = config_.aof.dead_zone;
       if (k_ <= k_ident_) {
         // identification window: [theta, nu] with the filters' free response psi (4.)
         const double lt = lam_h_ * static_cast<double>(k_);
         const double ex = std::exp(-lt);
         Vec8 phi8;
         phi8 << phi, ex, ex * lt, ex * lt * lt * 0.5, ex * lt * lt * lt * (1.0 / 6.0);
-        double err = fx_(0, 2) - theta_ls_.dot(phi) - nu_.dot(phi8.tail<4>());
-        if (std::abs(err) > dz) {
-          err -= std::copysign(dz, err);
-          drift(p_);
-          const Vec8 pphi = p_ * phi8;
-          const Vec8 gain = pphi / (1.0 + phi8.dot(pphi));
-          theta_ls_ += gain.head<4>() * err;
-          nu_ += gain.tail<4>() * err;
-          p_ -= gain * pphi.transpose();
+        Vec8 dx;
+        if (ls_update(fx_(0, 2) - theta_ls_.dot(phi) - nu_.dot(phi8.tail<4>()), phi8, &p_, &dx)) {
+          theta_ls_ += dx.head<4>();
+          nu_ += dx.tail<4>();
         }
         if (k_ == k_ident_) p4_ = p_.topLeftCorner<4, 4>();  // nu is dropped: theta's block goes on alone
       } else {
-        double err = fx_(0, 2) - theta_ls_.dot(phi);
-        if (std::abs(err) > dz) {
-          err -= std::copysign(dz, err);
-          drift(p4_);
-          const Vec4 pphi = p4_ * phi;
-          const Vec4 gain = pphi / (1.0 + phi.dot(pphi));
-          theta_ls_ += gain * err;
-          p4_ -= gain * pphi.transpose();
+        Vec4 dx;
+        if (ls_update(fx_(0, 2) - theta_ls_.dot(phi), phi, &p4_, &dx)) {
+          theta_ls_ += dx;
           const double tr = p4_.trace();
           if (tr > p_trace_max_) p4_ *= p_trace_max_ / tr;
         }
@@ -649,6 +638,23 @@ class Aof {
     p_.topRightCorner<4, 4>().setZero();
     p_.bottomLeftCorner<4, 4>().setZero();
     p_.bottomRightCorner<4, 4>() = Mat4::Identity() * kNuVariance;
+  }
+  /// One least-squares (Kalman filter) update on the prediction error err with regressor phi
+  /// and covariance *p (the 8x8 one of the window or the 4x4 one after it, 4.): outside the dead
+  /// zone, the random walk, g = P phi / (1 + phi^T P phi), *dx = g (err - delta sign(err)),
+  /// P -= g phi^T P; returns false (nothing changed) inside it.
+  template <int N>
+  bool ls_update(double err, const Eigen::Matrix<double, N, 1>& phi, Eigen::Matrix<double, N, N>* p,
+                 Eigen::Matrix<double, N, 1>* dx) const noexcept {
+    const double dz = config_.aof.dead_zone;
+    if (!(std::abs(err) > dz)) return false;
+    err -= std::copysign(dz, err);
+    drift(*p);
+    const Eigen::Matrix<double, N, 1> pphi = *p * phi;
+    const Eigen::Matrix<double, N, 1> gain = pphi / (1.0 + phi.dot(pphi));
+    *dx = gain * err;
+    *p -= gain * pphi.transpose();
+    return true;
   }
   /// Random walk along the load direction v = [0, theta_c2 / theta_c3, 1, 0] (4.) on the theta
   /// block of p (the 8x8 covariance of the window or the 4x4 one after it).
