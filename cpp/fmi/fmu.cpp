@@ -172,7 +172,10 @@ struct Instance {
   FJ_PR("controller.aof.identified_bandwidth", c.aof.identified_bandwidth,                                  \
         "aof: Butterworth feedback radius after identification [rad/s]; 0: off"),                           \
   FJ_PR("controller.aof.identified_observer_bandwidth", c.aof.identified_observer_bandwidth,                \
-        "aof: Butterworth observer radius after identification [rad/s]; 0: off")
+        "aof: Butterworth observer radius after identification [rad/s]; 0: off"),                           \
+  FJ_PR("controller.aof.activity_low", c.aof.activity_low, "aof: activity where rejection starts [N m]"),  \
+  FJ_PR("controller.aof.activity_high", c.aof.activity_high, "aof: activity of full rejection [N m]"),     \
+  FJ_PR("controller.aof.rejection_boost", c.aof.rejection_boost, "aof: rejecting / identified radius")
 
 const Var kClosedLoopVars[] = {
     FJ_PR("simulation.dt", cfg.dt, "sample period [s]"),

@@ -170,6 +170,9 @@ ControllerConfig to_cpp(const fj_controller_config& c) {
   copy_in(r.aof.covariance, c.aof.covariance);
   r.aof.identified_bandwidth = c.aof.identified_bandwidth;
   r.aof.identified_observer_bandwidth = c.aof.identified_observer_bandwidth;
+  r.aof.activity_low = c.aof.activity_low;
+  r.aof.activity_high = c.aof.activity_high;
+  r.aof.rejection_boost = c.aof.rejection_boost;
   r.max_velocity = c.max_velocity;
   r.max_measurement_step = c.max_measurement_step;
   r.max_rejections = c.max_rejections;
@@ -204,6 +207,9 @@ fj_controller_config to_c(const ControllerConfig& c) {
   copy_out(r.aof.covariance, c.aof.covariance);
   r.aof.identified_bandwidth = c.aof.identified_bandwidth;
   r.aof.identified_observer_bandwidth = c.aof.identified_observer_bandwidth;
+  r.aof.activity_low = c.aof.activity_low;
+  r.aof.activity_high = c.aof.activity_high;
+  r.aof.rejection_boost = c.aof.rejection_boost;
   r.max_velocity = c.max_velocity;
   r.max_measurement_step = c.max_measurement_step;
   r.max_rejections = c.max_rejections;

@@ -286,11 +286,11 @@ TEST(Aof, DisturbanceActivitySchedulesTheRejectingGains) {
     EXPECT_EQ(rho_window, 0.0);
     if (disturbed) {
       EXPECT_GT(loop.aof().rejection(), 0.9);
-      EXPECT_GT(loop.aof().activity(), Aof::kActivityHigh);
+      EXPECT_GT(loop.aof().activity(), cfg.controller.aof.activity_high);
       EXPECT_LT(worst, 0.01);
     } else {
       EXPECT_EQ(rho_max, 0.0) << "activity " << loop.aof().activity();
-      EXPECT_LT(loop.aof().activity(), Aof::kActivityLow);
+      EXPECT_LT(loop.aof().activity(), cfg.controller.aof.activity_low);
       EXPECT_LT(worst, 0.002);
     }
   }

@@ -21,9 +21,9 @@ In short (y = q1 measured, e = y - y_d, theta = [I + J, Mgl J/K, Mgl, I J/K]):
   identified gains: after the window a Butterworth observer of radius w_io and feedback of
               radius w_ic (blended in over 1 s), where configured;
   disturbance-activity scheduling (with the identified gains): the activity a of
-              theta_c4 sigma_hat (low-passed at 5 rad/s; 1 rad/s mean and variance) moves rho in [0, 1] from 0.08 to
-              0.2 N m; observer and feedback interpolated by rho toward the patterns at 1.2x
-              radius; rho > 1/2 ends the start-up gains;
+              theta_c4 sigma_hat (low-passed at 5 rad/s; 1 rad/s mean and variance) moves rho in [0, 1] from
+              activity_low to activity_high (0.08 / 0.2 N m); observer and feedback interpolated by rho
+              toward the patterns at rejection_boost (1.2) x radius; rho > 1/2 ends the start-up gains;
   supervisor: 4 saturations at alternating limits within a 1 s window raise b0_c by sqrt 2 (3 rungs).
 """
 from __future__ import annotations
@@ -50,9 +50,6 @@ BUTTER4 = (2.6131259297527532, 3.4142135623730950, 2.6131259297527532, 1.0)
 BUTTER5 = (3.2360679774997897, 5.2360679774997897, 5.2360679774997897, 3.2360679774997897, 1.0)
 START_BOOST = 1.5
 START_OBSERVER_BOOST = 1.85
-ACTIVITY_LOW = 0.08  # N m
-ACTIVITY_HIGH = 0.2  # N m
-REJECT_BOOST = 1.2
 ACTIVITY_RATE = 1.0  # rad/s
 ACTIVITY_BAND = 5.0  # rad/s
 RHO_RISE = 0.2  # s
@@ -109,14 +106,15 @@ class AofController:
         wic, wio = g.get("identified_bandwidth", 0.0), g.get("identified_observer_bandwidth", 0.0)
         c = _butterworth_gains(wic, 4)
         self.kfb_ident = np.array([c[3], c[2], c[1], c[0]]) if wic > 0 else self.kfb_robust
-        c = _butterworth_gains(min(REJECT_BOOST * wic, max(wic, nyquist)), 4)
+        c = _butterworth_gains(min(g["rejection_boost"] * wic, max(wic, nyquist)), 4)
         self.kfb_reject = np.array([c[3], c[2], c[1], c[0]]) if wic > 0 else self.kfb_robust
         # [identified, start-up, robust, rejecting], indexed as in aof.hpp
         self.obs = [_observer(wio, h, True) if wio > 0 else _observer(wo, h),
                     _observer(min(START_OBSERVER_BOOST * wo, max(wo, nyquist)), h), _observer(wo, h),
-                    _observer(min(REJECT_BOOST * wio, max(wio, nyquist)), h, True) if wio > 0 else _observer(wo, h)]
+                    _observer(min(g["rejection_boost"] * wio, max(wio, nyquist)), h, True) if wio > 0 else _observer(wo, h)]
         self.schedule = wic > 0 and wio > 0
         self.act_gain = ACTIVITY_RATE * h
+        self.act_low, self.act_high = g["activity_low"], g["activity_high"]
         self.band_gain = ACTIVITY_BAND * h
         self.rho_rise, self.rho_fall = h / RHO_RISE, h / RHO_FALL
         self.k_start = math.ceil(START_TIME / h)
@@ -237,7 +235,7 @@ class AofController:
         self.act_mean += self.act_gain * (d - self.act_mean)
         dev = d - self.act_mean
         self.act_var += self.act_gain * (dev * dev - self.act_var)
-        target = (math.sqrt(self.act_var) - ACTIVITY_LOW) / (ACTIVITY_HIGH - ACTIVITY_LOW)
+        target = (math.sqrt(self.act_var) - self.act_low) / (self.act_high - self.act_low)
         target = min(max(target, 0.0), 1.0)
         if self.k < self.k_ident + self.k_blend:
             target = 0.0

@@ -85,6 +85,9 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
             "covariance": ([1000.0, 10.0, 4000.0, 0.1], ("floats", 4)),   # diag P0
             "identified_bandwidth": (0.0, "float"),                       # w_ic [rad/s]: Butterworth after identification; 0: off
             "identified_observer_bandwidth": (0.0, "float"),              # w_io [rad/s]: Butterworth after identification; 0: off
+            "activity_low": (0.08, "float"),                              # [N m]: rejecting gains start (aof.hpp 8.)
+            "activity_high": (0.2, "float"),                              # [N m]: rejecting gains fully in
+            "rejection_boost": (1.2, "float"),                            # rejecting / identified radius, >= 1; 1: off
         },
         "max_velocity": (100.0, "float"),                                 # measured-position speed bound [rad/s]
         "max_measurement_step": (0.0, "float"),                           # jump bound per sample [rad]; 0: max_velocity dt
@@ -517,7 +520,8 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
     c.kfilter_init = _lib.KFILTER_INITS[ctrl["kfilter_init"]]
     aof = ctrl["aof"]
     for key in ("bandwidth", "observer_bandwidth", "regressor_bandwidth", "forgetting_time", "dead_zone",
-                "identified_bandwidth", "identified_observer_bandwidth"):
+                "identified_bandwidth", "identified_observer_bandwidth", "activity_low", "activity_high",
+                "rejection_boost"):
         setattr(c.aof, key, aof[key])
     c.aof.covariance[:] = aof["covariance"]
     c.max_velocity = ctrl["max_velocity"]

@@ -98,10 +98,11 @@
 //      d_f' = w_b (d^ - d_f),  m' = w_a (d_f - m),  a2' = w_a ((d_f - m)^2 - a2),  a = sqrt(a2),
 //    d_f and m starting at the first d^ after the window and a2 at 0 (a constant d^, which the
 //    extended state removes at any bandwidth, does not count), and moves rho in [0, 1]
-//    toward clamp((a - kActivityLow) / (kActivityHigh - kActivityLow), 0, 1) (rising with
+//    toward clamp((a - a_low) / (a_high - a_low), 0, 1) (controller.aof.activity_low /
+//    activity_high; rising with
 //    time constant kRhoRise, falling with kRhoFall; held at 0 until the blend of 7. is over).
 //    Feedback gains and observer are interpolated by rho between the identified patterns and
-//    the same Butterworth patterns at kRejectBoost times their radii (the observer's Phi,
+//    the same Butterworth patterns at rejection_boost times their radii (the observer's Phi,
 //    G0 L, G1 L, G0 e4 are affine in L to first order in h, so the interpolation is the
 //    observer of the interpolated gains to that order). rho > 1/2 also ends the start-up
 //    gains (5.). Measured (NumPy mirror, 20 s): quiet runs (nominal, PE, 500 Hz, corners,
@@ -186,16 +187,10 @@ class Aof {
   /// s^5 + 3.2361 s^4 + 5.2361 s^3 + 5.2361 s^2 + 3.2361 s + 1.
   static constexpr double kButter5[5] = {3.2360679774997897, 5.2360679774997897, 5.2360679774997897,
                                          3.2360679774997897, 1.0};
-  /// Disturbance-activity scheduling (8.): activity thresholds [N m] between which rho goes
-  /// from 0 to 1, the radius ratio of the rejecting patterns, the filter rate of the
-  /// activity measure and the time constants of rho. Measured (8.): quiet runs a <= 0.073 N m,
-  /// 0.5 sin 3t 0.36-0.40 N m, payload step 0.48-0.50 N m. kRejectBoost 1.2 gives (12, 13.8)
-  /// rad/s from (10, 11.5): 0.5 sin 3t within 0.0092 rad after 2.5 s (worst of noise seeds 1-8
-  /// x both signs of theta_hat(0)), the payload recovery 0.0063 rad, at u HF 0.15 N m while it
-  /// is active (tune_hardware, docs/hardware.md).
-  static constexpr double kActivityLow = 0.08;   ///< [N m]
-  static constexpr double kActivityHigh = 0.2;   ///< [N m]
-  static constexpr double kRejectBoost = 1.2;
+  /// Disturbance-activity scheduling (8.): the filter rate of the activity measure, its band and
+  /// the time constants of rho (the thresholds and the radius ratio are configuration keys,
+  /// controller.aof.activity_low / activity_high / rejection_boost; their shipped values and
+  /// reasons: docs/hardware.md).
   static constexpr double kActivityRate = 1.0;   ///< [rad/s]
   static constexpr double kActivityBand = 5.0;   ///< [rad/s] first-order low-pass of d^ before the measure
   static constexpr double kRhoRise = 0.2;        ///< [s]
@@ -226,7 +221,7 @@ class Aof {
     next.kfb_start_ = chain_gains(std::min(kStartBoost * wc, std::max(wc, nyquist)));
     const bool ident_fb = a.identified_bandwidth > 0.0;
     next.kfb_ident_ = ident_fb ? butterworth_gains(a.identified_bandwidth) : next.kfb_robust_;
-    next.kfb_reject_ = ident_fb ? butterworth_gains(std::min(kRejectBoost * a.identified_bandwidth,
+    next.kfb_reject_ = ident_fb ? butterworth_gains(std::min(a.rejection_boost * a.identified_bandwidth,
                                                              std::max(a.identified_bandwidth, nyquist)))
                                 : next.kfb_robust_;
     // observer: start-up (s + kStartBoost wo)^5, robust (s + wo)^5, identified Butterworth w_io
@@ -237,7 +232,7 @@ class Aof {
                              &next.obs_[kObsStart]) ||
         !discretize_observer(wo, h, false, &next.obs_[kObsRobust]) ||
         !discretize_observer(wio, h, ident_obs, &next.obs_[kObsIdent]) ||
-        !discretize_observer(ident_obs ? std::min(kRejectBoost * wio, std::max(wio, nyquist)) : wo, h, ident_obs,
+        !discretize_observer(ident_obs ? std::min(a.rejection_boost * wio, std::max(wio, nyquist)) : wo, h, ident_obs,
                              &next.obs_[kObsReject]))
       return fail(diag, Status::internal, "aof discretization is not finite for dt = %g", dt);
     // regression filter lambda^4 / (s + lambda)^4
@@ -626,7 +621,8 @@ class Aof {
     act_mean_ += act_gain_ * (d - act_mean_);
     const double dev = d - act_mean_;
     act_var_ += act_gain_ * (dev * dev - act_var_);
-    double target = (std::sqrt(act_var_) - kActivityLow) / (kActivityHigh - kActivityLow);
+    const double lo = config_.aof.activity_low, hi = config_.aof.activity_high;
+    double target = (std::sqrt(act_var_) - lo) / (hi - lo);
     target = target < 0.0 ? 0.0 : (target > 1.0 ? 1.0 : target);
     if (k_ < k_ident_ + k_blend_) target = 0.0;  // the blend to the identified gains first
     rho_ += (target > rho_ ? rho_rise_ : rho_fall_) * (target - rho_);

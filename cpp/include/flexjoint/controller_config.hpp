@@ -44,6 +44,9 @@ struct AofParams {
   Vec4 covariance = Vec4(1000.0, 10.0, 4000.0, 0.1);  ///< diagonal of P0, >= 0 (aof.hpp 4.); trace(P) <= trace(P0)
   double identified_bandwidth = 0.0;           ///< w_ic [rad/s] >= 0: Butterworth feedback after identification; 0: w_c
   double identified_observer_bandwidth = 0.0;  ///< w_io [rad/s] >= 0: Butterworth observer after identification; 0: w_o
+  double activity_low = 0.08;   ///< [N m] >= 0: disturbance activity at which the rejecting gains start (aof.hpp 8.)
+  double activity_high = 0.2;   ///< [N m] > activity_low: activity at which they are fully in
+  double rejection_boost = 1.2; ///< >= 1: radius ratio of the rejecting patterns to the identified ones; 1: off
 };
 
 /// Defaults: the paper's printed gains (section 4.2).
@@ -186,6 +189,18 @@ struct ControllerConfig {
                   "controller.aof: identified bandwidths (%g, %g rad/s) must not exceed the Nyquist rate pi/dt = %g "
                   "rad/s",
                   aof.identified_bandwidth, aof.identified_observer_bandwidth, nyquist);
+    if (Status s = check_non_negative(aof.activity_low, "controller.aof.activity_low", diag); s != Status::ok)
+      return s;
+    if (Status s = check_finite(aof.activity_high, "controller.aof.activity_high", diag); s != Status::ok) return s;
+    if (!(aof.activity_high > aof.activity_low))
+      return fail(diag, Status::out_of_range,
+                  "controller.aof.activity_high must be > controller.aof.activity_low (got %g <= %g N m)",
+                  aof.activity_high, aof.activity_low);
+    if (Status s = check_finite(aof.rejection_boost, "controller.aof.rejection_boost", diag); s != Status::ok)
+      return s;
+    if (!(aof.rejection_boost >= 1.0))
+      return fail(diag, Status::out_of_range, "controller.aof.rejection_boost must be >= 1 (got %g)",
+                  aof.rejection_boost);
     if (std::isnan(aof.forgetting_time) || !(aof.forgetting_time > 0.0))
       return fail(diag, std::isnan(aof.forgetting_time) ? Status::not_finite : Status::non_positive,
                   "controller.aof.forgetting_time must be > 0 s (or inf: no forgetting) (got %g)",

@@ -55,7 +55,7 @@ extern "C" {
 #endif
 
 /** Bumped whenever a struct layout or a function signature changes. */
-#define FJ_ABI_VERSION 5
+#define FJ_ABI_VERSION 6
 
 /* ---------------------------------------------------------------- status -- */
 /** Status codes. 0 = success; negative = the call was rejected and changed
@@ -121,6 +121,9 @@ typedef struct fj_aof_params {
     double covariance[4];        /**< diagonal of P0, >= 0 (aof.hpp section 4) */
     double identified_bandwidth;          /**< w_ic [rad/s] >= 0: Butterworth feedback poles after the start-up identification; 0: keep (s + w_c)^4 */
     double identified_observer_bandwidth; /**< w_io [rad/s] >= 0: Butterworth observer poles after the start-up identification; 0: keep (s + w_o)^5 */
+    double activity_low;    /**< [N m] >= 0: disturbance activity at which the gains start toward the rejecting ones (with the identified gains) */
+    double activity_high;   /**< [N m] > activity_low: activity at which the rejecting gains are fully in */
+    double rejection_boost; /**< >= 1: radius ratio of the rejecting Butterworth patterns to the identified ones; 1: off */
 } fj_aof_params;
 
 /** Disturbance kinds: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
