@@ -248,3 +248,23 @@ def test_numpy_mirror_constants_match_the_header():
     b5 = [float(v) for v in arrays["kButter5"].split(",")]
     assert list(mirror.BUTTER4) == pytest.approx(b4 + [1.0], rel=1e-15)  # the mirror keeps the s^0 term
     assert list(mirror.BUTTER5) == pytest.approx(b5, rel=1e-15)
+
+
+def test_tune_hardware_physical_peak_is_the_inverse_dynamics():
+    """The class runs' u-peak target (tools/tune_hardware.physical_peak, analytic derivatives of a sum
+    of sines) against eq. 1 solved numerically: q2 from the link equation, u from the motor equation
+    with q2'' by finite differences; and against reproduce.steady_input_peak for one sine."""
+    from flexjoint.reproduce import steady_input_peak
+    from flexjoint.tools.tune_hardware import physical_peak
+    p = dict(I=1.2, J=0.8, K=33.0, Mgl=6.1)
+    ref = {"amplitudes": [0.7, 0.4, 0.2], "frequencies": [0.6, 1.9, 2.8], "phases": [0.3, 1.1, 2.0]}
+    t = np.linspace(9.0, 21.0, 12001)  # dt = 1 ms: finite differences of order 4 overall, rounding 1e-16 / dt^4
+    dt = t[1] - t[0]
+    q1 = sum(a * np.sin(w * t + f) for a, w, f in zip(*ref.values()))
+    q1dd = np.gradient(np.gradient(q1, dt), dt)
+    q2 = q1 + (p["I"] * q1dd + p["Mgl"] * np.sin(q1)) / p["K"]  # I q1'' + Mgl sin q1 = K (q2 - q1)
+    u = p["J"] * np.gradient(np.gradient(q2, dt), dt) + p["K"] * (q2 - q1)  # J q2'' + K (q2 - q1) = u
+    m = (t >= 10.0) & (t <= 20.0)
+    assert physical_peak(p, ref) == pytest.approx(float(np.max(np.abs(u[m]))), rel=1e-4)
+    one = {"amplitudes": [1.3], "frequencies": [0.8], "phases": [0.0]}
+    assert physical_peak(p, one, 0.0, 2 * math.pi / 0.8) == pytest.approx(steady_input_peak(p, 1.3, 0.8), rel=1e-6)

@@ -16,7 +16,7 @@ Usage (from the repository root):
   python -m flexjoint.tools.tune_hardware evaluate [CONFIG] [--json OUT] [--random N]
       # the target table of docs/hardware.md (default CONFIG: the shipped hardware.toml)
   python -m flexjoint.tools.tune_hardware sweep [CONFIG]   # bandwidth sweeps (gain reasoning)
-  python -m flexjoint.tools.tune_hardware robustness [CONFIG]   # 40 noise-seed runs, 2 x 100 class runs
+  python -m flexjoint.tools.tune_hardware robustness [CONFIG]   # 40 noise-seed runs, 3 x 100 class runs (every target)
 
 Targets (issue 9): see TARGETS below; "class" rows are the randomized scenario
 class: references sum of 1-3 sines, amplitudes summing to <= 1.5 rad,
@@ -121,6 +121,60 @@ def plant_run(cfg: dict, p: dict) -> dict:
     return run_metrics(c, t_track=5.0, t_sat=3.0)
 
 
+def physical_peak(p: dict, ref: dict, t0: float = 10.0, t1: float = 20.0, n: int = 20001) -> float:
+    """Peak over [t0, t1] of the inverse dynamics of the reference on plant p (the torque tracking needs):
+    u = J q2'' + I q1'' + Mgl sin q1 with q2 = q1 + (I q1'' + Mgl sin q1) / K (eq. 1, no disturbance)."""
+    t = np.linspace(t0, t1, n)
+    terms = list(zip(ref["amplitudes"], ref["frequencies"], ref["phases"]))
+    q = sum(a * np.sin(w * t + f) for a, w, f in terms)
+    qd = sum(a * w * np.cos(w * t + f) for a, w, f in terms)
+    qdd = sum(-a * w ** 2 * np.sin(w * t + f) for a, w, f in terms)
+    q4 = sum(a * w ** 4 * np.sin(w * t + f) for a, w, f in terms)
+    q2dd = qdd + (p["I"] * q4 + p["Mgl"] * (np.cos(q) * qdd - np.sin(q) * qd ** 2)) / p["K"]
+    return float(np.max(np.abs(p["J"] * q2dd + p["I"] * qdd + p["Mgl"] * np.sin(q))))
+
+
+def class_run(c: dict, meta: dict) -> dict:
+    """One class run with every target's figure (u peak against the run's own physical peak)."""
+    res = run_metrics(c)
+    return dict(meta, diverged=res["diverged"], max_e=res["max_e"], rms=res["rms"], u_hf=res["u_hf"],
+                sat_after=res["sat_after"], u_peak=res["u_peak"], u_physical=physical_peak(meta["p"], c["reference"]))
+
+
+def class_counts(cls: list) -> dict:
+    """Per target, how many class runs miss it, and the worst figure. The u peak row is judged on
+    every run and, apart, on the runs whose physical peak is >= 1 N m: 10 % of a 0.1 N m peak is
+    below the torque band that the encoder noise leaves on u at any usable bandwidth."""
+    ok = [r for r in cls if not r["diverged"]]
+    ratio = [abs(r["u_peak"] / r["u_physical"] - 1) for r in ok]
+    big = [q for r, q in zip(ok, ratio) if r["u_physical"] >= 1.0]
+    return dict(n=len(cls), diverged=len(cls) - len(ok),
+                max_e=sum(r["max_e"] > 0.01 for r in ok), worst_max_e=max((r["max_e"] for r in ok), default=math.inf),
+                rms=sum(r["rms"] > 2e-4 for r in ok), worst_rms=max((r["rms"] for r in ok), default=math.inf),
+                u_hf=sum(r["u_hf"] > 0.1 for r in ok), worst_u_hf=max((r["u_hf"] for r in ok), default=math.inf),
+                u_peak=sum(q > 0.1 for q in ratio), worst_u_peak=max(ratio, default=math.inf),
+                n_big=len(big), u_peak_big=sum(q > 0.1 for q in big), worst_u_peak_big=max(big, default=0.0),
+                worst_u_excess=max((r["u_peak"] - r["u_physical"] for r in ok), default=math.inf))
+
+
+def class_lines(k: dict, label: str) -> list:
+    """Markdown rows (target, measured, limit, ok) of class_counts."""
+    n = k["n"]
+    return [
+        (f"{label}: diverged / max abs(e) after 2.5 s > 0.01", f"{k['diverged']} / {k['max_e']} of {n} "
+         f"(worst {_fmt(k['worst_max_e'])} rad)", "0 / 0", k["diverged"] == 0 and k["max_e"] == 0),
+        (f"{label}: RMS e over 10-20 s > 2e-4 rad", f"{k['rms']} of {n} (worst {_fmt(k['worst_rms'])} rad)", "0",
+         k["rms"] == 0),
+        (f"{label}: u HF RMS > 0.1 N m", f"{k['u_hf']} of {n} (worst {_fmt(k['worst_u_hf'])} N m)", "0",
+         k["u_hf"] == 0),
+        (f"{label}: steady u peak outside +-10 % of the run's physical peak", f"{k['u_peak']} of {n} "
+         f"(worst {_fmt(100 * k['worst_u_peak'])} %; worst excess {_fmt(k['worst_u_excess'])} N m)", "0",
+         k["u_peak"] == 0),
+        (f"{label}, physical peak >= 1 N m: steady u peak outside +-10 %", f"{k['u_peak_big']} of {k['n_big']} "
+         f"(worst {_fmt(100 * k['worst_u_peak_big'])} %)", "0", k["u_peak_big"] == 0),
+    ]
+
+
 def random_class(cfg: dict, n: int, seed: int = 7):
     """The randomized scenario class (see module doc)."""
     rng = np.random.default_rng(seed)
@@ -183,12 +237,7 @@ def evaluate(cfg: dict, n_random: int = 100, n_class: int = 30) -> dict:
 
     rows["corners"] = plant_summary(list(corners()))
     rows["interior"] = plant_summary(list(interior(n_random)))
-    cls = []
-    for c, meta in random_class(cfg, n_class):
-        res = run_metrics(c)
-        cls.append(dict(meta, diverged=res["diverged"], max_e=res["max_e"], rms=res["rms"], u_hf=res["u_hf"],
-                        sat_after=res["sat_after"]))
-    rows["class"] = cls
+    rows["class"] = [class_run(c, meta) for c, meta in random_class(cfg, n_class)]
     return rows
 
 
@@ -258,13 +307,8 @@ def table(rows: dict) -> str:
             "diverged / max abs(e) after 5 s > 0.01 / saturated after 3 s",
             f"{ndiv} / {nbad} / {nsat} (worst max abs(e) {_fmt(worst)} rad)", "0 / 0 / 0",
             ndiv == 0 and nbad == 0 and nsat == 0)
-    cls = rows["class"]
-    ndiv = sum(r["diverged"] for r in cls)
-    nbad = sum((not r["diverged"]) and r["max_e"] > 0.01 for r in cls)
-    add(f"randomized class ({len(cls)} runs): diverged / max abs(e) after 2.5 s > 0.01",
-        f"{ndiv} / {nbad} (worst {_fmt(max(r['max_e'] for r in cls))} rad, worst RMS "
-        f"{_fmt(max(r['rms'] for r in cls))} rad, worst u HF {_fmt(max(r['u_hf'] for r in cls))} N m)",
-        "0 / 0", ndiv == 0 and nbad == 0)
+    for row in class_lines(class_counts(rows["class"]), f"randomized class ({len(rows['class'])} runs)"):
+        add(*row)
     return "\n".join(lines)
 
 
@@ -272,7 +316,7 @@ def sweep(cfg: dict) -> str:
     """RMS e and u HF of the nominal 0.5x run as each bandwidth is scaled."""
     lines = ["| knob | value | max abs(e) [rad] | RMS e [rad] | u HF [N m] | corners ok |", "|---|---|---|---|---|---|"]
     for key in ("bandwidth", "observer_bandwidth", "identified_bandwidth", "identified_observer_bandwidth",
-                "regressor_bandwidth", "forgetting_time"):
+                "regressor_bandwidth", "forgetting_time", "dead_zone"):
         v0 = cfg["controller"]["aof"][key]
         for f in (0.5, 0.75, 1.0, 1.5, 2.0):
             c = with_(cfg, controller={"aof": {key: v0 * f}, "theta0": theta0_scaled(0.5)})
@@ -290,7 +334,7 @@ def sweep(cfg: dict) -> str:
     return "\n".join(lines)
 
 
-def robustness(cfg: dict, class_seeds=(11, 12), n_class: int = 100) -> str:
+def robustness(cfg: dict, class_seeds=(11, 12, 13), n_class: int = 100) -> str:
     """Beyond the target table: noise seeds 7-26 at both signs of theta_hat(0) (40 nominal runs)
     and n_class further randomized class runs per seed (class_seeds)."""
     res = []
@@ -306,17 +350,17 @@ def robustness(cfg: dict, class_seeds=(11, 12), n_class: int = 100) -> str:
              f"u peak median {_fmt(float(np.median(a[:, 3])))}, worst {_fmt(a[:, 3].max())} N m "
              f"({int((np.abs(a[:, 3] / U_PHYSICAL - 1) > 0.1).sum())} outside 2.17 +-10 %)"]
     for seed in class_seeds:
-        bad = []
-        worst = 0.0
-        for i, (c, meta) in enumerate(random_class(cfg, n_class, seed)):
-            r = run_metrics(c)
-            worst = max(worst, r["max_e"])
-            if r["diverged"] or r["max_e"] > 0.01:
-                p = meta["p"]
-                bad.append(f"#{i} {_fmt(r['max_e'])} rad (I {p['I']:.2f}, J {p['J']:.2f}, K {p['K']:.1f}, "
-                           f"Mgl {p['Mgl']:.2f}, {meta['scale']}x)")
-        lines.append(f"class seed {seed}: {n_class - len(bad)}/{n_class} within 0.01 rad after 2.5 s, worst "
-                     f"{_fmt(worst)} rad" + (": " + "; ".join(bad) if bad else ""))
+        cls = [class_run(c, meta) for c, meta in random_class(cfg, n_class, seed)]
+        lines.append(f"class seed {seed}:")
+        lines += [f"  {target}: {value} -> {'met' if ok else 'NOT MET'}"
+                  for target, value, _, ok in class_lines(class_counts(cls), f"{n_class} runs")]
+        for i, r in enumerate(cls):
+            if r["diverged"] or r["max_e"] > 0.01 or r["rms"] > 2e-4 or r["u_hf"] > 0.1:
+                p = r["p"]
+                lines.append(f"  #{i}: max abs(e) {_fmt(r['max_e'])} rad, RMS {_fmt(r['rms'])} rad, u HF "
+                             f"{_fmt(r['u_hf'])} N m (I {p['I']:.2f}, J {p['J']:.2f}, K {p['K']:.1f}, "
+                             f"Mgl {p['Mgl']:.2f}, {r['scale']}x, amplitudes {[round(a, 2) for a in r['amps']]}, "
+                             f"frequencies {[round(w, 2) for w in r['freqs']]})")
     return "\n".join(lines)
 
 
