@@ -32,7 +32,7 @@ def _worst(run, t0):
 
 
 @pytest.mark.parametrize("case", ["noise_limit", "disturbance_payload", "substeps_500Hz", "stiff_corner",
-                                  "outside_box_limit_cycle", "disturbance_rejection"])
+                                  "outside_box_limit_cycle", "disturbance_rejection", "shipped_gains"])
 def test_cpp_matches_numpy_reference(case, monkeypatch):
     # Measurement noise on, quantization off: with 65536 counts/rev a last-bit difference
     # of the two implementations (their matrix exponentials differ in the last bits) that
@@ -56,6 +56,11 @@ def test_cpp_matches_numpy_reference(case, monkeypatch):
     if case == "disturbance_rejection":  # the activity scheduling (aof.hpp 8.): rho rises from 4 s on
         cfg["simulation"]["duration"] = 6.5
         cfg["disturbance"] = {"kind": "sine", "amplitude": 0.5, "frequency": 3.0}
+    if case == "shipped_gains":  # hardware.toml's [controller.aof] (dead zone, rejecting patterns), disturbed
+        cfg["simulation"]["duration"] = 6.5
+        cfg["disturbance"] = {"kind": "sine", "amplitude": 0.5, "frequency": 3.0}
+        cfg["controller"]["aof"] = dict(load_toml("hardware")["controller"]["aof"])
+        assert cfg["controller"]["aof"]["dead_zone"] > 0.0
     if case == "substeps_500Hz":
         cfg["simulation"].update(dt=0.002, plant_substeps=3)
     if case == "stiff_corner":  # b0 = 2.5 b0_c(0): the feedback model is scheduled during the window
@@ -73,9 +78,20 @@ def test_cpp_matches_numpy_reference(case, monkeypatch):
         rho_seen.append(self.rho)
 
     monkeypatch.setattr(AofController, "_update_activity", recording)
+    skipped = []
+    ls_update = AofController._ls_update
+
+    def counting(self, err, phi, p):
+        out = ls_update(self, err, phi, p)
+        skipped.append(out is None)
+        return out
+
+    monkeypatch.setattr(AofController, "_ls_update", counting)
     a = flexjoint.simulate(cfg)
     b = simulate_sampled(cfg)
-    if case in ("disturbance_rejection", "disturbance_payload"):  # the scheduled gains were compared too
+    if cfg["controller"]["aof"].get("dead_zone", 0.0) > 0.0:  # the dead zone held the estimate on some samples
+        assert 0 < sum(skipped) < len(skipped)
+    if case in ("disturbance_rejection", "disturbance_payload", "shipped_gains"):  # the scheduled gains were compared too
         assert max(rho_seen) > 0.9
     else:
         assert max(rho_seen, default=0.0) < 0.5
