@@ -622,6 +622,10 @@ MICRO_ROWS = [
     ("BM_Run20sBatch/adsc_nolog", "20 s run, batch call, nothing logged (u only, as the hand-written loop)"),
     ("BM_Run20sCApi/adsc", "20 s run through fj_sim_run (all buffers), per sample"),
     ("BM_MinimalRun20s", "20 s run, hand-written scalar loop, per sample"),
+    ("BM_LqgStep", "known-model baseline (lqg) step: flatness feedforward, Kalman filter, state feedback"),
+    ("BM_AofStep/0", "hardware controller (aof) step, shipped hardware gains, the whole 20 s run"),
+    ("BM_AofStep/1", "  aof: the 3 s identification window only (least squares on 8 unknowns)"),
+    ("BM_AofStep/2", "  aof: the whole run under 0.5 sin 3t (activity scheduling interpolating the gains)"),
 ]
 
 
@@ -702,7 +706,8 @@ def render_markdown(result: dict, findings: str | None, before_after: dict | Non
                 seen.add(name)
         for name, row in micro.items():
             if name not in seen:
-                L.append(f"| `{name}` | | {_fmt_ns(row.get('median_ns'))} | {_fmt_ns(row.get('cpu_median_ns'))} | - |")
+                cv = f"{row['cv'] * 100:.1f}%" if "cv" in row else "-"
+                L.append(f"| `{name}` | | {_fmt_ns(row.get('median_ns'))} | {_fmt_ns(row.get('cpu_median_ns'))} | {cv} |")
         L.append("")
         for name in ("BM_Run20s/adsc", "BM_Run20sBatch/adsc", "BM_Run20sBatch/adsc_nolog", "BM_Run20sCApi/adsc",
                      "BM_MinimalRun20s"):
