@@ -17,8 +17,12 @@ target_compile_definitions(flexjoint_fmu PRIVATE FLEXJOINT_BUILDING_LIBRARY EIGE
 set_target_properties(flexjoint_fmu PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND NOT APPLE)
-  target_link_options(flexjoint_fmu PRIVATE "LINKER:--version-script=${CMAKE_CURRENT_SOURCE_DIR}/fmu.map"
-    "LINKER:--no-undefined")
+  target_link_options(flexjoint_fmu PRIVATE "LINKER:--version-script=${CMAKE_CURRENT_SOURCE_DIR}/fmu.map")
+  # Every symbol resolved at link time, except under Clang's sanitizers, which leave their runtime to
+  # the executable that loads the FMU.
+  if(NOT (FLEXJOINT_SANITIZE AND CMAKE_CXX_COMPILER_ID MATCHES "Clang"))
+    target_link_options(flexjoint_fmu PRIVATE "LINKER:--no-undefined")
+  endif()
   set_property(TARGET flexjoint_fmu APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fmu.map)
 endif()
 if(DEFINED SKBUILD)

@@ -1,4 +1,8 @@
 find_package(GTest REQUIRED)
+# The suites are C++17 also where they link only the C library (test_c_api, test_ctrl_api): GCC 12
+# defaults to it, Clang 14 (the ASan build of scripts/ci/harden.sh) to C++14.
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
 include(GoogleTest)
 
 set(FLEXJOINT_CPP_TESTS

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <string>
 
 #include "flexjoint/aof.hpp"
@@ -55,7 +56,7 @@ double max_error_after(ClosedLoop& loop, int n, double t_from, bool* ok) {
   for (int k = 0; k < n; ++k) {
     if (loop.step(&s) != Status::ok) {
       *ok = false;
-      return INFINITY;
+      return std::numeric_limits<double>::infinity();
     }
     if (s.t >= t_from) worst = std::max(worst, std::abs(s.x(0) - s.y_ref));
   }
@@ -152,7 +153,7 @@ TEST(Aof, RejectsInvalidConfigurationAndKeepsTheOldOne) {
   };
   const Case cases[] = {
       {[](ControllerConfig& c) { c.aof.bandwidth = 0.0; }, Status::non_positive, "controller.aof.bandwidth"},
-      {[](ControllerConfig& c) { c.aof.observer_bandwidth = NAN; }, Status::not_finite,
+      {[](ControllerConfig& c) { c.aof.observer_bandwidth = std::numeric_limits<double>::quiet_NaN(); }, Status::not_finite,
        "controller.aof.observer_bandwidth"},
       {[](ControllerConfig& c) { c.aof.observer_bandwidth = 5000.0; }, Status::out_of_range, "Nyquist"},
       {[](ControllerConfig& c) { c.aof.regressor_bandwidth = -1.0; }, Status::non_positive,
@@ -161,13 +162,13 @@ TEST(Aof, RejectsInvalidConfigurationAndKeepsTheOldOne) {
        "controller.aof.forgetting_time"},
       {[](ControllerConfig& c) { c.aof.dead_zone = -0.1; }, Status::negative, "controller.aof.dead_zone"},
       {[](ControllerConfig& c) { c.aof.covariance(2) = -1.0; }, Status::negative, "controller.aof.covariance[2]"},
-      {[](ControllerConfig& c) { c.theta_max(1) = INFINITY; }, Status::out_of_range, "parameter_ranges"},
+      {[](ControllerConfig& c) { c.theta_max(1) = std::numeric_limits<double>::infinity(); }, Status::out_of_range, "parameter_ranges"},
       {[](ControllerConfig& c) { c.theta_min(3) = 0.0; }, Status::non_positive, "theta4"},
-      {[](ControllerConfig& c) { c.theta0(0) = NAN; }, Status::not_finite, "controller.theta0[0]"},
+      {[](ControllerConfig& c) { c.theta0(0) = std::numeric_limits<double>::quiet_NaN(); }, Status::not_finite, "controller.theta0[0]"},
       {[](ControllerConfig& c) { c.torque_limit = -1.0; }, Status::non_positive, "controller.torque_limit"},
       {[](ControllerConfig& c) { c.aof.identified_bandwidth = -1.0; }, Status::negative,
        "controller.aof.identified_bandwidth"},
-      {[](ControllerConfig& c) { c.aof.identified_observer_bandwidth = NAN; }, Status::not_finite,
+      {[](ControllerConfig& c) { c.aof.identified_observer_bandwidth = std::numeric_limits<double>::quiet_NaN(); }, Status::not_finite,
        "controller.aof.identified_observer_bandwidth"},
       {[](ControllerConfig& c) { c.aof.identified_bandwidth = 4000.0; }, Status::out_of_range, "Nyquist"},
   };
@@ -181,7 +182,7 @@ TEST(Aof, RejectsInvalidConfigurationAndKeepsTheOldOne) {
   }
   // forgetting_time = inf is valid (no drift)
   ControllerConfig c = good.controller;
-  c.aof.forgetting_time = INFINITY;
+  c.aof.forgetting_time = std::numeric_limits<double>::infinity();
   EXPECT_EQ(ctrl.configure(c, 1e-3, &diag), Status::ok) << diag.message;
 }
 

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -165,16 +166,16 @@ TEST(CApi, InvalidConfigurationNamesTheFieldAndChangesNothing) {
   };
   const Case cases[] = {
       {"simulation.dt", [](fj_config& c) { c.dt = -1e-3; }, FJ_ERR_NON_POSITIVE},
-      {"simulation.dt", [](fj_config& c) { c.dt = NAN; }, FJ_ERR_NOT_FINITE},
+      {"simulation.dt", [](fj_config& c) { c.dt = std::numeric_limits<double>::quiet_NaN(); }, FJ_ERR_NOT_FINITE},
       {"plant.I", [](fj_config& c) { c.plant.link_inertia = 0.0; }, FJ_ERR_NON_POSITIVE},
-      {"plant.J", [](fj_config& c) { c.plant.motor_inertia = INFINITY; }, FJ_ERR_NOT_FINITE},
+      {"plant.J", [](fj_config& c) { c.plant.motor_inertia = std::numeric_limits<double>::infinity(); }, FJ_ERR_NOT_FINITE},
       {"plant.K", [](fj_config& c) { c.plant.stiffness = -40.0; }, FJ_ERR_NON_POSITIVE},
       {"observer_gains", [](fj_config& c) { c.controller.observer_gains[3] = 1e4; }, FJ_ERR_NOT_HURWITZ},
       {"filter_time_constants[1]", [](fj_config& c) { c.controller.filter_time_constants[1] = 5e-4; },
        FJ_ERR_TAU_BELOW_DT},
       {"surface_gains[3]", [](fj_config& c) { c.controller.surface_gains[3] = -4.0; }, FJ_ERR_NEGATIVE},
       {"adaptation_gains[0]", [](fj_config& c) { c.controller.adaptation_gains[0] = -1.0; }, FJ_ERR_NEGATIVE},
-      {"leakage", [](fj_config& c) { c.controller.leakage = NAN; }, FJ_ERR_NOT_FINITE},
+      {"leakage", [](fj_config& c) { c.controller.leakage = std::numeric_limits<double>::quiet_NaN(); }, FJ_ERR_NOT_FINITE},
       {"controller.kind", [](fj_config& c) { c.controller.kind = 42; }, FJ_ERR_BAD_KIND},
       {"plant_change", [](fj_config& c) { c.n_plant_changes = 17; }, FJ_ERR_OUT_OF_RANGE},
       {"divergence_bound", [](fj_config& c) { c.divergence_bound = 0.0; }, FJ_ERR_NON_POSITIVE},
@@ -210,7 +211,7 @@ TEST(CApi, InvalidConfigurationNamesTheFieldAndChangesNothing) {
 
 TEST(CApi, InvalidRuntimeChangesAreRejected) {
   Handle h(defaults());
-  const double bad[4] = {1.0, 1.0, NAN, 5.0};
+  const double bad[4] = {1.0, 1.0, std::numeric_limits<double>::quiet_NaN(), 5.0};
   EXPECT_EQ(fj_sim_set_plant_params(h.sim, bad, 4), FJ_ERR_NOT_FINITE);
   EXPECT_NE(last_error(h.sim).find("plant.K"), std::string::npos);
   fj_config c = defaults();

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstring>
+#include <limits>
 #include <vector>
 
 #include "flexjoint/closed_loop.hpp"
@@ -197,7 +198,7 @@ TEST(ClosedLoop, InvalidConfigurationLeavesLoopUnchanged) {
       {"dt <= 0", [](SimConfig& c) { c.dt = 0.0; }, Status::non_positive},
       {"dt NaN", [](SimConfig& c) { c.dt = std::nan(""); }, Status::not_finite},
       {"I <= 0", [](SimConfig& c) { c.plant.link_inertia = -1.0; }, Status::non_positive},
-      {"K inf", [](SimConfig& c) { c.plant.stiffness = INFINITY; }, Status::not_finite},
+      {"K inf", [](SimConfig& c) { c.plant.stiffness = std::numeric_limits<double>::infinity(); }, Status::not_finite},
       {"k not Hurwitz", [](SimConfig& c) { c.controller.observer.gains = Vec4(1, 1, 10, 1); }, Status::not_hurwitz},
       {"tau < dt", [](SimConfig& c) { c.controller.filter_time_constants(2) = 1e-4; }, Status::tau_below_dt},
       {"negative gain", [](SimConfig& c) { c.controller.surface_gains(0) = -10; }, Status::negative},

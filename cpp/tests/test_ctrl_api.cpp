@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -13,7 +14,7 @@
 
 namespace {
 
-constexpr double kNan = NAN;
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
 fj_ctrl_config corrected() {
   fj_ctrl_config c;
@@ -235,7 +236,7 @@ TEST(CtrlApi, StepBadInputsAndStatuses) {
   EXPECT_EQ(out.flags, FJ_FLAG_REJECTED);
   EXPECT_EQ(out.u, u0);
   in = input(2);
-  in.y_ref[1] = INFINITY;
+  in.y_ref[1] = std::numeric_limits<double>::infinity();
   EXPECT_EQ(fj_ctrl_step(c.h, &in, sizeof(in), &out, sizeof(out)), FJ_ERR_NOT_FINITE);
   EXPECT_NE(std::string(fj_ctrl_last_error(c.h)).find("y_ref"), std::string::npos);
   EXPECT_TRUE(std::isfinite(out.u));

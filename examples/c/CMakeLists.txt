@@ -16,3 +16,9 @@ if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(fj_example_firmware PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${FLEXJOINT_WERROR}>:-Werror>)
 endif()
 add_test(NAME example_c_firmware COMMAND fj_example_firmware)  # exit 0 = tracks within 0.01 rad, no fault
+
+# Under Clang's UBSan the C++ library needs the C++ part of the sanitizer runtime
+# (__ubsan_handle_function_type_mismatch_v1), which only the C++ driver links.
+if(FLEXJOINT_SANITIZE AND CMAKE_C_COMPILER_ID MATCHES "Clang")
+  set_target_properties(fj_example_loop fj_example_firmware PROPERTIES LINKER_LANGUAGE CXX)
+endif()

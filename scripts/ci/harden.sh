@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # CI jobs of issue 10 (hardening), called once from scripts/test.sh after the
 # main suites. Installs what it needs (idempotent), then:
-#   1. ASan+UBSan build of the C++ suite (FLEXJOINT_SANITIZE=address,undefined), ctest with leak checks;
-#   2. the pytest suite against that ASan library (LD_PRELOAD of libasan, detect_leaks=0 for Python);
+#   1. ASan+UBSan build of the C++ suite with clang-14 (FLEXJOINT_SANITIZE=address,undefined), ctest with
+#      leak checks;
+#   2. the pytest suite against that ASan library (LD_PRELOAD of clang's ASan runtime, detect_leaks=0 for Python);
 #   3. valgrind memcheck of the C example (--error-exitcode);
 #   4. ThreadSanitizer: two handles stepped in two threads (cpp/harden/tsan_two_handles.cpp);
 #   5. the fuzzers, ~60 s each (scripts/fuzz.sh; FUZZ_SECONDS overrides).
@@ -26,26 +27,20 @@ fi
 .venv/bin/python -c "import hypothesis, atheris" 2>/dev/null || .venv/bin/python -m pip install -q ".[harden]"
 
 # ---- 1. ASan + UBSan C++ suite -------------------------------------------------------
-step "ASan+UBSan build of the C++ suite (g++, -O1)"
+step "ASan+UBSan build of the C++ suite (clang-14, -O1)"
+# clang-14, not g++: every target builds in ~6.5 min of wall time on 2 cores, where g++ 12 took ~16 min for a subset
+# (measured 2026-12-18: test_closed_loop.cpp alone 61 s against 428 s); clang's UBSan also checks
+# indirect calls through mistyped function pointers (-fsanitize=function), which GCC's has not.
 A=build/asan
-cmake -S . -B $A -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g" -DCMAKE_C_FLAGS="-O1 -g" \
-  -DFLEXJOINT_WERROR=ON -DFLEXJOINT_SANITIZE=address,undefined -DFLEXJOINT_BUILD_BENCH=OFF >/dev/null
-# The suites that drive the library's state machines (C API, controller component, closed loop, every
-# controller kind, allocation counter) and the C examples; the pure-math suites (plant, canonical map,
-# filters, float scalar), the firmware host programs and the RT loop are left to the Release build
-# (about half the ASan build time on 2 cores). HARDEN_ASAN_ALL=1 builds and runs everything.
-ASAN_TARGETS="flexjoint test_c_api test_ctrl_api test_controller test_closed_loop test_no_alloc test_adsc \
-  test_baselines test_kfilters test_measurement test_aof test_lqg fj_example_loop fj_example_firmware"
-if [ -n "${HARDEN_ASAN_ALL:-}" ]; then
-  cmake --build $A --parallel 2
-  ASAN_CTEST_EXCLUDE='^$'
-else
-  cmake --build $A --parallel 2 --target $ASAN_TARGETS
-  ASAN_CTEST_EXCLUDE='_NOT_BUILT$|^rt_loop|^firmware_|^bench_'
-fi
+CC=clang-14 CXX=clang++-14 cmake -S . -B $A -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g" \
+  -DCMAKE_C_FLAGS="-O1 -g" -DFLEXJOINT_WERROR=ON -DFLEXJOINT_SANITIZE=address,undefined \
+  -DFLEXJOINT_BUILD_BENCH=OFF >/dev/null
+# Everything the standalone build has (every suite, the C examples, the firmware host programs, the RT
+# loop, the FMU; 378 s from scratch with clang, measured). With g++ only a subset fitted the CI budget.
+cmake --build $A --parallel 2
 step "ctest under ASan+UBSan (leaks checked)"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-  ctest --test-dir $A --output-on-failure --parallel 2 -E "$ASAN_CTEST_EXCLUDE"
+  ctest --test-dir $A --output-on-failure --parallel 2
 
 # ---- 2. pytest against the ASan library ---------------------------------------------
 step "pytest against the ASan+UBSan library"
@@ -54,9 +49,12 @@ step "pytest against the ASan+UBSan library"
 # time under ASan (the full suite: 12 min on the shared VM). HARDEN_ASAN_PYTEST=. runs everything.
 ASAN_SUBSET="test_api.py test_practical.py test_properties.py test_hardening.py test_corpus.py \
   test_sampled_mirror.py test_controller.py test_cli.py"
+# The library is built by clang, which leaves the ASan/UBSan runtime to the executable: CPython is not
+# instrumented, so clang's shared runtime (which carries UBSan's handlers too) is preloaded.
 # libstdc++ preloaded too: otherwise ASan's __cxa_throw interceptor finds no real function (CPython does not
 # link libstdc++) and the first C++ exception of an extension module (matplotlib) aborts.
-LIBASAN=$(g++ -print-file-name=libasan.so)
+LIBASAN=$(clang++-14 -print-file-name=libclang_rt.asan-x86_64.so)
+[ -f "$LIBASAN" ] || { echo "harden: clang's ASan runtime not found ($LIBASAN)"; exit 1; }
 LIBSTDCXX=$(g++ -print-file-name=libstdc++.so)
 (cd python/tests && env LD_PRELOAD="$LIBASAN $LIBSTDCXX" ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
    UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 FLEXJOINT_LIBRARY="$PWD/../../$A/libflexjoint.so" \
