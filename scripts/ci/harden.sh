@@ -6,7 +6,7 @@
 #   2. the pytest suite against that ASan library (LD_PRELOAD of clang's ASan runtime, detect_leaks=0 for Python);
 #   3. valgrind memcheck of the C example (--error-exitcode);
 #   4. ThreadSanitizer: two handles stepped in two threads (cpp/harden/tsan_two_handles.cpp);
-#   5. the fuzzers, ~60 s each (scripts/fuzz.sh; FUZZ_SECONDS overrides).
+#   5. the fuzzers, ~45 s each (scripts/fuzz.sh; FUZZ_SECONDS overrides).
 # The bad-input corpus (python/tests/corpus) runs in step 2 and in the main pytest.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
