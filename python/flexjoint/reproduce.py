@@ -52,16 +52,23 @@ def theta_of(plant: dict) -> list[float]:
     return [a1 / b0, a2 / b0, a3 / b0, 1.0 / b0]
 
 
-def steady_input_peak(plant: dict, amplitude: float = 1.0, omega: float = 1.0) -> float:
-    """Peak torque that makes q1 follow A sin(w t) exactly (inverse dynamics of
-    eq. 1): u = J q2'' + I q1'' + Mgl sin q1, q2 = q1 + (I q1'' + Mgl sin q1)/K."""
-    t = np.linspace(0.0, 2 * np.pi / omega, 4001)
-    q, qd, qdd = amplitude * np.sin(omega * t), amplitude * omega * np.cos(omega * t), -amplitude * omega ** 2 * np.sin(omega * t)
-    q4 = amplitude * omega ** 4 * np.sin(omega * t)
+def inverse_dynamics_peak(plant: dict, amplitudes, frequencies, phases, t: np.ndarray) -> float:
+    """Peak over the samples t of the torque that makes q1 follow sum_i A_i sin(w_i t + phi_i) exactly
+    (inverse dynamics of eq. 1): u = J q2'' + I q1'' + Mgl sin q1, q2 = q1 + (I q1'' + Mgl sin q1)/K."""
+    terms = list(zip(amplitudes, frequencies, phases))
+    q = sum(a * np.sin(w * t + f) for a, w, f in terms)
+    qd = sum(a * w * np.cos(w * t + f) for a, w, f in terms)
+    qdd = sum(-a * w ** 2 * np.sin(w * t + f) for a, w, f in terms)
+    q4 = sum(a * w ** 4 * np.sin(w * t + f) for a, w, f in terms)
     sin_dd = -np.sin(q) * qd ** 2 + np.cos(q) * qdd
     q2dd = qdd + (plant["I"] * q4 + plant["Mgl"] * sin_dd) / plant["K"]
     u = plant["J"] * q2dd + plant["I"] * qdd + plant["Mgl"] * np.sin(q)
     return float(np.abs(u).max())
+
+
+def steady_input_peak(plant: dict, amplitude: float = 1.0, omega: float = 1.0) -> float:
+    """Peak torque that makes q1 follow A sin(w t) exactly, over one period (inverse_dynamics_peak)."""
+    return inverse_dynamics_peak(plant, [amplitude], [omega], [0.0], np.linspace(0.0, 2 * np.pi / omega, 4001))
 
 
 def _a0(k) -> np.ndarray:

@@ -37,6 +37,7 @@ import numpy as np
 from ..api import simulate
 from ..config import load_toml
 from ..metrics import max_abs_error_after, rms_error_window, u_hf_rms
+from ..reproduce import inverse_dynamics_peak
 
 NOMINAL = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
 U_PHYSICAL = 2.17  # N m: steady peak of the inverse dynamics of sin t (issue 9)
@@ -122,16 +123,9 @@ def plant_run(cfg: dict, p: dict) -> dict:
 
 
 def physical_peak(p: dict, ref: dict, t0: float = 10.0, t1: float = 20.0, n: int = 20001) -> float:
-    """Peak over [t0, t1] of the inverse dynamics of the reference on plant p (the torque tracking needs):
-    u = J q2'' + I q1'' + Mgl sin q1 with q2 = q1 + (I q1'' + Mgl sin q1) / K (eq. 1, no disturbance)."""
-    t = np.linspace(t0, t1, n)
-    terms = list(zip(ref["amplitudes"], ref["frequencies"], ref["phases"]))
-    q = sum(a * np.sin(w * t + f) for a, w, f in terms)
-    qd = sum(a * w * np.cos(w * t + f) for a, w, f in terms)
-    qdd = sum(-a * w ** 2 * np.sin(w * t + f) for a, w, f in terms)
-    q4 = sum(a * w ** 4 * np.sin(w * t + f) for a, w, f in terms)
-    q2dd = qdd + (p["I"] * q4 + p["Mgl"] * (np.cos(q) * qdd - np.sin(q) * qd ** 2)) / p["K"]
-    return float(np.max(np.abs(p["J"] * q2dd + p["I"] * qdd + p["Mgl"] * np.sin(q))))
+    """Peak over [t0, t1] of the torque tracking the reference needs on plant p (the inverse dynamics
+    of eq. 1, reproduce.inverse_dynamics_peak)."""
+    return inverse_dynamics_peak(p, ref["amplitudes"], ref["frequencies"], ref["phases"], np.linspace(t0, t1, n))
 
 
 def class_run(c: dict, meta: dict) -> dict:
