@@ -16,7 +16,8 @@ Usage (from the repository root):
   python -m flexjoint.tools.tune_hardware evaluate [CONFIG] [--json OUT] [--random N]
       # the target table of docs/hardware.md (default CONFIG: the shipped hardware.toml)
   python -m flexjoint.tools.tune_hardware sweep [CONFIG]   # bandwidth sweeps (gain reasoning)
-  python -m flexjoint.tools.tune_hardware robustness [CONFIG]   # 40 noise-seed runs, 3 x 100 class runs (every target)
+  python -m flexjoint.tools.tune_hardware robustness [CONFIG]   # 40 noise-seed runs; 7 x 100 class runs (every
+      # target; seeds 11-13 chose the shipped gains, 21-24 are held out); slower disturbances
 
 Targets (issue 9): see TARGETS below; "class" rows are the randomized scenario
 class: references sum of 1-3 sines, amplitudes summing to <= 1.5 rad,
@@ -328,9 +329,27 @@ def sweep(cfg: dict) -> str:
     return "\n".join(lines)
 
 
-def robustness(cfg: dict, class_seeds=(11, 12, 13), n_class: int = 100) -> str:
-    """Beyond the target table: noise seeds 7-26 at both signs of theta_hat(0) (40 nominal runs)
-    and n_class further randomized class runs per seed (class_seeds)."""
+TUNING_CLASS_SEEDS = (11, 12, 13)  # the class seeds the shipped gains were chosen on
+HOLDOUT_CLASS_SEEDS = (21, 22, 23, 24)  # never used for a choice: they check that the choice generalizes
+
+
+def slow_disturbances(cfg: dict, frequencies=(0.5, 1.0, 3.0), amplitude: float = 0.5) -> list:
+    """Beyond the target table: disturbance amplitude sin(w t) at each w, theta_hat(0) 0.5x / 1.5x;
+    per w the worst max abs(e) after 2.5 s and u HF over the two runs."""
+    out = []
+    for w in frequencies:
+        rs = [run_metrics(with_(cfg, controller={"theta0": theta0_scaled(s)},
+                                disturbance={"kind": "sine", "amplitude": amplitude, "frequency": w}))
+              for s in (0.5, 1.5)]
+        out.append(dict(frequency=w, max_e=max(r["max_e"] for r in rs), u_hf=max(r["u_hf"] for r in rs)))
+    return out
+
+
+def robustness(cfg: dict, class_seeds=TUNING_CLASS_SEEDS + HOLDOUT_CLASS_SEEDS, n_class: int = 100) -> str:
+    """Beyond the target table: noise seeds 7-26 at both signs of theta_hat(0) (40 nominal runs),
+    n_class further randomized class runs per seed (class_seeds: the tuning seeds and the held-out
+    ones), the class totals over each group, and disturbances 0.5 sin(w t) at slower w than the
+    target row's."""
     res = []
     for seed in range(7, 27):
         for s in (0.5, 1.5):
@@ -343,9 +362,11 @@ def robustness(cfg: dict, class_seeds=(11, 12, 13), n_class: int = 100) -> str:
              f"({int((a[:, 1] > 2e-4).sum())} above 2e-4); u HF worst {_fmt(a[:, 2].max())} N m; "
              f"u peak median {_fmt(float(np.median(a[:, 3])))}, worst {_fmt(a[:, 3].max())} N m "
              f"({int((np.abs(a[:, 3] / U_PHYSICAL - 1) > 0.1).sum())} outside 2.17 +-10 %)"]
+    groups = {}
     for seed in class_seeds:
         cls = [class_run(c, meta) for c, meta in random_class(cfg, n_class, seed)]
-        lines.append(f"class seed {seed}:")
+        groups.setdefault("held out" if seed in HOLDOUT_CLASS_SEEDS else "tuning", []).extend(cls)
+        lines.append(f"class seed {seed}{' (held out)' if seed in HOLDOUT_CLASS_SEEDS else ''}:")
         lines += [f"  {target}: {value} -> {'met' if ok else 'NOT MET'}"
                   for target, value, _, ok in class_lines(class_counts(cls), f"{n_class} runs")]
         for i, r in enumerate(cls):
@@ -355,6 +376,14 @@ def robustness(cfg: dict, class_seeds=(11, 12, 13), n_class: int = 100) -> str:
                              f"{_fmt(r['u_hf'])} N m (I {p['I']:.2f}, J {p['J']:.2f}, K {p['K']:.1f}, "
                              f"Mgl {p['Mgl']:.2f}, {r['scale']}x, amplitudes {[round(a, 2) for a in r['amps']]}, "
                              f"frequencies {[round(w, 2) for w in r['freqs']]})")
+    for name, cls in groups.items():
+        lines.append(f"class total, {name} seeds:")
+        lines += [f"  {target}: {value} -> {'met' if ok else 'NOT MET'}"
+                  for target, value, _, ok in class_lines(class_counts(cls), f"{len(cls)} runs")]
+    for d in slow_disturbances(cfg):
+        lines.append(f"disturbance 0.5 sin({d['frequency']:g} t), theta_hat(0) 0.5x / 1.5x: worst max abs(e) after "
+                     f"2.5 s {_fmt(d['max_e'])} rad ({'within' if d['max_e'] <= 0.01 else 'ABOVE'} 0.01), "
+                     f"u HF {_fmt(d['u_hf'])} N m")
     return "\n".join(lines)
 
 
