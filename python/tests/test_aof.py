@@ -111,6 +111,24 @@ def test_cpp_matches_numpy_reference(case, monkeypatch):
         assert np.any(a.flags & 64)  # the limit-cycle supervisor's lower rung was compared too
 
 
+@pytest.mark.parametrize("path, function", [("cpp/tests/test_aof.cpp", "SimConfig hardware_config("),
+                                            ("bench/bench_micro.cpp", "void BM_AofStep(")])
+def test_cpp_hardware_gains_follow_hardware_toml(path, function):
+    """The C++ suite's hardware_config and BM_AofStep restate hardware.toml's [controller.aof]: every
+    key the toml sets away from the default is set there, to the same value (one source of truth,
+    checked, not copied by hand)."""
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[2] / path).read_text()
+    body = text[text.index(function):]
+    body = body[:body.index("\n}\n")]
+    stated = {k: float(v) for k, v in re.findall(r"cfg\.controller\.aof\.(\w+) = ([-+0-9.e]+);", body)}
+    shipped = load_toml("hardware")["controller"]["aof"]
+    default = flexjoint.config.defaults()["controller"]["aof"]
+    expected = {k: float(v) for k, v in shipped.items() if v != default[k]}
+    assert stated == expected
+
+
 def test_shipped_hardware_configuration_runs_clean():
     cfg = load_toml("hardware")
     assert cfg["controller"]["kind"] == "aof"
