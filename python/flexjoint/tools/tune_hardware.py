@@ -17,7 +17,7 @@ Usage (from the repository root):
       # the target table of docs/hardware.md (default CONFIG: the shipped hardware.toml)
   python -m flexjoint.tools.tune_hardware sweep [CONFIG]   # bandwidth sweeps (gain reasoning)
   python -m flexjoint.tools.tune_hardware robustness [CONFIG]   # 40 noise-seed runs; 7 x 100 class runs (every
-      # target; seeds 11-13 chose the shipped gains, 21-24 are held out); slower disturbances
+      # target; seeds 11-13 chose the shipped gains, 21-24 are held out); slower and larger disturbances
 
 Targets (issue 9): see TARGETS below; "class" rows are the randomized scenario
 class: references sum of 1-3 sines, amplitudes summing to <= 1.5 rad,
@@ -345,6 +345,20 @@ def slow_disturbances(cfg: dict, frequencies=(0.5, 1.0, 3.0), amplitude: float =
     return out
 
 
+def large_disturbances(cfg: dict, amplitudes=(1.0, 1.5), frequencies=(3.5, 4.0, 4.5, 5.0, 5.5, 6.0, 7.0)) -> dict:
+    """Beyond the target table: disturbances of 2-3x the issue's amplitude between its frequency and the
+    loop's, theta_hat(0) 0.5x / 1.5x; per amplitude the runs that saturate after 3 s (limit cycles or a
+    lost link) and the worst max abs(e) after 2.5 s."""
+    out = {}
+    for a in amplitudes:
+        rs = [(w, s, run_metrics(with_(cfg, controller={"theta0": theta0_scaled(s)},
+                                       disturbance={"kind": "sine", "amplitude": a, "frequency": w})))
+              for w in frequencies for s in (0.5, 1.5)]
+        out[a] = dict(n=len(rs), saturating=[(w, s, r["max_e"]) for w, s, r in rs if r["diverged"] or r["sat_after"] > 0],
+                      worst=max(r["max_e"] for _, _, r in rs))
+    return out
+
+
 def robustness(cfg: dict, class_seeds=TUNING_CLASS_SEEDS + HOLDOUT_CLASS_SEEDS, n_class: int = 100) -> str:
     """Beyond the target table: noise seeds 7-26 at both signs of theta_hat(0) (40 nominal runs),
     n_class further randomized class runs per seed (class_seeds: the tuning seeds and the held-out
@@ -384,6 +398,11 @@ def robustness(cfg: dict, class_seeds=TUNING_CLASS_SEEDS + HOLDOUT_CLASS_SEEDS, 
         lines.append(f"disturbance 0.5 sin({d['frequency']:g} t), theta_hat(0) 0.5x / 1.5x: worst max abs(e) after "
                      f"2.5 s {_fmt(d['max_e'])} rad ({'within' if d['max_e'] <= 0.01 else 'ABOVE'} 0.01), "
                      f"u HF {_fmt(d['u_hf'])} N m")
+    for a, d in large_disturbances(cfg).items():
+        lines.append(f"disturbance {a:g} sin(w t), w = 3.5-7 rad/s, theta_hat(0) 0.5x / 1.5x: {len(d['saturating'])} of "
+                     f"{d['n']} runs saturate after 3 s"
+                     + "".join(f"; {w:g} rad/s {s}x: {_fmt(e)} rad" for w, s, e in d["saturating"])
+                     + f" (worst max abs(e) after 2.5 s {_fmt(d['worst'])} rad)")
     return "\n".join(lines)
 
 
