@@ -88,10 +88,10 @@ void BM_AofStep(benchmark::State& state) {
   cfg.controller.theta_max = Vec4(2.7, th(1) * 1.35 * 1.35 / 0.65, 6.75, th(3) * 1.35 * 1.35 / 0.65);
   cfg.controller.torque_limit = 20.0;
   cfg.controller.aof.dead_zone = 0.00175;
-  cfg.controller.aof.forgetting_time = 60.0;
+  cfg.controller.aof.forgetting_time = 25.0;
   cfg.controller.aof.identified_bandwidth = 7.5;
-  cfg.controller.aof.identified_observer_bandwidth = 9.75;
-  cfg.controller.aof.rejection_boost = 1.65;
+  cfg.controller.aof.identified_observer_bandwidth = 11.25;
+  cfg.controller.aof.rejection_boost = 1.43;
   cfg.measurement.noise_std = 1e-4;
   cfg.measurement.encoder_counts_per_rev = 65536;
   const bool disturbed = state.range(0) == 2;

@@ -40,10 +40,10 @@ SimConfig hardware_config(double theta0_scale) {
   cfg.controller.theta0 = theta0_scale * CanonicalParams::from_plant(p0).theta();
   cfg.controller.torque_limit = 20.0;
   cfg.controller.aof.dead_zone = 0.00175;
-  cfg.controller.aof.forgetting_time = 60.0;
+  cfg.controller.aof.forgetting_time = 25.0;
   cfg.controller.aof.identified_bandwidth = 7.5;
-  cfg.controller.aof.identified_observer_bandwidth = 9.75;
-  cfg.controller.aof.rejection_boost = 1.65;
+  cfg.controller.aof.identified_observer_bandwidth = 11.25;
+  cfg.controller.aof.rejection_boost = 1.43;
   cfg.reference_transition_time = 0.3;
   cfg.measurement.noise_std = 1e-4;
   cfg.measurement.encoder_counts_per_rev = 65536;
