@@ -9,7 +9,21 @@ a C API, driven from Python through ctypes.
 >>> run.x.shape
 (20001, 4)
 """
-from ._lib import FlexjointError, version as library_version
+import sys as _sys
+
+try:
+    from ._lib import FlexjointError, version as library_version
+except ImportError as _exc:
+    # On the command line (python -m flexjoint[.module], or the flexjoint script) a missing library
+    # is a usage error: one line and exit status 2, not a traceback. Imported as a library it stays
+    # an ImportError with the full list of paths tried.
+    if _sys.argv[:1] == ["-m"] or _sys.argv[0].rsplit("/", 1)[-1] == "flexjoint":
+        _tried = getattr(_exc, "tried", None)
+        _sys.stderr.write((f"flexjoint: cannot load the shared library (tried {', '.join(_tried)}); install the "
+                           "package (pip install .) or set FLEXJOINT_LIBRARY to a built libflexjoint.so\n")
+                          if _tried else f"flexjoint: {_exc}\n")
+        raise SystemExit(2) from None
+    raise
 from .api import Run, Simulation, canonical_params, simulate, x_to_z, z_to_x
 from .config import Config, ConfigError, defaults
 from .controller import Controller

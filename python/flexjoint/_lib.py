@@ -189,9 +189,13 @@ def _load() -> ctypes.CDLL:
                 tried.append(f"{path} ({exc})")
         else:
             tried.append(f"{path} (not found)")
-    raise ImportError("flexjoint: cannot load the shared library; tried:\n  " + "\n  ".join(tried)
-                      + "\nInstall the package (pip install .) or set FLEXJOINT_LIBRARY to a built "
-                        "libflexjoint.so.")
+    exc = ImportError("flexjoint: cannot load the shared library; tried:\n  " + "\n  ".join(tried)
+                      + "\n" + _INSTALL_HINT)
+    exc.tried = tried  # the command line's one-line message (flexjoint/__init__.py)
+    raise exc
+
+
+_INSTALL_HINT = "Install the package (pip install .) or set FLEXJOINT_LIBRARY to a built libflexjoint.so."
 
 
 lib = _load()

@@ -68,3 +68,27 @@ def test_check_gains_explains_and_flags_instability():
     assert d["max_real_eigenvalue"] < 0 and 7.0 < d["tau_factor_margin"] < 8.0  # critical tau ~0.038 s
     r = cli("check-gains", "--set", "controller.kind=dsc", "--set", "controller.filter_time_constants=[0.2,0.2,0.2]")
     assert r.returncode == 3 and "UNSTABLE" in r.stdout
+
+
+def test_missing_library_is_one_line_and_exit_status_2(tmp_path):
+    """A package without its shared library (a source tree before the build): the command line says so
+    in one line with exit status 2, no traceback; `import flexjoint` still raises ImportError."""
+    import os
+    import shutil
+    from pathlib import Path
+    import flexjoint
+    src = Path(flexjoint.__file__).resolve().parent
+    dst = tmp_path / "pkg" / "flexjoint"
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("*.so*", "*.dylib", "*.dll", "__pycache__"))
+    env = {k: v for k, v in os.environ.items() if k not in ("FLEXJOINT_LIBRARY", "PYTHONPATH")}
+    env["PYTHONPATH"] = str(tmp_path / "pkg")
+    for module in ("flexjoint", "flexjoint.tools.tune_hardware"):
+        r = subprocess.run([sys.executable, "-m", module, "--version"], capture_output=True, text=True, env=env,
+                           cwd=tmp_path, timeout=60)
+        assert r.returncode == 2, (module, r.stderr)
+        assert "Traceback" not in r.stderr
+        assert r.stderr.count("\n") == 1 and r.stderr.startswith("flexjoint: cannot load the shared library (tried ")
+        assert str(dst) in r.stderr and "FLEXJOINT_LIBRARY" in r.stderr
+    r = subprocess.run([sys.executable, "-c", "import flexjoint"], capture_output=True, text=True, env=env,
+                       cwd=tmp_path, timeout=60)
+    assert r.returncode == 1 and "ImportError: flexjoint: cannot load the shared library" in r.stderr
