@@ -302,3 +302,31 @@ def test_tune_hardware_physical_peak_is_the_inverse_dynamics():
     assert physical_peak(p, ref) == pytest.approx(float(np.max(np.abs(u[m]))), rel=1e-4)
     one = {"amplitudes": [1.3], "frequencies": [0.8], "phases": [0.0]}
     assert physical_peak(p, one, 0.0, 2 * math.pi / 0.8) == pytest.approx(steady_input_peak(p, 1.3, 0.8), rel=1e-6)
+
+
+def test_shipped_hardware_class_on_held_out_seed():
+    """Issue 9's class targets on 100 randomized runs of a class seed no tuning looked at
+    (tune_hardware.HOLDOUT_CLASS_SEEDS; sums of 1-3 sines up to 1.5 rad and 3 rad/s, random plant
+    within +-30 %, noise seed and theta_hat(0) side): every run within 0.01 rad after 2.5 s, RMS
+    10-20 s <= 2e-4 rad, u HF <= 0.1 N m, no divergence (docs/hardware.md: worst 0.0068 rad,
+    1.56e-4 rad, 0.069 N m over the four held-out seeds)."""
+    from flexjoint.tools import tune_hardware as th
+    cfg = th.base_config("hardware")
+    runs = [th.class_run(c, meta) for c, meta in th.random_class(cfg, 100, th.HOLDOUT_CLASS_SEEDS[0])]
+    k = th.class_counts(runs)
+    assert (k["diverged"], k["max_e"], k["rms"], k["u_hf"]) == (0, 0, 0, 0), k
+
+
+@pytest.mark.parametrize("frequency", [4.5, 5.0])
+def test_shipped_hardware_does_not_limit_cycle_under_twice_the_disturbance(frequency):
+    """1 N m at 4.5-5 rad/s (twice the issue's amplitude, above its frequency): the shipped gains hold
+    the link without saturating after 3 s, on either side of theta_hat(0). A quieter observer tried in
+    session 7 (9.75 rad/s) limit-cycled here (0.08-0.14 rad, 700-1600 saturated samples; with a
+    20 s load walk 2.9 rad), which this guards against (docs/hardware.md: worst 0.032 rad)."""
+    from flexjoint.tools import tune_hardware as th
+    cfg = th.base_config("hardware")
+    for scale in (0.5, 1.5):
+        r = th.run_metrics(th.with_(cfg, controller={"theta0": th.theta0_scaled(scale)},
+                                    disturbance={"kind": "sine", "amplitude": 1.0, "frequency": frequency}))
+        assert not r["diverged"] and r["sat_after"] == 0, (scale, r["max_e"], r["sat_after"])
+        assert r["max_e"] < 0.05
