@@ -11,14 +11,14 @@ every peer once, the fast ones several times), medians over the rounds:
 - ``flexjoint.simulate``: one batch ctypes call, every signal logged;
 - ``Simulation.step_u`` loop: the same loop driven from Python, one ctypes
   call per sample (the per-call cost);
-- ``flexjoint.sampled.simulate_sampled``: the pure-NumPy implementation of
+- ``flexjoint.verification.sampled.simulate_sampled``: the pure-NumPy implementation of
   the same sampled loop (the one the tests compare against);
 - python-control: the same sampled closed loop as one discrete-time
   ``control.nlsys`` (dt = 1 ms) whose update advances the whole loop one
   sample, run with ``control.input_output_response``; its q1 trajectory is
   checked against ``flexjoint.simulate`` (~1e-9);
 - SciPy ``solve_ivp`` on the continuous closed loop
-  (``flexjoint.reference.simulate_adsc``, rtol = 1e-8), which differs from
+  (``flexjoint.verification.reference.simulate_adsc``, rtol = 1e-8), which differs from
   the sampled loop by its O(dt) sampling error (~2e-3 rad).
 
 If the C++ benchmark programs are found (``--cpp-build DIR``, the build
@@ -61,7 +61,7 @@ PEERS = ("simulate", "step_u", "numpy", "control", "scipy")
 PEER_LABELS = {
     "simulate": "`flexjoint.simulate` (one batch ctypes call)",
     "step_u": "Python loop, one ctypes `Simulation.step_u` per sample",
-    "numpy": "pure NumPy loop (`flexjoint.sampled.simulate_sampled`)",
+    "numpy": "pure NumPy loop (`flexjoint.verification.sampled.simulate_sampled`)",
     "control": "python-control discrete `nlsys` + `input_output_response`",
     "scipy": "SciPy `solve_ivp` DOP853, rtol 1e-8 (`reference.simulate_adsc`)",
 }
@@ -366,7 +366,7 @@ def run_control(cfg) -> np.ndarray:
 # ---------------------------------------------------------------------------------
 def _peer_functions(cfg, with_control: bool, with_scipy: bool) -> dict:
     import flexjoint
-    from .sampled import simulate_sampled
+    from .verification.sampled import simulate_sampled
     n = cfg.n_samples
 
     def step_u():
@@ -381,7 +381,7 @@ def _peer_functions(cfg, with_control: bool, with_scipy: bool) -> dict:
     if with_control:
         fns["control"] = lambda: run_control(cfg)
     if with_scipy:
-        from . import reference
+        from .verification import reference
         d = cfg.data
         c, pl, ref = d["controller"], d["plant"], d["reference"]
         t_eval = np.arange(n) * d["simulation"]["dt"]

@@ -135,7 +135,7 @@ def cmd_simulate(args) -> int:
     if args.out:
         wrote.append(run.save(args.out))
     if args.plot:
-        from .plots import plot_run
+        from .report.plots import plot_run
         plot_run(run, args.plot)
         wrote.append(args.plot)
     print(_summary(run))
@@ -146,7 +146,7 @@ def cmd_simulate(args) -> int:
     return EXIT_OK
 
 
-SUBCOMMANDS = {"reproduce": "flexjoint.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.theorem",
+SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.report.theorem",
                "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
                "sweep-plot": "flexjoint.sweep.plots"}
 

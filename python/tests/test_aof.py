@@ -10,10 +10,10 @@ import pytest
 
 import flexjoint
 import flexjoint.config
-from flexjoint.metrics import u_hf_rms
+from flexjoint.report.metrics import u_hf_rms
 from flexjoint import FlexjointError
 from flexjoint.config import load_toml
-from flexjoint.sampled import simulate_sampled
+from flexjoint.verification.sampled import simulate_sampled
 
 RANGES = {"I": [0.65, 1.35], "J": [0.65, 1.35], "K": [26.0, 54.0], "Mgl": [3.25, 6.75]}
 NOMINAL = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
@@ -69,7 +69,7 @@ def test_cpp_matches_numpy_reference(case, monkeypatch):
         # (a limit cycle against the torque limit: 3 s, before it amplifies the last bits further)
         cfg["simulation"]["duration"] = 3.0
         cfg["plant"].update(I=0.4, J=0.4, K=60.0, Mgl=6.5)
-    from flexjoint.aof import AofController
+    from flexjoint.verification.aof import AofController
     rho_seen = []
     update = AofController._update_activity
 
@@ -262,7 +262,7 @@ def test_numpy_mirror_constants_match_the_header():
     import pathlib
     import re
 
-    from flexjoint import aof as mirror
+    from flexjoint.verification import aof as mirror
 
     header = pathlib.Path(__file__).resolve().parents[2] / "cpp" / "include" / "flexjoint" / "aof.hpp"
     text = header.read_text()
@@ -288,7 +288,7 @@ def test_tune_hardware_physical_peak_is_the_inverse_dynamics():
     """The class runs' u-peak target (tools/tune_hardware.physical_peak, analytic derivatives of a sum
     of sines) against eq. 1 solved numerically: q2 from the link equation, u from the motor equation
     with q2'' by finite differences; and against reproduce.steady_input_peak for one sine."""
-    from flexjoint.reproduce import steady_input_peak
+    from flexjoint.report.reproduce import steady_input_peak
     from flexjoint.tools.tune_hardware import physical_peak
     p = dict(I=1.2, J=0.8, K=33.0, Mgl=6.1)
     ref = {"amplitudes": [0.7, 0.4, 0.2], "frequencies": [0.6, 1.9, 2.8], "phases": [0.3, 1.1, 2.0]}

@@ -3,7 +3,7 @@ import copy
 
 import pytest
 
-from flexjoint.claims import CLAIMS, TOLERANCE, build_claims, judge
+from flexjoint.report.claims import CLAIMS, TOLERANCE, build_claims, judge
 
 
 def metrics():

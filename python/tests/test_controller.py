@@ -1,6 +1,6 @@
 """flexjoint.Controller: the controller alone around a plant of our own.
 
-The plant here is the independent reference (flexjoint.reference.plant_step_zoh,
+The plant here is the independent reference (flexjoint.verification.reference.plant_step_zoh,
 RK4 with the torque held over each 1 ms sample, written from the plant
 equation), so agreement with flexjoint.simulate shows that the component, fed
 a user's measurements, commands what the library's own closed loop does.
@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import flexjoint
-from flexjoint import _lib, reference
+from flexjoint import _lib
+from flexjoint.verification import reference
 from flexjoint.config import Config, load_toml
 
 CORRECTED = {"controller": {"filter_time_constants": [0.005] * 3}}

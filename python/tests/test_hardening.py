@@ -12,7 +12,7 @@ import pytest
 
 import flexjoint
 from flexjoint import _lib, api
-from flexjoint.claims import build_claims
+from flexjoint.report.claims import build_claims
 from flexjoint.config import ROW_BYTES, Config, ConfigError, ConfigWarning, resolve
 
 STABLE = {"controller": {"kind": "adsc", "filter_time_constants": [0.005] * 3}, "simulation": {"duration": 1.0}}

@@ -1,5 +1,5 @@
 """The known-model baseline (controller kind "lqg"): the C++ trajectory equals the independent
-NumPy/SciPy reference of the same sampled algorithm (flexjoint.lqg, gains from SciPy's DARE
+NumPy/SciPy reference of the same sampled algorithm (flexjoint.verification.lqg, gains from SciPy's DARE
 solver and pole placement, not from the C++) to ~1e-9; qualitative properties on the issue-4
 scenario; configuration errors name the key."""
 import math
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import flexjoint
-from flexjoint import metrics
-from flexjoint.lqg import design
-from flexjoint.lqg.sampled import simulate_lqg_sampled
+from flexjoint.report import metrics
+from flexjoint.verification.lqg import design
+from flexjoint.verification.lqg.sampled import simulate_lqg_sampled
 
 ISSUE4 = {
     "plant": {"x0": [0.5, 0.0, 0.0, 0.0], "encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4},
@@ -98,7 +98,7 @@ def test_bandwidth_type_error_names_the_key():
 
 
 def test_check_gains_reports_the_lqg_design():
-    from flexjoint.theorem import check_gains
+    from flexjoint.report.theorem import check_gains
     r = check_gains(flexjoint.Config.load("lqg"))
     assert r["max_real_eigenvalue"] < 0
     text = " ".join(r["explanations"])

@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from flexjoint.metrics import (chatter_rms, control_energy, moving_average, scenario_metrics, settling_time,
+from flexjoint.report.metrics import (chatter_rms, control_energy, moving_average, scenario_metrics, settling_time,
                                settling_time_all, window_max_abs)
 
 T = np.arange(0, 10.0001, 1e-3)
@@ -86,7 +86,7 @@ def test_stopped_run_has_no_settling():
 
 def test_u_hf_rms_removes_the_slow_part_and_keeps_white_noise():
     import numpy as np
-    from flexjoint import metrics
+    from flexjoint.report import metrics
     t = np.arange(0, 20.001, 1e-3)
     slow = 2.16 * np.sin(t)
     assert metrics.u_hf_rms(t, slow) < 1e-4          # 1 rad/s is far below the 20 rad/s corner
@@ -100,7 +100,7 @@ def test_u_hf_rms_removes_the_slow_part_and_keeps_white_noise():
 
 def test_window_metrics():
     import numpy as np
-    from flexjoint import metrics
+    from flexjoint.report import metrics
     t = np.arange(0, 20.001, 1e-3)
     e = np.where(t < 5, 1.0, 1e-3 * np.sin(t))
     assert abs(metrics.rms_error_window(t, e, 10, 20) - 1e-3 / np.sqrt(2)) < 5e-5

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from flexjoint.reproduce import steady_input_peak
+from flexjoint.report.reproduce import steady_input_peak
 
 
 def test_steady_input_peak_matches_rigid_limit():

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import flexjoint
-from flexjoint import metrics as M
+from flexjoint.report import metrics as M
 from flexjoint.config import Config
 
 pa = pytest.importorskip("pyarrow")
@@ -235,7 +235,7 @@ def test_cli_bad_spec_exit_2_one_line(tmp_path):
 
 # -- runs --------------------------------------------------------------------------------------------
 def test_metrics_match_direct_runs():
-    """Every row equals the flexjoint.metrics functions applied to flexjoint.simulate of its configuration."""
+    """Every row equals the flexjoint.report.metrics functions applied to flexjoint.simulate of its configuration."""
     spec = parse_spec(small_spec())
     res = flexjoint.sweep(spec, quiet=True, workers=2)
     assert res.n_runs == 12 and res.column("run").tolist() == list(range(12))

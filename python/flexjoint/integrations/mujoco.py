@@ -304,7 +304,7 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
     reference the controller was given), y_meas, status, theta_hat (N, 4)
     (NaN unless adsc)."""
     from ..controller import Controller
-    from ..sampled import _Measurement
+    from ..verification.sampled import _Measurement
 
     cfg = _config(config)
     dt = float(cfg.data["simulation"]["dt"])

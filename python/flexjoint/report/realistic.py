@@ -7,7 +7,7 @@ Every scenario is derived from each controller's shipped configuration by the sa
 (`scenarios`): the plant section stays the nominal model the controller is configured with, and
 a true plant off nominal is applied as a plant change at t = 0 (so lqg keeps its nominal model and
 the adaptive controllers keep their nominal-derived bounds). Metrics are the ones of
-flexjoint.metrics (max_abs_error_after, rms_error_window, u_hf_rms).
+flexjoint.report.metrics (max_abs_error_after, rms_error_window, u_hf_rms).
 
 The corner, random-interior and tradeoff studies are sweep specs shipped in the package
 (flexjoint/sweep/specs/realistic_{corners,interior,tradeoff}_<prefix>.toml), run here through
@@ -26,7 +26,7 @@ import numpy as np
 
 from ..api import simulate
 from ..config import SHIPPED, Config
-from ..metrics import max_abs_error_after, rms_error_window, u_hf_rms
+from .metrics import max_abs_error_after, rms_error_window, u_hf_rms
 from ..sweep import spec_data
 from ..sweep.core import run_rows
 
@@ -340,6 +340,6 @@ def render(section: dict) -> list[str]:
 
 
 def figures(section: dict, out_dir: Path) -> None:
-    from .. import figures as F
+    from . import figures as F
     F.tradeoff_figure(section, out_dir / "realistic_tradeoff.png")
     F.corners_figure(section, corners(), out_dir / "realistic_corners.png")

@@ -1,4 +1,4 @@
-"""The metrics a sweep can record: each one a function of `flexjoint.metrics`
+"""The metrics a sweep can record: each one a function of `flexjoint.report.metrics`
 with its arguments (names, defaults) as the spec's ``[metrics]`` table gives them.
 
 A run that stopped (diverged, controller fault) gets NaN in every metric
@@ -13,7 +13,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from .. import metrics as M
+from ..report import metrics as M
 from ..config import ConfigError
 
 INF = math.inf

@@ -37,8 +37,8 @@ import numpy as np
 
 from ..api import simulate
 from ..config import load_toml
-from ..metrics import max_abs_error_after, rms_error_window, u_hf_rms
-from ..reproduce import inverse_dynamics_peak
+from ..report.metrics import max_abs_error_after, rms_error_window, u_hf_rms
+from ..report.reproduce import inverse_dynamics_peak
 
 NOMINAL = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
 U_PHYSICAL = 2.17  # N m: steady peak of the inverse dynamics of sin t (issue 9)

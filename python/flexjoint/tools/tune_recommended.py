@@ -51,10 +51,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import reference as _ref
+from ..verification import reference as _ref
 from ..api import simulate, x_to_z
 from ..config import Config, load_toml
-from ..metrics import chatter_rms, moving_average, settling_time, settling_time_all
+from ..report.metrics import chatter_rms, moving_average, settling_time, settling_time_all
 
 # ----------------------------------------------------------------------------- scenario
 NOMINAL = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)

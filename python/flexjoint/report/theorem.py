@@ -55,7 +55,7 @@ def stability_margin(kind: str, controller: dict, plant: dict) -> float:
     """Largest real part of the eigenvalues of the continuous closed loop
     linearized about the origin (y_ref = 0; for ADSC theta_hat frozen at the
     true theta). Negative: locally stable."""
-    from . import reference
+    from ..verification import reference
     p = {k: plant[k] for k in ("I", "J", "K", "Mgl")}
     tau = controller["filter_time_constants"]
     if kind == "dsc":
@@ -100,7 +100,7 @@ def tau_margin(kind: str, controller: dict, plant: dict, max_factor: float = 100
 def check_gains(config) -> dict:
     """Theorem conditions and linearized stability of a configuration, with
     words for each result."""
-    from .config import Config, effective_theta_bounds
+    from ..config import Config, effective_theta_bounds
     cfg = config if isinstance(config, Config) else Config(config)
     ctrl, plant = cfg.data["controller"], cfg.data["plant"]
     kind = ctrl["kind"]
@@ -157,7 +157,7 @@ def check_gains(config) -> dict:
     elif kind == "lqg":
         import numpy as np
 
-        from .lqg.design import design
+        from ..verification.lqg.design import design
         dt = cfg.data["simulation"]["dt"]
         d = design(dt, plant["I"], plant["J"], plant["K"], plant["Mgl"], ctrl["bandwidth"], ctrl["observer_bandwidth"])
         worst = max(float(np.abs(d.closed_loop_eigenvalues(j)).max()) for j in range(len(d.feedback)))
@@ -188,9 +188,9 @@ def main(argv=None) -> int:
     import argparse
     import json
 
-    from .config import Config
-    from .cli import exit_status_help
-    from .config import shipped_names
+    from ..config import Config
+    from ..cli import exit_status_help
+    from ..config import shipped_names
     p = argparse.ArgumentParser(prog="flexjoint check-gains",
                                 description="check a configuration against the paper's theorem conditions and "
                                             "the linearized stability margin. The configuration is validated by "

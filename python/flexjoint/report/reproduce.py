@@ -29,10 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .api import canonical_params, simulate, x_to_z
+from .. import __version__
+from ..api import canonical_params, simulate, x_to_z
 from .claims import TOLERANCE, build_claims
-from .config import Config, defaults
+from ..config import Config, defaults
 from .metrics import DEFINITIONS, practical_metrics, scenario_metrics, settling_time_all, u_hf_rms
 from .theorem import theorem_conditions
 
@@ -110,7 +110,7 @@ def stability_map(dt: float, n: int = 90) -> dict:
     """max Re(eig) of the linearized closed loops against tau, and the critical taus."""
     from scipy.optimize import brentq
 
-    from . import reference
+    from ..verification import reference
     p = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
     c = defaults()["controller"]
 
@@ -225,7 +225,7 @@ def _recommended_targets(m: dict) -> list[dict]:
 def run_recommended(duration: float, log=print, config_path=None) -> dict | None:
     """The recommended_* scenarios and their targets; None if the shipped
     configuration is missing."""
-    from .config import SHIPPED
+    from ..config import SHIPPED
     path = Path(config_path) if config_path else SHIPPED / "recommended.toml"
     if not path.exists():
         log("no shipped recommended configuration: section skipped")
@@ -311,7 +311,7 @@ def run_reproduction(out_dir: Path, duration: float = 20.0, log=print) -> dict:
     log("recommended configuration ...")
     recommended = run_recommended(duration, log)
     log("controllers under realistic sensing ...")
-    from .report import realistic
+    from . import realistic
     sensing = realistic.run_section(duration, log)
 
     result = {
@@ -518,7 +518,7 @@ def render_report(r: dict) -> str:
                 out.append(f"| `{sid}` ({m['description']}) | " + " | ".join(_f(m.get(c)) for c in cols) + " |")
         out += ["", "![recommended](fig8_recommended.png)", "", "![recommended, PE](fig9_recommended_pe.png)"]
     if "realistic" in r:
-        from .report import realistic
+        from . import realistic
         out += realistic.render(r["realistic"])
     out += ["", "## Figures", ""]
     for name, caption in (("fig4_observer", "Fig. 4: observer states"), ("fig5_observer_error", "Fig. 5: observer errors"),
@@ -572,11 +572,11 @@ def main(argv=None) -> int:
     p.add_argument("--readme", help="also update this README's reproduction section (and docs/figures)")
     args = p.parse_args(argv)
     if not (math.isfinite(args.duration) and args.duration > 0):
-        from .config import ConfigError
+        from ..config import ConfigError
         raise ConfigError(f"--duration must be a finite number of seconds > 0 (got {args.duration:g})")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
-        from .cli import CliError
+        from ..cli import CliError
         raise CliError(f"--out {str(out)!r} exists and is not a directory")
     result = run_reproduction(out, duration=args.duration, log=lambda s: print(s, flush=True))
     if args.readme:

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from .config import Config, effective_theta_bounds
+from ..config import Config, effective_theta_bounds
 
 NAN = float("nan")
 

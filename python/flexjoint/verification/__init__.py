@@ -1,0 +1,10 @@
+"""Verification references: the equations written again, independently of the C++ core, that
+the core's trajectories are checked against in the tests.
+
+- ``reference``: the paper's plant, K-filters and controllers in NumPy/SciPy (continuous time,
+  solve_ivp), with the corrected equations of docs/paper-notes.md;
+- ``sampled``: the sampled-data loop of the C++ (zero-order hold, quantizer, measurement noise)
+  in NumPy, with its ``simulate_sampled``;
+- ``aof``: the adaptive output-feedback controller (aof.hpp) in NumPy;
+- ``lqg``: the known-model baseline (lqg.hpp), its design with SciPy's solvers and its loop.
+"""
