@@ -7,8 +7,10 @@
 
 #include "flexjoint/aof.hpp"
 #include "flexjoint/closed_loop.hpp"
+#include "hardware_config.hpp"
 
 using namespace flexjoint;
+using flexjoint_test::hardware_config;
 
 namespace {
 // aof with a theta box of +-`frac` (multiplicative) around the true theta, so
@@ -21,32 +23,6 @@ SimConfig aof_config(double frac = 1.2) {
   cfg.controller.theta_min = th / frac;
   cfg.controller.theta_max = th * frac;
   cfg.reference_transition_time = 0.3;
-  return cfg;
-}
-
-// The hardware scenario (python/flexjoint/configs/hardware.toml): the theta box of +-35 %
-// ranges of I, J, K, Mgl around the nominal plant (theta is monotone in each), theta_hat(0)
-// = theta0_scale x the nominal theta, |u| <= 20 N m, the identified gains, 65536 counts/rev
-// and 1e-4 rad noise.
-SimConfig hardware_config(double theta0_scale) {
-  SimConfig cfg;
-  cfg.controller.kind = ControllerKind::aof;
-  const PlantParams p0 = cfg.plant;
-  const double lo = 0.65, hi = 1.35;
-  cfg.controller.theta_min = Vec4(2 * lo * p0.link_inertia, lo * p0.gravity_torque * lo * p0.motor_inertia / (hi * p0.stiffness),
-                                  lo * p0.gravity_torque, lo * p0.link_inertia * lo * p0.motor_inertia / (hi * p0.stiffness));
-  cfg.controller.theta_max = Vec4(2 * hi * p0.link_inertia, hi * p0.gravity_torque * hi * p0.motor_inertia / (lo * p0.stiffness),
-                                  hi * p0.gravity_torque, hi * p0.link_inertia * hi * p0.motor_inertia / (lo * p0.stiffness));
-  cfg.controller.theta0 = theta0_scale * CanonicalParams::from_plant(p0).theta();
-  cfg.controller.torque_limit = 20.0;
-  cfg.controller.aof.dead_zone = 0.00175;
-  cfg.controller.aof.forgetting_time = 25.0;
-  cfg.controller.aof.identified_bandwidth = 7.5;
-  cfg.controller.aof.identified_observer_bandwidth = 11.25;
-  cfg.controller.aof.rejection_boost = 1.43;
-  cfg.reference_transition_time = 0.3;
-  cfg.measurement.noise_std = 1e-4;
-  cfg.measurement.encoder_counts_per_rev = 65536;
   return cfg;
 }
 

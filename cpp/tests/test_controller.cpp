@@ -15,6 +15,7 @@
 #include "flexjoint/controller.hpp"
 #include "flexjoint/expm.hpp"
 #include "flexjoint/plant.hpp"
+#include "hardware_config.hpp"
 
 using namespace flexjoint;
 
@@ -51,6 +52,18 @@ ControllerSetup corrected_adsc() {
   s.controller.filter_time_constants = Vec3::Constant(0.005);
   return s;
 }
+
+/// The shipped hardware design (kind aof, hardware.toml's gains and ranges, theta_hat(0) 0.5x).
+ControllerSetup hardware_aof() {
+  const SimConfig cfg = flexjoint_test::hardware_config(0.5);
+  ControllerSetup s;
+  s.dt = cfg.dt;
+  s.model = cfg.plant;
+  s.controller = cfg.controller;
+  return s;
+}
+
+ControllerSetup design(int i) { return i == 0 ? recommended_adsc() : i == 1 ? corrected_adsc() : hardware_aof(); }
 
 enum class Fault { none, single_nan, nan_burst, glitch, stuck };
 
@@ -98,8 +111,11 @@ FaultRun run_with_fault(const ControllerSetup& setup, Fault fault) {
     ControllerInput in;
     in.y = y;
     in.x = plant.state();
-    in.yd[0] = std::sin(t);
+    in.yd[0] = std::sin(t);  // y_d and its derivatives (the ADSC reads 0..1, the aof 0..4)
     in.yd[1] = std::cos(t);
+    in.yd[2] = -std::sin(t);
+    in.yd[3] = -std::cos(t);
+    in.yd[4] = std::sin(t);
     ControllerOutput out;
     const Status s = c.step(in, &out);
     if (s == Status::measurement_rejected) ++r.rejected;
@@ -402,7 +418,7 @@ TEST(ControllerFaults, RawAdscIsPoisonedByOneNan) {
 class FaultsPerDesign : public ::testing::TestWithParam<int> {};
 
 TEST_P(FaultsPerDesign, EveryFaultRecoversWithin3s) {
-  const ControllerSetup setup = GetParam() == 0 ? recommended_adsc() : corrected_adsc();
+  const ControllerSetup setup = design(GetParam());
   const FaultRun clean = run_with_fault(setup, Fault::none);
   ASSERT_TRUE(clean.all_finite);
   ASSERT_LT(clean.max_error_after, 0.01) << "the design does not track without faults";
@@ -428,23 +444,24 @@ TEST_P(FaultsPerDesign, StuckSensorIsDetectedAndRecovers) {
   // A sensor stuck at one value for 0.5 s while y_d moves: detected as frozen
   // after 50 samples (u then held at the torque from before), no non-finite
   // value, no fault, and the joint is back within 0.01 rad of y_d. The
-  // issue's target, within 3 s after the fault ends, is NOT met: measured
-  // 3.78 s (recommended) and 3.05 s (corrected tau = 5 ms); this test pins
-  // those figures (so a regression fails it) without loosening the target
-  // the other faults meet.
-  const ControllerSetup setup = GetParam() == 0 ? recommended_adsc() : corrected_adsc();
+  // issue's target, within 3 s after the fault ends, is NOT met by the ADSC
+  // designs: measured 3.78 s (recommended) and 3.05 s (corrected tau = 5 ms);
+  // this test pins those figures (so a regression fails it) without loosening
+  // the target the other faults meet. The hardware aof meets it (1.57 s).
+  const ControllerSetup setup = design(GetParam());
   const FaultRun r = run_with_fault(setup, Fault::stuck);
   EXPECT_TRUE(r.all_finite);
   EXPECT_EQ(r.faults, 0);
   EXPECT_GE(r.rejected, 400);  // frozen from sample 51 to 500 (and the catch-up)
   RecordProperty("settled_after_s", std::to_string(r.settled_after));
   std::printf("stuck sensor 0.5 s: within 0.01 rad of y_d from %.3f s after the fault\n", r.settled_after);
-  EXPECT_LT(r.settled_after, GetParam() == 0 ? 3.9 : 3.2);
+  EXPECT_LT(r.settled_after, GetParam() == 0 ? 3.9 : GetParam() == 1 ? 3.2 : 3.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(Designs, FaultsPerDesign, ::testing::Values(0, 1),
+INSTANTIATE_TEST_SUITE_P(Designs, FaultsPerDesign, ::testing::Values(0, 1, 2),
                          [](const ::testing::TestParamInfo<int>& p) {
-                           return std::string(p.param == 0 ? "recommended" : "corrected_tau5ms");
+                           return std::string(p.param == 0 ? "recommended" : p.param == 1 ? "corrected_tau5ms"
+                                                                                          : "hardware_aof");
                          });
 
 TEST(ControllerFaults, RejectionHoldsUAndFreezesTheEstimates) {
