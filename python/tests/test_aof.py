@@ -326,7 +326,6 @@ def test_shipped_hardware_does_not_limit_cycle_under_twice_the_disturbance(frequ
     from flexjoint.tools import tune_hardware as th
     cfg = th.base_config("hardware")
     for scale in (0.5, 1.5):
-        r = th.run_metrics(th.with_(cfg, controller={"theta0": th.theta0_scaled(scale)},
-                                    disturbance={"kind": "sine", "amplitude": 1.0, "frequency": frequency}))
+        r = th.disturbed_run(cfg, 1.0, frequency, scale)
         assert not r["diverged"] and r["sat_after"] == 0, (scale, r["max_e"], r["sat_after"])
         assert r["max_e"] < 0.05

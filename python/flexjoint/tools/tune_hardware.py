@@ -333,14 +333,18 @@ TUNING_CLASS_SEEDS = (11, 12, 13)  # the class seeds the shipped gains were chos
 HOLDOUT_CLASS_SEEDS = (21, 22, 23, 24)  # never used for a choice: they check that the choice generalizes
 
 
+def disturbed_run(cfg: dict, amplitude: float, frequency: float, scale: float) -> dict:
+    """run_metrics of cfg under d = amplitude sin(frequency t) [N m], theta_hat(0) = scale x theta."""
+    return run_metrics(with_(cfg, controller={"theta0": theta0_scaled(scale)},
+                             disturbance={"kind": "sine", "amplitude": amplitude, "frequency": frequency}))
+
+
 def slow_disturbances(cfg: dict, frequencies=(0.5, 1.0, 3.0), amplitude: float = 0.5) -> list:
     """Beyond the target table: disturbance amplitude sin(w t) at each w, theta_hat(0) 0.5x / 1.5x;
     per w the worst max abs(e) after 2.5 s and u HF over the two runs."""
     out = []
     for w in frequencies:
-        rs = [run_metrics(with_(cfg, controller={"theta0": theta0_scaled(s)},
-                                disturbance={"kind": "sine", "amplitude": amplitude, "frequency": w}))
-              for s in (0.5, 1.5)]
+        rs = [disturbed_run(cfg, amplitude, w, s) for s in (0.5, 1.5)]
         out.append(dict(frequency=w, max_e=max(r["max_e"] for r in rs), u_hf=max(r["u_hf"] for r in rs)))
     return out
 
@@ -351,9 +355,7 @@ def large_disturbances(cfg: dict, amplitudes=(1.0, 1.5), frequencies=(3.5, 4.0, 
     lost link) and the worst max abs(e) after 2.5 s."""
     out = {}
     for a in amplitudes:
-        rs = [(w, s, run_metrics(with_(cfg, controller={"theta0": theta0_scaled(s)},
-                                       disturbance={"kind": "sine", "amplitude": a, "frequency": w})))
-              for w in frequencies for s in (0.5, 1.5)]
+        rs = [(w, s, disturbed_run(cfg, a, w, s)) for w in frequencies for s in (0.5, 1.5)]
         out[a] = dict(n=len(rs), saturating=[(w, s, r["max_e"]) for w, s, r in rs if r["diverged"] or r["sat_after"] > 0],
                       worst=max(r["max_e"] for _, _, r in rs))
     return out
@@ -362,8 +364,8 @@ def large_disturbances(cfg: dict, amplitudes=(1.0, 1.5), frequencies=(3.5, 4.0, 
 def robustness(cfg: dict, class_seeds=TUNING_CLASS_SEEDS + HOLDOUT_CLASS_SEEDS, n_class: int = 100) -> str:
     """Beyond the target table: noise seeds 7-26 at both signs of theta_hat(0) (40 nominal runs),
     n_class further randomized class runs per seed (class_seeds: the tuning seeds and the held-out
-    ones), the class totals over each group, and disturbances 0.5 sin(w t) at slower w than the
-    target row's."""
+    ones), the class totals over each group, disturbances 0.5 sin(w t) at slower w than the target
+    row's, and disturbances of 1.0 and 1.5 N m at 3.5-7 rad/s."""
     res = []
     for seed in range(7, 27):
         for s in (0.5, 1.5):
