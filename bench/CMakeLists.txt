@@ -16,7 +16,7 @@ string(STRIP "${FJ_BENCH_CXX_FLAGS}" FJ_BENCH_CXX_FLAGS)
 configure_file(build_info.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/fj_bench_build_info.hpp @ONLY)
 
 add_executable(fj_bench_micro bench_micro.cpp)
-target_include_directories(fj_bench_micro PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+target_include_directories(fj_bench_micro PRIVATE ${CMAKE_CURRENT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/cpp/tests)
 # flexjoint_core: the header library; flexjoint: the C API (fj_sim_run benchmark).
 target_link_libraries(fj_bench_micro PRIVATE flexjoint_core flexjoint flexjoint_warnings benchmark::benchmark)
 

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "bench_common.hpp"
+#include "hardware_config.hpp"
 #include "fj_bench_build_info.hpp"
 #include "minimal_loop.hpp"
 #include "flexjoint/c/flexjoint.h"
@@ -72,28 +73,15 @@ BENCHMARK(BM_AdscStep)->UseRealTime();
 
 // Adaptive output feedback (aof.hpp): observer, regression filters, least
 // squares, feedforward, from y = q1 and y_d..y_d''''. Scenario: the shipped
-// hardware configuration's (noise, quantization, +-35 % box, 20 N m, identified
-// gains 7.5 / 11.5 rad/s, dead zone 0.0015 N m, rejecting patterns 1.4x), inputs
-// replayed from a recorded closed-loop run.
+// hardware configuration (cpp/tests/hardware_config.hpp, checked against
+// hardware.toml: noise, quantization, +-35 % box, 20 N m, the identified and
+// rejecting gains, theta_hat(0) 0.5x), inputs replayed from a recorded closed-loop run.
 // Arg 0: the whole 20 s run; arg 1: the identification window only (the first
 // 3 s, where the least squares runs on 8 unknowns); arg 2: the whole run under the
 // disturbance 0.5 sin 3t, where the activity scheduling interpolates the observer
 // and the feedback gains (aof.hpp 8.) from ~4 s on.
 void BM_AofStep(benchmark::State& state) {
-  SimConfig cfg = fjbench::scenario(ControllerKind::adsc);
-  cfg.controller.kind = ControllerKind::aof;
-  const Vec4 th = flexjoint::CanonicalParams::from_plant(cfg.plant).theta();
-  cfg.controller.theta0 = th * 0.5;
-  cfg.controller.theta_min = Vec4(1.3, th(1) * 0.65 * 0.65 / 1.35, 3.25, th(3) * 0.65 * 0.65 / 1.35);
-  cfg.controller.theta_max = Vec4(2.7, th(1) * 1.35 * 1.35 / 0.65, 6.75, th(3) * 1.35 * 1.35 / 0.65);
-  cfg.controller.torque_limit = 20.0;
-  cfg.controller.aof.dead_zone = 0.00175;
-  cfg.controller.aof.forgetting_time = 25.0;
-  cfg.controller.aof.identified_bandwidth = 7.5;
-  cfg.controller.aof.identified_observer_bandwidth = 11.25;
-  cfg.controller.aof.rejection_boost = 1.43;
-  cfg.measurement.noise_std = 1e-4;
-  cfg.measurement.encoder_counts_per_rev = 65536;
+  SimConfig cfg = flexjoint_test::hardware_config(0.5);
   const bool disturbed = state.range(0) == 2;
   if (disturbed) {
     cfg.disturbance.kind = flexjoint::DisturbanceKind::sine;

@@ -111,10 +111,9 @@ def test_cpp_matches_numpy_reference(case, monkeypatch):
         assert np.any(a.flags & 64)  # the limit-cycle supervisor's lower rung was compared too
 
 
-@pytest.mark.parametrize("path, function", [("cpp/tests/hardware_config.hpp", "inline SimConfig hardware_config("),
-                                            ("bench/bench_micro.cpp", "void BM_AofStep(")])
+@pytest.mark.parametrize("path, function", [("cpp/tests/hardware_config.hpp", "inline SimConfig hardware_config(")])
 def test_cpp_hardware_gains_follow_hardware_toml(path, function):
-    """The C++ suites' hardware_config and BM_AofStep restate hardware.toml's [controller.aof]: every
+    """The C++ hardware_config (test_aof, test_controller, BM_AofStep) restates hardware.toml's [controller.aof]: every
     key the toml sets away from the default is set there, to the same value (one source of truth,
     checked, not copied by hand)."""
     import re
