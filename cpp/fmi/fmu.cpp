@@ -175,7 +175,9 @@ struct Instance {
         "aof: Butterworth observer radius after identification [rad/s]; 0: off"),                           \
   FJ_PR("controller.aof.activity_low", c.aof.activity_low, "aof: activity where rejection starts [N m]"),  \
   FJ_PR("controller.aof.activity_high", c.aof.activity_high, "aof: activity of full rejection [N m]"),     \
-  FJ_PR("controller.aof.rejection_boost", c.aof.rejection_boost, "aof: rejecting / identified radius")
+  FJ_PR("controller.aof.rejection_boost", c.aof.rejection_boost, "aof: rejecting / identified radius"),     \
+  FJ_PR("controller.aof.rejection_observer_bandwidth", c.aof.rejection_observer_bandwidth,                  \
+        "aof: rejecting observer radius [rad/s]; 0: rejection_boost x identified")
 
 const Var kClosedLoopVars[] = {
     FJ_PR("simulation.dt", cfg.dt, "sample period [s]"),

@@ -173,6 +173,7 @@ ControllerConfig to_cpp(const fj_controller_config& c) {
   r.aof.activity_low = c.aof.activity_low;
   r.aof.activity_high = c.aof.activity_high;
   r.aof.rejection_boost = c.aof.rejection_boost;
+  r.aof.rejection_observer_bandwidth = c.aof.rejection_observer_bandwidth;
   r.max_velocity = c.max_velocity;
   r.max_measurement_step = c.max_measurement_step;
   r.max_rejections = c.max_rejections;
@@ -210,6 +211,7 @@ fj_controller_config to_c(const ControllerConfig& c) {
   r.aof.activity_low = c.aof.activity_low;
   r.aof.activity_high = c.aof.activity_high;
   r.aof.rejection_boost = c.aof.rejection_boost;
+  r.aof.rejection_observer_bandwidth = c.aof.rejection_observer_bandwidth;
   r.max_velocity = c.max_velocity;
   r.max_measurement_step = c.max_measurement_step;
   r.max_rejections = c.max_rejections;

@@ -34,7 +34,10 @@ inline SimConfig hardware_config(double theta0_scale) {
   cfg.controller.aof.forgetting_time = 25.0;
   cfg.controller.aof.identified_bandwidth = 7.5;
   cfg.controller.aof.identified_observer_bandwidth = 11.25;
-  cfg.controller.aof.rejection_boost = 1.43;
+  cfg.controller.aof.activity_low = 0.15;
+  cfg.controller.aof.activity_high = 0.3;
+  cfg.controller.aof.rejection_boost = 1.36;
+  cfg.controller.aof.rejection_observer_bandwidth = 21.0;
   cfg.reference_transition_time = 0.3;
   cfg.measurement.noise_std = 1e-4;
   cfg.measurement.encoder_counts_per_rev = 65536;

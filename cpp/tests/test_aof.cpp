@@ -265,8 +265,10 @@ TEST(Aof, DisturbanceActivitySchedulesTheRejectingGains) {
     }
     EXPECT_EQ(rho_window, 0.0);
     if (disturbed) {
+      // the activity under 0.5 sin 3t moves within 0.23-0.43 N m over 5-20 s (NumPy mirror), about
+      // the shipped activity_high = 0.3; rho follows it up at 0.2 s and down at 2 s
       EXPECT_GT(loop.aof().rejection(), 0.9);
-      EXPECT_GT(loop.aof().activity(), cfg.controller.aof.activity_high);
+      EXPECT_GT(loop.aof().activity(), cfg.controller.aof.activity_low);
       EXPECT_LT(worst, 0.01);
     } else {
       EXPECT_EQ(rho_max, 0.0) << "activity " << loop.aof().activity();

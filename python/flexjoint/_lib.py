@@ -15,7 +15,7 @@ import os
 from ctypes import POINTER, c_char_p, c_double, c_int32, c_size_t, c_uint32, c_void_p
 from pathlib import Path
 
-ABI_VERSION = 6
+ABI_VERSION = 7
 MAX_SINE_TERMS = 8
 MAX_PLANT_CHANGES = 16
 
@@ -96,7 +96,8 @@ class AofParams(ctypes.Structure):
     _fields_ = [("bandwidth", c_double), ("observer_bandwidth", c_double), ("regressor_bandwidth", c_double),
                 ("forgetting_time", c_double), ("dead_zone", c_double), ("covariance", c_double * 4),
                 ("identified_bandwidth", c_double), ("identified_observer_bandwidth", c_double),
-                ("activity_low", c_double), ("activity_high", c_double), ("rejection_boost", c_double)]
+                ("activity_low", c_double), ("activity_high", c_double), ("rejection_boost", c_double),
+                ("rejection_observer_bandwidth", c_double)]
 
 
 class ControllerConfig(ctypes.Structure):

@@ -88,6 +88,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
             "activity_low": (0.08, "float"),                              # [N m]: rejecting gains start (aof.hpp 8.)
             "activity_high": (0.2, "float"),                              # [N m]: rejecting gains fully in
             "rejection_boost": (1.2, "float"),                            # rejecting / identified radius, >= 1; 1: off
+            "rejection_observer_bandwidth": (0.0, "float"),               # w_ro [rad/s]: rejecting observer; 0: boost x w_io
         },
         "max_velocity": (100.0, "float"),                                 # measured-position speed bound [rad/s]
         "max_measurement_step": (0.0, "float"),                           # jump bound per sample [rad]; 0: max_velocity dt
@@ -521,7 +522,7 @@ def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
     aof = ctrl["aof"]
     for key in ("bandwidth", "observer_bandwidth", "regressor_bandwidth", "forgetting_time", "dead_zone",
                 "identified_bandwidth", "identified_observer_bandwidth", "activity_low", "activity_high",
-                "rejection_boost"):
+                "rejection_boost", "rejection_observer_bandwidth"):
         setattr(c.aof, key, aof[key])
     c.aof.covariance[:] = aof["covariance"]
     c.max_velocity = ctrl["max_velocity"]

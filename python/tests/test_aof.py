@@ -316,15 +316,20 @@ def test_shipped_hardware_class_on_held_out_seed():
     assert (k["diverged"], k["max_e"], k["rms"], k["u_hf"]) == (0, 0, 0, 0), k
 
 
-@pytest.mark.parametrize("frequency", [4.5, 5.0])
-def test_shipped_hardware_does_not_limit_cycle_under_twice_the_disturbance(frequency):
-    """1 N m at 4.5-5 rad/s (twice the issue's amplitude, above its frequency): the shipped gains hold
-    the link without saturating after 3 s, on either side of theta_hat(0). A quieter observer tried in
-    session 7 (9.75 rad/s) limit-cycled here (0.08-0.14 rad, 700-1600 saturated samples; with a
-    20 s load walk 2.9 rad), which this guards against (docs/hardware.md: worst 0.032 rad)."""
+@pytest.mark.parametrize("amplitude, frequency", [(1.0, 4.5), (1.0, 5.0), (1.5, 3.5), (1.5, 4.0), (1.5, 4.5)])
+def test_shipped_hardware_does_not_limit_cycle_under_large_disturbances(amplitude, frequency):
+    """1 N m at 4.5-5 rad/s and 1.5 N m at 3.5-4.5 rad/s (twice and three times the issue's amplitude,
+    above its frequency): the shipped gains hold the link without saturating after 3 s, on either side
+    of theta_hat(0) (docs/hardware.md: worst 0.030 and 0.042 rad).
+    - 1 N m: a quieter observer tried in session 7 (9.75 rad/s) limit-cycled here (0.08-0.14 rad,
+      700-1600 saturated samples; with a 20 s load walk 2.9 rad).
+    - 1.5 N m: the session-7 gains, whose rejecting observer ran at 1.43 x 11.25 = 16.1 rad/s, lost the
+      link at 3.5-4 rad/s (0.53-4.6 rad) and limit-cycled at 4.5 (0.07-0.12 rad): the disturbance biases
+      the window's 1/b0 by 16-19 %. The rejecting observer of its own (rejection_observer_bandwidth 21)
+      keeps the gain margin."""
     from flexjoint.tools import tune_hardware as th
     cfg = th.base_config("hardware")
     for scale in (0.5, 1.5):
-        r = th.disturbed_run(cfg, 1.0, frequency, scale)
+        r = th.disturbed_run(cfg, amplitude, frequency, scale)
         assert not r["diverged"] and r["sat_after"] == 0, (scale, r["max_e"], r["sat_after"])
         assert r["max_e"] < 0.05

@@ -102,7 +102,10 @@
 //    activity_high; rising with
 //    time constant kRhoRise, falling with kRhoFall; held at 0 until the blend of 7. is over).
 //    Feedback gains and observer are interpolated by rho between the identified patterns and
-//    the same Butterworth patterns at rejection_boost times their radii (the observer's Phi,
+//    the same Butterworth patterns at rejection_boost times their radii, the observer's at
+//    w_ro = rejection_observer_bandwidth where that is set (> 0: a wider observer / feedback
+//    ratio while rejecting, for the gain margin to a 1/b0 estimate that a large disturbance
+//    biased during the identification window; docs/hardware.md) (the observer's Phi,
 //    G0 L, G1 L, G0 e4 are affine in L to first order in h, so the interpolation is the
 //    observer of the interpolated gains to that order). rho > 1/2 also ends the start-up
 //    gains (5.). Measured (NumPy mirror, 20 s): quiet runs (nominal, PE, 500 Hz, corners,
@@ -189,7 +192,7 @@ class Aof {
                                          3.2360679774997897, 1.0};
   /// Disturbance-activity scheduling (8.): the filter rate of the activity measure, its band and
   /// the time constants of rho (the thresholds and the radius ratio are configuration keys,
-  /// controller.aof.activity_low / activity_high / rejection_boost; their shipped values and
+  /// controller.aof.activity_low / activity_high / rejection_boost / rejection_observer_bandwidth; their shipped values and
   /// reasons: docs/hardware.md).
   static constexpr double kActivityRate = 1.0;   ///< [rad/s]
   static constexpr double kActivityBand = 5.0;   ///< [rad/s] first-order low-pass of d^ before the measure
@@ -232,8 +235,11 @@ class Aof {
                              &next.obs_[kObsStart]) ||
         !discretize_observer(wo, h, false, &next.obs_[kObsRobust]) ||
         !discretize_observer(wio, h, ident_obs, &next.obs_[kObsIdent]) ||
-        !discretize_observer(ident_obs ? std::min(a.rejection_boost * wio, std::max(wio, nyquist)) : wo, h, ident_obs,
-                             &next.obs_[kObsReject]))
+        !discretize_observer(!ident_obs ? wo
+                             : a.rejection_observer_bandwidth > 0.0
+                                 ? a.rejection_observer_bandwidth
+                                 : std::min(a.rejection_boost * wio, std::max(wio, nyquist)),
+                             h, ident_obs, &next.obs_[kObsReject]))
       return fail(diag, Status::internal, "aof discretization is not finite for dt = %g", dt);
     // regression filter lambda^4 / (s + lambda)^4
     const double lam = a.regressor_bandwidth;

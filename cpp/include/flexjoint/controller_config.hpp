@@ -47,6 +47,7 @@ struct AofParams {
   double activity_low = 0.08;   ///< [N m] >= 0: disturbance activity at which the rejecting gains start (aof.hpp 8.)
   double activity_high = 0.2;   ///< [N m] > activity_low: activity at which they are fully in
   double rejection_boost = 1.2; ///< >= 1: radius ratio of the rejecting patterns to the identified ones; 1: off
+  double rejection_observer_bandwidth = 0.0; ///< w_ro [rad/s] >= 0: rejecting observer radius; 0: rejection_boost w_io
 };
 
 /// Defaults: the paper's printed gains (section 4.2).
@@ -201,6 +202,15 @@ struct ControllerConfig {
     if (!(aof.rejection_boost >= 1.0))
       return fail(diag, Status::out_of_range, "controller.aof.rejection_boost must be >= 1 (got %g)",
                   aof.rejection_boost);
+    if (Status s = check_non_negative(aof.rejection_observer_bandwidth, "controller.aof.rejection_observer_bandwidth",
+                                      diag);
+        s != Status::ok)
+      return s;
+    if (aof.rejection_observer_bandwidth > nyquist)
+      return fail(diag, Status::out_of_range,
+                  "controller.aof.rejection_observer_bandwidth (%g rad/s) must not exceed the Nyquist rate pi/dt = %g "
+                  "rad/s",
+                  aof.rejection_observer_bandwidth, nyquist);
     if (std::isnan(aof.forgetting_time) || !(aof.forgetting_time > 0.0))
       return fail(diag, std::isnan(aof.forgetting_time) ? Status::not_finite : Status::non_positive,
                   "controller.aof.forgetting_time must be > 0 s (or inf: no forgetting) (got %g)",

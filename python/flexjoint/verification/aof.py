@@ -23,7 +23,8 @@ In short (y = q1 measured, e = y - y_d, theta = [I + J, Mgl J/K, Mgl, I J/K]):
   disturbance-activity scheduling (with the identified gains): the activity a of
               theta_c4 sigma_hat (low-passed at 5 rad/s; 1 rad/s mean and variance) moves rho in [0, 1] from
               activity_low to activity_high (0.08 / 0.2 N m); observer and feedback interpolated by rho
-              toward the patterns at rejection_boost (1.2) x radius; rho > 1/2 ends the start-up gains;
+              toward the patterns at rejection_boost (1.2) x radius (the observer's at
+              rejection_observer_bandwidth where it is > 0); rho > 1/2 ends the start-up gains;
   supervisor: 4 saturations at alternating limits within a 1 s window raise b0_c by sqrt 2 (3 rungs).
 """
 from __future__ import annotations
@@ -70,6 +71,12 @@ def _butterworth_gains(w: float, n: int) -> np.ndarray:
     return np.array([c[i - 1] * w ** i for i in range(1, n + 1)])
 
 
+def _rejecting_observer_radius(g: dict, wio: float, nyquist: float) -> float:
+    """Radius of the rejecting observer pattern: w_ro where set, else rejection_boost w_io (aof.hpp 8.)."""
+    wro = g.get("rejection_observer_bandwidth", 0.0)
+    return wro if wro > 0 else min(g["rejection_boost"] * wio, max(wio, nyquist))
+
+
 def _observer(wo: float, h: float, butterworth: bool = False):
     """Exact discretization of the (s + wo)^5 (or Butterworth) observer: phi, G0 L, G1 L, G0 e4."""
     L = _butterworth_gains(wo, 5) if butterworth else _chain_gains(wo, 5)
@@ -111,7 +118,7 @@ class AofController:
         # [identified, start-up, robust, rejecting], indexed as in aof.hpp
         self.obs = [_observer(wio, h, True) if wio > 0 else _observer(wo, h),
                     _observer(min(START_OBSERVER_BOOST * wo, max(wo, nyquist)), h), _observer(wo, h),
-                    _observer(min(g["rejection_boost"] * wio, max(wio, nyquist)), h, True) if wio > 0 else _observer(wo, h)]
+                    _observer(_rejecting_observer_radius(g, wio, nyquist), h, True) if wio > 0 else _observer(wo, h)]
         self.schedule = wic > 0 and wio > 0
         self.act_gain = ACTIVITY_RATE * h
         self.act_low, self.act_high = g["activity_low"], g["activity_high"]

@@ -55,7 +55,7 @@ extern "C" {
 #endif
 
 /** Bumped whenever a struct layout or a function signature changes. */
-#define FJ_ABI_VERSION 6
+#define FJ_ABI_VERSION 7
 
 /* ---------------------------------------------------------------- status -- */
 /** Status codes. 0 = success; negative = the call was rejected and changed
@@ -124,6 +124,7 @@ typedef struct fj_aof_params {
     double activity_low;    /**< [N m] >= 0: disturbance activity at which the gains start toward the rejecting ones (with the identified gains) */
     double activity_high;   /**< [N m] > activity_low: activity at which the rejecting gains are fully in */
     double rejection_boost; /**< >= 1: radius ratio of the rejecting Butterworth patterns to the identified ones; 1: off */
+    double rejection_observer_bandwidth; /**< w_ro [rad/s] >= 0: radius of the rejecting observer pattern; 0: rejection_boost w_io (ABI 7) */
 } fj_aof_params;
 
 /** Disturbance kinds: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
