@@ -17,7 +17,8 @@ except ImportError as _exc:
     # On the command line (python -m flexjoint[.module], or the flexjoint script) a missing library
     # is a usage error: one line and exit status 2, not a traceback. Imported as a library it stays
     # an ImportError with the full list of paths tried.
-    if _sys.argv[:1] == ["-m"] or _sys.argv[0].rsplit("/", 1)[-1] == "flexjoint":
+    _argv0 = (getattr(_sys, "argv", None) or [""])[0]  # an embedded interpreter may have no argv
+    if _argv0 == "-m" or _argv0.rsplit("/", 1)[-1] == "flexjoint":
         _tried = getattr(_exc, "tried", None)
         _sys.stderr.write((f"flexjoint: cannot load the shared library (tried {', '.join(_tried)}); install the "
                            "package (pip install .) or set FLEXJOINT_LIBRARY to a built libflexjoint.so\n")

@@ -92,3 +92,8 @@ def test_missing_library_is_one_line_and_exit_status_2(tmp_path):
     r = subprocess.run([sys.executable, "-c", "import flexjoint"], capture_output=True, text=True, env=env,
                        cwd=tmp_path, timeout=60)
     assert r.returncode == 1 and "ImportError: flexjoint: cannot load the shared library" in r.stderr
+    for prelude in ("sys.argv = []", "del sys.argv"):  # an embedded interpreter: the ImportError, no IndexError
+        r = subprocess.run([sys.executable, "-c", f"import sys; {prelude}; import flexjoint"], capture_output=True,
+                           text=True, env=env, cwd=tmp_path, timeout=60)
+        assert r.returncode == 1 and "ImportError: flexjoint: cannot load the shared library" in r.stderr, r.stderr
+        assert "During handling" not in r.stderr, r.stderr  # not an IndexError raised while handling it
