@@ -192,7 +192,8 @@ class Aof {
                                          3.2360679774997897, 1.0};
   /// Disturbance-activity scheduling (8.): the filter rate of the activity measure, its band and
   /// the time constants of rho (the thresholds and the radius ratio are configuration keys,
-  /// controller.aof.activity_low / activity_high / rejection_boost / rejection_observer_bandwidth; their shipped values and
+  /// controller.aof.activity_low / activity_high / rejection_boost / rejection_observer_bandwidth; their
+  /// shipped values and
   /// reasons: docs/hardware.md).
   static constexpr double kActivityRate = 1.0;   ///< [rad/s]
   static constexpr double kActivityBand = 5.0;   ///< [rad/s] first-order low-pass of d^ before the measure
@@ -231,15 +232,16 @@ class Aof {
     const double wo = a.observer_bandwidth;
     const bool ident_obs = a.identified_observer_bandwidth > 0.0;
     const double wio = ident_obs ? a.identified_observer_bandwidth : wo;
+    // rejecting observer (8.): w_ro where set, else rejection_boost w_io; the robust one without 7.
+    double w_reject = wo;
+    if (ident_obs)
+      w_reject = a.rejection_observer_bandwidth > 0.0 ? a.rejection_observer_bandwidth
+                                                      : std::min(a.rejection_boost * wio, std::max(wio, nyquist));
     if (!discretize_observer(std::min(kStartObserverBoost * wo, std::max(wo, nyquist)), h, false,
                              &next.obs_[kObsStart]) ||
         !discretize_observer(wo, h, false, &next.obs_[kObsRobust]) ||
         !discretize_observer(wio, h, ident_obs, &next.obs_[kObsIdent]) ||
-        !discretize_observer(!ident_obs ? wo
-                             : a.rejection_observer_bandwidth > 0.0
-                                 ? a.rejection_observer_bandwidth
-                                 : std::min(a.rejection_boost * wio, std::max(wio, nyquist)),
-                             h, ident_obs, &next.obs_[kObsReject]))
+        !discretize_observer(w_reject, h, ident_obs, &next.obs_[kObsReject]))
       return fail(diag, Status::internal, "aof discretization is not finite for dt = %g", dt);
     // regression filter lambda^4 / (s + lambda)^4
     const double lam = a.regressor_bandwidth;
