@@ -7,7 +7,7 @@ include(GoogleTest)
 
 set(FLEXJOINT_CPP_TESTS
   test_plant test_canonical test_kfilters test_lowpass test_baselines test_adsc test_closed_loop
-  test_measurement test_controller test_float_scalar test_aof)
+  test_measurement test_controller test_float_scalar test_aof test_estimator)
 foreach(name IN LISTS FLEXJOINT_CPP_TESTS)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
@@ -30,3 +30,11 @@ gtest_discover_tests(test_ctrl_api DISCOVERY_TIMEOUT 60)
 add_executable(test_lqg test_lqg.cpp alloc_counter.cpp)
 target_link_libraries(test_lqg PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_lqg DISCOVERY_TIMEOUT 60)
+# The dob controller (dob.hpp): the NumPy reference's runs (data/dob_reference.inc) and an
+# allocation count of its loop.
+add_executable(test_dob test_dob.cpp alloc_counter.cpp)
+target_link_libraries(test_dob PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
+gtest_discover_tests(test_dob DISCOVERY_TIMEOUT 60)
+# The measurement harness of the dob controller (python/flexjoint/tools/eval_dob.py; not a test).
+add_executable(dob_eval dob_eval.cpp)
+target_link_libraries(dob_eval PRIVATE flexjoint_core flexjoint_warnings)

@@ -5,8 +5,10 @@
 //   each tick:     c.step(input, &output);         // noexcept, O(1), no heap
 //
 // Kinds (ControllerKind): backstepping (1), dsc (2), adsc (3), lqg (4, the
-// known-model baseline, lqg.hpp), aof (5, adaptive output feedback, aof.hpp);
-// lqg and aof read y = q1 and y_d up to its 4th derivative. Open-loop (0) is a
+// known-model baseline, lqg.hpp), aof (5, adaptive output feedback, aof.hpp),
+// dob (6, disturbance-observer output feedback, dob.hpp); lqg, aof and dob read
+// y = q1 (dob with controller.dob.sensor = motor: y_motor = q2) and y_d up to
+// its 4th derivative. Open-loop (0) is a
 // simulation mode of ClosedLoop, not a controller.
 //
 // Input (ControllerInput), all at the sample time t_k:
@@ -61,6 +63,7 @@
 // and one case in Controller::dispatch.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -70,6 +73,7 @@
 #include "flexjoint/aof.hpp"
 #include "flexjoint/baselines.hpp"
 #include "flexjoint/canonical.hpp"
+#include "flexjoint/dob.hpp"
 #include "flexjoint/controller_config.hpp"
 #include "flexjoint/lqg.hpp"
 #include "flexjoint/params.hpp"
@@ -98,6 +102,7 @@ struct ControllerSetup {
 
 struct ControllerInput {
   double y = 0.0;              ///< measured q1 [rad] (ADSC)
+  double y_motor = 0.0;        ///< measured q2 [rad] (motor encoder; dob with sensor = motor)
   Vec4 x = Vec4::Zero();       ///< measured [q1, q1', q2, q2'] (backstepping, DSC)
   double yd[5] = {0, 0, 0, 0, 0};  ///< y_d and its derivatives at t_k
 };
@@ -251,6 +256,35 @@ struct LqgKind {
   static bool state_valid(const double* v) noexcept { return Lqg::state_valid(v); }
 };
 
+/// dob: reads y = q1 (or y_motor = q2, controller.dob.sensor) and y_d^(0..4). A
+/// rejected reading: the observer predicts with the held torque and skips its
+/// correction, the estimator's filters advance with y held.
+struct DobKind {
+  static constexpr bool kFullState = false;
+  static constexpr bool kClampsItself = true;  // the observer needs the applied torque
+  static constexpr int kReferenceOrder = 4;
+  static constexpr int kStateSize = Dob::kStateSize;
+  Dob law{};
+  Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
+    return law.configure(s.controller, s.model, s.dt, diag);
+  }
+  void reset() noexcept { law.reset(); }
+  /// The angle the configured sensor reads.
+  double reading(const ControllerInput& in) const noexcept { return law.sensor_index() == 0 ? in.y : in.y_motor; }
+  Status step(const ControllerInput& in, double* u) noexcept { return law.step(reading(in), in.yd, u); }
+  void hold(double u_next) noexcept { law.hold(u_next); }
+  void restart() noexcept { law.restart(); }
+  std::int32_t flags() const noexcept { return law.flags(); }
+  void diagnostics(ControllerOutput* out) const noexcept {
+    out->theta_hat = law.theta_hat().head<4>();
+    out->z_hat = x_to_z(law.state_estimate(), law.model());
+    out->surfaces = law.tracking_error();
+  }
+  void get_state(double* v) const noexcept { law.get_state(v); }
+  void set_state(const double* v) noexcept { law.set_state(v); }
+  static bool state_valid(const double* v) noexcept { return Dob::state_valid(v); }
+};
+
 /// Stands for a kind the component does not run: configure rejects it.
 struct UnsupportedKind {
   static constexpr bool kFullState = false;
@@ -260,7 +294,7 @@ struct UnsupportedKind {
   Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
     if (s.controller.kind == ControllerKind::open_loop)
       return fail(diag, Status::bad_kind,
-                  "controller.kind open-loop is a simulation mode, not a controller (use backstepping, dsc, adsc or lqg)");
+                  "controller.kind open-loop is a simulation mode, not a controller (use backstepping, dsc, adsc, lqg, aof or dob)");
     return fail(diag, Status::bad_kind, "controller.kind %d is not a controller kind of this library",
                 static_cast<int>(s.controller.kind));
   }
@@ -296,6 +330,7 @@ class Controller {
       case ControllerKind::adsc: return f(self.adsc_);
       case ControllerKind::aof: return f(self.aof_);
       case ControllerKind::lqg: return f(self.lqg_);
+      case ControllerKind::dob: return f(self.dob_);
       default: return f(self.unsupported_);
     }
   }
@@ -318,8 +353,8 @@ class Controller {
   static constexpr double kLongGap = 0.1;
   /// Largest state_size() of any kind.
   static constexpr int kMaxStateSize =
-      kCommonStateSize + (detail::AdscKind::kStateSize > detail::AofKind::kStateSize ? detail::AdscKind::kStateSize
-                                                                                     : detail::AofKind::kStateSize);
+      kCommonStateSize + std::max({detail::AdscKind::kStateSize, detail::AofKind::kStateSize,
+                                   detail::DobKind::kStateSize});
 
   /// A default-constructed controller is the default configuration (ADSC,
   /// the paper's printed gains, dt = 1 ms).
@@ -388,8 +423,9 @@ class Controller {
       }
     }
     const bool full = reads_full_state();
-    const Vec4 m = full ? in.x : Vec4(in.y, 0.0, 0.0, 0.0);
-    const bool finite = full ? m.allFinite() : std::isfinite(in.y);
+    const double reading = k == ControllerKind::dob ? dob_.reading(in) : in.y;  // the angle the kind reads
+    const Vec4 m = full ? in.x : Vec4(reading, 0.0, 0.0, 0.0);
+    const bool finite = full ? m.allFinite() : std::isfinite(reading);
     bool plausible = true;
     if (finite && have_last_ && !(full && setup_.full_state_is_exact)) {
       const double allowed = bound_ * (static_cast<double>(rejections_) + 1.0);
@@ -541,6 +577,8 @@ class Controller {
   const Aof& aof() const noexcept { return aof_.law; }
   /// The lqg law (valid when kind() == lqg).
   const Lqg& lqg() const noexcept { return lqg_.law; }
+  /// The dob law (valid when kind() == dob).
+  const Dob& dob() const noexcept { return dob_.law; }
 
   /// Which derivatives of y_d the configured kind reads (yd[0..order]).
   int reference_order() const noexcept {
@@ -569,6 +607,7 @@ class Controller {
   detail::AdscKind adsc_{};
   detail::AofKind aof_{};
   detail::LqgKind lqg_{};
+  detail::DobKind dob_{};
   detail::UnsupportedKind unsupported_{};
   double bound_ = 0.0;
   Vec4 last_ = Vec4::Zero();

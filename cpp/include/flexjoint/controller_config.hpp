@@ -12,7 +12,7 @@
 
 namespace flexjoint {
 
-enum class ControllerKind : std::int32_t { open_loop = 0, backstepping = 1, dsc = 2, adsc = 3, lqg = 4, aof = 5 };
+enum class ControllerKind : std::int32_t { open_loop = 0, backstepping = 1, dsc = 2, adsc = 3, lqg = 4, aof = 5, dob = 6 };
 
 /// Initial state of the K-filters: zero (the paper) or at rest for the first measured y.
 enum class KFilterInit : std::int32_t { zero = 0, rest = 1 };
@@ -25,6 +25,7 @@ inline const char* controller_kind_name(ControllerKind k) noexcept {
     case ControllerKind::adsc: return "adsc";
     case ControllerKind::lqg: return "lqg";
     case ControllerKind::aof: return "aof";
+    case ControllerKind::dob: return "dob";
   }
   return "unknown";
 }
@@ -48,6 +49,32 @@ struct AofParams {
   double activity_high = 0.2;   ///< [N m] > activity_low: activity at which they are fully in
   double rejection_boost = 1.2; ///< >= 1: radius ratio of the rejecting patterns to the identified ones; 1: off
   double rejection_observer_bandwidth = 0.0; ///< w_ro [rad/s] >= 0: rejecting observer radius; 0: rejection_boost w_io
+};
+
+/// Which angle the dob controller reads (dob.hpp 6.).
+enum class DobSensor : std::int32_t { link = 0, motor = 1 };
+
+inline const char* dob_sensor_name(DobSensor s) noexcept { return s == DobSensor::motor ? "motor" : "link"; }
+
+/// Gains of the disturbance-observer output feedback with adaptive feedforward (dob.hpp).
+/// The nominal model is the plant section; the theta box is controller.parameter_ranges
+/// (theta_min / theta_max); the torque limit controller.torque_limit.
+struct DobParams {
+  double bandwidth = 0.0;           ///< w_c [rad/s] >= 0: rigid feedback pair (Butterworth); 0: the gain rule (dob.hpp 7.)
+  double observer_bandwidth = 0.0;  ///< w_o [rad/s] >= 0: observer's rigid pair and d (Butterworth-3); 0: the rule
+  double damping = 0.0;             ///< zeta_c in [0, 1) of the feedback's elastic pair; 0: the rule
+  double observer_damping = 0.0;    ///< zeta_o in [0, 1) of the observer's elastic pair; 0: the rule
+  DobSensor sensor = DobSensor::link;  ///< link (q1) or motor (q2) encoder
+  std::int32_t adaptation = 1;      ///< 1: adaptive feedforward from the estimator (link sensor only); 0: off
+  double regressor_bandwidth = 5.0;  ///< lambda [rad/s] > 0 of the estimator's filters (estimator.hpp)
+  double forgetting_time = 20.0;     ///< T_f [s] > 0 (inf: none): random walk along the load direction
+  double dead_zone = 0.0;            ///< [N m] >= 0 on the filtered prediction error
+  double error_scale = 0.05;         ///< sigma_e [N m] > 0: P(0) = (half-width / sigma_e)^2 per parameter
+  double identified_threshold = 0.1; ///< > 0: the feedforward adapts theta_i once its r_i (estimator.hpp 6.) is below it
+  /// [b_lo, b_hi, Fc_lo, Fc_hi]: box of the total viscous friction [N m s/rad] and the motor
+  /// Coulomb friction [N m] the estimator identifies; lo <= 0 <= hi, finite; [0, 0]: not estimated.
+  Vec4 friction_bounds = Vec4(-0.05, 1.0, -0.05, 1.0);
+  double coulomb_velocity = 0.01;   ///< v_c [rad/s] > 0 of tanh(v / v_c)
 };
 
 /// Defaults: the paper's printed gains (section 4.2).
@@ -81,6 +108,8 @@ struct ControllerConfig {
   KFilterInit kfilter_init = KFilterInit::zero;
   /// Adaptive output feedback (kind aof); also reads theta0, theta_min/max, torque_limit.
   AofParams aof{};
+  /// Disturbance-observer output feedback (kind dob); also reads theta_min/max, torque_limit.
+  DobParams dob{};
   /// Measurement plausibility (controller.hpp): a physical bound on the speed of
   /// the measured positions [rad/s], > 0 (+inf: no jump check). With the
   /// default max_measurement_step it gives the jump bound max_velocity dt.
@@ -159,12 +188,61 @@ struct ControllerConfig {
           return s;
         return check_torque_limit(diag);
       case ControllerKind::aof: return check_aof(dt, diag);
+      case ControllerKind::dob: return check_dob(dt, diag);
     }
-    return fail(diag, Status::bad_kind, "controller.kind must be open-loop, backstepping, dsc, adsc, lqg or aof (got %d)",
+    return fail(diag, Status::bad_kind,
+                "controller.kind must be open-loop, backstepping, dsc, adsc, lqg, aof or dob (got %d)",
                 static_cast<int>(kind));
   }
 
  private:
+  Status check_dob(double dt, Diagnostic* diag) const noexcept {
+    const double nyquist = 3.141592653589793 / dt;
+    const char* bw[2] = {"controller.dob.bandwidth", "controller.dob.observer_bandwidth"};
+    const double w[2] = {dob.bandwidth, dob.observer_bandwidth};
+    for (int i = 0; i < 2; ++i) {
+      if (Status s = check_non_negative(w[i], bw[i], diag); s != Status::ok) return s;
+      if (w[i] > nyquist)
+        return fail(diag, Status::out_of_range, "%s = %g rad/s must not exceed the Nyquist rate pi/dt = %g rad/s",
+                    bw[i], w[i], nyquist);
+    }
+    const char* zn[2] = {"controller.dob.damping", "controller.dob.observer_damping"};
+    const double z[2] = {dob.damping, dob.observer_damping};
+    for (int i = 0; i < 2; ++i) {
+      if (Status s = check_non_negative(z[i], zn[i], diag); s != Status::ok) return s;
+      if (!(z[i] < 1.0))
+        return fail(diag, Status::out_of_range, "%s = %g must be < 1 (a complex pair; 0: the gain rule)", zn[i], z[i]);
+    }
+    if (dob.sensor != DobSensor::link && dob.sensor != DobSensor::motor)
+      return fail(diag, Status::bad_kind, "controller.dob.sensor must be link or motor (got %d)",
+                  static_cast<int>(dob.sensor));
+    if (dob.adaptation != 0 && dob.adaptation != 1)
+      return fail(diag, Status::out_of_range, "controller.dob.adaptation must be 0 or 1 (got %d)",
+                  static_cast<int>(dob.adaptation));
+    if (Status s = check_positive(dob.error_scale, "controller.dob.error_scale", diag); s != Status::ok) return s;
+    if (Status s = check_each(dob.friction_bounds.data(), 4, "controller.dob.friction_bounds", diag, check_finite);
+        s != Status::ok)
+      return s;
+    for (int i = 0; i < 2; ++i) {
+      const double lo = dob.friction_bounds(2 * i), hi = dob.friction_bounds(2 * i + 1);
+      if (!(lo <= 0.0 && 0.0 <= hi))
+        return fail(diag, Status::out_of_range,
+                    "controller.dob.friction_bounds: the %s box [%g, %g] must contain 0 (lower <= 0 <= upper)",
+                    i == 0 ? "viscous" : "Coulomb", lo, hi);
+    }
+    // the estimator's own keys (regressor_bandwidth, forgetting_time, dead_zone, coulomb_velocity,
+    // identified_threshold) are checked by EstimatorParams::validate with these names
+    for (int i = 0; i < 4; ++i) {
+      if (!std::isfinite(theta_min(i)) || !std::isfinite(theta_max(i)))
+        return fail(diag, Status::out_of_range,
+                    "controller.kind = dob needs finite bounds of theta: set controller.parameter_ranges "
+                    "(or theta_bounds); theta_bounds[%d] is [%g, %g]",
+                    i, theta_min(i), theta_max(i));
+    }
+    if (Status s = check_bounds(diag, /*check_theta0=*/false); s != Status::ok) return s;
+    return check_torque_limit(diag);
+  }
+
   Status check_aof(double dt, Diagnostic* diag) const noexcept {
     if (Status s = check_positive(aof.bandwidth, "controller.aof.bandwidth", diag); s != Status::ok) return s;
     if (Status s = check_positive(aof.observer_bandwidth, "controller.aof.observer_bandwidth", diag); s != Status::ok)
