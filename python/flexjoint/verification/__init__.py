@@ -6,5 +6,7 @@ the core's trajectories are checked against in the tests.
 - ``sampled``: the sampled-data loop of the C++ (zero-order hold, quantizer, measurement noise)
   in NumPy, with its ``simulate_sampled``;
 - ``aof``: the adaptive output-feedback controller (aof.hpp) in NumPy;
-- ``lqg``: the known-model baseline (lqg.hpp), its design with SciPy's solvers and its loop.
+- ``lqg``: the known-model baseline (lqg.hpp), its design with SciPy's solvers and its loop;
+- ``trajectory``: the trajectory generator (trajectory.hpp): the rest-to-rest moves, their
+  limits and torque check, quintic-spline samples, and the fixture the C++ tests read.
 """
