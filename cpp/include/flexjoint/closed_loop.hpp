@@ -3,8 +3,9 @@
 //   2. read the state; stop if it is non-finite or max|x_i| > divergence_bound;
 //   3. measure y_k (measurement.hpp: noise, encoder quantization, delay; the
 //      baselines read the true full state);
-//   4. the controller's reference: y_d, plus the start-up transition if
-//      configured (signals.hpp); the log keeps the user's y_d;
+//   4. the controller's reference: y_d (reference.hpp: sines, moves or
+//      samples), plus the start-up transition if configured (signals.hpp);
+//      the log keeps the user's y_d;
 //   5. compute u_k (open loop here; every controller kind through the
 //      Controller component, controller.hpp, which also clamps it to
 //      +-torque_limit); stop if it is not finite (it is never applied). A
@@ -28,6 +29,7 @@
 #include "flexjoint/kfilters.hpp"
 #include "flexjoint/measurement.hpp"
 #include "flexjoint/plant.hpp"
+#include "flexjoint/reference.hpp"
 #include "flexjoint/signals.hpp"
 #include "flexjoint/types.hpp"
 
@@ -66,7 +68,12 @@ struct SimConfig {
   double divergence_bound = 1e3;   ///< stop when max|x_i| exceeds it
   PlantParams plant{};
   Vec4 x0 = Vec4(0.5, 0.0, 0.0, 0.0);
-  SineSum reference{};             ///< y_d(t) [rad]; default sin t
+  SineSum reference{};             ///< y_d(t) [rad] of reference_kind = sines; default sin t
+  ReferenceKind reference_kind = ReferenceKind::sines;  ///< reference.kind (reference.hpp)
+  /// reference.kind = moves: waypoints, limits, feasibility (trajectory.hpp);
+  /// checked against the nominal `plant` and controller.torque_limit.
+  MovesSpec reference_moves{};
+  ReferenceSamples reference_samples{};  ///< reference.kind = samples: the caller's segments
   double reference_transition_time = 0.0;  ///< T of the start-up transition [s]; 0: none
   MeasurementParams measurement{};        ///< what the controller reads of q1
   Disturbance disturbance{};
@@ -79,8 +86,7 @@ struct SimConfig {
     if (Status s = check_positive(divergence_bound, "simulation.divergence_bound", diag); s != Status::ok) return s;
     if (Status s = plant.validate(diag); s != Status::ok) return s;
     if (Status s = check_each(x0.data(), 4, "plant.x0", diag, check_finite); s != Status::ok) return s;
-    if (Status s = reference.validate("reference", diag); s != Status::ok) return s;
-    if (Status s = reference.validate_nyquist("reference", dt, diag); s != Status::ok) return s;
+    if (Status s = validate_reference(diag); s != Status::ok) return s;
     if (disturbance.kind == DisturbanceKind::sine && std::isfinite(disturbance.frequency) &&
         std::fabs(disturbance.frequency) > 3.14159265358979323846 / dt)
       return fail(diag, Status::out_of_range,
@@ -118,6 +124,20 @@ struct SimConfig {
         return fail(diag, s, "plant_change[%d]: %s", i, inner.message);
     }
     return controller.validate(dt, diag);
+  }
+
+  /// The fields of the selected reference kind (the moves' torque check runs
+  /// in ClosedLoop::configure, where the plan is made).
+  Status validate_reference(Diagnostic* diag) const noexcept {
+    switch (reference_kind) {
+      case ReferenceKind::sines:
+        if (Status s = reference.validate("reference", diag); s != Status::ok) return s;
+        return reference.validate_nyquist("reference", dt, diag);
+      case ReferenceKind::moves: return reference_moves.validate(diag);
+      case ReferenceKind::samples: return reference_samples.validate(diag);
+    }
+    return fail(diag, Status::bad_kind, "reference.kind must be sines, moves or samples (got %d)",
+                static_cast<int>(reference_kind));
   }
 };
 
@@ -159,6 +179,13 @@ class ClosedLoop {
     if (Status s = next.install_controller(config.controller, diag); s != Status::ok) return s;
     if (Status s = next.measurement_.configure(config.measurement, diag); s != Status::ok) return s;
     if (Status s = next.transition_.configure(config.reference_transition_time, diag); s != Status::ok) return s;
+    TrajectoryModel model;
+    model.plant = config.plant;  // the nominal model (a plant change is the true plant's)
+    model.torque_limit = config.controller.torque_limit;
+    if (Status s = next.reference_.configure(config.reference_kind, config.reference, config.reference_moves,
+                                             config.reference_samples, model, config.dt, diag);
+        s != Status::ok)
+      return s;
     *this = next;
     reset();
     return Status::ok;
@@ -172,6 +199,7 @@ class ClosedLoop {
     true_canon_ = CanonicalParams::from_plant(config_.plant);
     plant_.reset(config_.x0);
     measurement_.reset();
+    reference_.reset();
     observer_.reset(config_.x0(0));
     controller_.reset();
     first_ = true;
@@ -257,6 +285,7 @@ class ClosedLoop {
   const Aof& aof() const noexcept { return controller_.aof(); }
   const Controller& controller() const noexcept { return controller_; }
   const KFilters& observer() const noexcept { return observer_; }
+  const Reference& reference() const noexcept { return reference_; }
 
  private:
   Status step_impl(Sample* out, bool estimates) noexcept {
@@ -277,7 +306,7 @@ class ClosedLoop {
     const ControllerKind kind = config_.controller.kind;
     const int order = kind == ControllerKind::open_loop ? 1 : controller_.reference_order();
     double yd_user[5];
-    config_.reference.derivatives(t, order, yd_user);
+    reference_.next(t, order, yd_user);
     const double y = measurement_.measure(x(0));
     if (first_) transition_.start(y, yd_user);
     double yd[5];
@@ -400,6 +429,7 @@ class ClosedLoop {
   CanonicalParams true_canon_{};
   Measurement measurement_{};
   ReferenceTransition transition_{};
+  Reference reference_{};
   KFilters observer_{};
   Controller controller_{};
   double u_prev_ = 0.0;

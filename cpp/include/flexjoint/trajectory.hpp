@@ -729,9 +729,9 @@ class TrajectoryT {
     if (!std::isfinite(r.worst_relative) || r.worst_relative > tolerance) {
       static const char* const units[kTrajOrder + 1] = {"rad", "rad/s", "rad/s^2", "rad/s^3", "rad/s^4"};
       return fail(diag, Status::out_of_range,
-                  "reference samples: y_d^(%d) jumps by %.3g %s at t = %.9g s (break %d of %d), %.3g of its peak %.3g > "
-                  "tolerance %g: the data are too rough for a C4 reference",
-                  r.worst_order, r.worst_jump, units[r.worst_order], r.worst_time, r.worst_break + 1, n - 1,
+                  "reference samples: y_d^(%d) jumps by %.3g %s at t = %.9g s (from segment %d to %d of %d), %.3g of "
+                  "its peak %.3g > tolerance %g: the data are too rough for a C4 reference",
+                  r.worst_order, r.worst_jump, units[r.worst_order], r.worst_time, r.worst_break, r.worst_break + 1, n,
                   r.worst_relative, r.peak[r.worst_order], tolerance);
     }
     return Status::ok;
