@@ -42,6 +42,7 @@
 
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
+#include "flexjoint/flags.hpp"
 #include "flexjoint/kfilters.hpp"
 #include "flexjoint/lowpass.hpp"
 #include "flexjoint/types.hpp"
@@ -54,7 +55,7 @@ class AdscT {
   using S = Scalar;
 
   /// Bits of flags().
-  enum : std::int32_t { kFlagSaturated = 1, kFlagProjection = 2 };
+  enum : std::int32_t { kFlagSaturated = flag::saturated, kFlagProjection = flag::projection };
 
   /// Smallest theta_hat4 used to turn theta_hat into parameters for the
   /// logged state estimate (b0_hat = 1/max(theta_hat4, floor) <= 1000).

@@ -127,6 +127,7 @@
 
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
+#include "flexjoint/flags.hpp"
 #include "flexjoint/types.hpp"
 
 
@@ -207,7 +208,11 @@ class Aof {
 
   /// Bits of flags(); kFlagReducedGain = the limit-cycle supervisor runs a lower rung
   /// (same bit as the lqg's reduced-bandwidth flag).
-  enum : std::int32_t { kFlagSaturated = 1, kFlagProjection = 2, kFlagReducedGain = 64 };
+  enum : std::int32_t {
+    kFlagSaturated = flag::saturated,
+    kFlagProjection = flag::projection,
+    kFlagReducedGain = flag::reduced_bandwidth
+  };
 
   /// Validates (kind is ignored) and installs; on failure nothing changes. No heap use.
   Status configure(const ControllerConfig& config, double dt, Diagnostic* diag) noexcept {

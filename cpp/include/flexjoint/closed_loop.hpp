@@ -25,6 +25,7 @@
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller.hpp"
 #include "flexjoint/controller_config.hpp"
+#include "flexjoint/flags.hpp"
 #include "flexjoint/kfilters.hpp"
 #include "flexjoint/measurement.hpp"
 #include "flexjoint/plant.hpp"
@@ -124,7 +125,13 @@ struct SimConfig {
 /// One logged sample (at t, before the plant integrates).
 struct Sample {
   /// Bits of `flags`.
-  enum : std::int32_t { kSaturated = 1, kProjection = 2, kRejected = 4, kReacquired = 8, kReducedBandwidth = 64 };
+  enum : std::int32_t {
+    kSaturated = flag::saturated,
+    kProjection = flag::projection,
+    kRejected = flag::rejected,
+    kReacquired = flag::reacquired,
+    kReducedBandwidth = flag::reduced_bandwidth
+  };
 
   double t = 0.0;
   Vec4 x = Vec4::Zero();

@@ -71,6 +71,7 @@
 #include "flexjoint/baselines.hpp"
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
+#include "flexjoint/flags.hpp"
 #include "flexjoint/lqg.hpp"
 #include "flexjoint/params.hpp"
 #include "flexjoint/types.hpp"
@@ -303,13 +304,13 @@ class Controller {
  public:
   /// Bits of ControllerOutput::flags (1 and 2 equal Adsc's and Sample's).
   enum : std::int32_t {
-    kFlagSaturated = 1,
-    kFlagProjection = 2,
-    kFlagRejected = 4,
-    kFlagReacquired = 8,
-    kFlagFrozen = 16,
-    kFlagRestarted = 32,
-    kFlagReducedBandwidth = 64  ///< lqg: the saturation supervisor runs a lower rung; aof: the limit-cycle supervisor
+    kFlagSaturated = flag::saturated,
+    kFlagProjection = flag::projection,
+    kFlagRejected = flag::rejected,
+    kFlagReacquired = flag::reacquired,
+    kFlagFrozen = flag::frozen,
+    kFlagRestarted = flag::restarted,
+    kFlagReducedBandwidth = flag::reduced_bandwidth  ///< lqg: the saturation supervisor runs a lower rung; aof: the limit-cycle supervisor
   };
 
   /// Doubles of the common part of the flat state (see get_state).

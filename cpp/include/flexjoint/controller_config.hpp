@@ -6,25 +6,46 @@
 #include <limits>
 
 #include "flexjoint/kfilters.hpp"
+#include "flexjoint/kinds.def"
 #include "flexjoint/signals.hpp"
 #include "flexjoint/types.hpp"
 #include "flexjoint/validation.hpp"
 
 namespace flexjoint {
 
-enum class ControllerKind : std::int32_t { open_loop = 0, backstepping = 1, dsc = 2, adsc = 3, lqg = 4, aof = 5 };
+/// The controllers (one list: kinds.def, shared with the C API and the key table).
+enum class ControllerKind : std::int32_t {
+#define FJ_X(C, name, text, value, doc) name = value,
+  FJ_CONTROLLER_KIND_LIST(FJ_X)
+#undef FJ_X
+};
 
 /// Initial state of the K-filters: zero (the paper) or at rest for the first measured y.
-enum class KFilterInit : std::int32_t { zero = 0, rest = 1 };
+enum class KFilterInit : std::int32_t {
+#define FJ_X(C, name, text, value, doc) name = value,
+  FJ_KFILTER_INIT_LIST(FJ_X)
+#undef FJ_X
+};
 
+/// The kinds' configuration values, in the order of their values.
+inline constexpr const char* kControllerKindNames[] = {
+#define FJ_X(C, name, text, value, doc) text,
+    FJ_CONTROLLER_KIND_LIST(FJ_X)
+#undef FJ_X
+};
+inline constexpr const char* kKFilterInitNames[] = {
+#define FJ_X(C, name, text, value, doc) text,
+    FJ_KFILTER_INIT_LIST(FJ_X)
+#undef FJ_X
+};
+
+/// The kind's configuration value ("open-loop", "adsc", ...); "unknown" for another value.
 inline const char* controller_kind_name(ControllerKind k) noexcept {
   switch (k) {
-    case ControllerKind::open_loop: return "open-loop";
-    case ControllerKind::backstepping: return "backstepping";
-    case ControllerKind::dsc: return "dsc";
-    case ControllerKind::adsc: return "adsc";
-    case ControllerKind::lqg: return "lqg";
-    case ControllerKind::aof: return "aof";
+#define FJ_X(C, name, text, value, doc) \
+  case ControllerKind::name: return text;
+    FJ_CONTROLLER_KIND_LIST(FJ_X)
+#undef FJ_X
   }
   return "unknown";
 }
@@ -48,6 +69,38 @@ struct AofParams {
   double activity_high = 0.2;   ///< [N m] > activity_low: activity at which they are fully in
   double rejection_boost = 1.2; ///< >= 1: radius ratio of the rejecting patterns to the identified ones; 1: off
   double rejection_observer_bandwidth = 0.0; ///< w_ro [rad/s] >= 0: rejecting observer radius; 0: rejection_boost w_io
+};
+
+/// Physical parameter ranges [lo, hi] of I, J, K, Mgl (configuration key controller.parameter_ranges),
+/// the usual way to give the projection box of theta_hat: with theta = [a1, a2, a3, 1]/b0 in the
+/// physical parameters (canonical.hpp),
+///   theta = [I + J, Mgl J/K, Mgl, I J/K],
+/// each component is monotone in each parameter, so the box of theta is
+///   theta_min = [I_lo + J_lo, Mgl_lo J_lo/K_hi, Mgl_lo, I_lo J_lo/K_hi],
+///   theta_max = [I_hi + J_hi, Mgl_hi J_hi/K_lo, Mgl_hi, I_hi J_hi/K_lo].
+struct ParameterRanges {
+  Vec4 lo = Vec4::Zero();  ///< I, J, K, Mgl: 0 < lo (Mgl: 0 <= lo)
+  Vec4 hi = Vec4::Zero();  ///< lo <= hi
+
+  /// Ok, or the first range that is not 0 < lo <= hi (Mgl: 0 <= lo <= hi), named in `diag`.
+  Status validate(Diagnostic* diag) const noexcept {
+    static constexpr const char* kNames[4] = {"I", "J", "K", "Mgl"};
+    for (int i = 0; i < 4; ++i) {
+      const bool ok = (0.0 < lo(i) && lo(i) <= hi(i)) || (i == 3 && 0.0 <= lo(i) && lo(i) <= hi(i));
+      if (!ok)
+        return fail(diag, Status::out_of_range, "controller.parameter_ranges.%s: need 0 < lo <= hi, got [%g, %g]",
+                    kNames[i], lo(i), hi(i));
+    }
+    return Status::ok;
+  }
+
+  /// The box of theta (see above). Real-time safe.
+  void theta_box(Vec4* theta_min, Vec4* theta_max) const noexcept {
+    const double i0 = lo(0), j0 = lo(1), k0 = lo(2), m0 = lo(3);
+    const double i1 = hi(0), j1 = hi(1), k1 = hi(2), m1 = hi(3);
+    *theta_min = Vec4(i0 + j0, m0 * j0 / k1, m0, i0 * j0 / k1);
+    *theta_max = Vec4(i1 + j1, m1 * j1 / k0, m1, i1 * j1 / k0);
+  }
 };
 
 /// Defaults: the paper's printed gains (section 4.2).
@@ -74,7 +127,7 @@ struct ControllerConfig {
   double torque_limit = std::numeric_limits<double>::infinity();
   /// Projection box for theta_hat (eq. 18): theta_min <= theta_hat <= theta_max
   /// componentwise; infinite bounds = no projection. A finite theta_min(3)
-  /// must be > 0 (theta4 = 1/b0 > 0).
+  /// must be > 0 (theta4 = 1/b0 > 0). From physical ranges: ParameterRanges::theta_box.
   Vec4 theta_min = Vec4::Constant(-std::numeric_limits<double>::infinity());
   Vec4 theta_max = Vec4::Constant(std::numeric_limits<double>::infinity());
   /// K-filters' initial state.
@@ -147,9 +200,8 @@ struct ControllerConfig {
           return s;
         if (Status s = check_finite(robust_term, "controller.robust_term", diag); s != Status::ok) return s;
         if (Status s = check_bounds(diag); s != Status::ok) return s;
-        if (kfilter_init != KFilterInit::zero && kfilter_init != KFilterInit::rest)
-          return fail(diag, Status::bad_kind, "controller.kfilter_init must be zero or rest (got %d)",
-                      static_cast<int>(kfilter_init));
+        if (static_cast<std::uint32_t>(kfilter_init) >= sizeof(kKFilterInitNames) / sizeof(kKFilterInitNames[0]))
+          return fail_choice(diag, "controller.kfilter_init", static_cast<int>(kfilter_init), kKFilterInitNames);
         return check_torque_limit(diag);
       }
       case ControllerKind::lqg:
@@ -160,8 +212,7 @@ struct ControllerConfig {
         return check_torque_limit(diag);
       case ControllerKind::aof: return check_aof(dt, diag);
     }
-    return fail(diag, Status::bad_kind, "controller.kind must be open-loop, backstepping, dsc, adsc, lqg or aof (got %d)",
-                static_cast<int>(kind));
+    return fail_choice(diag, "controller.kind", static_cast<int>(kind), kControllerKindNames);
   }
 
  private:

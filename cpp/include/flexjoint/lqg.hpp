@@ -86,6 +86,7 @@
 
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
+#include "flexjoint/flags.hpp"
 #include "flexjoint/expm.hpp"
 #include "flexjoint/params.hpp"
 #include "flexjoint/types.hpp"
@@ -140,7 +141,7 @@ class Lqg {
   static constexpr double kDwellTimeConstants = 1.0;
   static constexpr double kPi = 3.141592653589793;
   /// Bits of flags().
-  enum : std::int32_t { kFlagSaturated = 1, kFlagReducedBandwidth = 64 };
+  enum : std::int32_t { kFlagSaturated = flag::saturated, kFlagReducedBandwidth = flag::reduced_bandwidth };
   /// Doubles of get_state: xi (5), u_prev, rung, calm, first, flags, e (4).
   static constexpr int kStateSize = 14;
 

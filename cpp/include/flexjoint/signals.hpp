@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "flexjoint/kinds.def"
 #include "flexjoint/types.hpp"
 #include "flexjoint/validation.hpp"
 
@@ -117,7 +118,19 @@ class ReferenceTransition {
   double e0_ = 0.0, e1_ = 0.0;
 };
 
-enum class DisturbanceKind : std::int32_t { none = 0, sine = 1, step = 2 };
+/// The disturbance kinds (one list: kinds.def).
+enum class DisturbanceKind : std::int32_t {
+#define FJ_X(C, name, text, value, doc) name = value,
+  FJ_DISTURBANCE_KIND_LIST(FJ_X)
+#undef FJ_X
+};
+
+/// The disturbance kinds' configuration values, in the order of their values.
+inline constexpr const char* kDisturbanceKindNames[] = {
+#define FJ_X(C, name, text, value, doc) text,
+    FJ_DISTURBANCE_KIND_LIST(FJ_X)
+#undef FJ_X
+};
 
 /// Disturbance torque d(t) [N m] of eq. (1): sine d = A sin(w t), step d = A for t >= t_s.
 struct Disturbance {
@@ -127,9 +140,8 @@ struct Disturbance {
   double step_time = 0.0;  ///< s
 
   Status validate(Diagnostic* diag) const noexcept {
-    if (kind != DisturbanceKind::none && kind != DisturbanceKind::sine && kind != DisturbanceKind::step)
-      return fail(diag, Status::bad_kind, "disturbance.kind must be none, sine or step (got %d)",
-                  static_cast<int>(kind));
+    if (static_cast<std::uint32_t>(kind) >= sizeof(kDisturbanceKindNames) / sizeof(kDisturbanceKindNames[0]))
+      return fail_choice(diag, "disturbance.kind", static_cast<int>(kind), kDisturbanceKindNames);
     if (Status s = check_finite(amplitude, "disturbance.amplitude", diag); s != Status::ok) return s;
     if (Status s = check_finite(frequency, "disturbance.frequency", diag); s != Status::ok) return s;
     return check_finite(step_time, "disturbance.step_time", diag);

@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
+#include <cstdio>
 
 #include "flexjoint/status.hpp"
 
@@ -35,6 +37,20 @@ inline Status check_each(const double* v, int n, const char* name, Diagnostic* d
     if (Status s = check(v[i], field, diag); s != Status::ok) return s;
   }
   return Status::ok;
+}
+
+/// An enum-valued key outside its choices: "<key> must be a, b or c (got value)". Real-time safe.
+template <int N>
+inline Status fail_choice(Diagnostic* diag, const char* key, int value, const char* const (&choices)[N]) noexcept {
+  char list[192] = {0};
+  std::size_t used = 0;
+  for (int i = 0; i < N && used < sizeof(list); ++i) {
+    const char* sep = i == 0 ? "" : (i == N - 1 ? " or " : ", ");
+    const int w = std::snprintf(list + used, sizeof(list) - used, "%s%s", sep, choices[i]);
+    if (w < 0) break;
+    used += static_cast<std::size_t>(w);
+  }
+  return fail(diag, Status::bad_kind, "%s must be %s (got %d)", key, list, value);
 }
 
 }  // namespace flexjoint
