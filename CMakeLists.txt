@@ -48,7 +48,9 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 
 # ---- the C API shared library ---------------------------------------------
-add_library(flexjoint SHARED cpp/src/c_api.cpp)
+# The C API, split by handle (cpp/src/c_api_internal.hpp lists the units).
+add_library(flexjoint SHARED cpp/src/c_api_config.cpp cpp/src/c_api_sim.cpp cpp/src/c_api_ctrl.cpp
+  cpp/src/c_api_misc.cpp cpp/src/c_api_handles.cpp)
 add_library(flexjoint::c ALIAS flexjoint)
 add_library(flexjoint::flexjoint ALIAS flexjoint)
 # SOVERSION = FJ_ABI_VERSION of the C header (one source of truth): the SONAME
@@ -89,6 +91,7 @@ endif()
 # ---- tests, example, benchmarks -------------------------------------------
 if(FLEXJOINT_BUILD_TESTS)
   enable_testing()
+  add_subdirectory(cpp/tools)  # the C header's generator and its freshness test
   add_subdirectory(cpp/tests)
   add_subdirectory(examples/c)
   add_subdirectory(firmware/cortex-m)  # host build of the Cortex-M firmware loop (issue 8)

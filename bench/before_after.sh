@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Paired before/after timing of the core: the headers (and c_api.cpp) of git
+# Paired before/after timing of the core: the headers (and cpp/src/c_api*.cpp) of git
 # revision REV ("before") against the working tree ("after"), compiled into
 # one program (the "before" side's namespaces renamed) that times both in
 # alternating blocks, so that the shared machine's background load hits both
@@ -38,7 +38,7 @@ ba="$root/bench/before_after"
   -c "$ba/side.cpp" -o "$work/side_after.o" &
 for side in before after; do
   "$CXX" "${flags[@]}" -DEIGEN_NO_DEBUG -DFLEXJOINT_BUILDING_LIBRARY -fPIC -shared -fvisibility=hidden \
-    -fvisibility-inlines-hidden "${eigen[@]}" -I "$work/$side/cpp/include" "$work/$side/cpp/src/c_api.cpp" \
+    -fvisibility-inlines-hidden "${eigen[@]}" -I "$work/$side/cpp/include" "$work/$side"/cpp/src/c_api*.cpp \
     -o "$work/$side/libflexjoint.so" &
 done
 "$CXX" "${flags[@]}" -c "$ba/main.cpp" -o "$work/main.o"

@@ -393,9 +393,9 @@ void BM_Run20sCApi(benchmark::State& state, ControllerKind kind) {
   const SimConfig sc = fjbench::scenario(kind);
   fj_config cfg;
   (void)fj_config_default(&cfg, sizeof(cfg));
-  cfg.controller.kind = static_cast<int32_t>(kind);
-  for (int i = 0; i < 3; ++i) cfg.controller.filter_time_constants[i] = sc.controller.filter_time_constants(i);
-  cfg.controller.leakage = sc.controller.leakage;
+  cfg.controller_kind = static_cast<int32_t>(kind);
+  for (int i = 0; i < 3; ++i) cfg.controller_filter_time_constants[i] = sc.controller.filter_time_constants(i);
+  cfg.controller_leakage = sc.controller.leakage;
   fj_sim* sim = nullptr;
   char err[256] = {0};
   if (fj_sim_create(&cfg, sizeof(cfg), &sim, err, sizeof(err)) != FJ_OK) {

@@ -137,9 +137,9 @@ int main(int argc, char** argv) {
   // The C API handle with every output array.
   fj_config cfg;
   (void)fj_config_default(&cfg, sizeof(cfg));
-  cfg.controller.kind = FJ_CONTROLLER_ADSC;
-  for (int i = 0; i < 3; ++i) cfg.controller.filter_time_constants[i] = sc.controller.filter_time_constants(i);
-  cfg.controller.leakage = sc.controller.leakage;
+  cfg.controller_kind = FJ_CONTROLLER_ADSC;
+  for (int i = 0; i < 3; ++i) cfg.controller_filter_time_constants[i] = sc.controller.filter_time_constants(i);
+  cfg.controller_leakage = sc.controller.leakage;
   fj_sim* sim = nullptr;
   char err[256] = {0};
   if (fj_sim_create(&cfg, sizeof(cfg), &sim, err, sizeof(err)) != FJ_OK) {

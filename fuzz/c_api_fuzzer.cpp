@@ -1,10 +1,13 @@
 // libFuzzer harness of the C API (clang -fsanitize=fuzzer,address,undefined;
 // built and run by scripts/fuzz.sh).
 //
-// Input: the bytes of an fj_config (laid over the default configuration, so a
-// short input changes only the first fields), then an optional tail: 4
-// doubles for fj_sim_set_plant_params, an fj_controller_config for
-// fj_sim_set_controller, 4 doubles of a state for fj_x_to_z / fj_z_to_x.
+// Input: the bytes of an fj_config after its header (laid over the default
+// configuration, so a short input changes only the first fields; the header
+// written by fj_config_default is kept, except that an input whose length is a
+// multiple of 97 also gets a corrupted header, which every call must refuse),
+// then an optional tail: 4 doubles for fj_sim_set_plant_params, 4 doubles of a
+// state for fj_x_to_z / fj_z_to_x, then the bytes of the controller section of
+// an fj_config (from controller_kind on) for fj_sim_set_controller.
 // Sequence: create, configure (an existing handle), 200 steps, a batch run,
 // set_plant_params, set_controller, more steps, reset; then the controller
 // alone (fj_ctrl_*) with the fuzzed dt, plant (as the model) and controller:
@@ -83,17 +86,13 @@ bool same_output(const fj_ctrl_output& a, const fj_ctrl_output& b) {
 // The controller-only API (fj_ctrl_*) with the fuzzed controller, dt and model: placement and heap
 // twins, steps with readings taken from the bytes (NaN, jumps, anything), state round trip, run.
 void fuzz_ctrl(const fj_config& cfg, const uint8_t* tail, size_t tail_len) {
-  fj_ctrl_config cc;
-  require(fj_ctrl_config_default(&cc, sizeof cc) == FJ_OK, "ctrl default");
-  cc.dt = cfg.dt;
-  cc.model = cfg.plant;
-  cc.controller = cfg.controller;
+  const fj_config cc = cfg;  // the controller reads simulation.dt, plant.I/J/K/Mgl and controller.*
   size_t bytes = 0, align = 0;
   require(fj_ctrl_size(&bytes, &align) == FJ_OK, "ctrl size");
   require(bytes <= FJ_CTRL_STORAGE_BYTES && align <= FJ_CTRL_STORAGE_ALIGN, "ctrl storage bounds");
   alignas(FJ_CTRL_STORAGE_ALIGN) static unsigned char mem[FJ_CTRL_STORAGE_BYTES];
   char err[256];
-  fj_ctrl* a = reinterpret_cast<fj_ctrl*>(&cc);  // poison: must be overwritten
+  fj_ctrl* a = reinterpret_cast<fj_ctrl*>(const_cast<fj_config*>(&cc));  // poison: must be overwritten
   fj_ctrl* b = nullptr;
   const int32_t sa = fj_ctrl_init(mem, sizeof mem, &cc, sizeof cc, &a, err, sizeof err);
   const int32_t sb = fj_ctrl_create(&cc, sizeof cc, &b, nullptr, 0);
@@ -102,11 +101,11 @@ void fuzz_ctrl(const fj_config& cfg, const uint8_t* tail, size_t tail_len) {
   if (sa != FJ_OK) {
     require(a == nullptr && b == nullptr, "failed ctrl init/create must set *out = NULL");
     // configure of a live default controller with the same config: rejected, nothing changes.
-    fj_ctrl_config def;
-    fj_ctrl_config_default(&def, sizeof def);
+    fj_config def;
+    fj_config_default(&def, sizeof def);
     fj_ctrl* c = nullptr;
     require(fj_ctrl_create(&def, sizeof def, &c, nullptr, 0) == FJ_OK, "default ctrl create");
-    fj_ctrl_config before, after;
+    fj_config before, after;
     fj_ctrl_get_config(c, &before, sizeof before);
     require(fj_ctrl_configure(c, &cc, sizeof cc) < 0, "configure accepted what init rejected");
     fj_ctrl_get_config(c, &after, sizeof after);
@@ -121,7 +120,7 @@ void fuzz_ctrl(const fj_config& cfg, const uint8_t* tail, size_t tail_len) {
   fj_ctrl_input in;
   fj_ctrl_output oa, ob;
   for (int k = 0; k < 200; ++k) {
-    const double t = k * (std::isfinite(cc.dt) ? cc.dt : 1e-3);
+    const double t = k * (std::isfinite(cc.simulation_dt) ? cc.simulation_dt : 1e-3);
     in.y = 0.5 * std::sin(t);
     for (int i = 0; i < 4; ++i) in.x[i] = 0.5 * std::sin(t + i);
     for (int m = 0; m < 5; ++m) in.y_ref[m] = std::sin(t + m * 1.5707963267948966);
@@ -204,13 +203,26 @@ void fuzz_ctrl(const fj_config& cfg, const uint8_t* tail, size_t tail_len) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fj_config cfg;
   require(fj_config_default(&cfg, sizeof cfg) == FJ_OK, "default config");
-  const size_t n_cfg = size < sizeof cfg ? size : sizeof cfg;
-  std::memcpy(&cfg, data, n_cfg);
+  constexpr size_t kHeader = offsetof(fj_config, struct_size) + sizeof(uint32_t);
+  const size_t n_cfg = size < sizeof cfg - kHeader ? size : sizeof cfg - kHeader;
+  std::memcpy(reinterpret_cast<unsigned char*>(&cfg) + kHeader, data, n_cfg);
   const uint8_t* tail = data + n_cfg;
   size_t tail_len = size - n_cfg;
   // Keep the run cheap: at most 20 RK4 sub-steps (the range check itself is fuzzed by the bytes: only
   // valid counts are clamped).
-  if (cfg.plant_substeps > 20 && cfg.plant_substeps <= 1000) cfg.plant_substeps = 20;
+  if (cfg.simulation_plant_substeps > 20 && cfg.simulation_plant_substeps <= 1000) cfg.simulation_plant_substeps = 20;
+  if (size > 0 && size % 97 == 0) {  // a header fj_config_default did not write: refused everywhere
+    fj_config bad = cfg;
+    bad.abi_version ^= data[0] | 1u;
+    fj_sim* s = nullptr;
+    fj_ctrl* c = nullptr;
+    require(fj_sim_create(&bad, sizeof bad, &s, nullptr, 0) == FJ_ERR_ABI_MISMATCH && s == nullptr,
+            "a corrupted header was accepted by fj_sim_create");
+    require(fj_ctrl_create(&bad, sizeof bad, &c, nullptr, 0) == FJ_ERR_ABI_MISMATCH && c == nullptr,
+            "a corrupted header was accepted by fj_ctrl_create");
+    require(fj_config_set_double(&bad, sizeof bad, "plant.K", 1.0) == FJ_ERR_ABI_MISMATCH,
+            "a corrupted header was accepted by fj_config_set_double");
+  }
 
   char err[256];
   std::memset(err, 'x', sizeof err);
@@ -290,9 +302,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         if (zs == FJ_OK) check_status(fj_z_to_x(p, 4, z, 4, xr, 4));
       }
     }
-    if (tail_len >= sizeof(fj_controller_config)) {
-      fj_controller_config cc;
-      std::memcpy(&cc, tail, sizeof cc);
+    if (tail_len > 4 * sizeof(double)) {
+      tail += 4 * sizeof(double);  // the state
+      tail_len -= 4 * sizeof(double);
+      fj_config cc;  // a default configuration with the tail laid over its controller section
+      fj_config_default(&cc, sizeof cc);
+      const size_t from = offsetof(fj_config, controller_kind);
+      std::memcpy(reinterpret_cast<unsigned char*>(&cc) + from, tail,
+                  tail_len < sizeof cc - from ? tail_len : sizeof cc - from);
       fj_sim_get_config(a, &before, sizeof before);
       const int32_t ks = fj_sim_set_controller(a, &cc, sizeof cc);
       check_status(ks);

@@ -1,18 +1,27 @@
 """Writes the seed corpora of the fuzzers (fuzz/seeds/): valid configurations
-of every controller kind as raw fj_config bytes (+ a tail of plant
-parameters, a state and a controller config), and TOML / --set texts.
-Run: PYTHONPATH=python python fuzz/make_seeds.py"""
-import ctypes
+of every controller kind as raw fj_config bytes after the header (+ a tail of
+plant parameters, a state and the controller section of an fj_config, as
+fuzz/c_api_fuzzer.cpp reads them), and TOML / --set texts.
+Run: PYTHONPATH=python python fuzz/make_seeds.py
+(regress_tiny_dt_long_gap.bin is a fuzzer finding, kept as found: its 24 bytes
+are simulation.dt, simulation.plant_substeps and simulation.divergence_bound.)"""
 import struct
 from pathlib import Path
 
+from flexjoint import _lib
 from flexjoint.config import Config, load_toml
 
 HERE = Path(__file__).resolve().parent
+HEADER = 8  # fj_config's abi_version and struct_size: the fuzzer keeps fj_config_default's
+CONTROLLER = _lib.KEY_BY_PATH["controller.kind"].offset  # the controller section, to the end
 
 
-def raw(obj) -> bytes:
-    return ctypes.string_at(ctypes.addressof(obj), ctypes.sizeof(obj))
+def raw(cfg) -> bytes:
+    return cfg.raw()[HEADER:]
+
+
+def controller_section(cfg) -> bytes:
+    return cfg.raw()[CONTROLLER:]
 
 
 def main():
@@ -28,12 +37,12 @@ def main():
     tail = struct.pack("4d", 1.2, 0.9, 35.0, 6.0) + struct.pack("4d", 0.1, -0.2, 0.3, 0.0)
     for name, data in cases.items():
         cfg = Config(data).to_c()
-        (out / f"{name}.bin").write_bytes(raw(cfg) + tail + raw(cfg.controller))
+        (out / f"{name}.bin").write_bytes(raw(cfg) + tail + controller_section(cfg))
     (out / "short.bin").write_bytes(raw(Config({}).to_c())[:24])
     # Regression (found by this fuzzer): a denormal reference.transition_time made the reference
     # derivatives inf and fj_sim_step return -3 (a rejection) for what is a stop.
     tiny = Config({}).to_c()
-    tiny.reference_transition_time = 5.3e-315
+    tiny["reference.transition_time"] = 5.3e-315
     (out / "regress_tiny_transition.bin").write_bytes(raw(tiny) + tail)
     txt = HERE / "seeds" / "config"
     txt.mkdir(parents=True, exist_ok=True)

@@ -26,7 +26,7 @@ F=build/fuzz
 mkdir -p $F/c_api $F/config
 echo "fuzz: building the C API fuzzer (clang-14, fuzzer+address+undefined)"
 clang++-14 -std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-  -Icpp/include -I/usr/include/eigen3 -DEIGEN_NO_DEBUG fuzz/c_api_fuzzer.cpp cpp/src/c_api.cpp -o $F/c_api_fuzzer
+  -Icpp/include -I/usr/include/eigen3 -DEIGEN_NO_DEBUG fuzz/c_api_fuzzer.cpp cpp/src/c_api_*.cpp -o $F/c_api_fuzzer
 
 status=0
 echo "fuzz: C API, ${SECONDS_EACH} s"

@@ -2,19 +2,21 @@
 //
 // One shared library serves the FMUs that `flexjoint export-fmu` writes; the
 // GUID in modelDescription.xml selects which one an instance is:
-//   closed-loop: plant + controller (fj_sim); parameters = the configuration,
-//                outputs q1, q1_dot, q2, q2_dot, u, y_ref, y_meas, theta_hat[1..4], z_hat[1..4].
-//   controller:  the controller alone (fj_ctrl); parameters = simulation.dt, the
-//                nominal plant.I/J/K/Mgl (backstepping, DSC) and every controller key;
+//   closed-loop: plant + controller (fj_sim); parameters = the configuration keys the
+//                simulation reads, outputs q1, q1_dot, q2, q2_dot, u, y_ref, y_meas,
+//                theta_hat[1..4], z_hat[1..4].
+//   controller:  the controller alone (fj_ctrl); parameters = the keys the controller
+//                reads: simulation.dt, the nominal plant.I/J/K/Mgl and controller.*;
 //                inputs y (ADSC) or q1, q1_dot, q2, q2_dot (backstepping, DSC),
 //                y_ref, y_ref_dot, y_ref_ddot, y_ref_d3, y_ref_d4; outputs u,
 //                theta_hat[1..4], z_hat[1..4], surfaces[1..4], flags, status.
 //
-// The variable table below is the binary's side of the model description. The
-// exporter (python/flexjoint/integrations/fmi.py) reads it through
+// The parameters come from the library's key table (fj_key_at: config_keys.def),
+// so a new key is a new parameter with no change here. The exporter
+// (python/flexjoint/integrations/fmi.py) reads this binary's table through
 // flexjoint_fmu_describe() and matches it, name by name and type by type,
-// against the TOML schema (flexjoint/config.py SCHEMA): a key on one side only
-// is an export error, so the two cannot drift. The start values of an exported
+// against the Python schema (read from the same key table of the library it
+// loaded): a binary of another version is an export error. The start values of an exported
 // FMU (its configuration) travel in resources/start_values.txt ("vr value" per
 // line), written from the same numbers as the XML start attributes.
 //
@@ -50,31 +52,39 @@ enum class Causality { parameter, input, output };
 
 struct Instance;
 
+// One model variable. A parameter is a configuration key (or one element of it): it lives in
+// Instance::cfg at `offset` (a double for Real, an int32_t for Integer / Enumeration), except an
+// unsigned 64-bit key (plant.noise_seed), which FMI's 32-bit Integer holds in Instance::shadow.
 struct Var {
-  const char* name;
+  std::string name;
   VType type;
   Causality causality;
-  const char* choices;                 // enumeration: "a,b,c" = 0, 1, 2
-  double* (*real)(Instance&);          // real parameter
-  int32_t* (*integer)(Instance&);      // integer / enumeration parameter
-  double (*output)(const Instance&);   // real output
-  int32_t (*output_int)(const Instance&);  // integer output
-  const char* description;
+  std::string choices;                           // enumeration: "a,b,c" = 0, 1, 2
+  size_t offset = SIZE_MAX;                      // parameter: offset in fj_config
+  int shadow = -1;                               // uint64 parameter: index in Instance::shadow
+  double* (*input)(Instance&) = nullptr;         // real input
+  double (*output)(const Instance&) = nullptr;   // real output
+  int32_t (*output_int)(const Instance&) = nullptr;  // integer output
+  std::string description;
+
+  double* real(Instance& m) const;      // a Real parameter or input, else nullptr
+  int32_t* integer(Instance& m) const;  // an Integer / Enumeration parameter, else nullptr
 };
+
+constexpr int kMaxShadows = 4;
 
 struct Instance {
   Model model = Model::closed_loop;
   std::string name;
   fmi2CallbackFunctions cb{};
   bool logging = false;
-  fj_config cfg{};
-  int32_t seed = 1;            // plant.noise_seed (FMI Integer is 32-bit)
+  fj_config cfg{};             // the parameters (both models: the controller reads its keys of it)
+  int32_t shadow[kMaxShadows] = {};  // uint64 keys as FMI Integers (>= 0)
   std::vector<double> start_real;    // start values (for fmi2Reset), by vr
   std::vector<int32_t> start_int;
   fj_sim* sim = nullptr;
   fj_sample sample{};
   // controller model
-  fj_ctrl_config ccfg{};
   fj_ctrl* ctrl = nullptr;
   fj_ctrl_input in{};
   fj_ctrl_output out{};
@@ -86,172 +96,140 @@ struct Instance {
   int64_t samples = 0;         // samples taken after t = 0
 };
 
-// ---- the variable table of the closed-loop FMU --------------------------------
-#define FJ_R(expr) [](Instance& m) -> double* { return &(m.expr); }
-#define FJ_I(expr) [](Instance& m) -> int32_t* { return &(m.expr); }
-#define FJ_O(expr) [](const Instance& m) -> double { return m.expr; }
-#define FJ_OI(expr) [](const Instance& m) -> int32_t { return m.expr; }
-#define FJ_PR(name, expr, desc) \
-  {name, VType::real, Causality::parameter, nullptr, FJ_R(expr), nullptr, nullptr, nullptr, desc}
-#define FJ_PI(name, expr, desc) \
-  {name, VType::integer, Causality::parameter, nullptr, nullptr, FJ_I(expr), nullptr, nullptr, desc}
-#define FJ_PE(name, choices, expr, desc) \
-  {name, VType::enumeration, Causality::parameter, choices, nullptr, FJ_I(expr), nullptr, nullptr, desc}
-#define FJ_IN(name, expr, desc) {name, VType::real, Causality::input, nullptr, FJ_R(expr), nullptr, nullptr, nullptr, desc}
+double* Var::real(Instance& m) const {
+  if (causality == Causality::input) return input(m);
+  if (causality != Causality::parameter || type != VType::real) return nullptr;
+  return reinterpret_cast<double*>(reinterpret_cast<unsigned char*>(&m.cfg) + offset);
+}
+
+int32_t* Var::integer(Instance& m) const {
+  if (causality != Causality::parameter || type == VType::real) return nullptr;
+  if (shadow >= 0) return &m.shadow[shadow];
+  return reinterpret_cast<int32_t*>(reinterpret_cast<unsigned char*>(&m.cfg) + offset);
+}
+
+// ---- the variable tables ------------------------------------------------------------------------
+// Parameters: the keys of the library's table (fj_key_at) that the model's handle reads, element by
+// element (arrays and lists as name[1]..name[n], [lo, hi] pairs as name[i,1], name[i,2]; a sum of
+// sines uses all FJ_MAX_SINE_TERMS slots, an unused term has amplitude 0). Not parameters: the
+// counts of lists (all slots are used), controller.parameter_ranges (the exporter folds it into
+// the controller.theta_bounds start values), plant_change (timed changes: no FMU equivalent) and the
+// host-only keys. Inputs and outputs are the handles' signals, listed below.
+#define FJ_IN(name, expr, desc) \
+  Var{name, VType::real, Causality::input, "", SIZE_MAX, -1, [](Instance& m) -> double* { return &(m.expr); }, nullptr, nullptr, desc}
 #define FJ_OUT(name, expr, desc) \
-  {name, VType::real, Causality::output, nullptr, nullptr, nullptr, FJ_O(expr), nullptr, desc}
+  Var{name, VType::real, Causality::output, "", SIZE_MAX, -1, nullptr, [](const Instance& m) -> double { return m.expr; }, nullptr, desc}
 #define FJ_OUTI(name, expr, desc) \
-  {name, VType::integer, Causality::output, nullptr, nullptr, nullptr, nullptr, FJ_OI(expr), desc}
-#define FJ_SINES(prefix, field, what)                                                              \
-  FJ_PR(prefix ".amplitudes[1]", field.amplitude[0], what " amplitude 1"),                         \
-  FJ_PR(prefix ".amplitudes[2]", field.amplitude[1], what " amplitude 2"),                         \
-  FJ_PR(prefix ".amplitudes[3]", field.amplitude[2], what " amplitude 3"),                         \
-  FJ_PR(prefix ".amplitudes[4]", field.amplitude[3], what " amplitude 4"),                         \
-  FJ_PR(prefix ".amplitudes[5]", field.amplitude[4], what " amplitude 5"),                         \
-  FJ_PR(prefix ".amplitudes[6]", field.amplitude[5], what " amplitude 6"),                         \
-  FJ_PR(prefix ".amplitudes[7]", field.amplitude[6], what " amplitude 7"),                         \
-  FJ_PR(prefix ".amplitudes[8]", field.amplitude[7], what " amplitude 8"),                         \
-  FJ_PR(prefix ".frequencies[1]", field.frequency[0], what " frequency 1 [rad/s]"),                \
-  FJ_PR(prefix ".frequencies[2]", field.frequency[1], what " frequency 2 [rad/s]"),                \
-  FJ_PR(prefix ".frequencies[3]", field.frequency[2], what " frequency 3 [rad/s]"),                \
-  FJ_PR(prefix ".frequencies[4]", field.frequency[3], what " frequency 4 [rad/s]"),                \
-  FJ_PR(prefix ".frequencies[5]", field.frequency[4], what " frequency 5 [rad/s]"),                \
-  FJ_PR(prefix ".frequencies[6]", field.frequency[5], what " frequency 6 [rad/s]"),                \
-  FJ_PR(prefix ".frequencies[7]", field.frequency[6], what " frequency 7 [rad/s]"),                \
-  FJ_PR(prefix ".frequencies[8]", field.frequency[7], what " frequency 8 [rad/s]"),                \
-  FJ_PR(prefix ".phases[1]", field.phase[0], what " phase 1 [rad]"),                               \
-  FJ_PR(prefix ".phases[2]", field.phase[1], what " phase 2 [rad]"),                               \
-  FJ_PR(prefix ".phases[3]", field.phase[2], what " phase 3 [rad]"),                               \
-  FJ_PR(prefix ".phases[4]", field.phase[3], what " phase 4 [rad]"),                               \
-  FJ_PR(prefix ".phases[5]", field.phase[4], what " phase 5 [rad]"),                               \
-  FJ_PR(prefix ".phases[6]", field.phase[5], what " phase 6 [rad]"),                               \
-  FJ_PR(prefix ".phases[7]", field.phase[6], what " phase 7 [rad]"),                               \
-  FJ_PR(prefix ".phases[8]", field.phase[7], what " phase 8 [rad]")
-#define FJ_VEC4(prefix, field, what)                                 \
-  FJ_PR(prefix "[1]", field[0], what " 1"), FJ_PR(prefix "[2]", field[1], what " 2"), \
-  FJ_PR(prefix "[3]", field[2], what " 3"), FJ_PR(prefix "[4]", field[3], what " 4")
+  Var{name, VType::integer, Causality::output, "", SIZE_MAX, -1, nullptr, nullptr, [](const Instance& m) -> int32_t { return m.expr; }, desc}
 
-// Controller keys (shared by every model that has a controller).
-#define FJ_CONTROLLER_VARS(c)                                                                          \
-  FJ_PE("controller.kind", "open-loop,backstepping,dsc,adsc,lqg,aof", c.kind, "controller"),                   \
-  FJ_VEC4("controller.observer_gains", c.observer_gains, "observer gain k"),                           \
-  FJ_VEC4("controller.surface_gains", c.surface_gains, "surface gain l (ADSC) / c (baselines)"),       \
-  FJ_PR("controller.filter_time_constants[1]", c.filter_time_constants[0], "filter time constant tau2 [s]"), \
-  FJ_PR("controller.filter_time_constants[2]", c.filter_time_constants[1], "filter time constant tau3 [s]"), \
-  FJ_PR("controller.filter_time_constants[3]", c.filter_time_constants[2], "filter time constant tau4 [s]"), \
-  FJ_VEC4("controller.adaptation_gains", c.adaptation_gains, "adaptation gain (diagonal of Lambda)"),  \
-  FJ_PR("controller.leakage", c.leakage, "sigma-modification eta"),                                    \
-  FJ_VEC4("controller.theta0", c.theta0, "theta_hat(0)"),                                              \
-  FJ_PR("controller.robust_term", c.robust_term, "robust term Delta [N m]"),                           \
-  FJ_SINES("controller.open_loop_input", c.open_loop_input, "open-loop input [N m]"),                  \
-  FJ_PR("controller.torque_limit", c.torque_limit, "abs(u) <= torque_limit [N m]; INF: none"),         \
-  FJ_PR("controller.theta_bounds[1,1]", c.theta_min[0], "lower bound of theta_hat 1 (-INF: none)"),    \
-  FJ_PR("controller.theta_bounds[1,2]", c.theta_max[0], "upper bound of theta_hat 1 (INF: none)"),     \
-  FJ_PR("controller.theta_bounds[2,1]", c.theta_min[1], "lower bound of theta_hat 2 (-INF: none)"),    \
-  FJ_PR("controller.theta_bounds[2,2]", c.theta_max[1], "upper bound of theta_hat 2 (INF: none)"),     \
-  FJ_PR("controller.theta_bounds[3,1]", c.theta_min[2], "lower bound of theta_hat 3 (-INF: none)"),    \
-  FJ_PR("controller.theta_bounds[3,2]", c.theta_max[2], "upper bound of theta_hat 3 (INF: none)"),     \
-  FJ_PR("controller.theta_bounds[4,1]", c.theta_min[3], "lower bound of theta_hat 4 (-INF: none)"),    \
-  FJ_PR("controller.theta_bounds[4,2]", c.theta_max[3], "upper bound of theta_hat 4 (INF: none)"),     \
-  FJ_PE("controller.kfilter_init", "zero,rest", c.kfilter_init, "K-filters' initial state"),              \
-  FJ_PR("controller.max_velocity", c.max_velocity, "bound on the measured positions' speed [rad/s]"),      \
-  FJ_PR("controller.max_measurement_step", c.max_measurement_step,                                          \
-        "largest accepted jump per sample [rad]; 0: max_velocity dt"),                                      \
-  FJ_PI("controller.max_rejections", c.max_rejections, "re-acquire after this many rejections in a row"),  \
-  FJ_PI("controller.frozen_samples", c.frozen_samples, "frozen-sensor run length [samples]; 0: off"),        \
-  FJ_PR("controller.frozen_reference_change", c.frozen_reference_change,                                    \
-        "a frozen reading is rejected while y_d moved more than this [rad]"),                               \
-  FJ_PR("controller.bandwidth", c.bandwidth, "lqg: closed-loop bandwidth [rad/s]"),                         \
-  FJ_PR("controller.observer_bandwidth", c.observer_bandwidth, "lqg: Kalman filter bandwidth [rad/s]"),     \
-  FJ_PR("controller.aof.bandwidth", c.aof.bandwidth, "aof: tracking-error poles (s + w_c)^4 [rad/s]"),      \
-  FJ_PR("controller.aof.observer_bandwidth", c.aof.observer_bandwidth, "aof: observer poles [rad/s]"),      \
-  FJ_PR("controller.aof.regressor_bandwidth", c.aof.regressor_bandwidth, "aof: regression filter [rad/s]"), \
-  FJ_PR("controller.aof.forgetting_time", c.aof.forgetting_time, "aof: covariance drift time T_f [s]"),     \
-  FJ_PR("controller.aof.dead_zone", c.aof.dead_zone, "aof: dead zone on the prediction error [N m]"),       \
-  FJ_VEC4("controller.aof.covariance", c.aof.covariance, "aof: diagonal of P0"),                          \
-  FJ_PR("controller.aof.identified_bandwidth", c.aof.identified_bandwidth,                                  \
-        "aof: Butterworth feedback radius after identification [rad/s]; 0: off"),                           \
-  FJ_PR("controller.aof.identified_observer_bandwidth", c.aof.identified_observer_bandwidth,                \
-        "aof: Butterworth observer radius after identification [rad/s]; 0: off"),                           \
-  FJ_PR("controller.aof.activity_low", c.aof.activity_low, "aof: activity where rejection starts [N m]"),  \
-  FJ_PR("controller.aof.activity_high", c.aof.activity_high, "aof: activity of full rejection [N m]"),     \
-  FJ_PR("controller.aof.rejection_boost", c.aof.rejection_boost, "aof: rejecting / identified radius"),     \
-  FJ_PR("controller.aof.rejection_observer_bandwidth", c.aof.rejection_observer_bandwidth,                  \
-        "aof: rejecting observer radius [rad/s]; 0: rejection_boost x identified")
+std::vector<Var> parameters(uint32_t use) {
+  std::vector<Var> out;
+  size_t n = 0;
+  fj_key_count(&n);
+  int shadows = 0;
+  for (size_t i = 0; i < n; ++i) {
+    fj_key_info k;
+    if (fj_key_at(i, &k, sizeof k) != FJ_OK || (k.use & use) == 0 || (k.use & FJ_KEY_INTERNAL) != 0) continue;
+    const std::string doc = k.doc, unit = *k.unit ? std::string(" [") + k.unit + "]" : std::string();
+    auto add = [&](const std::string& name, VType type, size_t offset, const std::string& what) {
+      Var v{name, type, Causality::parameter, "", offset, -1, nullptr, nullptr, nullptr, what + unit};
+      out.push_back(v);
+    };
+    switch (k.type) {
+      case FJ_KEY_DOUBLE:
+      case FJ_KEY_OPTIONAL:
+      case FJ_KEY_LIST:
+        if (k.count == 1) {
+          add(k.path, VType::real, k.offset, doc + (k.type == FJ_KEY_OPTIONAL ? "; INF: none" : ""));
+        } else {
+          for (size_t e = 0; e < k.count; ++e)
+            add(std::string(k.path) + "[" + std::to_string(e + 1) + "]", VType::real, k.offset + e * sizeof(double),
+                doc + " (" + std::to_string(e + 1) + ")");
+        }
+        break;
+      case FJ_KEY_PAIRS:
+        for (size_t e = 0; e < k.count; ++e)
+          for (size_t j = 0; j < 2; ++j)
+            add(std::string(k.path) + "[" + std::to_string(e + 1) + "," + std::to_string(j + 1) + "]", VType::real,
+                k.offset + (2 * e + j) * sizeof(double),
+                std::string(j == 0 ? "lower" : "upper") + " bound " + std::to_string(e + 1) + " (" +
+                    (j == 0 ? "-INF" : "INF") + ": none): " + doc);
+        break;
+      case FJ_KEY_INT32: add(k.path, VType::integer, k.offset, doc); break;
+      case FJ_KEY_UINT64:
+        if (shadows < kMaxShadows) {
+          add(k.path, VType::integer, k.offset, doc + " (>= 0; FMI Integer: up to 2^31 - 1)");
+          out.back().shadow = shadows++;
+        }
+        break;
+      case FJ_KEY_ENUM: {
+        std::string choices;
+        for (size_t c = 0; c < k.n_choices; ++c) choices += (c ? "," : "") + std::string(k.choices[c]);
+        add(k.path, VType::enumeration, k.offset, doc);
+        out.back().choices = choices;
+        break;
+      }
+      default: break;  // COUNT, RANGES, CHANGES, HOST_*: not parameters (see above)
+    }
+  }
+  return out;
+}
 
-const Var kClosedLoopVars[] = {
-    FJ_PR("simulation.dt", cfg.dt, "sample period [s]"),
-    FJ_PI("simulation.plant_substeps", cfg.plant_substeps, "RK4 sub-steps per sample"),
-    FJ_PR("simulation.divergence_bound", cfg.divergence_bound, "stop when max|x_i| exceeds it"),
-    FJ_PR("plant.I", cfg.plant.link_inertia, "link inertia [kg m^2]"),
-    FJ_PR("plant.J", cfg.plant.motor_inertia, "motor inertia [kg m^2]"),
-    FJ_PR("plant.K", cfg.plant.stiffness, "joint stiffness [N m/rad]"),
-    FJ_PR("plant.Mgl", cfg.plant.gravity_torque, "gravity torque [N m]"),
-    FJ_PR("plant.x0[1]", cfg.x0[0], "q1(0) [rad]"),
-    FJ_PR("plant.x0[2]", cfg.x0[1], "q1'(0) [rad/s]"),
-    FJ_PR("plant.x0[3]", cfg.x0[2], "q2(0) [rad]"),
-    FJ_PR("plant.x0[4]", cfg.x0[3], "q2'(0) [rad/s]"),
-    FJ_PI("plant.encoder_counts_per_rev", cfg.encoder_counts_per_rev, "quantization of the measured q1; 0: none"),
-    FJ_PR("plant.measurement_noise_std", cfg.measurement_noise_std, "Gaussian noise on the measured q1 [rad]"),
-    FJ_PI("plant.noise_seed", seed, "seed of the deterministic noise"),
-    FJ_PI("plant.measurement_delay", cfg.measurement_delay, "0 or 1 sample"),
-    FJ_SINES("reference", cfg.reference, "reference y_d"),
-    FJ_PR("reference.transition_time", cfg.reference_transition_time, "start-up transition from q1(0) [s]"),
-    FJ_PE("disturbance.kind", "none,sine,step", cfg.disturbance.kind, "disturbance d(t) on the motor"),
-    FJ_PR("disturbance.amplitude", cfg.disturbance.amplitude, "disturbance amplitude [N m]"),
-    FJ_PR("disturbance.frequency", cfg.disturbance.frequency, "disturbance frequency [rad/s]"),
-    FJ_PR("disturbance.step_time", cfg.disturbance.step_time, "disturbance step time [s]"),
-    FJ_CONTROLLER_VARS(cfg.controller),
-    FJ_OUT("q1", sample.x[0], "link angle [rad]"),
-    FJ_OUT("q1_dot", sample.x[1], "link velocity [rad/s]"),
-    FJ_OUT("q2", sample.x[2], "motor angle [rad]"),
-    FJ_OUT("q2_dot", sample.x[3], "motor velocity [rad/s]"),
-    FJ_OUT("u", sample.u, "motor torque applied over [t, t + dt) [N m]"),
-    FJ_OUT("y_ref", sample.y_ref, "reference y_d(t) [rad]"),
-    FJ_OUT("y_meas", sample.y_meas, "the controller's reading of q1 [rad]"),
-    FJ_OUT("theta_hat[1]", sample.theta_hat[0], "ADSC estimate theta_hat 1 (NaN for other controllers)"),
-    FJ_OUT("theta_hat[2]", sample.theta_hat[1], "ADSC estimate theta_hat 2"),
-    FJ_OUT("theta_hat[3]", sample.theta_hat[2], "ADSC estimate theta_hat 3"),
-    FJ_OUT("theta_hat[4]", sample.theta_hat[3], "ADSC estimate theta_hat 4"),
-    FJ_OUT("z_hat[1]", sample.z_hat[0], "K-filter state estimate z_hat 1 (NaN for the full-state baselines)"),
-    FJ_OUT("z_hat[2]", sample.z_hat[1], "K-filter state estimate z_hat 2"),
-    FJ_OUT("z_hat[3]", sample.z_hat[2], "K-filter state estimate z_hat 3"),
-    FJ_OUT("z_hat[4]", sample.z_hat[3], "K-filter state estimate z_hat 4"),
-};
+std::vector<Var> closed_loop_vars() {
+  std::vector<Var> v = parameters(FJ_KEY_USE_SIM);
+  const Var outputs[] = {
+      FJ_OUT("q1", sample.x[0], "link angle [rad]"),
+      FJ_OUT("q1_dot", sample.x[1], "link velocity [rad/s]"),
+      FJ_OUT("q2", sample.x[2], "motor angle [rad]"),
+      FJ_OUT("q2_dot", sample.x[3], "motor velocity [rad/s]"),
+      FJ_OUT("u", sample.u, "motor torque applied over [t, t + dt) [N m]"),
+      FJ_OUT("y_ref", sample.y_ref, "reference y_d(t) [rad]"),
+      FJ_OUT("y_meas", sample.y_meas, "the controller's reading of q1 [rad]"),
+      FJ_OUT("theta_hat[1]", sample.theta_hat[0], "ADSC estimate theta_hat 1 (NaN for other controllers)"),
+      FJ_OUT("theta_hat[2]", sample.theta_hat[1], "ADSC estimate theta_hat 2"),
+      FJ_OUT("theta_hat[3]", sample.theta_hat[2], "ADSC estimate theta_hat 3"),
+      FJ_OUT("theta_hat[4]", sample.theta_hat[3], "ADSC estimate theta_hat 4"),
+      FJ_OUT("z_hat[1]", sample.z_hat[0], "K-filter state estimate z_hat 1 (NaN for the full-state baselines)"),
+      FJ_OUT("z_hat[2]", sample.z_hat[1], "K-filter state estimate z_hat 2"),
+      FJ_OUT("z_hat[3]", sample.z_hat[2], "K-filter state estimate z_hat 3"),
+      FJ_OUT("z_hat[4]", sample.z_hat[3], "K-filter state estimate z_hat 4"),
+  };
+  v.insert(v.end(), std::begin(outputs), std::end(outputs));
+  return v;
+}
 
-const Var kControllerVars[] = {
-    FJ_PR("simulation.dt", ccfg.dt, "sample period [s]"),
-    FJ_PR("plant.I", ccfg.model.link_inertia, "nominal link inertia (backstepping, DSC) [kg m^2]"),
-    FJ_PR("plant.J", ccfg.model.motor_inertia, "nominal motor inertia (backstepping, DSC) [kg m^2]"),
-    FJ_PR("plant.K", ccfg.model.stiffness, "nominal joint stiffness (backstepping, DSC) [N m/rad]"),
-    FJ_PR("plant.Mgl", ccfg.model.gravity_torque, "nominal gravity torque (backstepping, DSC) [N m]"),
-    FJ_CONTROLLER_VARS(ccfg.controller),
-    FJ_IN("y", in.y, "measured q1 [rad] (ADSC)"),
-    FJ_IN("q1", in.x[0], "measured q1 [rad] (backstepping, DSC)"),
-    FJ_IN("q1_dot", in.x[1], "measured q1 velocity [rad/s] (backstepping, DSC)"),
-    FJ_IN("q2", in.x[2], "measured q2 [rad] (backstepping, DSC)"),
-    FJ_IN("q2_dot", in.x[3], "measured q2 velocity [rad/s] (backstepping, DSC)"),
-    FJ_IN("y_ref", in.y_ref[0], "reference y_d [rad]"),
-    FJ_IN("y_ref_dot", in.y_ref[1], "first derivative of y_d [rad/s]"),
-    FJ_IN("y_ref_ddot", in.y_ref[2], "second derivative of y_d [rad/s^2] (backstepping)"),
-    FJ_IN("y_ref_d3", in.y_ref[3], "third derivative of y_d [rad/s^3] (backstepping)"),
-    FJ_IN("y_ref_d4", in.y_ref[4], "fourth derivative of y_d [rad/s^4] (backstepping)"),
-    FJ_OUT("u", out.u, "torque to hold until the next sample [N m]"),
-    FJ_OUT("theta_hat[1]", out.theta_hat[0], "ADSC estimate theta_hat 1 (NaN for other controllers)"),
-    FJ_OUT("theta_hat[2]", out.theta_hat[1], "ADSC estimate theta_hat 2"),
-    FJ_OUT("theta_hat[3]", out.theta_hat[2], "ADSC estimate theta_hat 3"),
-    FJ_OUT("theta_hat[4]", out.theta_hat[3], "ADSC estimate theta_hat 4"),
-    FJ_OUT("z_hat[1]", out.z_hat[0], "ADSC K-filter state estimate z_hat 1 (NaN for other controllers)"),
-    FJ_OUT("z_hat[2]", out.z_hat[1], "ADSC K-filter state estimate z_hat 2"),
-    FJ_OUT("z_hat[3]", out.z_hat[2], "ADSC K-filter state estimate z_hat 3"),
-    FJ_OUT("z_hat[4]", out.z_hat[3], "ADSC K-filter state estimate z_hat 4"),
-    FJ_OUT("surfaces[1]", out.surfaces[0], "ADSC s1 / baselines e1"),
-    FJ_OUT("surfaces[2]", out.surfaces[1], "ADSC s2 / baselines e2"),
-    FJ_OUT("surfaces[3]", out.surfaces[2], "ADSC s3 / baselines e3"),
-    FJ_OUT("surfaces[4]", out.surfaces[3], "ADSC s4 / baselines e4"),
-    FJ_OUTI("flags", out.flags, "1 saturated, 2 projection, 4 rejected reading, 8 re-acquired, 16 frozen sensor"),
-    FJ_OUTI("status", out.status, "the step's status: 0 ok, 2 controller fault (u = 0), 3 reading rejected"),
-};
+std::vector<Var> controller_vars() {
+  std::vector<Var> v = parameters(FJ_KEY_USE_CTRL);
+  const Var signals[] = {
+      FJ_IN("y", in.y, "measured q1 [rad] (ADSC, lqg, aof)"),
+      FJ_IN("q1", in.x[0], "measured q1 [rad] (backstepping, DSC)"),
+      FJ_IN("q1_dot", in.x[1], "measured q1 velocity [rad/s] (backstepping, DSC)"),
+      FJ_IN("q2", in.x[2], "measured q2 [rad] (backstepping, DSC)"),
+      FJ_IN("q2_dot", in.x[3], "measured q2 velocity [rad/s] (backstepping, DSC)"),
+      FJ_IN("y_ref", in.y_ref[0], "reference y_d [rad]"),
+      FJ_IN("y_ref_dot", in.y_ref[1], "first derivative of y_d [rad/s]"),
+      FJ_IN("y_ref_ddot", in.y_ref[2], "second derivative of y_d [rad/s^2] (backstepping, lqg, aof)"),
+      FJ_IN("y_ref_d3", in.y_ref[3], "third derivative of y_d [rad/s^3] (backstepping, lqg, aof)"),
+      FJ_IN("y_ref_d4", in.y_ref[4], "fourth derivative of y_d [rad/s^4] (backstepping, lqg, aof)"),
+      FJ_OUT("u", out.u, "torque to hold until the next sample [N m]"),
+      FJ_OUT("theta_hat[1]", out.theta_hat[0], "ADSC estimate theta_hat 1 (NaN for other controllers)"),
+      FJ_OUT("theta_hat[2]", out.theta_hat[1], "ADSC estimate theta_hat 2"),
+      FJ_OUT("theta_hat[3]", out.theta_hat[2], "ADSC estimate theta_hat 3"),
+      FJ_OUT("theta_hat[4]", out.theta_hat[3], "ADSC estimate theta_hat 4"),
+      FJ_OUT("z_hat[1]", out.z_hat[0], "ADSC K-filter state estimate z_hat 1 (NaN for other controllers)"),
+      FJ_OUT("z_hat[2]", out.z_hat[1], "ADSC K-filter state estimate z_hat 2"),
+      FJ_OUT("z_hat[3]", out.z_hat[2], "ADSC K-filter state estimate z_hat 3"),
+      FJ_OUT("z_hat[4]", out.z_hat[3], "ADSC K-filter state estimate z_hat 4"),
+      FJ_OUT("surfaces[1]", out.surfaces[0], "ADSC s1 / baselines e1"),
+      FJ_OUT("surfaces[2]", out.surfaces[1], "ADSC s2 / baselines e2"),
+      FJ_OUT("surfaces[3]", out.surfaces[2], "ADSC s3 / baselines e3"),
+      FJ_OUT("surfaces[4]", out.surfaces[3], "ADSC s4 / baselines e4"),
+      FJ_OUTI("flags", out.flags, "1 saturated, 2 projection, 4 rejected reading, 8 re-acquired, 16 frozen sensor"),
+      FJ_OUTI("status", out.status, "the step's status: 0 ok, 2 controller fault (u = 0), 3 reading rejected"),
+  };
+  v.insert(v.end(), std::begin(signals), std::end(signals));
+  return v;
+}
 
 struct Table {
   const Var* vars;
@@ -259,8 +237,10 @@ struct Table {
 };
 
 Table table(Model m) {
-  if (m == Model::controller) return {kControllerVars, sizeof kControllerVars / sizeof kControllerVars[0]};
-  return {kClosedLoopVars, sizeof kClosedLoopVars / sizeof kClosedLoopVars[0]};
+  static const std::vector<Var> closed = closed_loop_vars();
+  static const std::vector<Var> controller = controller_vars();
+  const std::vector<Var>& v = m == Model::controller ? controller : closed;
+  return {v.data(), v.size()};
 }
 
 // The GUID names the model and the table's layout: an FMU whose
@@ -269,7 +249,7 @@ std::string guid(Model m) {
   const Table t = table(m);
   uint64_t h = 1469598103934665603ULL;  // FNV-1a over names, types, causalities
   for (size_t i = 0; i < t.n; ++i) {
-    for (const char* p = t.vars[i].name; *p; ++p) h = (h ^ static_cast<unsigned char>(*p)) * 1099511628211ULL;
+    for (const char* p = t.vars[i].name.c_str(); *p; ++p) h = (h ^ static_cast<unsigned char>(*p)) * 1099511628211ULL;
     h = (h ^ (static_cast<uint64_t>(t.vars[i].type) * 4 + static_cast<uint64_t>(t.vars[i].causality)))
         * 1099511628211ULL;
   }
@@ -333,16 +313,16 @@ void snapshot_starts(Instance& m) {
   m.start_real.assign(t.n, 0.0);
   m.start_int.assign(t.n, 0);
   for (size_t i = 0; i < t.n; ++i) {
-    if (t.vars[i].real) m.start_real[i] = *t.vars[i].real(m);
-    if (t.vars[i].integer) m.start_int[i] = *t.vars[i].integer(m);
+    if (const double* p = t.vars[i].real(m)) m.start_real[i] = *p;
+    if (const int32_t* q = t.vars[i].integer(m)) m.start_int[i] = *q;
   }
 }
 
 void restore_starts(Instance& m) {
   const Table t = table(m.model);
   for (size_t i = 0; i < t.n; ++i) {
-    if (t.vars[i].real) *t.vars[i].real(m) = m.start_real[i];
-    if (t.vars[i].integer) *t.vars[i].integer(m) = m.start_int[i];
+    if (double* p = t.vars[i].real(m)) *p = m.start_real[i];
+    if (int32_t* q = t.vars[i].integer(m)) *q = m.start_int[i];
   }
 }
 
@@ -371,25 +351,48 @@ bool read_start_values(Instance& m, const std::string& dir) {
     if (end == text) {
       log(m, fmi2Error, "logStatusError", "%s: bad value in '%s'", path.c_str(), line);
       ok = false;
-    } else if (t.vars[vr].real) {
-      *t.vars[vr].real(m) = v;
-    } else {
-      *t.vars[vr].integer(m) = static_cast<int32_t>(v);
+    } else if (double* p = t.vars[vr].real(m)) {
+      *p = v;
+    } else if (int32_t* q = t.vars[vr].integer(m)) {
+      *q = static_cast<int32_t>(v);
     }
   }
   std::fclose(f);
   return ok;
 }
 
-// The configuration from the parameters: sine sums use all FJ_MAX_SINE_TERMS
-// slots (an unused term has amplitude 0, which adds exactly 0).
+// The configuration from the parameters: every list uses all its slots (an unused sine term has
+// amplitude 0, which adds exactly 0), the uint64 keys come from their FMI Integers, no plant changes.
 fj_config build_config(const Instance& m) {
   fj_config c = m.cfg;
-  c.reference.n_terms = FJ_MAX_SINE_TERMS;
-  c.controller.open_loop_input.n_terms = FJ_MAX_SINE_TERMS;
-  c.noise_seed = static_cast<uint64_t>(static_cast<uint32_t>(m.seed));
-  c.n_plant_changes = 0;
+  size_t n = 0;
+  fj_key_count(&n);
+  for (size_t i = 0; i < n; ++i) {
+    fj_key_info k;
+    if (fj_key_at(i, &k, sizeof k) != FJ_OK || k.type != FJ_KEY_LIST) continue;
+    const int32_t all = static_cast<int32_t>(k.count);
+    std::memcpy(reinterpret_cast<unsigned char*>(&c) + k.count_offset, &all, sizeof all);
+  }
+  const Table t = table(m.model);
+  for (size_t i = 0; i < t.n; ++i) {
+    if (t.vars[i].shadow < 0) continue;
+    const uint64_t v = static_cast<uint64_t>(static_cast<uint32_t>(m.shadow[t.vars[i].shadow]));
+    std::memcpy(reinterpret_cast<unsigned char*>(&c) + t.vars[i].offset, &v, sizeof v);
+  }
+  c.plant_change_count = 0;
   return c;
+}
+
+// An FMI Integer holding an unsigned key must be >= 0; an error names it.
+bool check_shadows(Instance& m) {
+  const Table t = table(m.model);
+  for (size_t i = 0; i < t.n; ++i) {
+    if (t.vars[i].shadow >= 0 && m.shadow[t.vars[i].shadow] < 0) {
+      log(m, fmi2Error, "logStatusError", "invalid parameters: %s must be >= 0", t.vars[i].name.c_str());
+      return false;
+    }
+  }
+  return true;
 }
 
 // Controller model: the output of fj_ctrl_step for the current inputs, from the
@@ -406,18 +409,20 @@ fmi2Status ensure_fresh(Instance& m) {
   }
   if (st == FJ_CONTROLLER_FAULT)
     log(m, fmi2Warning, "logStatusWarning", "controller fault at t = %.6g s (u = 0): %s",
-        static_cast<double>(m.samples) * m.ccfg.dt, fj_ctrl_last_error(m.ctrl));
+        static_cast<double>(m.samples) * m.cfg.simulation_dt, fj_ctrl_last_error(m.ctrl));
   m.fresh = true;
   return fmi2OK;
 }
 
 fmi2Status prepare_controller(Instance& m) {
+  if (!check_shadows(m)) return fmi2Error;
+  const fj_config c = build_config(m);
   char err[512] = "";
   int32_t st;
   if (m.ctrl == nullptr) {
-    st = fj_ctrl_create(&m.ccfg, sizeof m.ccfg, &m.ctrl, err, sizeof err);
+    st = fj_ctrl_create(&c, sizeof c, &m.ctrl, err, sizeof err);
   } else {
-    st = fj_ctrl_configure(m.ctrl, &m.ccfg, sizeof m.ccfg);
+    st = fj_ctrl_configure(m.ctrl, &c, sizeof c);
     if (st != FJ_OK) std::snprintf(err, sizeof err, "%s", fj_ctrl_last_error(m.ctrl));
     if (st == FJ_OK) st = fj_ctrl_reset(m.ctrl);
   }
@@ -441,7 +446,7 @@ fmi2Status prepare_controller(Instance& m) {
 // Validate the parameters and build (or rebuild) the handle; take the sample at t = 0.
 fmi2Status prepare(Instance& m) {
   if (m.model == Model::controller) return prepare_controller(m);
-  if (m.seed < 0) return fail(m, "invalid parameters: plant.noise_seed must be >= 0");
+  if (!check_shadows(m)) return fmi2Error;
   const fj_config c = build_config(m);
   char err[512] = "";
   int32_t st;
@@ -468,6 +473,16 @@ fmi2Status prepare(Instance& m) {
 
 Instance* as_instance(fmi2Component c) { return static_cast<Instance*>(c); }
 
+// A string as the inside of a JSON string literal (the docs of the key table hold quotes).
+std::string json_text(const std::string& s) {
+  std::string out;
+  for (const char ch : s) {
+    if (ch == '"' || ch == '\\') out += '\\';
+    out += ch;
+  }
+  return out;
+}
+
 }  // namespace
 
 // ---- exporter's view of the binary ------------------------------------------
@@ -490,7 +505,7 @@ const char* flexjoint_fmu_describe(int model) {
          ", \"type\": \"" + type + "\", \"causality\": \"" +
          (v.causality == Causality::parameter ? "parameter" : v.causality == Causality::input ? "input" : "output") +
          "\", \"description\": \"" +
-         v.description + "\"" + (v.choices ? std::string(", \"choices\": \"") + v.choices + "\"" : "") + "}";
+         json_text(v.description) + "\"" + (!v.choices.empty() ? ", \"choices\": \"" + v.choices + "\"" : "") + "}";
   }
   s += "]}";
   return s.c_str();
@@ -532,7 +547,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
   if (ok) {
     m->model = static_cast<Model>(found);
     fj_config_default(&m->cfg, sizeof m->cfg);
-    fj_ctrl_config_default(&m->ccfg, sizeof m->ccfg);
+    const Table t = table(m->model);
+    for (size_t i = 0; i < t.n; ++i) {  // the uint64 keys' defaults as FMI Integers
+      if (t.vars[i].shadow < 0) continue;
+      uint64_t v = 0;
+      std::memcpy(&v, reinterpret_cast<const unsigned char*>(&m->cfg) + t.vars[i].offset, sizeof v);
+      m->shadow[t.vars[i].shadow] = static_cast<int32_t>(v & 0x7fffffffu);
+    }
     ok = read_start_values(*m, uri_to_path(fmuResourceLocation));
   }
   if (!ok) {
@@ -615,7 +636,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
   for (size_t i = 0; i < nvr; ++i) {
     if (vr[i] >= t.n) return fail(m, "fmi2GetReal: unknown value reference");
     const Var& v = t.vars[vr[i]];
-    if (v.real) value[i] = *v.real(m);
+    if (const double* p = v.real(m)) value[i] = *p;
     else if (v.output) value[i] = v.output(m);
     else return fail(m, std::string("fmi2GetReal: ") + v.name + " is not a Real");
   }
@@ -627,7 +648,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
   Instance& m = *as_instance(c);
   const Table t = table(m.model);
   for (size_t i = 0; i < nvr; ++i) {
-    if (vr[i] >= t.n || (t.vars[vr[i]].integer == nullptr && t.vars[vr[i]].output_int == nullptr))
+    if (vr[i] >= t.n || (t.vars[vr[i]].integer(m) == nullptr && t.vars[vr[i]].output_int == nullptr))
       return fail(m, "fmi2GetInteger: value reference is not an Integer or Enumeration");
     if (t.vars[vr[i]].output_int) {
       if ((m.state == Instance::State::initialization || m.state == Instance::State::stepping) &&
@@ -635,7 +656,8 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
         return fmi2Error;
       value[i] = t.vars[vr[i]].output_int(m);
     } else {
-      value[i] = *t.vars[vr[i]].integer(m);
+      const int32_t* p = t.vars[vr[i]].integer(m);
+      value[i] = p != nullptr ? *p : 0;
     }
   }
   return fmi2OK;
@@ -657,12 +679,13 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
   const Table t = table(m.model);
   bool parameter = false;
   for (size_t i = 0; i < nvr; ++i) {
-    if (vr[i] >= t.n || t.vars[vr[i]].real == nullptr)
+    if (vr[i] >= t.n || t.vars[vr[i]].real(m) == nullptr)
       return fail(m, "fmi2SetReal: value reference is not a Real parameter or input");
     parameter = parameter || t.vars[vr[i]].causality == Causality::parameter;
   }
   if (parameter && !settable(m)) return fail(m, "fmi2SetReal: parameters are fixed after initialization");
-  for (size_t i = 0; i < nvr; ++i) *t.vars[vr[i]].real(m) = value[i];
+  for (size_t i = 0; i < nvr; ++i)
+    if (double* p = t.vars[vr[i]].real(m)) *p = value[i];
   if (parameter) m.dirty = true;
   m.fresh = false;
   return fmi2OK;
@@ -673,10 +696,11 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
   Instance& m = *as_instance(c);
   const Table t = table(m.model);
   for (size_t i = 0; i < nvr; ++i)
-    if (vr[i] >= t.n || t.vars[vr[i]].integer == nullptr)
+    if (vr[i] >= t.n || t.vars[vr[i]].integer(m) == nullptr)
       return fail(m, "fmi2SetInteger: value reference is not an Integer parameter");
   if (!settable(m)) return fail(m, "fmi2SetInteger: parameters are fixed after initialization");
-  for (size_t i = 0; i < nvr; ++i) *t.vars[vr[i]].integer(m) = value[i];
+  for (size_t i = 0; i < nvr; ++i)
+    if (int32_t* p = t.vars[vr[i]].integer(m)) *p = value[i];
   m.dirty = true;
   return fmi2OK;
 }
@@ -731,7 +755,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
   if (c == nullptr) return fmi2Error;
   Instance& m = *as_instance(c);
   if (m.state != Instance::State::stepping) return fail(m, "fmi2DoStep: not initialized, or stopped");
-  const double dt = m.model == Model::controller ? m.ccfg.dt : m.cfg.dt;
+  const double dt = m.cfg.simulation_dt;
   const double now = static_cast<double>(m.samples) * dt;
   if (std::fabs(currentCommunicationPoint - now) > 1e-9 * std::fmax(1.0, std::fabs(now))) {
     log(m, fmi2Error, "logStatusError", "fmi2DoStep at t = %.17g, but the FMU is at t = %.17g",
@@ -783,7 +807,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* 
   if (c == nullptr || value == nullptr) return fmi2Error;
   Instance& m = *as_instance(c);
   if (s == fmi2LastSuccessfulTime) {
-    *value = static_cast<double>(m.samples) * (m.model == Model::controller ? m.ccfg.dt : m.cfg.dt);
+    *value = static_cast<double>(m.samples) * m.cfg.simulation_dt;
     return fmi2OK;
   }
   return fail(m, "fmi2GetRealStatus: only fmi2LastSuccessfulTime");

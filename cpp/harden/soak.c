@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
         fprintf(stderr, "fj_soak: %s: %s\n", fj_status_string(st), err);
         return 2;
     }
-    adsc = cfg.controller.kind == FJ_CONTROLLER_ADSC;
+    adsc = cfg.controller_kind == FJ_CONTROLLER_ADSC;
     for (i = 0; i < 4; ++i) {
         th_min[i] = INFINITY;
         th_max[i] = -INFINITY;

@@ -22,12 +22,12 @@ constexpr int kSteps = 20000;
 fj_config config_for(int which) {
   fj_config c;
   fj_config_default(&c, sizeof c);
-  c.controller.filter_time_constants[0] = c.controller.filter_time_constants[1] =
-      c.controller.filter_time_constants[2] = 0.005;
+  c.controller_filter_time_constants[0] = c.controller_filter_time_constants[1] =
+      c.controller_filter_time_constants[2] = 0.005;
   if (which == 1) {
-    c.controller.kind = FJ_CONTROLLER_DSC;
-    c.measurement_noise_std = 1e-4;
-    c.noise_seed = 7;
+    c.controller_kind = FJ_CONTROLLER_DSC;
+    c.plant_measurement_noise_std = 1e-4;
+    c.plant_noise_seed = 7;
   }
   return c;
 }
@@ -66,11 +66,11 @@ bool drive(int which, std::vector<double>* out) {
 
 // The controller alone (fj_ctrl_*): one placed in caller memory, stepped with a synthetic reading.
 bool drive_ctrl(int which, std::vector<double>* out) {
-  fj_ctrl_config c;
-  fj_ctrl_config_default(&c, sizeof c);
-  c.controller.filter_time_constants[0] = c.controller.filter_time_constants[1] =
-      c.controller.filter_time_constants[2] = 0.005;
-  if (which == 1) c.controller.kind = FJ_CONTROLLER_DSC;
+  fj_config c;
+  fj_config_default(&c, sizeof c);
+  c.controller_filter_time_constants[0] = c.controller_filter_time_constants[1] =
+      c.controller_filter_time_constants[2] = 0.005;
+  if (which == 1) c.controller_kind = FJ_CONTROLLER_DSC;
   alignas(FJ_CTRL_STORAGE_ALIGN) static thread_local unsigned char mem[FJ_CTRL_STORAGE_BYTES];
   fj_ctrl* ctrl = nullptr;
   if (fj_ctrl_init(mem, sizeof mem, &c, sizeof c, &ctrl, nullptr, 0) != FJ_OK) return false;

@@ -59,11 +59,11 @@ TEST(CApi, VersionAndAbi) {
 
 TEST(CApi, DefaultConfigIsThePaper) {
   const fj_config c = defaults();
-  EXPECT_EQ(c.controller.kind, FJ_CONTROLLER_ADSC);
-  EXPECT_DOUBLE_EQ(c.plant.stiffness, 40.0);
-  EXPECT_DOUBLE_EQ(c.x0[0], 0.5);
-  EXPECT_DOUBLE_EQ(c.controller.adaptation_gains[0], 950.0);
-  EXPECT_EQ(c.reference.n_terms, 1);
+  EXPECT_EQ(c.controller_kind, FJ_CONTROLLER_ADSC);
+  EXPECT_DOUBLE_EQ(c.plant_K, 40.0);
+  EXPECT_DOUBLE_EQ(c.plant_x0[0], 0.5);
+  EXPECT_DOUBLE_EQ(c.controller_adaptation_gains[0], 950.0);
+  EXPECT_EQ(c.reference_n_terms, 1);
 }
 
 TEST(CApi, NullPointersAndSizes) {
@@ -94,7 +94,7 @@ TEST(CApi, NullPointersAndSizes) {
 
 TEST(CApi, RunFillsBuffersAndMatchesStep) {
   fj_config c = defaults();
-  for (int i = 0; i < 3; ++i) c.controller.filter_time_constants[i] = 0.005;
+  for (int i = 0; i < 3; ++i) c.controller_filter_time_constants[i] = 0.005;
   Handle h(c);
   const size_t n = 2000;
   RunBuffers r(n);
@@ -122,7 +122,7 @@ TEST(CApi, RunFillsBuffersAndMatchesStep) {
 
 TEST(CApi, RunResetRunIsBitIdentical) {
   fj_config c = defaults();
-  for (int i = 0; i < 3; ++i) c.controller.filter_time_constants[i] = 0.005;
+  for (int i = 0; i < 3; ++i) c.controller_filter_time_constants[i] = 0.005;
   Handle h(c);
   RunBuffers a(5000), b(5000);
   size_t n = 0;
@@ -165,20 +165,20 @@ TEST(CApi, InvalidConfigurationNamesTheFieldAndChangesNothing) {
     int32_t expected;
   };
   const Case cases[] = {
-      {"simulation.dt", [](fj_config& c) { c.dt = -1e-3; }, FJ_ERR_NON_POSITIVE},
-      {"simulation.dt", [](fj_config& c) { c.dt = std::numeric_limits<double>::quiet_NaN(); }, FJ_ERR_NOT_FINITE},
-      {"plant.I", [](fj_config& c) { c.plant.link_inertia = 0.0; }, FJ_ERR_NON_POSITIVE},
-      {"plant.J", [](fj_config& c) { c.plant.motor_inertia = std::numeric_limits<double>::infinity(); }, FJ_ERR_NOT_FINITE},
-      {"plant.K", [](fj_config& c) { c.plant.stiffness = -40.0; }, FJ_ERR_NON_POSITIVE},
-      {"observer_gains", [](fj_config& c) { c.controller.observer_gains[3] = 1e4; }, FJ_ERR_NOT_HURWITZ},
-      {"filter_time_constants[1]", [](fj_config& c) { c.controller.filter_time_constants[1] = 5e-4; },
+      {"simulation.dt", [](fj_config& c) { c.simulation_dt = -1e-3; }, FJ_ERR_NON_POSITIVE},
+      {"simulation.dt", [](fj_config& c) { c.simulation_dt = std::numeric_limits<double>::quiet_NaN(); }, FJ_ERR_NOT_FINITE},
+      {"plant.I", [](fj_config& c) { c.plant_I = 0.0; }, FJ_ERR_NON_POSITIVE},
+      {"plant.J", [](fj_config& c) { c.plant_J = std::numeric_limits<double>::infinity(); }, FJ_ERR_NOT_FINITE},
+      {"plant.K", [](fj_config& c) { c.plant_K = -40.0; }, FJ_ERR_NON_POSITIVE},
+      {"observer_gains", [](fj_config& c) { c.controller_observer_gains[3] = 1e4; }, FJ_ERR_NOT_HURWITZ},
+      {"filter_time_constants[1]", [](fj_config& c) { c.controller_filter_time_constants[1] = 5e-4; },
        FJ_ERR_TAU_BELOW_DT},
-      {"surface_gains[3]", [](fj_config& c) { c.controller.surface_gains[3] = -4.0; }, FJ_ERR_NEGATIVE},
-      {"adaptation_gains[0]", [](fj_config& c) { c.controller.adaptation_gains[0] = -1.0; }, FJ_ERR_NEGATIVE},
-      {"leakage", [](fj_config& c) { c.controller.leakage = std::numeric_limits<double>::quiet_NaN(); }, FJ_ERR_NOT_FINITE},
-      {"controller.kind", [](fj_config& c) { c.controller.kind = 42; }, FJ_ERR_BAD_KIND},
-      {"plant_change", [](fj_config& c) { c.n_plant_changes = 17; }, FJ_ERR_OUT_OF_RANGE},
-      {"divergence_bound", [](fj_config& c) { c.divergence_bound = 0.0; }, FJ_ERR_NON_POSITIVE},
+      {"surface_gains[3]", [](fj_config& c) { c.controller_surface_gains[3] = -4.0; }, FJ_ERR_NEGATIVE},
+      {"adaptation_gains[0]", [](fj_config& c) { c.controller_adaptation_gains[0] = -1.0; }, FJ_ERR_NEGATIVE},
+      {"leakage", [](fj_config& c) { c.controller_leakage = std::numeric_limits<double>::quiet_NaN(); }, FJ_ERR_NOT_FINITE},
+      {"controller.kind", [](fj_config& c) { c.controller_kind = 42; }, FJ_ERR_BAD_KIND},
+      {"plant_change", [](fj_config& c) { c.plant_change_count = 17; }, FJ_ERR_OUT_OF_RANGE},
+      {"divergence_bound", [](fj_config& c) { c.simulation_divergence_bound = 0.0; }, FJ_ERR_NON_POSITIVE},
   };
   fj_config before;
   ASSERT_EQ(fj_sim_get_config(h.sim, &before, sizeof(before)), FJ_OK);
@@ -215,22 +215,22 @@ TEST(CApi, InvalidRuntimeChangesAreRejected) {
   EXPECT_EQ(fj_sim_set_plant_params(h.sim, bad, 4), FJ_ERR_NOT_FINITE);
   EXPECT_NE(last_error(h.sim).find("plant.K"), std::string::npos);
   fj_config c = defaults();
-  c.controller.filter_time_constants[0] = 1e-5;
-  EXPECT_EQ(fj_sim_set_controller(h.sim, &c.controller, sizeof(c.controller)), FJ_ERR_TAU_BELOW_DT);
-  EXPECT_EQ(fj_sim_set_controller(h.sim, &c.controller, sizeof(c.controller) - 1), FJ_ERR_ABI_MISMATCH);
+  c.controller_filter_time_constants[0] = 1e-5;
+  EXPECT_EQ(fj_sim_set_controller(h.sim, &c, sizeof(c)), FJ_ERR_TAU_BELOW_DT);
+  EXPECT_EQ(fj_sim_set_controller(h.sim, &c, sizeof(c) - 1), FJ_ERR_ABI_MISMATCH);
   fj_config now;
   fj_sim_get_config(h.sim, &now, sizeof(now));
-  EXPECT_DOUBLE_EQ(now.controller.filter_time_constants[0], 0.2);
-  EXPECT_DOUBLE_EQ(now.plant.stiffness, 40.0);
+  EXPECT_DOUBLE_EQ(now.controller_filter_time_constants[0], 0.2);
+  EXPECT_DOUBLE_EQ(now.plant_K, 40.0);
 }
 
 TEST(CApi, DivergenceStopsTheRunWithNanTail) {
   fj_config c = defaults();
-  c.controller.kind = FJ_CONTROLLER_OPEN_LOOP;
-  c.controller.open_loop_input.amplitude[0] = 200.0;
-  c.controller.open_loop_input.frequency[0] = 0.0;
-  c.controller.open_loop_input.phase[0] = M_PI / 2;
-  c.divergence_bound = 50.0;
+  c.controller_kind = FJ_CONTROLLER_OPEN_LOOP;
+  c.controller_open_loop_input_amplitudes[0] = 200.0;
+  c.controller_open_loop_input_frequencies[0] = 0.0;
+  c.controller_open_loop_input_phases[0] = M_PI / 2;
+  c.simulation_divergence_bound = 50.0;
   Handle h(c);
   RunBuffers r(3000);
   size_t n_valid = 0;

@@ -16,16 +16,16 @@ namespace {
 
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
-fj_ctrl_config corrected() {
-  fj_ctrl_config c;
-  EXPECT_EQ(fj_ctrl_config_default(&c, sizeof(c)), FJ_OK);
-  for (double& tau : c.controller.filter_time_constants) tau = 0.005;
+fj_config corrected() {
+  fj_config c;
+  EXPECT_EQ(fj_config_default(&c, sizeof(c)), FJ_OK);
+  for (double& tau : c.controller_filter_time_constants) tau = 0.005;
   return c;
 }
 
 struct Ctrl {
   fj_ctrl* h = nullptr;
-  explicit Ctrl(const fj_ctrl_config& cfg) {
+  explicit Ctrl(const fj_config& cfg) {
     char err[256] = {0};
     EXPECT_EQ(fj_ctrl_create(&cfg, sizeof(cfg), &h, err, sizeof(err)), FJ_OK) << err;
   }
@@ -65,8 +65,8 @@ TEST(CtrlApi, StatusTableHasNamesForEveryCode) {
   EXPECT_STREQ(fj_status_name(FJ_MEASUREMENT_REJECTED), "measurement_rejected");
   EXPECT_STREQ(fj_status_name(FJ_ERR_STOPPED), "stopped");
   EXPECT_EQ(fj_status_name(4), nullptr);
-  EXPECT_EQ(fj_status_name(-14), nullptr);
-  for (int32_t s = -13; s <= 3; ++s) {
+  EXPECT_EQ(fj_status_name(-16), nullptr);
+  for (int32_t s = -15; s <= 3; ++s) {
     ASSERT_NE(fj_status_name(s), nullptr) << s;
     EXPECT_STRNE(fj_status_string(s), "unknown status code") << s;
   }
@@ -81,7 +81,7 @@ TEST(CtrlApi, SizeAndInitInCallerMemory) {
   EXPECT_LE(align, static_cast<size_t>(FJ_CTRL_STORAGE_ALIGN));
   EXPECT_EQ(fj_ctrl_size(nullptr, nullptr), FJ_OK);
   alignas(FJ_CTRL_STORAGE_ALIGN) static unsigned char mem[FJ_CTRL_STORAGE_BYTES + FJ_CTRL_STORAGE_ALIGN];
-  const fj_ctrl_config cfg = corrected();
+  const fj_config cfg = corrected();
   fj_ctrl* c = nullptr;
   char err[256] = {0};
   EXPECT_EQ(fj_ctrl_init(mem, bytes - 1, &cfg, sizeof(cfg), &c, err, sizeof(err)), FJ_ERR_BAD_LENGTH);
@@ -95,17 +95,17 @@ TEST(CtrlApi, SizeAndInitInCallerMemory) {
   EXPECT_EQ(fj_ctrl_init(mem, bytes, nullptr, sizeof(cfg), &c, err, sizeof(err)), FJ_ERR_NULL_POINTER);
   EXPECT_EQ(fj_ctrl_init(mem, bytes, &cfg, sizeof(cfg) - 8, &c, err, sizeof(err)), FJ_ERR_ABI_MISMATCH);
   EXPECT_EQ(fj_ctrl_init(mem, bytes, &cfg, sizeof(cfg), nullptr, err, sizeof(err)), FJ_ERR_NULL_POINTER);
-  fj_ctrl_config bad = cfg;
-  bad.controller.kind = FJ_CONTROLLER_OPEN_LOOP;
+  fj_config bad = cfg;
+  bad.controller_kind = FJ_CONTROLLER_OPEN_LOOP;
   EXPECT_EQ(fj_ctrl_init(mem, bytes, &bad, sizeof(bad), &c, err, sizeof(err)), FJ_ERR_BAD_KIND);
   EXPECT_NE(std::string(err).find("open-loop"), std::string::npos) << err;
   bad = cfg;
-  bad.dt = 0.01;  // tau = 5 ms below dt
+  bad.simulation_dt = 0.01;  // tau = 5 ms below dt
   EXPECT_EQ(fj_ctrl_init(mem, bytes, &bad, sizeof(bad), &c, err, sizeof(err)), FJ_ERR_TAU_BELOW_DT);
   EXPECT_NE(std::string(err).find("controller.filter_time_constants[0]"), std::string::npos) << err;
   EXPECT_EQ(c, nullptr);
   // Use of a failed buffer is refused.
-  EXPECT_EQ(fj_ctrl_reset(reinterpret_cast<fj_ctrl*>(mem)), FJ_ERR_NULL_POINTER);
+  EXPECT_EQ(fj_ctrl_reset(reinterpret_cast<fj_ctrl*>(mem)), FJ_ERR_BAD_HANDLE);
 
   ASSERT_EQ(fj_ctrl_init(mem, bytes, &cfg, sizeof(cfg), &c, err, sizeof(err)), FJ_OK) << err;
   EXPECT_EQ(static_cast<void*>(c), static_cast<void*>(mem));
@@ -113,9 +113,9 @@ TEST(CtrlApi, SizeAndInitInCallerMemory) {
   fj_ctrl_output out;
   EXPECT_EQ(fj_ctrl_step(c, &in, sizeof(in), &out, sizeof(out)), FJ_OK);
   EXPECT_EQ(fj_ctrl_destroy(c), FJ_OK);  // placed: invalidated, memory untouched otherwise
-  EXPECT_EQ(fj_ctrl_step(c, &in, sizeof(in), &out, sizeof(out)), FJ_ERR_NULL_POINTER);
+  EXPECT_EQ(fj_ctrl_step(c, &in, sizeof(in), &out, sizeof(out)), FJ_ERR_BAD_HANDLE);
   EXPECT_STREQ(fj_ctrl_last_error(c), "not a live controller (destroyed or never initialized)");
-  EXPECT_EQ(fj_ctrl_destroy(c), FJ_ERR_NULL_POINTER);
+  EXPECT_EQ(fj_ctrl_destroy(c), FJ_ERR_BAD_HANDLE);
   EXPECT_EQ(fj_ctrl_destroy(nullptr), FJ_OK);
   // The buffer can be reused.
   ASSERT_EQ(fj_ctrl_init(mem, bytes, &cfg, sizeof(cfg), &c, err, sizeof(err)), FJ_OK) << err;
@@ -126,12 +126,12 @@ TEST(CtrlApi, CallerMemoryConfigureAndHundredThousandStepsDoNotAllocate) {
   if (!flexjoint::testing::allocation_counting_available()) GTEST_SKIP() << "no allocation counting under sanitizers";
   alignas(FJ_CTRL_STORAGE_ALIGN) static unsigned char mem[FJ_CTRL_STORAGE_BYTES];
   for (int32_t kind : {FJ_CONTROLLER_ADSC, FJ_CONTROLLER_DSC, FJ_CONTROLLER_BACKSTEPPING, FJ_CONTROLLER_LQG}) {
-    fj_ctrl_config cfg = corrected();
-    cfg.controller.kind = kind;
-    for (double& tau : cfg.controller.filter_time_constants) tau = 0.01;
-    fj_ctrl_config changed = cfg;
-    changed.controller.surface_gains[0] = 12.0;
-    changed.controller.observer_gains[0] = 12.0;
+    fj_config cfg = corrected();
+    cfg.controller_kind = kind;
+    for (double& tau : cfg.controller_filter_time_constants) tau = 0.01;
+    fj_config changed = cfg;
+    changed.controller_surface_gains[0] = 12.0;
+    changed.controller_observer_gains[0] = 12.0;
     fj_ctrl* c = nullptr;
     char err[256] = {0};
     double checksum = 0.0;
@@ -170,20 +170,20 @@ TEST(CtrlApi, ConfigureIsValidateThenCommit) {
     ASSERT_EQ(fj_ctrl_step(c.h, &in, sizeof(in), &out, sizeof(out)), FJ_OK);
   }
   const std::vector<double> before = state_of(c.h);
-  fj_ctrl_config active, after;
+  fj_config active, after;
   ASSERT_EQ(fj_ctrl_get_config(c.h, &active, sizeof(active)), FJ_OK);
-  fj_ctrl_config bad = active;
-  bad.controller.observer_gains[3] = 1e9;  // not Hurwitz
+  fj_config bad = active;
+  bad.controller_observer_gains[3] = 1e9;  // not Hurwitz
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, sizeof(bad)), FJ_ERR_NOT_HURWITZ);
   EXPECT_NE(std::string(fj_ctrl_last_error(c.h)).find("controller.observer_gains"), std::string::npos);
   bad = active;
-  bad.model.stiffness = -1.0;
+  bad.plant_K = -1.0;
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, sizeof(bad)), FJ_ERR_NON_POSITIVE);
   bad = active;
-  bad.controller.max_measurement_step = kNan;
+  bad.controller_max_measurement_step = kNan;
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, sizeof(bad)), FJ_ERR_NOT_FINITE);
   bad = active;
-  bad.controller.kind = 6;  // no such kind
+  bad.controller_kind = 6;  // no such kind
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, sizeof(bad)), FJ_ERR_BAD_KIND);
   EXPECT_EQ(fj_ctrl_configure(c.h, nullptr, sizeof(bad)), FJ_ERR_NULL_POINTER);
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, 3), FJ_ERR_ABI_MISMATCH);
@@ -194,8 +194,8 @@ TEST(CtrlApi, ConfigureIsValidateThenCommit) {
   EXPECT_EQ(fj_ctrl_get_config(c.h, &after, 1), FJ_ERR_ABI_MISMATCH);
   EXPECT_EQ(fj_ctrl_get_config(c.h, nullptr, sizeof(after)), FJ_ERR_NULL_POINTER);
   // A valid change commits and clears the message.
-  fj_ctrl_config good = active;
-  good.controller.surface_gains[1] = 8.0;
+  fj_config good = active;
+  good.controller_surface_gains[1] = 8.0;
   EXPECT_EQ(fj_ctrl_configure(c.h, &good, sizeof(good)), FJ_OK);
   EXPECT_STREQ(fj_ctrl_last_error(c.h), "");
 }
@@ -203,18 +203,18 @@ TEST(CtrlApi, ConfigureIsValidateThenCommit) {
 TEST(CtrlApi, CreateBadInputs) {
   fj_ctrl* c = reinterpret_cast<fj_ctrl*>(0x1);
   char err[128] = {0};
-  const fj_ctrl_config cfg = corrected();
+  const fj_config cfg = corrected();
   EXPECT_EQ(fj_ctrl_create(&cfg, sizeof(cfg), nullptr, err, sizeof(err)), FJ_ERR_NULL_POINTER);
   EXPECT_EQ(fj_ctrl_create(nullptr, sizeof(cfg), &c, err, sizeof(err)), FJ_ERR_NULL_POINTER);
   EXPECT_EQ(c, nullptr);
   EXPECT_EQ(fj_ctrl_create(&cfg, sizeof(cfg) + 1, &c, err, sizeof(err)), FJ_ERR_ABI_MISMATCH);
-  fj_ctrl_config bad = cfg;
-  bad.controller.max_rejections = 0;
+  fj_config bad = cfg;
+  bad.controller_max_rejections = 0;
   EXPECT_EQ(fj_ctrl_create(&bad, sizeof(bad), &c, err, sizeof(err)), FJ_ERR_OUT_OF_RANGE);
   EXPECT_NE(std::string(err).find("controller.max_rejections"), std::string::npos) << err;
   EXPECT_EQ(fj_ctrl_create(&bad, sizeof(bad), &c, nullptr, 0), FJ_ERR_OUT_OF_RANGE);  // err optional
-  EXPECT_EQ(fj_ctrl_config_default(nullptr, sizeof(bad)), FJ_ERR_NULL_POINTER);
-  EXPECT_EQ(fj_ctrl_config_default(&bad, 8), FJ_ERR_ABI_MISMATCH);
+  EXPECT_EQ(fj_config_default(nullptr, sizeof(bad)), FJ_ERR_NULL_POINTER);
+  EXPECT_EQ(fj_config_default(&bad, 8), FJ_ERR_ABI_MISMATCH);
 }
 
 TEST(CtrlApi, StepBadInputsAndStatuses) {
@@ -252,9 +252,9 @@ TEST(CtrlApi, StepBadInputsAndStatuses) {
 
 TEST(CtrlApi, RunEqualsStepsAndChecksItsArrays) {
   for (int32_t kind : {FJ_CONTROLLER_ADSC, FJ_CONTROLLER_DSC, FJ_CONTROLLER_BACKSTEPPING, FJ_CONTROLLER_LQG}) {
-    fj_ctrl_config cfg = corrected();
-    cfg.controller.kind = kind;
-    for (double& tau : cfg.controller.filter_time_constants) tau = 0.01;
+    fj_config cfg = corrected();
+    cfg.controller_kind = kind;
+    for (double& tau : cfg.controller_filter_time_constants) tau = 0.01;
     Ctrl a(cfg), b(cfg);
     const size_t n = 2000;
     std::vector<double> y(n), x(4 * n), ref(5 * n), u(n), th(4 * n), zh(4 * n), sf(4 * n);
@@ -374,9 +374,9 @@ TEST(CtrlApi, StateRoundTripAndBadStates) {
   EXPECT_EQ(fj_ctrl_state_size(nullptr, &n), FJ_ERR_NULL_POINTER);
   EXPECT_EQ(fj_ctrl_state_size(b.h, nullptr), FJ_ERR_NULL_POINTER);
   // A DSC state does not fit an ADSC controller.
-  fj_ctrl_config dsc = corrected();
-  dsc.controller.kind = FJ_CONTROLLER_DSC;
-  for (double& tau : dsc.controller.filter_time_constants) tau = 0.01;
+  fj_config dsc = corrected();
+  dsc.controller_kind = FJ_CONTROLLER_DSC;
+  for (double& tau : dsc.controller_filter_time_constants) tau = 0.01;
   Ctrl d(dsc);
   std::vector<double> ds = state_of(d.h);
   EXPECT_NE(fj_ctrl_set_state(b.h, ds.data(), ds.size()), FJ_OK);

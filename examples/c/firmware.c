@@ -69,7 +69,7 @@ static union {
 } ctrl_storage;
 
 int main(void) {
-    fj_ctrl_config cfg;
+    fj_config cfg;
     fj_ctrl* ctrl = NULL;
     fj_ctrl_input in;
     fj_ctrl_output out;
@@ -95,9 +95,9 @@ int main(void) {
     }
 
     /* The practical ADSC of python/flexjoint/configs/recommended.toml. */
-    if (fj_ctrl_config_default(&cfg, sizeof cfg) != FJ_OK) return 2;
-    cfg.dt = dt;
-    cfg.controller.kind = FJ_CONTROLLER_ADSC;
+    if (fj_config_default(&cfg, sizeof cfg) != FJ_OK) return 2;
+    cfg.simulation_dt = dt;
+    cfg.controller_kind = FJ_CONTROLLER_ADSC;
     {
         const double k[4] = {47.6115, 828.529, 6245.09, 17204.9};
         const double l[4] = {1.79697, 23.8789, 5.56362, 3.28321};
@@ -105,16 +105,20 @@ int main(void) {
         const double lambda[4] = {273.644, 7463.9, 166928.0, 0.0205992};
         const double th0[4] = {1.0, 0.0625, 2.5, 0.0125};
         const double th_max[4] = {4.0, 0.25, 10.0, 0.05};
-        memcpy(cfg.controller.observer_gains, k, sizeof k);
-        memcpy(cfg.controller.surface_gains, l, sizeof l);
-        memcpy(cfg.controller.filter_time_constants, tau, sizeof tau);
-        memcpy(cfg.controller.adaptation_gains, lambda, sizeof lambda);
-        memcpy(cfg.controller.theta0, th0, sizeof th0);
-        memcpy(cfg.controller.theta_min, th0, sizeof th0);
-        memcpy(cfg.controller.theta_max, th_max, sizeof th_max);
+        memcpy(cfg.controller_observer_gains, k, sizeof k);
+        memcpy(cfg.controller_surface_gains, l, sizeof l);
+        memcpy(cfg.controller_filter_time_constants, tau, sizeof tau);
+        memcpy(cfg.controller_adaptation_gains, lambda, sizeof lambda);
+        memcpy(cfg.controller_theta0, th0, sizeof th0);
+        for (i = 0; i < 4; ++i) {
+            cfg.controller_theta_bounds[i][0] = th0[i];  /* [lo, hi] of theta_hat i */
+            cfg.controller_theta_bounds[i][1] = th_max[i];
+        }
     }
-    cfg.controller.torque_limit = 20.0;
-    cfg.controller.kfilter_init = 1; /* at rest for the first reading */
+    cfg.controller_torque_limit = 20.0;
+    /* The same by key (off the real-time path): what a firmware that reads its gains from a
+     * parameter store by name does. */
+    if (fj_config_set_string(&cfg, sizeof cfg, "controller.kfilter_init", "rest") != FJ_OK) return 2;
 
     status = fj_ctrl_init(ctrl_storage.bytes, sizeof ctrl_storage.bytes, &cfg, sizeof cfg, &ctrl, err, sizeof err);
     if (status != FJ_OK) {

@@ -24,10 +24,10 @@ int main(void) {
     }
     status = fj_config_default(&cfg, sizeof cfg);
     if (status != FJ_OK) return 2;
-    cfg.controller.kind = FJ_CONTROLLER_ADSC;
-    cfg.controller.filter_time_constants[0] = 0.005;
-    cfg.controller.filter_time_constants[1] = 0.005;
-    cfg.controller.filter_time_constants[2] = 0.005;
+    cfg.controller_kind = FJ_CONTROLLER_ADSC;
+    cfg.controller_filter_time_constants[0] = 0.005;
+    cfg.controller_filter_time_constants[1] = 0.005;
+    cfg.controller_filter_time_constants[2] = 0.005;
 
     status = fj_sim_create(&cfg, sizeof cfg, &sim, err, sizeof err);
     if (status != FJ_OK) {

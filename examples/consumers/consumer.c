@@ -18,9 +18,9 @@ int main(void) {
     }
     if (fj_config_default(&cfg, sizeof cfg) != FJ_OK) return 2;
     /* filter constants of 5 ms (the printed 0.2 s diverges, see README) */
-    cfg.controller.filter_time_constants[0] = 0.005;
-    cfg.controller.filter_time_constants[1] = 0.005;
-    cfg.controller.filter_time_constants[2] = 0.005;
+    cfg.controller_filter_time_constants[0] = 0.005;
+    cfg.controller_filter_time_constants[1] = 0.005;
+    cfg.controller_filter_time_constants[2] = 0.005;
     if (fj_sim_create(&cfg, sizeof cfg, &sim, err, sizeof err) != FJ_OK) {
         fprintf(stderr, "fj_sim_create: %s\n", err);
         return 1;

@@ -27,27 +27,26 @@ class RtController {
                     FJ_ABI_VERSION);
       return -1;
     }
-    fj_ctrl_config cfg;
-    if (const int32_t s = fj_ctrl_config_default(&cfg, sizeof cfg); s != FJ_OK) {
-      std::snprintf(msg, len, "fj_ctrl_config_default: %s", fj_status_string(s));
+    fj_config cfg;
+    if (const int32_t s = fj_config_default(&cfg, sizeof cfg); s != FJ_OK) {
+      std::snprintf(msg, len, "fj_config_default: %s", fj_status_string(s));
       return s;
     }
-    cfg.dt = dt;
-    fj_controller_config& k = cfg.controller;
-    k.kind = FJ_CONTROLLER_ADSC;
+    cfg.simulation_dt = dt;
+    cfg.controller_kind = FJ_CONTROLLER_ADSC;
     for (int i = 0; i < 4; ++i) {
-      k.observer_gains[i] = c.observer.gains(i);
-      k.surface_gains[i] = c.surface_gains(i);
-      k.adaptation_gains[i] = c.adaptation_gains(i);
-      k.theta0[i] = c.theta0(i);
-      k.theta_min[i] = c.theta_min(i);
-      k.theta_max[i] = c.theta_max(i);
+      cfg.controller_observer_gains[i] = c.observer.gains(i);
+      cfg.controller_surface_gains[i] = c.surface_gains(i);
+      cfg.controller_adaptation_gains[i] = c.adaptation_gains(i);
+      cfg.controller_theta0[i] = c.theta0(i);
+      cfg.controller_theta_bounds[i][0] = c.theta_min(i);
+      cfg.controller_theta_bounds[i][1] = c.theta_max(i);
     }
-    for (int i = 0; i < 3; ++i) k.filter_time_constants[i] = c.filter_time_constants(i);
-    k.leakage = c.leakage;
-    k.robust_term = c.robust_term;
-    k.torque_limit = c.torque_limit;
-    k.kfilter_init = static_cast<int32_t>(c.kfilter_init);
+    for (int i = 0; i < 3; ++i) cfg.controller_filter_time_constants[i] = c.filter_time_constants(i);
+    cfg.controller_leakage = c.leakage;
+    cfg.controller_robust_term = c.robust_term;
+    cfg.controller_torque_limit = c.torque_limit;
+    cfg.controller_kfilter_init = static_cast<int32_t>(c.kfilter_init);
     size_t bytes = 0, align = 0;
     (void)fj_ctrl_size(&bytes, &align);
     if (bytes > sizeof(storage_) || align > alignof(Storage)) {

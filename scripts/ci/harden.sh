@@ -4,7 +4,7 @@
 #   1. ASan+UBSan build of the C++ suite with clang-14 (FLEXJOINT_SANITIZE=address,undefined), ctest with
 #      leak checks;
 #   2. the pytest suite against that ASan library (LD_PRELOAD of clang's ASan runtime, detect_leaks=0 for Python);
-#   3. valgrind memcheck of the C example (--error-exitcode);
+#   3. valgrind memcheck of the C example and of the heap-handle misuse test (--error-exitcode);
 #   4. ThreadSanitizer: two handles stepped in two threads (cpp/harden/tsan_two_handles.cpp);
 #   5. the fuzzers, ~45 s each (scripts/fuzz.sh; FUZZ_SECONDS overrides).
 # The bad-input corpus (python/tests/corpus) runs in step 2 and in the main pytest.
@@ -61,18 +61,21 @@ LIBSTDCXX=$(g++ -print-file-name=libstdc++.so)
    ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. -x ${HARDEN_ASAN_PYTEST:-$ASAN_SUBSET})
 
 # ---- 3. valgrind on the C example ------------------------------------------------------
-step "valgrind memcheck of the C example"
+step "valgrind memcheck of the C example and of the heap-handle misuse test"
 V=build/valgrind
 cmake -S . -B $V -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLEXJOINT_WERROR=ON >/dev/null
-cmake --build $V --parallel 2 --target fj_example_loop
+cmake --build $V --parallel 2 --target fj_example_loop test_handles
 valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect \
   --show-leak-kinds=definite,indirect $V/examples/c/fj_example_loop
+# fj_sim_destroy twice, a step after destroy, ... (issue 25 item 11): no "Invalid free", no "Invalid read"
+valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect \
+  --show-leak-kinds=definite,indirect $V/cpp/tests/test_handles --gtest_brief=1
 
 # ---- 4. ThreadSanitizer --------------------------------------------------------------
 step "ThreadSanitizer: two handles in two threads"
 mkdir -p build/tsan
 clang++-14 -std=c++17 -O1 -g -fsanitize=thread -Icpp/include -I/usr/include/eigen3 -DEIGEN_NO_DEBUG \
-  cpp/harden/tsan_two_handles.cpp cpp/src/c_api.cpp -o build/tsan/tsan_two_handles -pthread
+  cpp/harden/tsan_two_handles.cpp cpp/src/c_api_*.cpp -o build/tsan/tsan_two_handles -pthread
 TSAN_OPTIONS=halt_on_error=1 build/tsan/tsan_two_handles
 
 # ---- 5. fuzzers ------------------------------------------------------------------------

@@ -2,37 +2,65 @@
  * flexjoint C API (plain C99; no C++ types cross this header).
  *
  * Two handles:
- *  - `fj_ctrl`, the controller alone (backstepping, DSC, ADSC with K-filters):
- *    the caller reads its sensor, calls fj_ctrl_step once per sample and
- *    applies u. It can live in caller-owned memory (fj_ctrl_size, fj_ctrl_init)
- *    for firmware without malloc. See "controller component" below.
+ *  - `fj_ctrl`, the controller alone (backstepping, DSC, ADSC with K-filters,
+ *    lqg, aof): the caller reads its sensor, calls fj_ctrl_step once per sample
+ *    and applies u. It can live in caller-owned memory (fj_ctrl_size,
+ *    fj_ctrl_init) for firmware without malloc. See "controller component".
  *  - `fj_sim`, a closed-loop simulation: runs the flexible-joint plant of
  *    eq. (1) under one of the controllers (or open loop) as a sampled-data loop
  *    at period dt: read the measurement, compute u, hold u while the plant
  *    integrates.
+ * Both are configured by one struct, fj_config, whose members are the
+ * configuration keys (see "configuration").
  *
  * Rules
  *  - Every function returns an int32_t status (FJ_OK = 0, negative = error,
  *    positive = an event such as divergence). fj_status_string() names it; the
- *    handle's fj_sim_last_error() explains the last failure in words.
- *  - fj_sim_create() and fj_sim_configure() are the only calls that may
- *    allocate. fj_sim_reset(), fj_sim_step(), fj_sim_run() and the setters never
- *    allocate, never throw, and run in O(1) per step: fit for a 1 kHz loop.
+ *    handle's fj_sim_last_error() / fj_ctrl_last_error() explains the last
+ *    failure in words. (Exceptions: the functions that return a string, and
+ *    fj_abi_version / fj_abi_minor.)
+ *  - fj_sim_create(), fj_sim_configure() and fj_ctrl_create() are the only
+ *    calls that may allocate. fj_sim_reset(), fj_sim_step(), fj_sim_run(), the
+ *    setters and every fj_ctrl_* call but fj_ctrl_create never allocate, never
+ *    throw, and run in O(1) per step: fit for a 1 kHz loop.
  *  - Every array argument carries its length; every struct argument its size
- *    (sizeof as the caller compiled it), so a caller built against another
- *    layout gets FJ_ERR_ABI_MISMATCH instead of memory corruption.
+ *    (sizeof as the caller compiled it). Structs only ever grow at the end (an
+ *    ABI minor, FJ_ABI_MINOR, adds members; FJ_ABI_VERSION and the SONAME
+ *    change only for a real break): the library accepts the size of every minor
+ *    of its major version, reads the caller's prefix and takes the defaults for
+ *    the members the caller does not know; it writes only the caller's prefix.
+ *    A size it does not know (a newer header than the library, or none of its
+ *    sizes) is FJ_ERR_ABI_MISMATCH (fj_struct_size lists the sizes).
  *  - A call that fails validation leaves the handle exactly as it was.
+ *  - Handles: an fj_sim and an fj_ctrl from fj_ctrl_create are entries of the
+ *    library's table of live handles (not pointers to the object): a handle that
+ *    was destroyed (or never created, or of the other kind) is refused with
+ *    FJ_ERR_BAD_HANDLE by every call, fj_*_destroy included, never freed twice
+ *    or read after the free. Limits: about a million live heap handles; a
+ *    destroyed handle's slot is reused with a new generation, so a stale handle
+ *    could alias a new one only after 2^43 (64-bit; 2^11 on a 32-bit target)
+ *    reuses of that slot. An fj_ctrl placed with fj_ctrl_init is the caller's
+ *    memory with a magic word (cleared by fj_ctrl_destroy).
  *  - Threading: distinct handles (fj_sim or fj_ctrl) are fully independent
- *    (no shared mutable state, no locks): each may be driven from its own
- *    thread. One handle is NOT thread-safe: calls on the same handle must not
- *    overlap (serialize them, e.g. own the handle in the control thread). The
- *    calls without a handle (fj_status_string, fj_version, fj_abi_version,
- *    fj_config_default, fj_ctrl_config_default, fj_ctrl_size,
- *    fj_canonical_params, fj_x_to_z, fj_z_to_x) are safe from any thread. The
- *    string of fj_sim_last_error() / fj_ctrl_last_error() belongs to the handle.
- *    Tested under ThreadSanitizer (cpp/harden/tsan_two_handles.cpp).
+ *    (no shared mutable state; creating and destroying heap handles takes a
+ *    lock, every other call on a handle is lock-free): each may be driven from
+ *    its own thread. One handle is NOT thread-safe: calls on the same handle
+ *    must not overlap (serialize them, e.g. own the handle in the control
+ *    thread), and a handle must not be destroyed while another thread uses it.
+ *    The calls without a handle (fj_status_*, fj_flag_*, fj_version,
+ *    fj_abi_*, fj_key_*, fj_output_*, fj_struct_size, fj_config_default,
+ *    fj_config_set_* / get_* on the caller's own struct, fj_ctrl_size,
+ *    fj_theta_box, fj_canonical_params, fj_x_to_z, fj_z_to_x) are safe from
+ *    any thread. The string of fj_sim_last_error() / fj_ctrl_last_error()
+ *    belongs to the handle. Tested under ThreadSanitizer
+ *    (cpp/harden/tsan_two_handles.cpp).
  *
  * Units: SI throughout (rad, rad/s, s, N m, kg m^2, N m/rad).
+ *
+ * The blocks between "<<< generated" and ">>> generated" come from the lists
+ * in cpp/include/flexjoint/{status,kinds,flags,config_keys,outputs}.def
+ * (cpp/tools/gen_header.cpp writes them; ctest header_fresh fails when they
+ * are stale; regenerate with `cmake --build BUILD --target fj_regenerate_header`).
  */
 #ifndef FLEXJOINT_C_FLEXJOINT_H
 #define FLEXJOINT_C_FLEXJOINT_H
@@ -54,172 +82,323 @@
 extern "C" {
 #endif
 
-/** Bumped whenever a struct layout or a function signature changes. */
-#define FJ_ABI_VERSION 7
+/** The major ABI version: bumped only for a real break (a member removed or
+ *  moved, a signature changed); the SONAME is libflexjoint.so.FJ_ABI_VERSION. */
+#define FJ_ABI_VERSION 8
+/** The minor ABI version: bumped when members are appended to a struct (a new
+ *  configuration key, a new output); a caller built against any minor of this
+ *  major runs against a library of the same or a later minor. */
+#define FJ_ABI_MINOR 0
+
+/** The FJ_ABI_VERSION the library was built with. */
+FJ_API int32_t fj_abi_version(void);
+/** The FJ_ABI_MINOR the library was built with (>= the caller's). */
+FJ_API int32_t fj_abi_minor(void);
+/** Library version string, e.g. "0.1.0". */
+FJ_API const char* fj_version(void);
 
 /* ---------------------------------------------------------------- status -- */
 /** Status codes. 0 = success; negative = the call was rejected and changed
  *  nothing; positive = an event of the run (the call itself was well formed). */
+/* <<< generated: status */
 enum fj_status {
-    FJ_OK = 0,
-    /* events (positive) */
-    FJ_DIVERGED = 1,          /**< state non-finite or beyond divergence_bound: run stopped */
-    FJ_CONTROLLER_FAULT = 2,  /**< controller produced a non-finite u: run stopped, u not applied
-                                   (fj_ctrl_step: u = 0; call fj_ctrl_reset) */
-    FJ_MEASUREMENT_REJECTED = 3, /**< fj_ctrl_step / fj_sim_step: the reading was non-finite or jumped
-                                      implausibly: u held, estimates not updated; not a stop */
-    /* errors (negative) */
-    FJ_ERR_NULL_POINTER = -1,   /**< a required pointer is NULL */
-    FJ_ERR_BAD_LENGTH = -2,     /**< an array length or struct size does not match */
-    FJ_ERR_NOT_FINITE = -3,     /**< a value is NaN or infinite */
-    FJ_ERR_NON_POSITIVE = -4,   /**< a value that must be > 0 is not (inertia, stiffness, dt, tau) */
-    FJ_ERR_NOT_HURWITZ = -5,    /**< observer gains k do not make A0 = A - k e1^T Hurwitz */
-    FJ_ERR_TAU_BELOW_DT = -6,   /**< a filter time constant is smaller than the sample period */
-    FJ_ERR_NEGATIVE = -7,       /**< a gain or magnitude that must be >= 0 is negative */
-    FJ_ERR_BAD_KIND = -8,       /**< unknown controller or disturbance kind */
-    FJ_ERR_OUT_OF_RANGE = -9,   /**< a count or index is outside its allowed range */
-    FJ_ERR_ALLOCATION = -10,    /**< out of memory in create/configure */
-    FJ_ERR_INTERNAL = -11,      /**< an unexpected internal failure (a bug: please report) */
-    FJ_ERR_ABI_MISMATCH = -12,  /**< struct size differs from the library's */
-    FJ_ERR_STOPPED = -13        /**< the run has stopped (diverged or faulted): call fj_sim_reset */
+    FJ_OK = 0,  /**< success */
+    FJ_DIVERGED = 1,  /**< state non-finite or beyond divergence_bound: run stopped */
+    FJ_CONTROLLER_FAULT = 2,  /**< controller produced a non-finite u: run stopped, u not applied (fj_ctrl_step: u = 0; call fj_ctrl_reset) */
+    FJ_MEASUREMENT_REJECTED = 3,  /**< fj_ctrl_step / fj_sim_step: the reading was non-finite or jumped implausibly: u held, estimates not updated; not a stop */
+    FJ_ERR_NULL_POINTER = -1,  /**< a required pointer is NULL */
+    FJ_ERR_BAD_LENGTH = -2,  /**< an array length does not match (or a list has more values than its capacity) */
+    FJ_ERR_NOT_FINITE = -3,  /**< a value is NaN or infinite */
+    FJ_ERR_NON_POSITIVE = -4,  /**< a value that must be > 0 is not (inertia, stiffness, dt, tau) */
+    FJ_ERR_NOT_HURWITZ = -5,  /**< observer gains k do not make A0 = A - k e1^T Hurwitz */
+    FJ_ERR_TAU_BELOW_DT = -6,  /**< a filter time constant is smaller than the sample period */
+    FJ_ERR_NEGATIVE = -7,  /**< a gain or magnitude that must be >= 0 is negative */
+    FJ_ERR_BAD_KIND = -8,  /**< unknown controller / disturbance kind or enum name; a key read or written as the wrong type */
+    FJ_ERR_OUT_OF_RANGE = -9,  /**< a count, index or integer is outside its allowed range */
+    FJ_ERR_ALLOCATION = -10,  /**< out of memory in create/configure */
+    FJ_ERR_INTERNAL = -11,  /**< an unexpected internal failure (a bug: please report) */
+    FJ_ERR_ABI_MISMATCH = -12,  /**< a struct size the library does not know, or an fj_config whose header fj_config_default did not write */
+    FJ_ERR_STOPPED = -13,  /**< the run has stopped (diverged or faulted): call fj_sim_reset */
+    FJ_ERR_UNKNOWN_KEY = -14,  /**< fj_config_set_* / get_*: no such key, a host-only key, or a key newer than the caller's fj_config */
+    FJ_ERR_BAD_HANDLE = -15,  /**< the handle is not live: destroyed, never created, or an fj_sim passed as an fj_ctrl (or the reverse) */
 };
+/* >>> generated: status */
 
-/** Static English name and meaning of a status code; never NULL. */
+/** Static English name and meaning of a status code; never NULL
+ *  ("unknown status code" for a code that is not in enum fj_status). */
 FJ_API const char* fj_status_string(int32_t status);
 /** The code's identifier without the prefix, lower case (FJ_ERR_NOT_FINITE ->
  *  "not_finite", FJ_MEASUREMENT_REJECTED -> "measurement_rejected"); NULL for
- *  a code that is not in enum fj_status. The one table both languages read. */
+ *  a code that is not in enum fj_status. */
 FJ_API const char* fj_status_name(int32_t status);
+/** Number of status codes (the enumerators of enum fj_status). */
+FJ_API int32_t fj_status_count(size_t* n);
+/** The i-th status code (i < fj_status_count); FJ_ERR_OUT_OF_RANGE past the end. */
+FJ_API int32_t fj_status_at(size_t i, int32_t* code);
 
-/** Library version string, e.g. "0.1.0". */
-FJ_API const char* fj_version(void);
-/** The FJ_ABI_VERSION the library was built with. */
-FJ_API int32_t fj_abi_version(void);
+/* ----------------------------------------------------------------- flags -- */
+/** Bits of fj_sample.flags and fj_ctrl_output.flags. */
+/* <<< generated: flags */
+#define FJ_FLAG_SATURATED 1  /**< u was clamped to the torque limit */
+#define FJ_FLAG_PROJECTION 2  /**< theta_hat was clamped to its bounds */
+#define FJ_FLAG_REJECTED 4  /**< the reading was rejected: u held (status FJ_MEASUREMENT_REJECTED) */
+#define FJ_FLAG_REACQUIRED 8  /**< accepted after max_rejections rejections despite its jump */
+#define FJ_FLAG_FROZEN 16  /**< rejected as a frozen sensor (with FJ_FLAG_REJECTED) */
+#define FJ_FLAG_RESTARTED 32  /**< first reading after a gap >= 0.1 s: filters restarted at rest on it */
+#define FJ_FLAG_REDUCED_BANDWIDTH 64  /**< lqg: the saturation supervisor runs a lower bandwidth rung; aof: the limit-cycle supervisor runs a lower gain rung */
+/* >>> generated: flags */
 
-/* ---------------------------------------------------------------- config -- */
-#define FJ_MAX_SINE_TERMS 8    /**< terms of a sum-of-sines signal */
+/** Number of flag bits. */
+FJ_API int32_t fj_flag_count(size_t* n);
+/** The i-th flag: its bit, its name ("saturated") and doc (any pointer may be
+ *  NULL); FJ_ERR_OUT_OF_RANGE past the end. */
+FJ_API int32_t fj_flag_at(size_t i, int32_t* bit, const char** name, const char** doc);
+
+/* --------------------------------------------------------- configuration -- */
+#define FJ_MAX_SINE_TERMS 8     /**< terms of a sum-of-sines signal */
 #define FJ_MAX_PLANT_CHANGES 16 /**< timed parameter changes in one run */
 
-/** Controller kinds. */
+/** The values of the enum-valued keys (fj_config_set_string takes their names). */
+/* <<< generated: kinds */
+/** controller.kind */
 enum fj_controller_kind {
-    FJ_CONTROLLER_OPEN_LOOP = 0,     /**< u = open-loop sum of sines; K-filters run as an observer */
-    FJ_CONTROLLER_BACKSTEPPING = 1,  /**< full state, known parameters, analytic derivatives */
-    FJ_CONTROLLER_DSC = 2,           /**< full state, known parameters, first-order filters */
-    FJ_CONTROLLER_ADSC = 3,          /**< y = q1 only, K-filters, adaptive (eq. 15-30) */
-    FJ_CONTROLLER_LQG = 4,           /**< y = q1 only, known nominal model: flatness feedforward,
-                                          Kalman filter with a disturbance state, pole placement (lqg.hpp) */
-    FJ_CONTROLLER_AOF = 5            /**< y = q1 only, adaptive output feedback for hardware (aof.hpp) */
+    FJ_CONTROLLER_OPEN_LOOP = 0,  /**< "open-loop": u = open-loop sum of sines; K-filters run as an observer */
+    FJ_CONTROLLER_BACKSTEPPING = 1,  /**< "backstepping": full state, known parameters, analytic derivatives */
+    FJ_CONTROLLER_DSC = 2,  /**< "dsc": full state, known parameters, first-order filters */
+    FJ_CONTROLLER_ADSC = 3,  /**< "adsc": y = q1 only, K-filters, adaptive (eq. 15-30) */
+    FJ_CONTROLLER_LQG = 4,  /**< "lqg": y = q1 only, known nominal model: flatness feedforward, Kalman filter with a disturbance state, pole placement (lqg.hpp) */
+    FJ_CONTROLLER_AOF = 5,  /**< "aof": y = q1 only, adaptive output feedback for hardware (aof.hpp) */
 };
-
-/** Gains of FJ_CONTROLLER_AOF (aof.hpp). */
-typedef struct fj_aof_params {
-    double bandwidth;            /**< w_c [rad/s] > 0: tracking-error poles (s + w_c)^4 */
-    double observer_bandwidth;   /**< w_o [rad/s] > 0: observer poles (s + w_o)^5 */
-    double regressor_bandwidth;  /**< lambda [rad/s] > 0: regression filter lambda^4/(s + lambda)^4 */
-    double forgetting_time;      /**< T_f [s] > 0 (INFINITY: none): the estimator's covariance drifts by P0_3 dt/T_f per sample along the load direction */
-    double dead_zone;            /**< [N m] >= 0 on the filtered prediction error */
-    double covariance[4];        /**< diagonal of P0, >= 0 (aof.hpp section 4) */
-    double identified_bandwidth;          /**< w_ic [rad/s] >= 0: Butterworth feedback poles after the start-up identification; 0: keep (s + w_c)^4 */
-    double identified_observer_bandwidth; /**< w_io [rad/s] >= 0: Butterworth observer poles after the start-up identification; 0: keep (s + w_o)^5 */
-    double activity_low;    /**< [N m] >= 0: disturbance activity at which the gains start toward the rejecting ones (with the identified gains) */
-    double activity_high;   /**< [N m] > activity_low: activity at which the rejecting gains are fully in */
-    double rejection_boost; /**< >= 1: radius ratio of the rejecting Butterworth patterns to the identified ones; 1: off */
-    double rejection_observer_bandwidth; /**< w_ro [rad/s] >= 0: radius of the rejecting observer pattern; 0: rejection_boost w_io (ABI 7) */
-} fj_aof_params;
-
-/** Disturbance kinds: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
+/** disturbance.kind: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
 enum fj_disturbance_kind {
-    FJ_DISTURBANCE_NONE = 0,
-    FJ_DISTURBANCE_SINE = 1,  /**< d = amplitude sin(frequency t) */
-    FJ_DISTURBANCE_STEP = 2   /**< d = amplitude for t >= step_time, else 0 */
+    FJ_DISTURBANCE_NONE = 0,  /**< "none": d = 0 */
+    FJ_DISTURBANCE_SINE = 1,  /**< "sine": d = amplitude sin(frequency t) */
+    FJ_DISTURBANCE_STEP = 2,  /**< "step": d = amplitude for t >= step_time, else 0 */
 };
+/** controller.kfilter_init */
+enum fj_kfilter_init {
+    FJ_KFILTER_INIT_ZERO = 0,  /**< "zero": the K-filters start at zero (the paper) */
+    FJ_KFILTER_INIT_REST = 1,  /**< "rest": the K-filters start at rest for the first measured y */
+};
+/* >>> generated: kinds */
 
-/** Physical parameters of eq. (1). */
-typedef struct fj_plant_params {
-    double link_inertia;    /**< I   [kg m^2] > 0 */
-    double motor_inertia;   /**< J   [kg m^2] > 0 */
-    double stiffness;       /**< K   [N m/rad] > 0 */
-    double gravity_torque;  /**< Mgl [N m] >= 0 */
-} fj_plant_params;
-
-/** s(t) = sum_j amplitude[j] sin(frequency[j] t + phase[j]), j < n_terms. */
-typedef struct fj_sine_sum {
-    int32_t n_terms;                       /**< 0..FJ_MAX_SINE_TERMS */
-    double amplitude[FJ_MAX_SINE_TERMS];   /**< signal units */
-    double frequency[FJ_MAX_SINE_TERMS];   /**< rad/s */
-    double phase[FJ_MAX_SINE_TERMS];       /**< rad */
-} fj_sine_sum;
-
-typedef struct fj_disturbance {
-    int32_t kind;       /**< enum fj_disturbance_kind */
-    double amplitude;   /**< N m */
-    double frequency;   /**< rad/s (sine) */
-    double step_time;   /**< s (step) */
-} fj_disturbance;
-
-/** At the first sample with t >= time, the plant parameters whose bit is set
- *  in `mask` (1 = I, 2 = J, 4 = K, 8 = Mgl) take the values in `params`. */
+/** A timed change of the plant: at the first sample with time >= t, the
+ *  parameters whose bit is set in mask (FJ_PLANT_CHANGE_I, ...) take these
+ *  values (the others keep theirs). */
 typedef struct fj_plant_change {
-    double time;            /**< s */
-    uint32_t mask;
-    fj_plant_params params;
+    double t;        /**< s, >= 0, not before the previous change */
+    uint32_t mask;   /**< FJ_PLANT_CHANGE_I | _J | _K | _MGL */
+    double I;        /**< kg m^2 */
+    double J;        /**< kg m^2 */
+    double K;        /**< N m/rad */
+    double Mgl;      /**< N m */
 } fj_plant_change;
+#define FJ_PLANT_CHANGE_I 1u
+#define FJ_PLANT_CHANGE_J 2u
+#define FJ_PLANT_CHANGE_K 4u
+#define FJ_PLANT_CHANGE_MGL 8u
 
-typedef struct fj_controller_config {
-    int32_t kind;                       /**< enum fj_controller_kind */
-    double observer_gains[4];           /**< k (eq. 12); A0 = A - k e1^T must be Hurwitz */
-    double surface_gains[4];            /**< l1..l4 (ADSC) or c1..c4 (baselines), >= 0 */
-    double filter_time_constants[3];    /**< tau2..tau4 [s] (ADSC) or the DSC filters; >= dt */
-    double adaptation_gains[4];         /**< diagonal of Lambda (eq. 18), >= 0 */
-    double leakage;                     /**< eta >= 0 (sigma-modification, eq. 18) */
-    double theta0[4];                   /**< theta_hat(0) */
-    double robust_term;                 /**< Delta [N m] (eq. 30), subtracted from u */
-    fj_sine_sum open_loop_input;        /**< u(t) for FJ_CONTROLLER_OPEN_LOOP [N m] */
-    double torque_limit;                /**< abs(u) <= torque_limit [N m], > 0; INFINITY: none. ADSC: the
-                                             K-filters see the applied torque, adaptation pauses while clamped */
-    double theta_min[4];                /**< projection box of theta_hat (-INFINITY: none) */
-    double theta_max[4];                /**< (INFINITY: none); a finite theta_min[3] must be > 0 */
-    int32_t kfilter_init;               /**< 0: K-filters start at zero (paper); 1: at rest for y(0) */
-    /* measurement plausibility (fj_ctrl_step; also in the simulation loop) */
-    double max_velocity;                /**< bound on the measured positions' speed [rad/s] > 0 (default 100;
-                                             INFINITY: no jump check) */
-    double max_measurement_step;        /**< largest accepted jump per sample [rad] > 0; 0 (default):
-                                             max_velocity dt; INFINITY: no jump check */
-    int32_t max_rejections;             /**< after this many consecutive rejections (>= 1, default 100) the
-                                             next finite reading is accepted (re-acquired) */
-    int32_t frozen_samples;             /**< frozen sensor: a reading bit-identical for more than this many
-                                             samples (default 50; 0: off) while y_d moved more than */
-    double frozen_reference_change;     /**< this [rad] (> 0, default 0.01) is rejected, u held at the
-                                             torque before the frozen run began */
-    fj_aof_params aof;                  /**< FJ_CONTROLLER_AOF; it needs finite theta_min/theta_max */
-    double bandwidth;                   /**< lqg: closed-loop bandwidth [rad/s], 0 < bandwidth dt <= 1 */
-    double observer_bandwidth;          /**< lqg: Kalman filter bandwidth [rad/s], 0 < it dt <= 1 */
-} fj_controller_config;
-
+/** The whole configuration of a simulation (fj_sim) or a controller (fj_ctrl,
+ *  which reads simulation.dt, the nominal plant.I/J/K/Mgl and controller.*):
+ *  one member per configuration key, named after the TOML key with '.' -> '_'
+ *  (plant.Mgl -> plant_Mgl, controller.aof.bandwidth ->
+ *  controller_aof_bandwidth). `flexjoint keys` and docs/keys.md list every key
+ *  with its type, default, unit, range and meaning.
+ *
+ *  Use: fj_config_default(&cfg, sizeof cfg) first (it writes the header and
+ *  the defaults: the paper's scenario with the printed ADSC gains), then set
+ *  members directly or by key with fj_config_set_* (off the real-time path):
+ *      fj_config cfg;
+ *      fj_config_default(&cfg, sizeof cfg);
+ *      cfg.controller_filter_time_constants[0] = 0.005;              (a member)
+ *      fj_config_set_double(&cfg, sizeof cfg, "controller.aof.bandwidth", 6.0);
+ *      fj_config_set_string(&cfg, sizeof cfg, "controller.kind", "aof");
+ *  Every entry point checks the header (a struct not initialized by
+ *  fj_config_default, or of another major ABI, is FJ_ERR_ABI_MISMATCH) and
+ *  the size; the values are validated at create / configure, with messages
+ *  naming the key. Members are only appended (by a minor ABI version). */
 typedef struct fj_config {
-    double dt;                   /**< sample period [s] > 0 (default 1e-3) */
-    int32_t plant_substeps;      /**< RK4 sub-steps per sample, 1..1000 */
-    double divergence_bound;     /**< stop when max|x_i| exceeds this (> 0) */
-    fj_plant_params plant;
-    double x0[4];                /**< [q1, q1', q2, q2'] at t = 0 */
-    fj_sine_sum reference;       /**< y_d(t) [rad] */
-    double reference_transition_time; /**< start-up transition from the measured q1(0) [s]; 0: none */
-    int32_t encoder_counts_per_rev;   /**< quantization of the measured q1; 0: none */
-    double measurement_noise_std;     /**< additive Gaussian noise on the measured q1 [rad], >= 0 */
-    uint64_t noise_seed;              /**< seed of the (deterministic) noise */
-    int32_t measurement_delay;        /**< 0 or 1 sample */
-    fj_disturbance disturbance;
-    int32_t n_plant_changes;     /**< 0..FJ_MAX_PLANT_CHANGES */
-    fj_plant_change plant_changes[FJ_MAX_PLANT_CHANGES];
-    fj_controller_config controller;
+    uint32_t abi_version;  /**< written by fj_config_default: FJ_ABI_VERSION */
+    uint32_t struct_size;  /**< written by fj_config_default: the cfg_size it was given */
+/* <<< generated: config */
+    double simulation_dt;  /**< simulation.dt [s] (> 0): sample period of the controller (u held over it) */
+    int32_t simulation_plant_substeps;  /**< simulation.plant_substeps (1..1000): RK4 sub-steps of the plant per sample */
+    double simulation_divergence_bound;  /**< simulation.divergence_bound (> 0): stop the run when max abs(x_i) exceeds it */
+    double plant_I;  /**< plant.I [kg m^2] (> 0): link inertia I of eq. (1) (fj_ctrl: the nominal model of the baselines and lqg) */
+    double plant_J;  /**< plant.J [kg m^2] (> 0): motor inertia J of eq. (1) */
+    double plant_K;  /**< plant.K [N m/rad] (> 0): joint stiffness K of eq. (1) */
+    double plant_Mgl;  /**< plant.Mgl [N m] (>= 0): gravity torque Mgl of eq. (1) */
+    double plant_x0[4];  /**< plant.x0 [rad, rad/s] (finite): [q1, q1', q2, q2'] at t = 0 */
+    int32_t plant_encoder_counts_per_rev;  /**< plant.encoder_counts_per_rev (>= 0): quantization of the measured q1 (0: none) */
+    double plant_measurement_noise_std;  /**< plant.measurement_noise_std [rad] (>= 0): standard deviation of the Gaussian noise on the measured q1 */
+    uint64_t plant_noise_seed;  /**< plant.noise_seed (0 .. 2^64 - 1): seed of the deterministic noise (xoshiro256**) */
+    int32_t plant_measurement_delay;  /**< plant.measurement_delay [samples] (0 or 1): delay of the measured q1 */
+    int32_t reference_n_terms;  /**< reference.n_terms (0..8): terms of the reference sum of sines (the length of its three lists) */
+    double reference_amplitudes[FJ_MAX_SINE_TERMS];  /**< reference.amplitudes [rad] (finite): y_d = sum A sin(w t + p): the amplitudes A, up to 8 terms; the first reference_n_terms used */
+    double reference_frequencies[FJ_MAX_SINE_TERMS];  /**< reference.frequencies [rad/s] (finite, abs(w) <= pi/dt): y_d: the frequencies w; the first reference_n_terms used */
+    double reference_phases[FJ_MAX_SINE_TERMS];  /**< reference.phases [rad] (finite): y_d: the phases p (the three lists have one length); the first reference_n_terms used */
+    double reference_transition_time;  /**< reference.transition_time [s] (0 or >= dt): start-up transition T: the controller's reference starts at the measured q1(0) at rest and joins y_d with time constant T (0: off) */
+    int32_t disturbance_kind;  /**< disturbance.kind (a choice): disturbance torque d(t) on the motor: none, sine (A sin(w t)), step (A for t >= step_time); enum fj_disturbance_kind */
+    double disturbance_amplitude;  /**< disturbance.amplitude [N m] (finite): amplitude A of the disturbance */
+    double disturbance_frequency;  /**< disturbance.frequency [rad/s] (finite; sine: abs(w) <= pi/dt): frequency w of the sine disturbance */
+    double disturbance_step_time;  /**< disturbance.step_time [s] (finite): time of the step disturbance */
+    int32_t plant_change_count;  /**< plant_change.count (0..16): number of timed plant changes */
+    fj_plant_change plant_change[FJ_MAX_PLANT_CHANGES];  /**< plant_change [s, plant.*] (t >= 0 in order; the parameters valid): timed parameter changes, e.g. [{t=10.0, Mgl=7.5}] (keys t, I, J, K, Mgl; up to 16); the first plant_change_count used */
+    int32_t controller_kind;  /**< controller.kind (a choice): the controller: open-loop, backstepping, dsc, adsc (the paper), lqg (known-model baseline), aof (hardware); enum fj_controller_kind */
+    double controller_observer_gains[4];  /**< controller.observer_gains (A0 = A - k e1^T Hurwitz): k of the K-filters (eq. 12) */
+    double controller_surface_gains[4];  /**< controller.surface_gains (>= 0): l1..l4 (ADSC), c1..c4 (backstepping, DSC) */
+    double controller_filter_time_constants[3];  /**< controller.filter_time_constants [s] (>= dt): tau2..tau4 (ADSC), the DSC filters */
+    double controller_adaptation_gains[4];  /**< controller.adaptation_gains (>= 0): diagonal of Lambda (eq. 18) */
+    double controller_leakage;  /**< controller.leakage (>= 0): eta: sigma-modification of the adaptation (eq. 18) */
+    double controller_theta0[4];  /**< controller.theta0 (finite; adsc: within theta_bounds): theta_hat(0) */
+    double controller_robust_term;  /**< controller.robust_term [N m] (finite): Delta, subtracted from u (eq. 30) */
+    int32_t controller_open_loop_input_n_terms;  /**< controller.open_loop_input.n_terms (0..8): terms of the open-loop input (the length of its three lists) */
+    double controller_open_loop_input_amplitudes[FJ_MAX_SINE_TERMS];  /**< controller.open_loop_input.amplitudes [N m] (finite): open-loop: u(t) = sum A sin(w t + p), the amplitudes A; the first controller_open_loop_input_n_terms used */
+    double controller_open_loop_input_frequencies[FJ_MAX_SINE_TERMS];  /**< controller.open_loop_input.frequencies [rad/s] (finite, abs(w) <= pi/dt): open-loop input: the frequencies w; the first controller_open_loop_input_n_terms used */
+    double controller_open_loop_input_phases[FJ_MAX_SINE_TERMS];  /**< controller.open_loop_input.phases [rad] (finite): open-loop input: the phases p; the first controller_open_loop_input_n_terms used */
+    double controller_torque_limit;  /**< controller.torque_limit [N m] (> 0, or none): abs(u) <= limit; ADSC feeds the clamped torque to its K-filters and pauses adaptation while clamped; INFINITY: none */
+    double controller_theta_bounds[4][2];  /**< controller.theta_bounds (lo <= hi; a finite lower bound of theta4 > 0; or none): projection box of theta_hat, [[lo, hi] x 4] (none: no projection); [i][0] lo, [i][1] hi; -INFINITY, INFINITY: none */
+    double controller_parameter_ranges[4][2];  /**< controller.parameter_ranges (0 < lo <= hi (Mgl: 0 <= lo); not with theta_bounds; or none): instead of theta_bounds: {I=[lo,hi], J, K, Mgl}, mapped through theta = [I + J, Mgl J/K, Mgl, I J/K]; [I, J, K, Mgl][lo, hi]; NaN: none */
+    int32_t controller_kfilter_init;  /**< controller.kfilter_init (a choice): K-filters start at zero (paper) or at rest for the first measured q1; enum fj_kfilter_init */
+    double controller_aof_bandwidth;  /**< controller.aof.bandwidth [rad/s] (> 0, <= pi/dt): aof: tracking-error poles (s + w_c)^4 */
+    double controller_aof_observer_bandwidth;  /**< controller.aof.observer_bandwidth [rad/s] (> 0, <= pi/dt): aof: extended-state observer poles (s + w_o)^5; the noise knob */
+    double controller_aof_regressor_bandwidth;  /**< controller.aof.regressor_bandwidth [rad/s] (> 0, <= pi/dt): aof: the estimator's regression filter lambda^4/(s + lambda)^4 */
+    double controller_aof_forgetting_time;  /**< controller.aof.forgetting_time [s] (> 0 (inf: none)): aof: the estimator's covariance drifts by P0_3 dt/T_f per sample along the load direction [0, theta_c2/theta_c3, 1, 0] */
+    double controller_aof_dead_zone;  /**< controller.aof.dead_zone [N m] (>= 0): aof: dead zone on the filtered prediction error */
+    double controller_aof_covariance[4];  /**< controller.aof.covariance (>= 0): aof: P0 (units of the prediction-error variance); P(0) = 10 P0 for the start-up identification */
+    double controller_aof_identified_bandwidth;  /**< controller.aof.identified_bandwidth [rad/s] (>= 0, <= pi/dt): aof: after the start-up identification the feedback blends to Butterworth poles of this radius; 0: keep (s + w_c)^4 */
+    double controller_aof_identified_observer_bandwidth;  /**< controller.aof.identified_observer_bandwidth [rad/s] (>= 0, <= pi/dt): aof: ... and the observer switches to Butterworth poles of this radius; 0: keep (s + w_o)^5 */
+    double controller_aof_activity_low;  /**< controller.aof.activity_low [N m] (>= 0): aof, with both identified bandwidths: activity (RMS of the band-limited lumped-disturbance estimate about its 1 s mean) at which observer and feedback start toward the rejecting patterns */
+    double controller_aof_activity_high;  /**< controller.aof.activity_high [N m] (> activity_low): aof: activity at which the rejecting patterns are fully in */
+    double controller_aof_rejection_boost;  /**< controller.aof.rejection_boost (>= 1): aof: radius of the rejecting Butterworth patterns / the identified ones (1: no scheduling) */
+    double controller_aof_rejection_observer_bandwidth;  /**< controller.aof.rejection_observer_bandwidth [rad/s] (>= 0, <= pi/dt): aof: radius of the rejecting observer pattern, for a wider observer / feedback ratio while rejecting; 0: rejection_boost x identified_observer_bandwidth */
+    double controller_max_velocity;  /**< controller.max_velocity [rad/s] (> 0 (inf: no jump check)): physical bound on the measured positions' speed: a reading that jumps more than max_velocity dt per sample is rejected (u held) */
+    double controller_max_measurement_step;  /**< controller.max_measurement_step [rad] (>= 0 (inf: no jump check)): largest accepted jump of a reading per sample; 0: max_velocity dt */
+    int32_t controller_max_rejections;  /**< controller.max_rejections [samples] (>= 1): after this many consecutive rejected readings the next finite one is accepted (re-acquired) */
+    int32_t controller_frozen_samples;  /**< controller.frozen_samples [samples] (>= 0 (0: off)): a reading bit-identical for more than this many samples while y_d moved more than frozen_reference_change is a frozen sensor: rejected, u held */
+    double controller_frozen_reference_change;  /**< controller.frozen_reference_change [rad] (> 0): see frozen_samples */
+    double controller_bandwidth;  /**< controller.bandwidth [rad/s] (0 < bandwidth dt <= 1): lqg: closed-loop bandwidth: the plant poles on the Butterworth circle of this radius */
+    double controller_observer_bandwidth;  /**< controller.observer_bandwidth [rad/s] (0 < it dt <= 1): lqg: Kalman filter bandwidth (its 5 poles, disturbance state included, near the Butterworth circle of this radius) */
+/* >>> generated: config */
 } fj_config;
 
-/** Fill *cfg with the paper's scenario: I = J = 1, K = 40, Mgl = 5,
+/** Fill *cfg (cfg_size = sizeof(fj_config) as the caller compiled it) with the
+ *  header and the defaults: the paper's scenario: I = J = 1, K = 40, Mgl = 5,
  *  x0 = [0.5, 0, 0, 0], y_d = sin t, dt = 1 ms, ADSC with the printed gains
- *  (k = [10 50 110 80], l = [10 9 6 4], tau = 0.2, Lambda = diag(950 60 830 0.3)),
- *  eta = 0, theta_hat(0) = 0, Delta = 0; no torque limit, no projection, ideal
- *  measurement, no start-up transition. cfg_size must be sizeof(fj_config). */
+ *  (k = [10 50 110 80], l = [10 9 6 4], tau = 0.2, Lambda = diag(950 60 830
+ *  0.3)), eta = 0, theta_hat(0) = 0, Delta = 0; no torque limit, no
+ *  projection, ideal measurement, no start-up transition. */
 FJ_API int32_t fj_config_default(fj_config* cfg, size_t cfg_size);
+
+/* ---------------------------------------------------------- the key table -- */
+/** How a key is stored (fj_key_info.type). */
+enum fj_key_type {
+    FJ_KEY_DOUBLE = 0,      /**< double (count 1) or double[count] */
+    FJ_KEY_OPTIONAL = 1,    /**< double; INFINITY = none */
+    FJ_KEY_INT32 = 2,       /**< int32_t */
+    FJ_KEY_UINT64 = 3,      /**< uint64_t */
+    FJ_KEY_ENUM = 4,        /**< int32_t, one of `choices` (value = index) */
+    FJ_KEY_COUNT = 5,       /**< int32_t: the used length of the lists whose count_offset is this key's offset */
+    FJ_KEY_LIST = 6,        /**< double[count] of which the int32_t at count_offset are used */
+    FJ_KEY_PAIRS = 7,       /**< double[count][2]: [lo, hi] pairs; none = [-INFINITY, INFINITY] each */
+    FJ_KEY_RANGES = 8,      /**< double[4][2]: [lo, hi] of I, J, K, Mgl; none = NaN */
+    FJ_KEY_CHANGES = 9,     /**< fj_plant_change[count], the int32_t at count_offset used */
+    FJ_KEY_HOST_DOUBLE = 10,/**< not in fj_config: read by the Python package (host_default) */
+    FJ_KEY_HOST_INT = 11    /**< not in fj_config: read by the Python package (host_default) */
+};
+#define FJ_KEY_USE_SIM 1u      /**< fj_sim reads the key */
+#define FJ_KEY_USE_CTRL 2u     /**< fj_ctrl reads the key */
+#define FJ_KEY_USE_HOST 4u     /**< only the Python package reads it (not in fj_config) */
+#define FJ_KEY_INTERNAL 8u     /**< not a configuration-file key (the count of a list) */
+
+/** One configuration key (fj_key_at). Strings are static. */
+typedef struct fj_key_info {
+    const char* path;     /**< "controller.aof.bandwidth" */
+    const char* member;   /**< "controller_aof_bandwidth"; NULL for a host-only key */
+    int32_t type;         /**< enum fj_key_type */
+    uint32_t use;         /**< FJ_KEY_USE_* | FJ_KEY_INTERNAL */
+    size_t count;         /**< 1, the array length, the list capacity, the pairs */
+    size_t offset;        /**< offsetof(fj_config, member); SIZE_MAX for a host-only key */
+    size_t size;          /**< sizeof the member (0 for a host-only key) */
+    size_t count_offset;  /**< LIST, CHANGES: offset of the int32_t count; else SIZE_MAX */
+    const char* const* choices;  /**< ENUM: the names, value = index; else NULL */
+    size_t n_choices;     /**< ENUM: number of choices; else 0 */
+    const char* unit;     /**< SI unit, "" for none */
+    const char* range;    /**< the values the validation accepts, in words */
+    const char* doc;      /**< one line */
+    double host_default;  /**< host-only keys: the default; else NaN (read fj_config_default) */
+    int32_t abi_minor;    /**< the FJ_ABI_MINOR in which the key appeared */
+} fj_key_info;
+
+/** Number of keys of the table. */
+FJ_API int32_t fj_key_count(size_t* n);
+/** The i-th key (i < fj_key_count); writes info_size bytes (sizeof as the
+ *  caller compiled it); FJ_ERR_OUT_OF_RANGE past the end. */
+FJ_API int32_t fj_key_at(size_t i, fj_key_info* info, size_t info_size);
+/** The index of the key `path` (FJ_ERR_UNKNOWN_KEY if none). */
+FJ_API int32_t fj_key_find(const char* path, size_t* index);
+
+/*
+ * Key-value access to an fj_config (off the real-time path; the struct members
+ * are the fast way). `path` is a key of the table, or one element of it:
+ * "plant.x0[2]" (an array or a list: index < count; a list's count does not
+ * change), "controller.theta_bounds[1][0]" (pairs: [i][0] = lo, [i][1] = hi;
+ * also for parameter_ranges, i = 0..3 for I, J, K, Mgl),
+ * "plant_change[3].Mgl" (t, I, J, K, Mgl: setting a parameter sets its mask
+ * bit; setting any field of change i raises plant_change.count to i + 1).
+ * Values are not validated here (fj_sim_create / configure / fj_ctrl_* do,
+ * with messages naming the key). Statuses: FJ_ERR_UNKNOWN_KEY (no such key, a
+ * host-only key, or a key newer than the caller's struct), FJ_ERR_BAD_KIND (the
+ * key has another type, or an unknown enum name), FJ_ERR_OUT_OF_RANGE (an
+ * integer that does not fit the member, an index past the end),
+ * FJ_ERR_BAD_LENGTH (fj_config_set_doubles: n is not the array's length, or
+ * more than a list's capacity), FJ_ERR_ABI_MISMATCH (cfg_size or header).
+ */
+/** DOUBLE (scalar or element), OPTIONAL (INFINITY = none), LIST / PAIRS /
+ *  RANGES / plant_change elements. */
+FJ_API int32_t fj_config_set_double(fj_config* cfg, size_t cfg_size, const char* path, double value);
+FJ_API int32_t fj_config_get_double(const fj_config* cfg, size_t cfg_size, const char* path, double* value);
+/** INT32, ENUM (the value), COUNT, UINT64 (value >= 0). */
+FJ_API int32_t fj_config_set_int(fj_config* cfg, size_t cfg_size, const char* path, int64_t value);
+FJ_API int32_t fj_config_get_int(const fj_config* cfg, size_t cfg_size, const char* path, int64_t* value);
+/** UINT64 (the whole range). */
+FJ_API int32_t fj_config_set_uint64(fj_config* cfg, size_t cfg_size, const char* path, uint64_t value);
+FJ_API int32_t fj_config_get_uint64(const fj_config* cfg, size_t cfg_size, const char* path, uint64_t* value);
+/** ENUM by name ("aof"); the getter gives the static name (NULL: a value that
+ *  is not a choice, status FJ_ERR_BAD_KIND). */
+FJ_API int32_t fj_config_set_string(fj_config* cfg, size_t cfg_size, const char* path, const char* value);
+FJ_API int32_t fj_config_get_string(const fj_config* cfg, size_t cfg_size, const char* path, const char** value);
+/** A whole DOUBLE array (n = its length), LIST (n <= capacity: the values and
+ *  the count = n; the rest of the list is zeroed), PAIRS or RANGES (n = 2 count,
+ *  [lo0, hi0, lo1, hi1, ...]). The getter writes *n values (at most cap; a list:
+ *  its count). */
+FJ_API int32_t fj_config_set_doubles(fj_config* cfg, size_t cfg_size, const char* path, const double* values,
+                                     size_t n);
+FJ_API int32_t fj_config_get_doubles(const fj_config* cfg, size_t cfg_size, const char* path, double* values,
+                                     size_t cap, size_t* n);
+
+/** The theta box of controller.parameter_ranges (what the controllers use):
+ *  ranges = [I_lo, I_hi, J_lo, J_hi, K_lo, K_hi, Mgl_lo, Mgl_hi] (len 8),
+ *  box = [lo, hi] of theta = [I + J, Mgl J/K, Mgl, I J/K] (len 8). Validated
+ *  (0 < lo <= hi; Mgl: 0 <= lo). */
+FJ_API int32_t fj_theta_box(const double* ranges, size_t ranges_len, double* box, size_t box_len);
+
+/* --------------------------------------------------------- struct sizes -- */
+/** The structs whose size the library checks. */
+enum fj_struct {
+    FJ_STRUCT_CONFIG = 0,
+    FJ_STRUCT_SAMPLE = 1,
+    FJ_STRUCT_RUN_BUFFERS = 2,
+    FJ_STRUCT_CTRL_INPUT = 3,
+    FJ_STRUCT_CTRL_OUTPUT = 4,
+    FJ_STRUCT_CTRL_RUN_BUFFERS = 5,
+    FJ_STRUCT_KEY_INFO = 6,
+    FJ_STRUCT_OUTPUT_INFO = 7
+};
+/** sizeof struct `which` as of ABI FJ_ABI_VERSION.minor (0 <= minor <=
+ *  fj_abi_minor(); -1: the library's own). The library accepts exactly these
+ *  sizes. */
+FJ_API int32_t fj_struct_size(int32_t which, int32_t minor, size_t* size);
 
 /* ------------------------------------------------------- canonical form -- */
 /** out = [a1, a2, a3, b0] (eq. 9, corrected) for params = [I, J, K, Mgl]:
@@ -234,58 +413,76 @@ FJ_API int32_t fj_x_to_z(const double* params, size_t params_len, const double* 
 FJ_API int32_t fj_z_to_x(const double* params, size_t params_len, const double* z, size_t z_len, double* x,
                          size_t x_len);
 
+/* --------------------------------------------------------------- outputs -- */
+/** The output signals (outputs.def): of fj_sim_step / fj_sim_run, or of
+ *  fj_ctrl_step / fj_ctrl_run. */
+enum fj_output_set { FJ_OUTPUTS_SIM = 0, FJ_OUTPUTS_CTRL = 1 };
+/** One output signal (fj_output_at). */
+typedef struct fj_output_info {
+    const char* name;        /**< "theta_hat" */
+    int32_t is_int;          /**< 0: double, 1: int32_t */
+    size_t cols;             /**< values per sample */
+    size_t sample_offset;    /**< offset in fj_sample / fj_ctrl_output; SIZE_MAX if not there */
+    size_t buffer_offset;    /**< offset of its pointer in fj_run_buffers / fj_ctrl_run_buffers (the
+                                  length follows the pointer) */
+    const char* unit;
+    const char* doc;
+    int32_t abi_minor;       /**< the FJ_ABI_MINOR in which it appeared */
+} fj_output_info;
+FJ_API int32_t fj_output_count(int32_t set, size_t* n);
+FJ_API int32_t fj_output_at(int32_t set, size_t i, fj_output_info* info, size_t info_size);
+
 /* ------------------------------------------------------------ simulation -- */
 typedef struct fj_sim fj_sim;
 
 /** One sample of the loop, taken at time t before the plant integrates. */
 typedef struct fj_sample {
-    double t;                     /**< s */
-    double x[4];                  /**< [q1, q1', q2, q2'] at t */
-    double u;                     /**< torque applied over [t, t + dt) [N m] */
-    double y_ref;                 /**< y_d(t) [rad] */
-    double y_meas;                /**< the controller's reading of q1 [rad] */
-    int32_t flags;                /**< FJ_FLAG_SATURATED | FJ_FLAG_PROJECTION | FJ_FLAG_REJECTED | ... */
-    double z_hat[4];              /**< K-filter estimate: true params (open loop), estimated (ADSC), else NaN */
-    double z_hat_true_params[4];  /**< K-filter estimate with the plant's true parameters (open loop, ADSC), else NaN */
-    double theta_hat[4];          /**< ADSC estimate, else NaN */
+/* <<< generated: sample */
+    double t;  /**< [s] time of the sample */
+    double x[4];  /**< [rad, rad/s] [q1, q1', q2, q2'] at t */
+    double u;  /**< [N m] torque applied over [t, t + dt) */
+    double y_ref;  /**< [rad] y_d(t) (the user's reference, without the start-up transition) */
+    double z_hat[4];  /**< K-filter estimate of z: true params (open loop), estimated (adsc, aof), the Kalman estimate (lqg), else NaN */
+    double z_hat_true_params[4];  /**< K-filter estimate with the plant's true parameters (open loop, adsc, aof), else NaN */
+    double theta_hat[4];  /**< parameter estimate (adsc, aof), else NaN */
+    double y_meas;  /**< [rad] the controller's reading of q1 */
+    int32_t flags;  /**< FJ_FLAG_* bits (u clamped, theta_hat projected, reading rejected, ...) */
+/* >>> generated: sample */
 } fj_sample;
-
-#define FJ_FLAG_SATURATED 1   /**< u was clamped to the torque limit */
-#define FJ_FLAG_PROJECTION 2  /**< theta_hat was clamped to its bounds */
-#define FJ_FLAG_REJECTED 4    /**< the reading was rejected: u held (status FJ_MEASUREMENT_REJECTED) */
-#define FJ_FLAG_REACQUIRED 8  /**< accepted after max_rejections rejections despite its jump */
-#define FJ_FLAG_FROZEN 16     /**< rejected as a frozen sensor (with FJ_FLAG_REJECTED) */
-#define FJ_FLAG_RESTARTED 32  /**< first reading after a gap >= 0.1 s: filters restarted at rest on it */
-#define FJ_FLAG_REDUCED_BANDWIDTH 64  /**< lqg: the saturation supervisor runs a lower bandwidth rung; aof: the limit-cycle supervisor runs a lower gain rung */
 
 /** Caller-owned output arrays for fj_sim_run; a NULL pointer with length 0
  *  skips that signal. Row-major: x is n x 4. A non-NULL array must hold at
- *  least n (or 4 n) values. Rows after a stop are filled with NaN and their
- *  status with the stop code. */
+ *  least n (or 4 n) values. Rows after a stop are filled with NaN (t continues
+ *  on the sample grid, flags 0) and their status with the stop code. */
 typedef struct fj_run_buffers {
-    double* t;                  size_t t_len;
-    double* x;                  size_t x_len;
-    double* u;                  size_t u_len;
-    double* y_ref;              size_t y_ref_len;
-    double* z_hat;              size_t z_hat_len;
-    double* z_hat_true_params;  size_t z_hat_true_params_len;
-    double* theta_hat;          size_t theta_hat_len;
-    int32_t* status;            size_t status_len;
-    double* y_meas;             size_t y_meas_len;
-    int32_t* flags;             size_t flags_len;
+/* <<< generated: run_buffers */
+    double* t; size_t t_len;  /**< n values: time of the sample */
+    double* x; size_t x_len;  /**< 4 n values: [q1, q1', q2, q2'] at t */
+    double* u; size_t u_len;  /**< n values: torque applied over [t, t + dt) */
+    double* y_ref; size_t y_ref_len;  /**< n values: y_d(t) (the user's reference, without the start-up transition) */
+    double* z_hat; size_t z_hat_len;  /**< 4 n values: K-filter estimate of z: true params (open loop), estimated (adsc, aof), the Kalman estimate (lqg), else NaN */
+    double* z_hat_true_params; size_t z_hat_true_params_len;  /**< 4 n values: K-filter estimate with the plant's true parameters (open loop, adsc, aof), else NaN */
+    double* theta_hat; size_t theta_hat_len;  /**< 4 n values: parameter estimate (adsc, aof), else NaN */
+    int32_t* status; size_t status_len;  /**< n values: FJ_OK, or the stop code from the stop on */
+    double* y_meas; size_t y_meas_len;  /**< n values: the controller's reading of q1 */
+    int32_t* flags; size_t flags_len;  /**< n values: FJ_FLAG_* bits (u clamped, theta_hat projected, reading rejected, ...) */
+/* >>> generated: run_buffers */
 } fj_run_buffers;
 
 /** Validate cfg and create a handle at t = 0 (reset applied). On failure *out
  *  is NULL and, if err is non-NULL, a message is written to err (err_len
- *  bytes including the terminator). The only allocating call. */
+ *  bytes including the terminator). Allocates. */
 FJ_API int32_t fj_sim_create(const fj_config* cfg, size_t cfg_size, fj_sim** out,
                              char* err, size_t err_len);
-/** Free a handle (NULL is accepted and returns FJ_OK). */
+/** Free a handle (NULL is accepted and returns FJ_OK; a destroyed one is
+ *  FJ_ERR_BAD_HANDLE). */
 FJ_API int32_t fj_sim_destroy(fj_sim* sim);
 /** Replace the whole configuration (validated first; on failure nothing
  *  changes) and reset. No allocation. */
 FJ_API int32_t fj_sim_configure(fj_sim* sim, const fj_config* cfg, size_t cfg_size);
-/** Copy the active configuration into *cfg. */
+/** Copy the active configuration into *cfg (cfg_size bytes, the header
+ *  included); controller.parameter_ranges comes back as none, with the theta
+ *  box it maps to in controller.theta_bounds (an equivalent configuration). */
 FJ_API int32_t fj_sim_get_config(const fj_sim* sim, fj_config* cfg, size_t cfg_size);
 /** Back to t = 0 with the configured x0, plant parameters and controller
  *  initial state. Real-time safe. */
@@ -293,11 +490,11 @@ FJ_API int32_t fj_sim_reset(fj_sim* sim);
 /** Change the plant's physical parameters from the next step on (payload
  *  change). params = [I, J, K, Mgl], len = 4. Real-time safe. */
 FJ_API int32_t fj_sim_set_plant_params(fj_sim* sim, const double* params, size_t len);
-/** Change controller gains during a run; validated against dt. With the same
- *  kind the controller's states are kept (filter discretizations are
- *  recomputed); with another kind the new controller starts at rest. */
-FJ_API int32_t fj_sim_set_controller(fj_sim* sim, const fj_controller_config* cfg,
-                                     size_t cfg_size);
+/** Change the controller during a run: the controller.* keys of cfg (the rest
+ *  of cfg is ignored); validated against dt. With the same kind the
+ *  controller's states are kept (filter discretizations are recomputed); with
+ *  another kind the new controller starts at rest. */
+FJ_API int32_t fj_sim_set_controller(fj_sim* sim, const fj_config* cfg, size_t cfg_size);
 /** Take one sample (measure, control) and integrate the plant over dt.
  *  Returns FJ_OK, or FJ_DIVERGED / FJ_CONTROLLER_FAULT when the run stops at
  *  this sample (then *out is filled with NaN except t), or FJ_ERR_STOPPED
@@ -313,7 +510,7 @@ FJ_API int32_t fj_sim_time(const fj_sim* sim, double* t);
 /** Time [s] at which the run stopped, NaN if it has not. */
 FJ_API int32_t fj_sim_stopped_at(const fj_sim* sim, double* t);
 /** Message of the handle's last failed call ("" if none); valid until the
- *  next call on the handle. NULL handle gives a static message. */
+ *  next call on the handle. A NULL or dead handle gives a static message. */
 FJ_API const char* fj_sim_last_error(const fj_sim* sim);
 
 /* ------------------------------------------------- controller component -- */
@@ -325,10 +522,15 @@ FJ_API const char* fj_sim_last_error(const fj_sim* sim);
  *     status = fj_ctrl_step(ctrl, &in, sizeof in, &out, sizeof out);
  *     apply_torque(out.u);            (always finite)
  *
- * Input: ADSC reads y = q1 only; backstepping and DSC read the full state
- * x = [q1, q1', q2, q2'] (they need it) and use `model` as the plant's known
- * parameters. y_ref[m] = d^m y_d/dt^m at the sample: ADSC and DSC read m <= 1,
- * backstepping m <= 4 (fj_ctrl_reference_order).
+ * Configuration: the same fj_config as a simulation; the controller reads
+ * simulation.dt, plant.I/J/K/Mgl (the nominal model of the baselines and lqg)
+ * and the controller.* keys.
+ *
+ * Input: ADSC, lqg and aof read y = q1 only; backstepping and DSC read the
+ * full state x = [q1, q1', q2, q2'] (they need it) and use the nominal plant
+ * parameters as the known ones. y_ref[m] = d^m y_d/dt^m at the sample: ADSC
+ * and DSC read m <= 1, backstepping, lqg and aof m <= 4
+ * (fj_ctrl_reference_order).
  *
  * Status of a step: FJ_OK; FJ_MEASUREMENT_REJECTED (a positive event: the
  * reading was non-finite or moved a position by more than
@@ -348,33 +550,28 @@ FJ_API const char* fj_sim_last_error(const fj_sim* sim);
  * and run never allocate). fj_ctrl_create allocates it instead. fj_ctrl_destroy
  * ends either: it frees a created controller and only invalidates a placed one
  * (the memory stays the caller's; it may be reused by fj_ctrl_init).
- * Every call checks that the handle is a live controller (FJ_ERR_NULL_POINTER
- * otherwise).
+ * Every call checks that the handle is a live controller (FJ_ERR_BAD_HANDLE
+ * otherwise; FJ_ERR_NULL_POINTER for NULL).
  */
 typedef struct fj_ctrl fj_ctrl;
 
-/** A controller's whole configuration. */
-typedef struct fj_ctrl_config {
-    double dt;                        /**< sample period [s] > 0 */
-    fj_plant_params model;            /**< nominal plant parameters (backstepping, DSC; ADSC ignores them) */
-    fj_controller_config controller;  /**< kind FJ_CONTROLLER_BACKSTEPPING, _DSC or _ADSC */
-} fj_ctrl_config;
-
 /** One sample's input (see above for which fields each kind reads). */
 typedef struct fj_ctrl_input {
-    double y;          /**< measured q1 [rad] (ADSC) */
+    double y;          /**< measured q1 [rad] (ADSC, lqg, aof) */
     double x[4];       /**< measured [q1, q1', q2, q2'] (backstepping, DSC) */
     double y_ref[5];   /**< y_d^(m), m = 0..4, at the sample [rad/s^m] */
 } fj_ctrl_input;
 
 /** One sample's output. */
 typedef struct fj_ctrl_output {
-    double u;             /**< torque to hold until the next sample [N m]; finite */
-    int32_t flags;        /**< FJ_FLAG_SATURATED | _PROJECTION | _REJECTED | _REACQUIRED */
-    int32_t status;       /**< the step's status (as returned) */
-    double theta_hat[4];  /**< ADSC parameter estimate, else NaN */
-    double z_hat[4];      /**< ADSC K-filter state estimate (estimated parameters), else NaN */
-    double surfaces[4];   /**< ADSC s1..s4; backstepping / DSC e1..e4 */
+/* <<< generated: ctrl_output */
+    double u;  /**< [N m] torque to hold until the next sample; always finite */
+    int32_t status;  /**< the step's status (as returned) */
+    int32_t flags;  /**< FJ_FLAG_* bits */
+    double theta_hat[4];  /**< parameter estimate (adsc, aof), else NaN */
+    double z_hat[4];  /**< state estimate in z (adsc, aof: with the estimated parameters; lqg), else NaN */
+    double surfaces[4];  /**< adsc s1..s4; backstepping / DSC e1..e4 */
+/* >>> generated: ctrl_output */
 } fj_ctrl_output;
 
 /** Upper bounds of fj_ctrl_size for a static buffer (checked when the
@@ -384,11 +581,12 @@ typedef struct fj_ctrl_output {
 /** Largest fj_ctrl_state_size of the kinds of this version. */
 #define FJ_CTRL_MAX_STATE 128
 
-/** Caller arrays of fj_ctrl_run (n samples). Inputs: y (n; ADSC) or x (4 n,
- *  row-major; backstepping, DSC), y_ref (n (y_ref_order + 1), row-major rows
- *  [y_d, y_d', ...]; y_ref_order >= fj_ctrl_reference_order). An input the
- *  kind does not read may be NULL with length 0. Outputs: NULL with length 0
- *  skips one; theta_hat, z_hat, surfaces are 4 n. */
+/** Caller arrays of fj_ctrl_run (n samples). Inputs: y (n; ADSC, lqg, aof) or
+ *  x (4 n, row-major; backstepping, DSC), y_ref (n (y_ref_order + 1),
+ *  row-major rows [y_d, y_d', ...]; y_ref_order >= fj_ctrl_reference_order).
+ *  An input the kind does not read may be NULL with length 0. Outputs (the
+ *  rows of fj_output_at(FJ_OUTPUTS_CTRL, ...)): NULL with length 0 skips one;
+ *  theta_hat, z_hat, surfaces are 4 n. */
 typedef struct fj_ctrl_run_buffers {
     const double* y;      size_t y_len;
     const double* x;      size_t x_len;
@@ -402,29 +600,29 @@ typedef struct fj_ctrl_run_buffers {
     double* surfaces;     size_t surfaces_len;
 } fj_ctrl_run_buffers;
 
-/** Defaults: dt = 1 ms, model I = J = 1, K = 40, Mgl = 5, the controller of
- *  fj_config_default (ADSC, printed gains). cfg_size = sizeof(fj_ctrl_config). */
-FJ_API int32_t fj_ctrl_config_default(fj_ctrl_config* cfg, size_t cfg_size);
 /** Bytes and alignment fj_ctrl_init needs (either pointer may be NULL). */
 FJ_API int32_t fj_ctrl_size(size_t* bytes, size_t* align);
 /** Validate cfg and place a controller at rest in mem (mem_len >= the size,
  *  mem aligned). On failure *out is NULL, mem is not a controller, and err
  *  (if non-NULL) says why. No allocation. */
-FJ_API int32_t fj_ctrl_init(void* mem, size_t mem_len, const fj_ctrl_config* cfg, size_t cfg_size,
+FJ_API int32_t fj_ctrl_init(void* mem, size_t mem_len, const fj_config* cfg, size_t cfg_size,
                             fj_ctrl** out, char* err, size_t err_len);
 /** As fj_ctrl_init in memory from the heap (the only allocating call). */
-FJ_API int32_t fj_ctrl_create(const fj_ctrl_config* cfg, size_t cfg_size, fj_ctrl** out, char* err,
+FJ_API int32_t fj_ctrl_create(const fj_config* cfg, size_t cfg_size, fj_ctrl** out, char* err,
                               size_t err_len);
 /** End a controller: frees one from fj_ctrl_create, invalidates one from
- *  fj_ctrl_init (its memory is not touched otherwise). NULL: FJ_OK. */
+ *  fj_ctrl_init (its memory is not touched otherwise). NULL: FJ_OK; a
+ *  destroyed one: FJ_ERR_BAD_HANDLE. */
 FJ_API int32_t fj_ctrl_destroy(fj_ctrl* ctrl);
 /** Replace the configuration (validated first; on failure nothing changes).
  *  Same kind: states kept (gains, limits, dt changed at run time); another
  *  kind: the new controller starts at rest. No allocation; not for every
  *  sample (ADSC: one 12x12 matrix exponential). */
-FJ_API int32_t fj_ctrl_configure(fj_ctrl* ctrl, const fj_ctrl_config* cfg, size_t cfg_size);
-/** Copy the active configuration. */
-FJ_API int32_t fj_ctrl_get_config(const fj_ctrl* ctrl, fj_ctrl_config* cfg, size_t cfg_size);
+FJ_API int32_t fj_ctrl_configure(fj_ctrl* ctrl, const fj_config* cfg, size_t cfg_size);
+/** Copy the active configuration: simulation.dt, plant.I/J/K/Mgl and the
+ *  controller.* keys (parameter_ranges as in fj_sim_get_config); the keys the
+ *  controller does not read hold their defaults. */
+FJ_API int32_t fj_ctrl_get_config(const fj_ctrl* ctrl, fj_config* cfg, size_t cfg_size);
 /** Back to rest (no reading accepted yet, u = 0, the kind's initial state). */
 FJ_API int32_t fj_ctrl_reset(fj_ctrl* ctrl);
 /** One sample (see above). Real-time safe: no allocation, O(1). */
@@ -438,7 +636,7 @@ FJ_API int32_t fj_ctrl_step(fj_ctrl* ctrl, const fj_ctrl_input* in, size_t in_si
  *  NULL) = samples stepped. */
 FJ_API int32_t fj_ctrl_run(fj_ctrl* ctrl, size_t n, const fj_ctrl_run_buffers* buffers, size_t buffers_size,
                            size_t* n_done);
-/** Highest derivative of y_d the configured kind reads (ADSC, DSC 1; backstepping 4). */
+/** Highest derivative of y_d the configured kind reads (ADSC, DSC 1; backstepping, lqg, aof 4). */
 FJ_API int32_t fj_ctrl_reference_order(const fj_ctrl* ctrl, int32_t* order);
 /** Number of doubles of the flat state of the configured kind. */
 FJ_API int32_t fj_ctrl_state_size(const fj_ctrl* ctrl, size_t* n);

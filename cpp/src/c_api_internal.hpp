@@ -1,0 +1,203 @@
+// flexjoint C API, private part shared by its translation units:
+//   c_api_config.cpp   the key table, defaults, conversions fj_config <-> SimConfig, key access, sizes
+//   c_api_sim.cpp      fj_sim_*            c_api_ctrl.cpp   fj_ctrl_*
+//   c_api_misc.cpp     statuses, flags, versions, outputs, canonical form
+//   c_api_handles.cpp  the table of live heap handles
+// No C++ exception crosses the boundary: every entry point is noexcept and runs its body in guard().
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <new>
+
+#include "flexjoint/c/flexjoint.h"
+#include "flexjoint/flexjoint.hpp"
+
+namespace fjc {
+
+using flexjoint::Diagnostic;
+using flexjoint::Status;
+
+inline int32_t code(Status s) noexcept { return static_cast<int32_t>(s); }
+
+inline constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+
+/// Writes msg to a caller's err buffer (if any); returns status.
+inline int32_t say(char* err, size_t err_len, int32_t status, const char* msg) noexcept {
+  if (err != nullptr && err_len > 0) std::snprintf(err, err_len, "%s", msg);
+  return status;
+}
+
+/// Runs body(); an escaping exception (none is expected: the core is noexcept) becomes
+/// FJ_ERR_ALLOCATION / FJ_ERR_INTERNAL, recorded by on_error(status, message).
+template <typename F, typename E>
+int32_t guard(F&& body, E&& on_error) noexcept {
+  try {
+    return body();
+  } catch (const std::bad_alloc&) {
+    on_error(Status::allocation, "out of memory");
+    return FJ_ERR_ALLOCATION;
+  } catch (...) {
+    on_error(Status::internal, "unexpected internal exception");
+    return FJ_ERR_INTERNAL;
+  }
+}
+template <typename F>
+int32_t guard(F&& body) noexcept {
+  return guard(static_cast<F&&>(body), [](Status, const char*) {});
+}
+
+// ---- struct sizes (c_api_config.cpp) ------------------------------------------------------------
+/// Whether `size` is the size of struct `which` in some minor of this major ABI; otherwise writes
+/// "<fn>: <arg> = <size> is not a size of <struct> ... (8.0: N B, ...)" into d.
+bool known_size(int32_t which, size_t size, const char* fn, const char* arg, Diagnostic* d) noexcept;
+/// The library's own size of struct `which`.
+size_t own_size(int32_t which) noexcept;
+
+/// The extent of one member of an ABI struct: where it ends, and the minor in which it appeared.
+struct Extent {
+  std::size_t end;
+  int minor;
+};
+template <std::size_t Minors>
+using MinorSizes = std::array<std::size_t, Minors>;
+/// The size of the struct in each minor 0..Minors-1: a struct of minor m holds the members of minor
+/// <= m, so its size is the end of the last of them (at least first_end, the members every minor has)
+/// rounded up to the struct's alignment. Appending never changes the alignment: every struct has a
+/// double or a pointer in its first minor.
+template <std::size_t Minors, std::size_t N>
+constexpr MinorSizes<Minors> minor_sizes(const Extent (&members)[N], std::size_t align, std::size_t first_end) {
+  MinorSizes<Minors> out{};
+  for (std::size_t m = 0; m < Minors; ++m) {
+    std::size_t end = first_end;
+    for (const Extent& e : members)
+      if (static_cast<std::size_t>(e.minor) <= m && e.end > end) end = e.end;
+    out[m] = (end + align - 1) / align * align;
+  }
+  return out;
+}
+/// Members only ever appended: each ends after the one before it, and the minors do not decrease (a
+/// member of minor m placed before one of minor m - 1 would sit inside the older prefix).
+template <std::size_t N>
+constexpr bool appended_in_order(const Extent (&members)[N]) {
+  std::size_t end = 0;
+  int minor = 0;
+  for (const Extent& e : members) {
+    if (e.end <= end || e.minor < minor) return false;
+    end = e.end;
+    minor = e.minor;
+  }
+  return true;
+}
+
+/// Reads a caller's struct of size `size` (a known size) into `full`, whose tail keeps what it
+/// holds (the defaults). Real-time safe.
+template <typename T>
+inline void read_prefix(const T* in, size_t size, T* full) noexcept {
+  if (size == sizeof(T)) {
+    *full = *in;
+  } else {
+    std::memcpy(static_cast<void*>(full), in, size < sizeof(T) ? size : sizeof(T));
+  }
+}
+/// Writes the first `size` bytes of `full` to the caller's struct. Real-time safe.
+template <typename T>
+inline void write_prefix(const T& full, T* out, size_t size) noexcept {
+  if (size == sizeof(T)) {
+    *out = full;
+  } else {
+    std::memcpy(static_cast<void*>(out), &full, size < sizeof(T) ? size : sizeof(T));
+  }
+}
+
+// ---- configuration (c_api_config.cpp) ------------------------------------------------------------
+/// fj_config_default of the library's own size.
+const fj_config& default_config() noexcept;
+/// Checks cfg_size and the header, then the caller's prefix over the defaults into *full.
+/// FJ_OK or FJ_ERR_NULL_POINTER / FJ_ERR_ABI_MISMATCH with a message naming fn.
+int32_t read_config(const fj_config* cfg, size_t cfg_size, fj_config* full, const char* fn, Diagnostic* d) noexcept;
+/// The caller's prefix of `full` with the header {FJ_ABI_VERSION, cfg_size}.
+void write_config(const fj_config& full, fj_config* cfg, size_t cfg_size) noexcept;
+/// The C++ configuration of a (full, checked) fj_config: the generated member copies, then
+/// controller.parameter_ranges mapped to the theta box (validated: the only check made here).
+Status to_sim_config(const fj_config& c, flexjoint::SimConfig* out, Diagnostic* d) noexcept;
+/// The fj_config of a SimConfig (the generated member copies; parameter_ranges: none, the theta box
+/// it mapped to is in controller.theta_bounds). fj_sim_get_config, fj_ctrl_get_config.
+fj_config from_sim_config(const flexjoint::SimConfig& s) noexcept;
+/// Copies the members of the keys whose path starts with `prefix` ("controller.") from src to dst.
+void copy_section(const fj_config& src, fj_config* dst, const char* prefix) noexcept;
+
+// ---- the table of live heap handles (c_api_handles.cpp) -----------------------------------------
+// A heap handle is a token, not a pointer: bit 0 set, the slot index in bits 1..20 and the slot's
+// generation above. A slot holds its object and a tag (generation << 2 | kind; 0 = free); a
+// destroyed handle's tag no longer matches, so every later call is refused (FJ_ERR_BAD_HANDLE)
+// instead of reading freed memory. Lookups are lock-free (atomic loads); register and release
+// take a mutex. Slots come in chunks allocated on demand (never freed).
+enum class HandleKind : std::uint64_t { sim = 1, ctrl = 2 };
+
+struct HandleSlot {
+  std::atomic<std::uint64_t> tag{0};
+  std::atomic<void*> object{nullptr};
+  std::uint64_t generation = 1;  // guarded by the table's mutex
+  std::uint32_t next_free = 0;   // guarded by the table's mutex
+};
+
+inline constexpr unsigned kSlotBits = 20;  // 1,048,576 live handles
+inline constexpr unsigned kChunkBits = 12;
+inline constexpr std::size_t kChunkSlots = std::size_t{1} << kChunkBits;
+inline constexpr std::size_t kMaxChunks = std::size_t{1} << (kSlotBits - kChunkBits);
+inline constexpr unsigned kGenerationBits = static_cast<unsigned>(sizeof(std::uintptr_t) * 8) - kSlotBits - 1;
+inline constexpr std::uint64_t kGenerationMask = (std::uint64_t{1} << kGenerationBits) - 1;
+
+extern std::atomic<HandleSlot*> g_handle_chunks[kMaxChunks];
+
+/// The token of a new entry for obj; 0 if the table is full or out of memory.
+std::uintptr_t register_handle(void* obj, HandleKind kind) noexcept;
+/// Ends the entry of token (of this kind): returns its object (the caller frees it), or nullptr
+/// if token is not a live handle of that kind.
+void* release_handle(std::uintptr_t token, HandleKind kind) noexcept;
+
+inline bool is_token(const void* h) noexcept { return (reinterpret_cast<std::uintptr_t>(h) & 1u) != 0; }
+
+/// The object of a live token of this kind, else nullptr. Real-time safe: no lock, O(1).
+inline void* lookup_handle(std::uintptr_t token, HandleKind kind) noexcept {
+  if ((token & 1u) == 0) return nullptr;
+  const std::size_t slot = (token >> 1) & ((std::size_t{1} << kSlotBits) - 1);
+  const std::uint64_t generation = static_cast<std::uint64_t>(token >> (kSlotBits + 1));
+  HandleSlot* chunk = g_handle_chunks[slot >> kChunkBits].load(std::memory_order_acquire);
+  if (chunk == nullptr) return nullptr;
+  HandleSlot& s = chunk[slot & (kChunkSlots - 1)];
+  if (s.tag.load(std::memory_order_acquire) != ((generation << 2) | static_cast<std::uint64_t>(kind))) return nullptr;
+  return s.object.load(std::memory_order_relaxed);
+}
+
+}  // namespace fjc
+
+// ---- the handles' objects ------------------------------------------------------------------------
+struct fj_sim {
+  flexjoint::ClosedLoop loop;
+  flexjoint::Diagnostic last_error;
+};
+
+// The controller component's object. `magic` marks a live controller (cleared by fj_ctrl_destroy),
+// so a destroyed or never-initialized placed buffer is refused; a heap one is also behind a token.
+struct fj_ctrl {
+  static constexpr std::uint32_t kMagic = 0x666a6374u;  // "fjct"
+  std::uint32_t magic = kMagic;
+  bool owned = false;  // from fj_ctrl_create: destroy frees it
+  flexjoint::Controller controller;
+  flexjoint::Diagnostic last_error;
+};
+
+namespace fjc {
+
+inline fj_sim* live_sim(const fj_sim* h) noexcept {
+  return static_cast<fj_sim*>(lookup_handle(reinterpret_cast<std::uintptr_t>(h), HandleKind::sim));
+}
+
+}  // namespace fjc
