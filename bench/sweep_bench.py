@@ -60,7 +60,7 @@ def raw_runs(structs, n, buf):
     for c in structs:
         h = _lib.SimHandle()
         err = ctypes.create_string_buffer(512)
-        st = _lib.fj_sim_create(ctypes.byref(c), ctypes.sizeof(c), ctypes.byref(h), err, len(err))
+        st = _lib.fj_sim_create(c.buffer, _lib.CONFIG_SIZE, ctypes.byref(h), err, len(err))
         assert st == 0, err.value
         nv = ctypes.c_size_t()
         _lib.fj_sim_run(h, n, ctypes.byref(buf.struct), ctypes.sizeof(buf.struct), ctypes.byref(nv))

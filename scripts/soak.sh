@@ -23,16 +23,15 @@ cc -std=c99 -O2 -Wall -Wextra -Werror -Icpp/include cpp/harden/soak.c -o $B/fj_s
    -Wl,-rpath,"$PWD/$B" -lm
 mkdir -p $B/cfg bench/results
 PYTHONPATH=python FLEXJOINT_LIBRARY=$PWD/$B/libflexjoint.so .venv/bin/python - "$B/cfg" <<'PY'
-import ctypes, sys
+import sys
 from flexjoint.config import Config, load_toml
 cases = {"open-loop": {"controller": {"kind": "open-loop"}},
          "backstepping": {"controller": {"kind": "backstepping"}},
          "dsc": {"controller": {"kind": "dsc", "filter_time_constants": [0.005] * 3}},
          "adsc": load_toml("recommended")}
 for name, data in cases.items():
-    cfg = Config(data).to_c()
     with open(f"{sys.argv[1]}/{name}.bin", "wb") as fh:
-        fh.write(ctypes.string_at(ctypes.addressof(cfg), ctypes.sizeof(cfg)))
+        fh.write(Config(data).to_c().raw())  # the fj_config bytes, header included
 PY
 out=bench/results/soak.json
 echo "[" > $out.tmp

@@ -15,49 +15,13 @@ import os
 from ctypes import POINTER, c_char_p, c_double, c_int32, c_size_t, c_uint32, c_void_p
 from pathlib import Path
 
-ABI_VERSION = 7
-MAX_SINE_TERMS = 8
-MAX_PLANT_CHANGES = 16
+ABI_VERSION = 8  # the major ABI this module speaks (flexjoint.h FJ_ABI_VERSION); every table below is
+# read from the library at import: statuses, flags, the configuration keys, the output signals, the sizes.
 
-# Status codes (flexjoint.h, enum fj_status).
+# Placeholders until the library is loaded (the real values are set below, from the library's lists).
 OK = 0
-DIVERGED = 1
-CONTROLLER_FAULT = 2
-MEASUREMENT_REJECTED = 3
-ERR_NULL_POINTER = -1
-ERR_BAD_LENGTH = -2
-ERR_NOT_FINITE = -3
-ERR_NON_POSITIVE = -4
-ERR_NOT_HURWITZ = -5
-ERR_TAU_BELOW_DT = -6
-ERR_NEGATIVE = -7
-ERR_BAD_KIND = -8
-ERR_OUT_OF_RANGE = -9
-ERR_ALLOCATION = -10
 ERR_INTERNAL = -11
-ERR_ABI_MISMATCH = -12
-ERR_STOPPED = -13
-
-STATUS_NAMES = {
-    OK: "ok", DIVERGED: "diverged", CONTROLLER_FAULT: "controller_fault",
-    MEASUREMENT_REJECTED: "measurement_rejected",
-    ERR_NULL_POINTER: "null_pointer", ERR_BAD_LENGTH: "bad_length", ERR_NOT_FINITE: "not_finite",
-    ERR_NON_POSITIVE: "non_positive", ERR_NOT_HURWITZ: "not_hurwitz", ERR_TAU_BELOW_DT: "tau_below_dt",
-    ERR_NEGATIVE: "negative", ERR_BAD_KIND: "bad_kind", ERR_OUT_OF_RANGE: "out_of_range",
-    ERR_ALLOCATION: "allocation", ERR_INTERNAL: "internal", ERR_ABI_MISMATCH: "abi_mismatch",
-    ERR_STOPPED: "stopped",
-}
-
-CONTROLLER_KINDS = {"open-loop": 0, "backstepping": 1, "dsc": 2, "adsc": 3, "lqg": 4, "aof": 5}
-KFILTER_INITS = {"zero": 0, "rest": 1}
-FLAG_SATURATED = 1
-FLAG_PROJECTION = 2
-FLAG_REJECTED = 4
-FLAG_REACQUIRED = 8
-FLAG_FROZEN = 16
-FLAG_RESTARTED = 32
-FLAG_REDUCED_BANDWIDTH = 64  # lqg: the saturation supervisor runs a lower rung; aof: the limit-cycle supervisor does
-DISTURBANCE_KINDS = {"none": 0, "sine": 1, "step": 2}
+STATUS_NAMES: dict[int, str] = {}
 
 
 class FlexjointError(Exception):
@@ -70,96 +34,6 @@ class FlexjointError(Exception):
     @property
     def status_name(self) -> str:
         return STATUS_NAMES.get(self.status, "unknown")
-
-
-# ---- struct mirrors of flexjoint.h -------------------------------------------
-class PlantParams(ctypes.Structure):
-    _fields_ = [("link_inertia", c_double), ("motor_inertia", c_double),
-                ("stiffness", c_double), ("gravity_torque", c_double)]
-
-
-class SineSum(ctypes.Structure):
-    _fields_ = [("n_terms", c_int32), ("amplitude", c_double * MAX_SINE_TERMS),
-                ("frequency", c_double * MAX_SINE_TERMS), ("phase", c_double * MAX_SINE_TERMS)]
-
-
-class Disturbance(ctypes.Structure):
-    _fields_ = [("kind", c_int32), ("amplitude", c_double), ("frequency", c_double),
-                ("step_time", c_double)]
-
-
-class PlantChange(ctypes.Structure):
-    _fields_ = [("time", c_double), ("mask", c_uint32), ("params", PlantParams)]
-
-
-class AofParams(ctypes.Structure):
-    _fields_ = [("bandwidth", c_double), ("observer_bandwidth", c_double), ("regressor_bandwidth", c_double),
-                ("forgetting_time", c_double), ("dead_zone", c_double), ("covariance", c_double * 4),
-                ("identified_bandwidth", c_double), ("identified_observer_bandwidth", c_double),
-                ("activity_low", c_double), ("activity_high", c_double), ("rejection_boost", c_double),
-                ("rejection_observer_bandwidth", c_double)]
-
-
-class ControllerConfig(ctypes.Structure):
-    _fields_ = [("kind", c_int32), ("observer_gains", c_double * 4), ("surface_gains", c_double * 4),
-                ("filter_time_constants", c_double * 3), ("adaptation_gains", c_double * 4),
-                ("leakage", c_double), ("theta0", c_double * 4), ("robust_term", c_double),
-                ("open_loop_input", SineSum), ("torque_limit", c_double), ("theta_min", c_double * 4),
-                ("theta_max", c_double * 4), ("kfilter_init", c_int32),
-                ("max_velocity", c_double), ("max_measurement_step", c_double), ("max_rejections", c_int32),
-                ("frozen_samples", c_int32), ("frozen_reference_change", c_double),
-                ("aof", AofParams),
-                ("bandwidth", c_double), ("observer_bandwidth", c_double)]
-
-
-class Config(ctypes.Structure):
-    _fields_ = [("dt", c_double), ("plant_substeps", c_int32), ("divergence_bound", c_double),
-                ("plant", PlantParams), ("x0", c_double * 4), ("reference", SineSum),
-                ("reference_transition_time", c_double), ("encoder_counts_per_rev", c_int32),
-                ("measurement_noise_std", c_double), ("noise_seed", ctypes.c_uint64),
-                ("measurement_delay", c_int32), ("disturbance", Disturbance), ("n_plant_changes", c_int32),
-                ("plant_changes", PlantChange * MAX_PLANT_CHANGES), ("controller", ControllerConfig)]
-
-
-class Sample(ctypes.Structure):
-    _fields_ = [("t", c_double), ("x", c_double * 4), ("u", c_double), ("y_ref", c_double),
-                ("y_meas", c_double), ("flags", c_int32), ("z_hat", c_double * 4), ("z_hat_true_params", c_double * 4), ("theta_hat", c_double * 4)]
-
-
-_DP = POINTER(c_double)
-
-
-class RunBuffers(ctypes.Structure):
-    _fields_ = [("t", _DP), ("t_len", c_size_t), ("x", _DP), ("x_len", c_size_t),
-                ("u", _DP), ("u_len", c_size_t), ("y_ref", _DP), ("y_ref_len", c_size_t),
-                ("z_hat", _DP), ("z_hat_len", c_size_t),
-                ("z_hat_true_params", _DP), ("z_hat_true_params_len", c_size_t),
-                ("theta_hat", _DP), ("theta_hat_len", c_size_t),
-                ("status", POINTER(c_int32)), ("status_len", c_size_t),
-                ("y_meas", _DP), ("y_meas_len", c_size_t),
-                ("flags", POINTER(c_int32)), ("flags_len", c_size_t)]
-
-
-class CtrlConfig(ctypes.Structure):
-    _fields_ = [("dt", c_double), ("model", PlantParams), ("controller", ControllerConfig)]
-
-
-class CtrlInput(ctypes.Structure):
-    _fields_ = [("y", c_double), ("x", c_double * 4), ("y_ref", c_double * 5)]
-
-
-class CtrlOutput(ctypes.Structure):
-    _fields_ = [("u", c_double), ("flags", c_int32), ("status", c_int32), ("theta_hat", c_double * 4),
-                ("z_hat", c_double * 4), ("surfaces", c_double * 4)]
-
-
-class CtrlRunBuffers(ctypes.Structure):
-    _fields_ = [("y", _DP), ("y_len", c_size_t), ("x", _DP), ("x_len", c_size_t),
-                ("y_ref", _DP), ("y_ref_len", c_size_t), ("y_ref_order", c_int32),
-                ("u", _DP), ("u_len", c_size_t), ("status", POINTER(c_int32)), ("status_len", c_size_t),
-                ("flags", POINTER(c_int32)), ("flags_len", c_size_t),
-                ("theta_hat", _DP), ("theta_hat_len", c_size_t), ("z_hat", _DP), ("z_hat_len", c_size_t),
-                ("surfaces", _DP), ("surfaces_len", c_size_t)]
 
 
 # ---- loading -------------------------------------------------------------------
@@ -209,41 +83,362 @@ def _proto(name, restype, *argtypes):
     return fn
 
 
+
+_DP = POINTER(c_double)
+_IP = POINTER(c_int32)
+_BP = POINTER(ctypes.c_ubyte)  # an fj_config: bytes laid out as the library's key table says
 SimHandle = c_void_p
-fj_status_string = _proto("fj_status_string", c_char_p, c_int32)
-fj_version = _proto("fj_version", c_char_p)
+CtrlHandle = c_void_p
+
 fj_abi_version = _proto("fj_abi_version", c_int32)
-fj_config_default = _proto("fj_config_default", c_int32, POINTER(Config), c_size_t)
+if fj_abi_version() != ABI_VERSION:
+    raise ImportError(f"flexjoint: library ABI {fj_abi_version()} differs from the Python side's "
+                      f"{ABI_VERSION}; rebuild or reinstall")
+fj_abi_minor = _proto("fj_abi_minor", c_int32)
+fj_version = _proto("fj_version", c_char_p)
+fj_status_string = _proto("fj_status_string", c_char_p, c_int32)
+fj_status_name = _proto("fj_status_name", c_char_p, c_int32)
+fj_status_count = _proto("fj_status_count", c_int32, POINTER(c_size_t))
+fj_status_at = _proto("fj_status_at", c_int32, c_size_t, _IP)
+fj_flag_count = _proto("fj_flag_count", c_int32, POINTER(c_size_t))
+fj_flag_at = _proto("fj_flag_at", c_int32, c_size_t, _IP, POINTER(c_char_p), POINTER(c_char_p))
+fj_struct_size = _proto("fj_struct_size", c_int32, c_int32, c_int32, POINTER(c_size_t))
+fj_key_count = _proto("fj_key_count", c_int32, POINTER(c_size_t))
+fj_key_find = _proto("fj_key_find", c_int32, c_char_p, POINTER(c_size_t))
+fj_output_count = _proto("fj_output_count", c_int32, c_int32, POINTER(c_size_t))
+fj_config_default = _proto("fj_config_default", c_int32, _BP, c_size_t)
+fj_config_set_double = _proto("fj_config_set_double", c_int32, _BP, c_size_t, c_char_p, c_double)
+fj_config_get_double = _proto("fj_config_get_double", c_int32, _BP, c_size_t, c_char_p, _DP)
+fj_config_set_int = _proto("fj_config_set_int", c_int32, _BP, c_size_t, c_char_p, ctypes.c_int64)
+fj_config_get_int = _proto("fj_config_get_int", c_int32, _BP, c_size_t, c_char_p, POINTER(ctypes.c_int64))
+fj_config_set_uint64 = _proto("fj_config_set_uint64", c_int32, _BP, c_size_t, c_char_p, ctypes.c_uint64)
+fj_config_get_uint64 = _proto("fj_config_get_uint64", c_int32, _BP, c_size_t, c_char_p, POINTER(ctypes.c_uint64))
+fj_config_set_string = _proto("fj_config_set_string", c_int32, _BP, c_size_t, c_char_p, c_char_p)
+fj_config_get_string = _proto("fj_config_get_string", c_int32, _BP, c_size_t, c_char_p, POINTER(c_char_p))
+fj_config_set_doubles = _proto("fj_config_set_doubles", c_int32, _BP, c_size_t, c_char_p, _DP, c_size_t)
+fj_config_get_doubles = _proto("fj_config_get_doubles", c_int32, _BP, c_size_t, c_char_p, _DP, c_size_t,
+                               POINTER(c_size_t))
+fj_theta_box = _proto("fj_theta_box", c_int32, _DP, c_size_t, _DP, c_size_t)
 fj_canonical_params = _proto("fj_canonical_params", c_int32, _DP, c_size_t, _DP, c_size_t)
 fj_x_to_z = _proto("fj_x_to_z", c_int32, _DP, c_size_t, _DP, c_size_t, _DP, c_size_t)
 fj_z_to_x = _proto("fj_z_to_x", c_int32, _DP, c_size_t, _DP, c_size_t, _DP, c_size_t)
-fj_sim_create = _proto("fj_sim_create", c_int32, POINTER(Config), c_size_t, POINTER(SimHandle),
-                       ctypes.c_char_p, c_size_t)
+
+
+def _count(fn, *args) -> int:
+    n = c_size_t()
+    if fn(*args, ctypes.byref(n)) != 0:  # pragma: no cover - a library without its tables
+        raise ImportError(f"flexjoint: {fn.__name__} failed")
+    return n.value
+
+
+# ---- statuses and flags: names and values from the library's lists ------------------------------
+def _statuses() -> dict[int, str]:
+    out = {}
+    for i in range(_count(fj_status_count)):
+        code = c_int32()
+        fj_status_at(i, ctypes.byref(code))
+        out[code.value] = fj_status_name(code.value).decode()
+    return out
+
+
+STATUS_NAMES = _statuses()
+# OK, DIVERGED, ..., ERR_NULL_POINTER, ..., ERR_UNKNOWN_KEY: the C identifiers without FJ_ (ERR_ exactly
+# for the negative codes, as the C list guarantees).
+for _code, _name in STATUS_NAMES.items():
+    globals()[("ERR_" if _code < 0 else "") + _name.upper()] = _code
+
+
+def _flags() -> dict[str, int]:
+    out = {}
+    for i in range(_count(fj_flag_count)):
+        bit, name = c_int32(), c_char_p()
+        fj_flag_at(i, ctypes.byref(bit), ctypes.byref(name), None)
+        out[name.value.decode()] = bit.value
+    return out
+
+
+FLAGS = _flags()  # {"saturated": 1, "projection": 2, ...}
+for _name, _bit in FLAGS.items():
+    globals()["FLAG_" + _name.upper()] = _bit  # FLAG_SATURATED, FLAG_REJECTED, ...
+del _code, _name, _bit
+
+# Struct ids of fj_struct_size (enum fj_struct).
+STRUCT_CONFIG, STRUCT_SAMPLE, STRUCT_RUN_BUFFERS, STRUCT_CTRL_INPUT, STRUCT_CTRL_OUTPUT, STRUCT_CTRL_RUN_BUFFERS, \
+    STRUCT_KEY_INFO, STRUCT_OUTPUT_INFO = range(8)
+
+
+def struct_size(which: int, minor: int = -1) -> int:
+    """sizeof struct `which` (STRUCT_*) in the library's ABI (minor -1: its own)."""
+    n = c_size_t()
+    if fj_struct_size(which, minor, ctypes.byref(n)) != 0:
+        raise FlexjointError(f"fj_struct_size({which}, {minor}): no such struct or minor", ERR_OUT_OF_RANGE)
+    return n.value
+
+
+def _checked(struct, which: int, what: str):
+    if ctypes.sizeof(struct) != struct_size(which):
+        raise ImportError(f"flexjoint: the layout of {what} differs between the library and the Python side")
+    return struct
+
+
+# ---- the key table (fj_key_at) -----------------------------------------------------------------------
+class _KeyInfo(ctypes.Structure):  # fj_key_info, the table's row: read-only, written by the library
+    _fields_ = [("path", c_char_p), ("member", c_char_p), ("type", c_int32), ("use", c_uint32),
+                ("count", c_size_t), ("offset", c_size_t), ("size", c_size_t), ("count_offset", c_size_t),
+                ("choices", POINTER(c_char_p)), ("n_choices", c_size_t), ("unit", c_char_p),
+                ("range", c_char_p), ("doc", c_char_p), ("host_default", c_double), ("abi_minor", c_int32)]
+
+
+_checked(_KeyInfo, STRUCT_KEY_INFO, "fj_key_info")
+fj_key_at = _proto("fj_key_at", c_int32, c_size_t, POINTER(_KeyInfo), c_size_t)
+
+# enum fj_key_type and the FJ_KEY_USE_* / FJ_KEY_INTERNAL bits of flexjoint.h
+KEY_DOUBLE, KEY_OPTIONAL, KEY_INT32, KEY_UINT64, KEY_ENUM, KEY_COUNT, KEY_LIST, KEY_PAIRS, KEY_RANGES, \
+    KEY_CHANGES, KEY_HOST_DOUBLE, KEY_HOST_INT = range(12)
+USE_SIM, USE_CTRL, USE_HOST, KEY_INTERNAL = 1, 2, 4, 8
+_NONE = ctypes.c_size_t(-1).value  # SIZE_MAX
+
+
+class Key:
+    """One configuration key of the library's table (fj_key_info)."""
+
+    __slots__ = ("path", "member", "type", "use", "count", "offset", "size", "count_offset", "choices", "unit",
+                 "range", "doc", "host_default", "abi_minor")
+
+    def __init__(self, k: _KeyInfo):
+        self.path = k.path.decode()
+        self.member = k.member.decode() if k.member else None
+        self.type, self.use, self.count = k.type, k.use, k.count
+        self.offset = None if k.offset == _NONE else k.offset
+        self.size = k.size
+        self.count_offset = None if k.count_offset == _NONE else k.count_offset
+        self.choices = tuple(k.choices[i].decode() for i in range(k.n_choices))
+        self.unit, self.range, self.doc = k.unit.decode(), k.range.decode(), k.doc.decode()
+        self.host_default = k.host_default
+        self.abi_minor = k.abi_minor
+
+    @property
+    def host_only(self) -> bool:
+        return self.type in (KEY_HOST_DOUBLE, KEY_HOST_INT)
+
+    @property
+    def internal(self) -> bool:
+        return bool(self.use & KEY_INTERNAL)
+
+    def __repr__(self) -> str:
+        return f"<flexjoint key {self.path}>"
+
+
+def _keys() -> tuple[Key, ...]:
+    out = []
+    for i in range(_count(fj_key_count)):
+        k = _KeyInfo()
+        fj_key_at(i, ctypes.byref(k), ctypes.sizeof(k))
+        out.append(Key(k))
+    return tuple(out)
+
+
+KEYS = _keys()  # the rows of config_keys.def, in order
+KEY_BY_PATH = {k.path: k for k in KEYS}
+MAX_SINE_TERMS = KEY_BY_PATH["reference.amplitudes"].count
+MAX_PLANT_CHANGES = KEY_BY_PATH["plant_change"].count
+CONTROLLER_KINDS = {name: i for i, name in enumerate(KEY_BY_PATH["controller.kind"].choices)}
+DISTURBANCE_KINDS = {name: i for i, name in enumerate(KEY_BY_PATH["disturbance.kind"].choices)}
+KFILTER_INITS = {name: i for i, name in enumerate(KEY_BY_PATH["controller.kfilter_init"].choices)}
+CONFIG_SIZE = struct_size(STRUCT_CONFIG)
+
+
+class ConfigStruct:
+    """An fj_config: the library's bytes (CONFIG_SIZE of them, fj_config_default first), read and
+    written by key through the table's offsets: ``c["plant.K"]``, ``c["plant.x0"]`` (a list),
+    ``c["controller.kind"]`` (the choice's name). No mirror of the layout: the library says where
+    each key lives. `buffer` is what the C calls take."""
+
+    __slots__ = ("buffer",)
+
+    def __init__(self, buffer=None):
+        self.buffer = (ctypes.c_ubyte * CONFIG_SIZE)() if buffer is None else buffer
+        if buffer is None:
+            check(fj_config_default(self.buffer, CONFIG_SIZE), what="fj_config_default")
+
+    def copy(self) -> "ConfigStruct":
+        return ConfigStruct(type(self.buffer).from_buffer_copy(self.buffer))
+
+    def raw(self) -> bytes:
+        return bytes(self.buffer)
+
+    def _view(self, fmt: str, offset: int, n: int = 1):
+        import struct
+        return struct.unpack_from(f"={n}{fmt}", self.buffer, offset)
+
+    def __getitem__(self, path: str):
+        k = KEY_BY_PATH[path]
+        if k.offset is None:
+            raise KeyError(f"{path} is a host-only key (not in fj_config)")
+        t = k.type
+        if t in (KEY_DOUBLE, KEY_OPTIONAL):
+            v = list(self._view("d", k.offset, k.count))
+            return v[0] if k.count == 1 else v
+        if t in (KEY_INT32, KEY_COUNT):
+            return self._view("i", k.offset)[0]
+        if t == KEY_UINT64:
+            return self._view("Q", k.offset)[0]
+        if t == KEY_ENUM:
+            v = self._view("i", k.offset)[0]
+            return k.choices[v] if 0 <= v < len(k.choices) else v
+        if t == KEY_LIST:
+            n = self._view("i", k.count_offset)[0]
+            return list(self._view("d", k.offset, max(0, min(n, k.count))))
+        if t in (KEY_PAIRS, KEY_RANGES):
+            v = self._view("d", k.offset, 2 * k.count)
+            return [list(v[2 * i:2 * i + 2]) for i in range(k.count)]
+        if t == KEY_CHANGES:
+            n = self._view("i", k.count_offset)[0]
+            return [_CHANGE.unpack_from(self.buffer, k.offset + i * _CHANGE.size) for i in range(max(0, n))]
+        raise KeyError(path)  # pragma: no cover
+
+    def __setitem__(self, path: str, value) -> None:
+        import struct
+        k = KEY_BY_PATH[path]
+        if k.offset is None:
+            raise KeyError(f"{path} is a host-only key (not in fj_config)")
+        t = k.type
+        if t in (KEY_DOUBLE, KEY_OPTIONAL):
+            values = [value] if k.count == 1 else list(value)
+            struct.pack_into(f"={k.count}d", self.buffer, k.offset, *values)
+        elif t in (KEY_INT32, KEY_COUNT):
+            struct.pack_into("=i", self.buffer, k.offset, value)
+        elif t == KEY_UINT64:
+            struct.pack_into("=Q", self.buffer, k.offset, value)
+        elif t == KEY_ENUM:
+            struct.pack_into("=i", self.buffer, k.offset, k.choices.index(value) if isinstance(value, str) else value)
+        elif t == KEY_LIST:
+            values = list(value)
+            struct.pack_into(f"={len(values)}d", self.buffer, k.offset, *values)
+            struct.pack_into("=i", self.buffer, k.count_offset, len(values))
+        elif t in (KEY_PAIRS, KEY_RANGES):
+            struct.pack_into(f"={2 * k.count}d", self.buffer, k.offset, *[x for pair in value for x in pair])
+        elif t == KEY_CHANGES:
+            for i, change in enumerate(value):  # (t, mask, I, J, K, Mgl)
+                _CHANGE.pack_into(self.buffer, k.offset + i * _CHANGE.size, *change)
+            struct.pack_into("=i", self.buffer, k.count_offset, len(value))
+        else:  # pragma: no cover
+            raise KeyError(path)
+
+
+def _change_layout():
+    import struct
+    fmt = struct.Struct("=dI4xdddd")  # fj_plant_change: t, mask, I, J, K, Mgl
+    if fmt.size != KEY_BY_PATH["plant_change"].size // MAX_PLANT_CHANGES:
+        raise ImportError("flexjoint: the layout of fj_plant_change differs between the library and Python")
+    return fmt
+
+
+_CHANGE = _change_layout()
+
+
+# ---- the output signals (fj_output_at) -----------------------------------------------------------------
+class _OutputInfo(ctypes.Structure):  # fj_output_info
+    _fields_ = [("name", c_char_p), ("is_int", c_int32), ("cols", c_size_t), ("sample_offset", c_size_t),
+                ("buffer_offset", c_size_t), ("unit", c_char_p), ("doc", c_char_p), ("abi_minor", c_int32)]
+
+
+_checked(_OutputInfo, STRUCT_OUTPUT_INFO, "fj_output_info")
+fj_output_at = _proto("fj_output_at", c_int32, c_int32, c_size_t, POINTER(_OutputInfo), c_size_t)
+OUTPUTS_SIM_SET, OUTPUTS_CTRL_SET = 0, 1
+
+
+class Output:
+    """One output signal: name, is_int, cols (values per sample), unit, doc."""
+
+    __slots__ = ("name", "is_int", "cols", "sample_offset", "buffer_offset", "unit", "doc")
+
+    def __init__(self, o: _OutputInfo):
+        self.name, self.is_int, self.cols = o.name.decode(), bool(o.is_int), o.cols
+        self.sample_offset = None if o.sample_offset == _NONE else o.sample_offset
+        self.buffer_offset = o.buffer_offset
+        self.unit, self.doc = o.unit.decode(), o.doc.decode()
+
+    @property
+    def ctype(self):
+        return c_int32 if self.is_int else c_double
+
+    @property
+    def itemsize(self) -> int:
+        return 4 if self.is_int else 8
+
+
+def _outputs(which: int) -> tuple[Output, ...]:
+    out = []
+    for i in range(_count(fj_output_count, which)):
+        o = _OutputInfo()
+        fj_output_at(which, i, ctypes.byref(o), ctypes.sizeof(o))
+        out.append(Output(o))
+    return tuple(out)
+
+
+SIM_OUTPUTS = _outputs(OUTPUTS_SIM_SET)    # fj_sim_run's buffers, fj_sample's members (outputs.def)
+CTRL_OUTPUTS = _outputs(OUTPUTS_CTRL_SET)  # fj_ctrl_run's output buffers, fj_ctrl_output's members
+
+
+def _value_field(o: Output):
+    return (o.name, o.ctype * o.cols if o.cols > 1 else o.ctype)
+
+
+def _buffer_fields(outputs):
+    return [f for o in outputs for f in ((o.name, POINTER(o.ctype)), (o.name + "_len", c_size_t))]
+
+
+def _struct(name: str, fields, which: int, offsets: dict[str, int]):
+    cls = type(name, (ctypes.Structure,), {"_fields_": fields})
+    _checked(cls, which, name)
+    for field, off in offsets.items():
+        if getattr(cls, field).offset != off:
+            raise ImportError(f"flexjoint: {name}.{field} is at {getattr(cls, field).offset}, the library says {off}")
+    return cls
+
+
+# The structs of the output signals, built from the library's table (and checked against its offsets).
+Sample = _struct("Sample", [_value_field(o) for o in SIM_OUTPUTS if o.sample_offset is not None], STRUCT_SAMPLE,
+                 {o.name: o.sample_offset for o in SIM_OUTPUTS if o.sample_offset is not None})
+RunBuffers = _struct("RunBuffers", _buffer_fields(SIM_OUTPUTS), STRUCT_RUN_BUFFERS,
+                     {o.name: o.buffer_offset for o in SIM_OUTPUTS})
+CtrlOutput = _struct("CtrlOutput", [_value_field(o) for o in CTRL_OUTPUTS], STRUCT_CTRL_OUTPUT,
+                     {o.name: o.sample_offset for o in CTRL_OUTPUTS})
+
+
+class CtrlInput(ctypes.Structure):  # fj_ctrl_input (hand-written in flexjoint.h: the controller's inputs)
+    _fields_ = [("y", c_double), ("x", c_double * 4), ("y_ref", c_double * 5)]
+
+
+_checked(CtrlInput, STRUCT_CTRL_INPUT, "fj_ctrl_input")
+CtrlRunBuffers = _struct("CtrlRunBuffers", [("y", _DP), ("y_len", c_size_t), ("x", _DP), ("x_len", c_size_t),
+                                            ("y_ref", _DP), ("y_ref_len", c_size_t), ("y_ref_order", c_int32)]
+                         + _buffer_fields(CTRL_OUTPUTS), STRUCT_CTRL_RUN_BUFFERS,
+                         {o.name: o.buffer_offset for o in CTRL_OUTPUTS})
+
+# ---- the handles ---------------------------------------------------------------------------------------------
+fj_sim_create = _proto("fj_sim_create", c_int32, _BP, c_size_t, POINTER(SimHandle), ctypes.c_char_p, c_size_t)
 fj_sim_destroy = _proto("fj_sim_destroy", c_int32, SimHandle)
-fj_sim_configure = _proto("fj_sim_configure", c_int32, SimHandle, POINTER(Config), c_size_t)
-fj_sim_get_config = _proto("fj_sim_get_config", c_int32, SimHandle, POINTER(Config), c_size_t)
+fj_sim_configure = _proto("fj_sim_configure", c_int32, SimHandle, _BP, c_size_t)
+fj_sim_get_config = _proto("fj_sim_get_config", c_int32, SimHandle, _BP, c_size_t)
 fj_sim_reset = _proto("fj_sim_reset", c_int32, SimHandle)
 fj_sim_set_plant_params = _proto("fj_sim_set_plant_params", c_int32, SimHandle, _DP, c_size_t)
-fj_sim_set_controller = _proto("fj_sim_set_controller", c_int32, SimHandle, POINTER(ControllerConfig),
-                               c_size_t)
+fj_sim_set_controller = _proto("fj_sim_set_controller", c_int32, SimHandle, _BP, c_size_t)
 fj_sim_step = _proto("fj_sim_step", c_int32, SimHandle, POINTER(Sample), c_size_t)
 fj_sim_run = _proto("fj_sim_run", c_int32, SimHandle, c_size_t, POINTER(RunBuffers), c_size_t,
                     POINTER(c_size_t))
 fj_sim_time = _proto("fj_sim_time", c_int32, SimHandle, _DP)
 fj_sim_stopped_at = _proto("fj_sim_stopped_at", c_int32, SimHandle, _DP)
 fj_sim_last_error = _proto("fj_sim_last_error", c_char_p, SimHandle)
-fj_status_name = _proto("fj_status_name", c_char_p, c_int32)
 
-CtrlHandle = c_void_p
-fj_ctrl_config_default = _proto("fj_ctrl_config_default", c_int32, POINTER(CtrlConfig), c_size_t)
 fj_ctrl_size = _proto("fj_ctrl_size", c_int32, POINTER(c_size_t), POINTER(c_size_t))
-fj_ctrl_init = _proto("fj_ctrl_init", c_int32, c_void_p, c_size_t, POINTER(CtrlConfig), c_size_t,
-                      POINTER(CtrlHandle), c_char_p, c_size_t)
-fj_ctrl_create = _proto("fj_ctrl_create", c_int32, POINTER(CtrlConfig), c_size_t, POINTER(CtrlHandle),
-                        c_char_p, c_size_t)
+fj_ctrl_init = _proto("fj_ctrl_init", c_int32, c_void_p, c_size_t, _BP, c_size_t, POINTER(CtrlHandle), c_char_p,
+                      c_size_t)
+fj_ctrl_create = _proto("fj_ctrl_create", c_int32, _BP, c_size_t, POINTER(CtrlHandle), c_char_p, c_size_t)
 fj_ctrl_destroy = _proto("fj_ctrl_destroy", c_int32, CtrlHandle)
-fj_ctrl_configure = _proto("fj_ctrl_configure", c_int32, CtrlHandle, POINTER(CtrlConfig), c_size_t)
-fj_ctrl_get_config = _proto("fj_ctrl_get_config", c_int32, CtrlHandle, POINTER(CtrlConfig), c_size_t)
+fj_ctrl_configure = _proto("fj_ctrl_configure", c_int32, CtrlHandle, _BP, c_size_t)
+fj_ctrl_get_config = _proto("fj_ctrl_get_config", c_int32, CtrlHandle, _BP, c_size_t)
 fj_ctrl_reset = _proto("fj_ctrl_reset", c_int32, CtrlHandle)
 fj_ctrl_step = _proto("fj_ctrl_step", c_int32, CtrlHandle, POINTER(CtrlInput), c_size_t, POINTER(CtrlOutput),
                       c_size_t)
@@ -254,17 +449,6 @@ fj_ctrl_state_size = _proto("fj_ctrl_state_size", c_int32, CtrlHandle, POINTER(c
 fj_ctrl_get_state = _proto("fj_ctrl_get_state", c_int32, CtrlHandle, _DP, c_size_t)
 fj_ctrl_set_state = _proto("fj_ctrl_set_state", c_int32, CtrlHandle, _DP, c_size_t)
 fj_ctrl_last_error = _proto("fj_ctrl_last_error", c_char_p, CtrlHandle)
-
-if fj_abi_version() != ABI_VERSION:
-    raise ImportError(f"flexjoint: library ABI {fj_abi_version()} differs from the Python side's "
-                      f"{ABI_VERSION}; rebuild or reinstall")
-_probe = Config()
-if fj_config_default(ctypes.byref(_probe), ctypes.sizeof(Config)) != OK:
-    raise ImportError("flexjoint: struct layout of fj_config differs between C and Python")
-_probe = CtrlConfig()
-if fj_ctrl_config_default(ctypes.byref(_probe), ctypes.sizeof(CtrlConfig)) != OK:
-    raise ImportError("flexjoint: struct layout of fj_ctrl_config differs between C and Python")
-del _probe
 
 
 def status_string(status: int) -> str:

@@ -18,11 +18,13 @@ import numpy as np
 
 from . import _lib
 from ._lib import FlexjointError
-from .config import Config, check_output_size, controller_to_c, output_rows, resolve
+from .config import Config, check_output_size, output_rows, resolve, to_c_struct
 
-RUN_FIELDS = ("t", "x", "u", "y_ref", "z_hat", "z_hat_true_params", "theta_hat", "status", "y_meas", "flags")
-_INT_FIELDS = ("status", "flags")
-_WIDTH = {"x": 4, "z_hat": 4, "z_hat_true_params": 4, "theta_hat": 4}
+# The arrays of a run: the library's output signals of fj_sim_run (outputs.def), in its order.
+RUN_FIELDS = tuple(o.name for o in _lib.SIM_OUTPUTS)
+_INT_FIELDS = tuple(o.name for o in _lib.SIM_OUTPUTS if o.is_int)
+_WIDTH = {o.name: o.cols for o in _lib.SIM_OUTPUTS if o.cols > 1}
+_SAMPLE_FIELDS = tuple(o for o in _lib.SIM_OUTPUTS if o.sample_offset is not None)
 CHUNK_SAMPLES = 65536  # scratch of a run with simulation.log_every > 1 (about 11 MB)
 
 
@@ -85,8 +87,7 @@ class Simulation:
         cfg = self.config.to_c()
         handle = _lib.SimHandle()
         err = ctypes.create_string_buffer(512)
-        status = _lib.fj_sim_create(ctypes.byref(cfg), ctypes.sizeof(cfg), ctypes.byref(handle), err,
-                                    len(err))
+        status = _lib.fj_sim_create(cfg.buffer, _lib.CONFIG_SIZE, ctypes.byref(handle), err, len(err))
         if status != _lib.OK:
             raise FlexjointError(err.value.decode() or _lib.status_string(status), status)
         self._handle = handle
@@ -137,9 +138,9 @@ class Simulation:
         data = self.config.to_dict()
         data["controller"].update(controller)
         resolved = resolve(data)
-        c = controller_to_c(resolved["controller"])
-        _lib.check(_lib.fj_sim_set_controller(self.handle, ctypes.byref(c), ctypes.sizeof(c)),
-                   self.handle, "set_controller")
+        c = to_c_struct(resolved)  # fj_sim_set_controller reads its controller.* keys
+        _lib.check(_lib.fj_sim_set_controller(self.handle, c.buffer, _lib.CONFIG_SIZE), self.handle,
+                   "set_controller")
         self.config = Config(resolved)
 
     # -- stepping ----------------------------------------------------------------
@@ -149,9 +150,8 @@ class Simulation:
         s = self._sample
         status = _lib.fj_sim_step(self.handle, ctypes.byref(s), ctypes.sizeof(s))
         _lib.check(status, self.handle, "step")
-        return {"t": s.t, "x": np.array(s.x[:]), "u": s.u, "y_ref": s.y_ref, "y_meas": s.y_meas, "flags": s.flags,
-                "z_hat": np.array(s.z_hat[:]), "z_hat_true_params": np.array(s.z_hat_true_params[:]),
-                "theta_hat": np.array(s.theta_hat[:])}
+        return {o.name: (np.array(getattr(s, o.name)[:]) if o.cols > 1 else getattr(s, o.name))
+                for o in _SAMPLE_FIELDS}
 
     def step_u(self) -> float:
         """One sample, returning only u (the cheapest per-step call)."""

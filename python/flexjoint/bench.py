@@ -643,7 +643,7 @@ def render_before_after(ba: dict) -> list[str]:
     """The table of bench/before_after.sh's JSON."""
     L = [f"## Before/after the hot-path changes (`bash bench/before_after.sh {ba['before_rev']}`)", ""]
     c = ba["cpp"]
-    L.append(f"Before = the headers and c_api.cpp of git {ba['before_rev']}, after = {ba['after']}; both compiled "
+    L.append(f"Before = the headers and the C API sources of git {ba['before_rev']}, after = {ba['after']}; both compiled "
              f"with `{ba['compiled_with']}` into one program that times them in alternating blocks of "
              f"{c['block']:,} steps, {c['rounds']} rounds ({ba['date']}, load average at the end "
              f"{', '.join(f'{v:.1f}' for v in ba['loadavg_end'])}). Ratio = median over the rounds of "

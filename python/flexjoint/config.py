@@ -24,100 +24,81 @@ import numpy as np
 from . import _lib
 from ._lib import FlexjointError
 
-# Schema: each leaf is (default, kind) with kind one of
-#   "float", "int", "str:<choices>", ("floats", n) (n = None: any length 1..8)
-SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = {
-    "simulation": {
-        "duration": (20.0, "float"),          # s
-        "dt": (1e-3, "float"),                # sample period [s]
-        "plant_substeps": (1, "int"),         # RK4 sub-steps per sample
-        "divergence_bound": (1e3, "float"),   # stop when max|x_i| exceeds it
-        "log_every": (1, "int"),              # keep every n-th sample in the output (bounded memory)
-        "max_output_bytes": (2 ** 31, "int"), # refuse a run whose output arrays would exceed this
-    },
-    "plant": {
-        "I": (1.0, "float"),                  # link inertia [kg m^2]
-        "J": (1.0, "float"),                  # motor inertia [kg m^2]
-        "K": (40.0, "float"),                 # joint stiffness [N m/rad]
-        "Mgl": (5.0, "float"),                # gravity torque [N m]
-        "x0": ([0.5, 0.0, 0.0, 0.0], ("floats", 4)),  # [q1, q1', q2, q2'] at t = 0
-        "encoder_counts_per_rev": (0, "int"),          # quantization of the measured q1; 0: none
-        "measurement_noise_std": (0.0, "float"),       # Gaussian noise on the measured q1 [rad]
-        "noise_seed": (1, "int"),                      # seed of the deterministic noise
-        "measurement_delay": (0, "int"),               # 0 or 1 sample
-    },
-    "reference": {                            # y_d = sum A_j sin(w_j t + p_j) [rad]
-        "amplitudes": ([1.0], ("floats", None)),
-        "frequencies": ([1.0], ("floats", None)),   # rad/s
-        "phases": ([0.0], ("floats", None)),        # rad
-        "transition_time": (0.0, "float"),          # start-up transition from the measured q1(0) [s]
-    },
-    "disturbance": {                          # d(t) on the motor [N m]
-        "kind": ("none", "str:none,sine,step"),
-        "amplitude": (0.0, "float"),
-        "frequency": (1.0, "float"),          # rad/s
-        "step_time": (0.0, "float"),          # s
-    },
-    "controller": {
-        "kind": ("adsc", "str:open-loop,backstepping,dsc,adsc,lqg,aof"),
-        "observer_gains": ([10.0, 50.0, 110.0, 80.0], ("floats", 4)),     # k
-        "surface_gains": ([10.0, 9.0, 6.0, 4.0], ("floats", 4)),          # l (ADSC) / c (baselines)
-        "filter_time_constants": ([0.2, 0.2, 0.2], ("floats", 3)),        # tau2..tau4 [s]
-        "adaptation_gains": ([950.0, 60.0, 830.0, 0.3], ("floats", 4)),   # diag(Lambda)
-        "leakage": (0.0, "float"),                                        # eta
-        "theta0": ([0.0, 0.0, 0.0, 0.0], ("floats", 4)),                  # theta_hat(0)
-        "robust_term": (0.0, "float"),                                    # Delta [N m]
-        "open_loop_input": {                                              # u(t) for open-loop [N m]
-            "amplitudes": ([1.0], ("floats", None)),
-            "frequencies": ([1.0], ("floats", None)),
-            "phases": ([0.0], ("floats", None)),
-        },
-        "torque_limit": (None, "float?"),                                 # abs(u) <= limit [N m]; none
-        "theta_bounds": (None, "bounds?"),                                # [[lo, hi] x 4]; none
-        "parameter_ranges": (None, "ranges?"),                            # {I=[lo,hi], J, K, Mgl} -> bounds
-        "kfilter_init": ("zero", "str:zero,rest"),                        # K-filters' initial state
-        "aof": {                                                          # adaptive output feedback (aof.hpp)
-            "bandwidth": (5.0, "float"),                                  # w_c [rad/s]: (s + w_c)^4
-            "observer_bandwidth": (16.5, "float"),                        # w_o [rad/s]: (s + w_o)^5
-            "regressor_bandwidth": (5.0, "float"),                        # lambda [rad/s]
-            "forgetting_time": (20.0, "float"),                           # T_f [s] of the drift (inf: none)
-            "dead_zone": (0.0, "float"),                                  # [N m]
-            "covariance": ([1000.0, 10.0, 4000.0, 0.1], ("floats", 4)),   # diag P0
-            "identified_bandwidth": (0.0, "float"),                       # w_ic [rad/s]: Butterworth after identification; 0: off
-            "identified_observer_bandwidth": (0.0, "float"),              # w_io [rad/s]: Butterworth after identification; 0: off
-            "activity_low": (0.08, "float"),                              # [N m]: rejecting gains start (aof.hpp 8.)
-            "activity_high": (0.2, "float"),                              # [N m]: rejecting gains fully in
-            "rejection_boost": (1.2, "float"),                            # rejecting / identified radius, >= 1; 1: off
-            "rejection_observer_bandwidth": (0.0, "float"),               # w_ro [rad/s]: rejecting observer; 0: boost x w_io
-        },
-        "max_velocity": (100.0, "float"),                                 # measured-position speed bound [rad/s]
-        "max_measurement_step": (0.0, "float"),                           # jump bound per sample [rad]; 0: max_velocity dt
-        "max_rejections": (100, "int"),                                   # re-acquire after this many rejections
-        "frozen_samples": (50, "int"),                                    # frozen-sensor run length; 0: off
-        "frozen_reference_change": (0.01, "float"),                       # ... while y_d moved more [rad]
-        "bandwidth": (12.0, "float"),                                     # lqg: closed-loop bandwidth [rad/s]
-        "observer_bandwidth": (14.0, "float"),                            # lqg: Kalman filter bandwidth [rad/s]
-    },
-}
-PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
-
-# Integer keys: the range of the C field they are packed into (fj_config), or
-# for the Python-only keys their own range. Checked before packing: a value is
-# never truncated to the field's width. The meaning (e.g. plant_substeps
-# 1..1000) is the C validation's.
+# The integer keys only the Python package reads (the host-only rows of the key table): their range
+# is a Python check. The integer keys of fj_config are checked against their C member (int32_t,
+# uint64_t) before packing: a value is never truncated to the member's width. The meaning (e.g.
+# plant_substeps 1..1000) is the C validation's.
 _INT32 = (-2 ** 31, 2 ** 31 - 1, "the int32 C field")
-INT_RANGES = {
-    "simulation.plant_substeps": _INT32,
-    "plant.encoder_counts_per_rev": _INT32,
-    "plant.measurement_delay": _INT32,
-    "plant.noise_seed": (0, 2 ** 64 - 1, "the uint64 C field"),
+_UINT64 = (0, 2 ** 64 - 1, "the uint64 C field")
+_HOST_INT_RANGES = {
     "simulation.log_every": (1, 2 ** 62, "a sample stride"),
     "simulation.max_output_bytes": (0, 2 ** 62, "a byte count"),
 }
-# Bytes of one logged row of a run (api.RUN_FIELDS): t, x(4), u, y_ref, z_hat(4),
-# z_hat_true_params(4), theta_hat(4), y_meas as float64; status, flags as int32.
-ROW_BYTES = 8 * (1 + 4 + 1 + 1 + 4 + 4 + 4 + 1) + 4 * 2
-_PARAM_BITS = {"I": 1, "J": 2, "K": 4, "Mgl": 8}
+PLANT_CHANGE_KEYS = ("t", "I", "J", "K", "Mgl")
+_PARAM_BITS = {"I": 1, "J": 2, "K": 4, "Mgl": 8}  # FJ_PLANT_CHANGE_I, _J, _K, _MGL
+
+
+def _kind(key: _lib.Key):
+    """The schema kind of a key of the library's table."""
+    t = key.type
+    if t == _lib.KEY_DOUBLE:
+        return "float" if key.count == 1 else ("floats", key.count)
+    if t in (_lib.KEY_INT32, _lib.KEY_UINT64, _lib.KEY_HOST_INT):
+        return "int"
+    if t == _lib.KEY_HOST_DOUBLE:
+        return "float"
+    if t == _lib.KEY_OPTIONAL:
+        return "float?"
+    if t == _lib.KEY_ENUM:
+        return "str:" + ",".join(key.choices)
+    if t == _lib.KEY_LIST:
+        return ("floats", None)
+    if t == _lib.KEY_PAIRS:
+        return "bounds?"
+    if t == _lib.KEY_RANGES:
+        return "ranges?"
+    raise AssertionError(f"{key.path}: no schema kind for key type {t}")  # pragma: no cover
+
+
+def _default(key: _lib.Key, c: _lib.ConfigStruct):
+    """A key's default in the schema's terms, from fj_config_default (or the row, for a host key)."""
+    if key.type == _lib.KEY_HOST_DOUBLE:
+        return float(key.host_default)
+    if key.type == _lib.KEY_HOST_INT:
+        return int(key.host_default)
+    v = c[key.path]
+    if key.type == _lib.KEY_OPTIONAL:
+        return None if math.isinf(v) else v
+    if key.type == _lib.KEY_PAIRS:
+        return None if all(lo == -math.inf and hi == math.inf for lo, hi in v) else v
+    if key.type == _lib.KEY_RANGES:
+        return None if all(math.isnan(x) for pair in v for x in pair) else dict(zip(("I", "J", "K", "Mgl"), v))
+    return v
+
+
+def _schema() -> dict:
+    """Schema: each leaf is (default, kind) with kind one of "float", "int", "str:<choices>",
+    ("floats", n) (n = None: any length 0..MAX_SINE_TERMS), "float?" (None = none), "bounds?",
+    "ranges?"; the nesting is the TOML tables'. Every key, default and choice is the library's key
+    table (flexjoint.h: fj_key_at, fj_config_default), in its order; plant_change is handled on its own."""
+    defaults_struct = _lib.ConfigStruct()
+    out: dict = {}
+    for key in _lib.KEYS:
+        if key.internal or key.type == _lib.KEY_CHANGES:
+            continue
+        *sections, leaf = key.path.split(".")
+        node = out
+        for name in sections:
+            node = node.setdefault(name, {})
+        node[leaf] = (_default(key, defaults_struct), _kind(key))
+    return out
+
+
+SCHEMA: dict[str, dict[str, tuple[Any, Any]]] = _schema()
+INT_RANGES = {k.path: (_UINT64 if k.type == _lib.KEY_UINT64 else _HOST_INT_RANGES.get(k.path, _INT32))
+              for k in _lib.KEYS if k.type in (_lib.KEY_INT32, _lib.KEY_UINT64, _lib.KEY_HOST_INT)}
+# Bytes of one logged row of a run (api.RUN_FIELDS): the library's output signals of fj_sim_run.
+ROW_BYTES = sum(o.cols * o.itemsize for o in _lib.SIM_OUTPUTS)
 
 
 class ConfigError(FlexjointError, ValueError):
@@ -209,10 +190,7 @@ def _coerce(key: str, value, kind):
             pair = _plain(value[name])
             if not (isinstance(pair, (list, tuple)) and len(pair) == 2 and all(_is_number(v) for v in pair)):
                 raise ConfigError(f"{key}.{name}: expected [lo, hi], got {pair!r}")
-            lo, hi = _float(f"{key}.{name}", pair[0]), _float(f"{key}.{name}", pair[1])
-            if not (0 < lo <= hi) and not (name == "Mgl" and 0 <= lo <= hi):
-                raise ConfigError(f"{key}.{name}: need 0 < lo <= hi, got [{lo}, {hi}]", _lib.ERR_OUT_OF_RANGE)
-            out[name] = [lo, hi]
+            out[name] = [_float(f"{key}.{name}", pair[0]), _float(f"{key}.{name}", pair[1])]  # 0 < lo <= hi: C
         unknown = [k for k in value if k not in ("I", "J", "K", "Mgl")]
         if unknown:
             raise ConfigError(f"unknown key {key}.{unknown[0]!r} (known: I, J, K, Mgl)")
@@ -293,9 +271,6 @@ def resolve(config: Mapping | None = None) -> dict:
     for section in ("reference",):
         _check_sine_lengths(section, out[section])
     _check_sine_lengths("controller.open_loop_input", out["controller"]["open_loop_input"])
-    ctrl = out["controller"]
-    if ctrl["theta_bounds"] is not None and ctrl["parameter_ranges"] is not None:
-        raise ConfigError("controller.theta_bounds and controller.parameter_ranges: give one, not both")
     duration = out["simulation"]["duration"]
     if not math.isfinite(duration) or duration < 0:
         raise ConfigError(f"simulation.duration must be finite and >= 0 (got {duration})",
@@ -435,13 +410,14 @@ class Config:
     def n_samples(self) -> int:
         return sample_count(self.data)
 
-    def to_c(self) -> _lib.Config:
+    def to_c(self) -> _lib.ConfigStruct:
+        """The C fj_config (a ConfigStruct: read and write it by key, ``c["plant.K"]``)."""
         # a copy of the struct cached while data is unchanged (simulate builds it per call)
         cached = self.__dict__.get("_c")
         if cached is not None and cached[0] == self.data:
-            return type(cached[1]).from_buffer_copy(cached[1])
+            return cached[1].copy()
         c = to_c_struct(self.data)
-        self._c = (copy.deepcopy(self.data), type(c).from_buffer_copy(c))
+        self._c = (copy.deepcopy(self.data), c.copy())
         return c
 
     def __repr__(self) -> str:
@@ -481,17 +457,17 @@ def load_toml(path: str | Path) -> dict:
         raise ConfigError(f"configuration file {str(path)!r}: {exc.strerror or exc}") from None
 
 
-def _fill_sine(dst: _lib.SineSum, table: dict):
-    dst.n_terms = len(table["amplitudes"])
-    for j, (a, w, p) in enumerate(zip(table["amplitudes"], table["frequencies"], table["phases"])):
-        dst.amplitude[j], dst.frequency[j], dst.phase[j] = a, w, p
-
-
 def theta_bounds_from_ranges(ranges: dict) -> list[list[float]]:
-    """theta = [I + J, Mgl J / K, Mgl, I J / K] (theta = [a1, a2, a3, 1]/b0 in the
-    physical parameters), so its box follows from boxes of I, J, K, Mgl."""
-    (i0, i1), (j0, j1), (k0, k1), (m0, m1) = (ranges[n] for n in ("I", "J", "K", "Mgl"))
-    return [[i0 + j0, i1 + j1], [m0 * j0 / k1, m1 * j1 / k0], [m0, m1], [i0 * j0 / k1, i1 * j1 / k0]]
+    """The theta box of controller.parameter_ranges, as the library maps it (fj_theta_box):
+    theta = [I + J, Mgl J / K, Mgl, I J / K] (theta = [a1, a2, a3, 1]/b0 in the physical
+    parameters), so its box follows from boxes of I, J, K, Mgl."""
+    r = np.ascontiguousarray([x for n in ("I", "J", "K", "Mgl") for x in ranges[n]], dtype=np.float64)
+    box = np.empty(8)
+    status = _lib.fj_theta_box(r.ctypes.data_as(_lib._DP), 8, box.ctypes.data_as(_lib._DP), 8)
+    if status != _lib.OK:
+        raise ConfigError(f"controller.parameter_ranges: need 0 < lo <= hi for each of I, J, K (Mgl: 0 <= lo), got "
+                          f"{ranges}", status)
+    return [[float(box[2 * i]), float(box[2 * i + 1])] for i in range(4)]
 
 
 def effective_theta_bounds(ctrl: dict):
@@ -502,95 +478,57 @@ def effective_theta_bounds(ctrl: dict):
     return None
 
 
-def controller_to_c(ctrl: dict) -> _lib.ControllerConfig:
-    c = _lib.ControllerConfig()
-    c.kind = _lib.CONTROLLER_KINDS[ctrl["kind"]]
-    c.observer_gains[:] = ctrl["observer_gains"]
-    c.surface_gains[:] = ctrl["surface_gains"]
-    c.filter_time_constants[:] = ctrl["filter_time_constants"]
-    c.adaptation_gains[:] = ctrl["adaptation_gains"]
-    c.leakage = ctrl["leakage"]
-    c.theta0[:] = ctrl["theta0"]
-    c.robust_term = ctrl["robust_term"]
-    _fill_sine(c.open_loop_input, ctrl["open_loop_input"])
-    c.torque_limit = math.inf if ctrl["torque_limit"] is None else ctrl["torque_limit"]
-    bounds = effective_theta_bounds(ctrl)
-    for i in range(4):
-        c.theta_min[i] = -math.inf if bounds is None else bounds[i][0]
-        c.theta_max[i] = math.inf if bounds is None else bounds[i][1]
-    c.kfilter_init = _lib.KFILTER_INITS[ctrl["kfilter_init"]]
-    aof = ctrl["aof"]
-    for key in ("bandwidth", "observer_bandwidth", "regressor_bandwidth", "forgetting_time", "dead_zone",
-                "identified_bandwidth", "identified_observer_bandwidth", "activity_low", "activity_high",
-                "rejection_boost", "rejection_observer_bandwidth"):
-        setattr(c.aof, key, aof[key])
-    c.aof.covariance[:] = aof["covariance"]
-    c.max_velocity = ctrl["max_velocity"]
-    c.max_measurement_step = ctrl["max_measurement_step"]
-    if not -2 ** 31 <= ctrl["max_rejections"] < 2 ** 31:
-        raise ConfigError(f"controller.max_rejections must be >= 1 (got {ctrl['max_rejections']})")
-    c.max_rejections = ctrl["max_rejections"]
-    if not -2 ** 31 <= ctrl["frozen_samples"] < 2 ** 31:
-        raise ConfigError(f"controller.frozen_samples must be >= 0 (got {ctrl['frozen_samples']})")
-    c.frozen_samples = ctrl["frozen_samples"]
-    c.frozen_reference_change = ctrl["frozen_reference_change"]
-    c.bandwidth = ctrl["bandwidth"]
-    c.observer_bandwidth = ctrl["observer_bandwidth"]
-    return c
-
-
 def validate_c(data: dict) -> None:
     """The C library's validation of a resolved configuration (create a
     handle, destroy it): ConfigError with the C message and status."""
     cfg = to_c_struct(data)
     handle = _lib.SimHandle()
     err = ctypes.create_string_buffer(512)
-    status = _lib.fj_sim_create(ctypes.byref(cfg), ctypes.sizeof(cfg), ctypes.byref(handle), err, len(err))
+    status = _lib.fj_sim_create(cfg.buffer, _lib.CONFIG_SIZE, ctypes.byref(handle), err, len(err))
     if status != _lib.OK:
         raise ConfigError(err.value.decode(errors="replace") or _lib.status_string(status), status)
     _lib.fj_sim_destroy(handle)
 
 
-def _set_int(struct, field: str, value: int, key: str) -> None:
-    setattr(struct, field, value)
-    if getattr(struct, field) != value:  # belt and braces: INT_RANGES is checked first
-        raise ConfigError(f"{key} = {value} does not fit its C field", _lib.ERR_OUT_OF_RANGE)
+def _lookup(data: dict, path: str):
+    node = data
+    for name in path.split("."):
+        node = node[name]
+    return node
 
 
-def to_c_struct(data: dict) -> _lib.Config:
-    """The C fj_config for a resolved configuration."""
-    cfg = _lib.Config()
-    _lib.check(_lib.fj_config_default(ctypes.byref(cfg), ctypes.sizeof(cfg)), what="fj_config_default")
-    sim, plant = data["simulation"], data["plant"]
-    cfg.dt = sim["dt"]
-    _set_int(cfg, "plant_substeps", sim["plant_substeps"], "simulation.plant_substeps")
-    cfg.divergence_bound = sim["divergence_bound"]
-    cfg.plant.link_inertia, cfg.plant.motor_inertia = plant["I"], plant["J"]
-    cfg.plant.stiffness, cfg.plant.gravity_torque = plant["K"], plant["Mgl"]
-    cfg.x0[:] = plant["x0"]
-    _fill_sine(cfg.reference, data["reference"])
-    cfg.reference_transition_time = data["reference"]["transition_time"]
-    _set_int(cfg, "encoder_counts_per_rev", plant["encoder_counts_per_rev"], "plant.encoder_counts_per_rev")
-    cfg.measurement_noise_std = plant["measurement_noise_std"]
-    if not 0 <= plant["noise_seed"] < 2 ** 64:
-        raise ConfigError(f"plant.noise_seed must be 0 .. 2^64 - 1 (got {plant['noise_seed']})")
-    _set_int(cfg, "noise_seed", plant["noise_seed"], "plant.noise_seed")
-    _set_int(cfg, "measurement_delay", plant["measurement_delay"], "plant.measurement_delay")
-    dist = data["disturbance"]
-    cfg.disturbance.kind = _lib.DISTURBANCE_KINDS[dist["kind"]]
-    cfg.disturbance.amplitude = dist["amplitude"]
-    cfg.disturbance.frequency = dist["frequency"]
-    cfg.disturbance.step_time = dist["step_time"]
-    changes = data["plant_change"]
-    cfg.n_plant_changes = len(changes)
-    for i, ch in enumerate(changes):
-        dst = cfg.plant_changes[i]
-        dst.time = ch["t"]
-        dst.mask = 0
-        for name, attr in (("I", "link_inertia"), ("J", "motor_inertia"), ("K", "stiffness"),
-                           ("Mgl", "gravity_torque")):
-            if name in ch:
-                dst.mask |= _PARAM_BITS[name]
-                setattr(dst.params, attr, ch[name])
-    cfg.controller = controller_to_c(data["controller"])
-    return cfg
+def _pack_int(c: _lib.ConfigStruct, path: str, value: int) -> None:
+    lo, hi, what = INT_RANGES.get(path, _INT32)
+    if not lo <= value <= hi:  # belt and braces: resolve checked INT_RANGES already
+        raise ConfigError(f"{path} = {value} does not fit its C field ({what})", _lib.ERR_OUT_OF_RANGE)
+    c[path] = value
+
+
+def to_c_struct(data: dict) -> _lib.ConfigStruct:
+    """The C fj_config for a resolved configuration: fj_config_default, then every key of the
+    library's table from `data` (the conversion is the table's: no field list here)."""
+    c = _lib.ConfigStruct()
+    for key in _lib.KEYS:
+        if key.offset is None or key.internal:
+            continue
+        path, t = key.path, key.type
+        if t == _lib.KEY_CHANGES:
+            changes = []
+            for ch in data["plant_change"]:
+                p = {n: ch.get(n, 0.0) for n in ("I", "J", "K", "Mgl")}
+                mask = sum(_PARAM_BITS[n] for n in ("I", "J", "K", "Mgl") if n in ch)
+                changes.append((ch["t"], mask, p["I"], p["J"], p["K"], p["Mgl"]))
+            c[path] = changes
+            continue
+        value = _lookup(data, path)
+        if t in (_lib.KEY_INT32, _lib.KEY_UINT64):
+            _pack_int(c, path, value)
+        elif t == _lib.KEY_OPTIONAL:
+            c[path] = math.inf if value is None else value
+        elif t == _lib.KEY_PAIRS:
+            c[path] = [[-math.inf, math.inf]] * key.count if value is None else value
+        elif t == _lib.KEY_RANGES:
+            c[path] = [[math.nan, math.nan]] * 4 if value is None else [value[n] for n in ("I", "J", "K", "Mgl")]
+        else:  # DOUBLE, ENUM (by name), LIST (values and count)
+            c[path] = value
+    return c

@@ -24,22 +24,10 @@ import numpy as np
 
 from . import _lib
 from ._lib import FlexjointError
-from .config import Config, ConfigError, controller_to_c, resolve
+from .config import Config, ConfigError, resolve
 
-REPLAY_FIELDS = ("u", "status", "flags", "theta_hat", "z_hat", "surfaces")
-
-
-def ctrl_config_to_c(config: Config) -> _lib.CtrlConfig:
-    """The C fj_ctrl_config of a resolved configuration."""
-    data = config.data
-    c = _lib.CtrlConfig()
-    _lib.check(_lib.fj_ctrl_config_default(ctypes.byref(c), ctypes.sizeof(c)), what="fj_ctrl_config_default")
-    plant = data["plant"]
-    c.dt = data["simulation"]["dt"]
-    c.model.link_inertia, c.model.motor_inertia = plant["I"], plant["J"]
-    c.model.stiffness, c.model.gravity_torque = plant["K"], plant["Mgl"]
-    c.controller = controller_to_c(data["controller"])
-    return c
+# The arrays of a replay: the library's output signals of fj_ctrl_run (outputs.def), in its order.
+REPLAY_FIELDS = tuple(o.name for o in _lib.CTRL_OUTPUTS)
 
 
 def _merged(base: dict, update: Mapping) -> dict:
@@ -72,10 +60,10 @@ class Controller:
 
     def __init__(self, config: Mapping | Config | None = None):
         self.config = config if isinstance(config, Config) else Config(config)
-        cfg = ctrl_config_to_c(self.config)
+        cfg = self.config.to_c()  # the same fj_config: the controller reads dt, the nominal plant, controller.*
         handle = _lib.CtrlHandle()
         err = ctypes.create_string_buffer(512)
-        status = _lib.fj_ctrl_create(ctypes.byref(cfg), ctypes.sizeof(cfg), ctypes.byref(handle), err, len(err))
+        status = _lib.fj_ctrl_create(cfg.buffer, _lib.CONFIG_SIZE, ctypes.byref(handle), err, len(err))
         if status != _lib.OK:
             raise ConfigError(err.value.decode() or _lib.status_string(status), status)
         self._handle = handle
@@ -124,8 +112,8 @@ class Controller:
             new = config
         else:
             new = Config(resolve(_merged(self.config.to_dict(), config)))
-        cfg = ctrl_config_to_c(new)
-        status = _lib.fj_ctrl_configure(self.handle, ctypes.byref(cfg), ctypes.sizeof(cfg))
+        cfg = new.to_c()
+        status = _lib.fj_ctrl_configure(self.handle, cfg.buffer, _lib.CONFIG_SIZE)
         if status != _lib.OK:
             message = (_lib.fj_ctrl_last_error(self.handle) or b"").decode() or _lib.status_string(status)
             raise ConfigError(f"configure: {message}", status)
@@ -259,29 +247,26 @@ class Controller:
         return self._run(xv.shape[0], x=np.ascontiguousarray(xv), ref=np.ascontiguousarray(ref))
 
     def _run(self, n: int, ref: np.ndarray, y: np.ndarray | None = None, x: np.ndarray | None = None) -> dict:
-        out = {"u": np.empty(n), "status": np.empty(n, dtype=np.int32), "flags": np.empty(n, dtype=np.int32),
-               "theta_hat": np.empty((n, 4)), "z_hat": np.empty((n, 4)), "surfaces": np.empty((n, 4))}
+        out = {o.name: np.empty((n, o.cols) if o.cols > 1 else n, dtype=np.int32 if o.is_int else np.float64)
+               for o in _lib.CTRL_OUTPUTS}
         b = _lib.CtrlRunBuffers()
         b.y, b.y_len = _dp(y), 0 if y is None else y.size
         b.x, b.x_len = _dp(x), 0 if x is None else x.size
         b.y_ref, b.y_ref_len, b.y_ref_order = _dp(ref), ref.size, ref.shape[1] - 1
-        b.u, b.u_len = _dp(out["u"]), n
-        b.status, b.status_len = _dp(out["status"], ctypes.c_int32), n
-        b.flags, b.flags_len = _dp(out["flags"], ctypes.c_int32), n
-        b.theta_hat, b.theta_hat_len = _dp(out["theta_hat"]), 4 * n
-        b.z_hat, b.z_hat_len = _dp(out["z_hat"]), 4 * n
-        b.surfaces, b.surfaces_len = _dp(out["surfaces"]), 4 * n
+        for o in _lib.CTRL_OUTPUTS:
+            setattr(b, o.name, _dp(out[o.name], o.ctype))
+            setattr(b, o.name + "_len", out[o.name].size)
         done = ctypes.c_size_t()
         status = _lib.fj_ctrl_run(self.handle, n, ctypes.byref(b), ctypes.sizeof(b), ctypes.byref(done))
         if status < 0:
             self._check(status, "replay")
         if n > 0:
-            self._out.u = out["u"][-1]
-            self._out.status = int(out["status"][-1])
-            self._out.flags = int(out["flags"][-1])
-            self._out.theta_hat[:] = out["theta_hat"][-1]
-            self._out.z_hat[:] = out["z_hat"][-1]
-            self._out.surfaces[:] = out["surfaces"][-1]
+            for o in _lib.CTRL_OUTPUTS:  # the last sample is the controller's last output
+                last = out[o.name][-1]
+                if o.cols > 1:
+                    getattr(self._out, o.name)[:] = last
+                else:
+                    setattr(self._out, o.name, int(last) if o.is_int else float(last))
         return out
 
     def __repr__(self) -> str:

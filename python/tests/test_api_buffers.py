@@ -47,5 +47,5 @@ def test_config_caches_follow_changes_of_data():
     r2 = flexjoint.simulate(cfg)
     assert json.loads(r2.config)["plant"]["Mgl"] == 7.0 and json.loads(r1.config)["plant"]["Mgl"] == 5.0
     assert np.any(r1.x != r2.x)
-    assert cfg.to_c().plant.gravity_torque == 7.0
+    assert cfg.to_c()["plant.Mgl"] == 7.0
     np.testing.assert_array_equal(r2.x, flexjoint.simulate(flexjoint.Config(cfg.to_dict())).x)

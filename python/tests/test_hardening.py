@@ -45,7 +45,7 @@ def test_integers_are_range_checked_never_truncated(key, value):
 
 def test_integer_limits_that_fit_reach_the_c_validation():
     c = Config({"plant": {"noise_seed": 2 ** 64 - 1}}).to_c()
-    assert c.noise_seed == 2 ** 64 - 1
+    assert c["plant.noise_seed"] == 2 ** 64 - 1
     with pytest.raises(ConfigError, match="plant_substeps") as exc:  # fits int32: the C range check speaks
         Config({"simulation": {"plant_substeps": 2 ** 31 - 1}})
     assert exc.value.status == _lib.ERR_OUT_OF_RANGE

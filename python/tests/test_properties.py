@@ -91,18 +91,28 @@ def test_reruns_and_reset_are_bit_identical(cfg):
         assert _raw(sim.run(100)) == first
 
 
+def _set(path: str, value):
+    """A setter of one key (or element) of a C fj_config through the library's key API."""
+    def setter(c):
+        k, size = path.encode(), _lib.CONFIG_SIZE
+        status = (_lib.fj_config_set_int(c.buffer, size, k, value) if isinstance(value, int)
+                  else _lib.fj_config_set_double(c.buffer, size, k, value))
+        assert status == _lib.OK, (path, status)
+    return setter
+
+
 BAD_FIELDS = [  # (setter on the C struct, what it breaks)
-    (lambda c: setattr(c, "dt", -1.0), "dt"),
-    (lambda c: setattr(c, "plant_substeps", 0), "plant_substeps"),
-    (lambda c: setattr(c.plant, "stiffness", float("nan")), "K"),
-    (lambda c: setattr(c.plant, "link_inertia", 0.0), "I"),
-    (lambda c: c.controller.observer_gains.__setitem__(2, -1.0), "observer_gains"),
-    (lambda c: c.controller.filter_time_constants.__setitem__(0, 1e-9), "tau"),
-    (lambda c: setattr(c.controller, "kind", 17), "kind"),
-    (lambda c: setattr(c.reference, "n_terms", 99), "n_terms"),
-    (lambda c: setattr(c, "n_plant_changes", -3), "n_plant_changes"),
-    (lambda c: setattr(c.disturbance, "kind", -1), "disturbance"),
-    (lambda c: c.reference.frequency.__setitem__(0, 1e6), "nyquist"),
+    (_set("simulation.dt", -1.0), "dt"),
+    (_set("simulation.plant_substeps", 0), "plant_substeps"),
+    (_set("plant.K", float("nan")), "K"),
+    (_set("plant.I", 0.0), "I"),
+    (_set("controller.observer_gains[2]", -1.0), "observer_gains"),
+    (_set("controller.filter_time_constants[0]", 1e-9), "tau"),
+    (_set("controller.kind", 17), "kind"),
+    (_set("reference.n_terms", 99), "n_terms"),
+    (_set("plant_change.count", -3), "n_plant_changes"),
+    (_set("disturbance.kind", -1), "disturbance"),
+    (_set("reference.frequencies[0]", 1e6), "nyquist"),
 ]
 
 
@@ -121,12 +131,11 @@ def test_rejected_configure_changes_nothing(cfg, bad, warmup):
         assume(np.isnan(a.stopped_at))  # a stopped run refuses to run: nothing to compare
         broken = Config(cfg).to_c()
         bad[0](broken)
-        status = _lib.fj_sim_configure(a.handle, ctypes.byref(broken), ctypes.sizeof(broken))
+        status = _lib.fj_sim_configure(a.handle, broken.buffer, _lib.CONFIG_SIZE)
         assert status < 0, bad[1]
         assert _lib.fj_sim_last_error(a.handle)
         params = np.array([1.0, -1.0, 40.0, 5.0])
         assert _lib.fj_sim_set_plant_params(a.handle, api._ptr(params), 4) < 0
-        ctrl = broken.controller
         if bad[1] in ("observer_gains", "tau", "kind"):  # the same controller error through set_controller
-            assert _lib.fj_sim_set_controller(a.handle, ctypes.byref(ctrl), ctypes.sizeof(ctrl)) < 0
+            assert _lib.fj_sim_set_controller(a.handle, broken.buffer, _lib.CONFIG_SIZE) < 0
         assert _raw(a.run(100)) == _raw(b.run(100))

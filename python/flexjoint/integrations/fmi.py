@@ -8,11 +8,15 @@ compiled in) is installed in this package; the exporter writes the zip:
 ``resources/start_values.txt`` (the configuration's values, read by the binary
 at instantiation).
 
-One key table: the model variables are generated from `flexjoint.config.SCHEMA`
-(names ``section.key``, lists as ``key[i]``, choices as Enumerations, start
-values from the resolved configuration) and matched against the binary's own
-table (`flexjoint_fmu_describe`), name, type and choices; a key on one side only
-is an error (`FmuTableMismatch`), so the TOML schema and the FMU cannot drift.
+One key table: the binary's parameters are the library's configuration keys
+(config_keys.def, read by the binary through fj_key_at), and the model
+variables written here are generated from `flexjoint.config.SCHEMA` (itself
+read from the same table of the library this package loaded: names
+``section.key``, lists as ``key[i]``, choices as Enumerations, start values
+from the resolved configuration, the keys the model's handle reads) and matched
+against the binary's table (`flexjoint_fmu_describe`), name, type and choices;
+a key on one side only is an error (`FmuTableMismatch`): a binary of another
+version than the library is refused.
 
 Conventions: the FMU advances in whole samples of ``simulation.dt`` (a
 communication step must be a multiple of it); at a communication point t the
@@ -44,19 +48,29 @@ MODEL_TITLES = {"closed-loop": "flexjoint closed loop: flexible-joint plant (eq.
                 "controller": "flexjoint controller (backstepping, DSC or ADSC with K-filters) for a plant of "
                               "your own: inputs y (ADSC) or the full state, the reference and its derivatives; "
                               "output u"}
-# Which schema keys are parameters of each FMU (the controller's: its own keys,
-# the sample period and the nominal plant parameters the baselines use).
-_CONTROLLER_EXTRA = {"simulation.dt", "plant.I", "plant.J", "plant.K", "plant.Mgl"}
-MODEL_KEYS = {"closed-loop": lambda name: True,
-              "controller": lambda name: name.startswith("controller.") or name in _CONTROLLER_EXTRA}
+# Which schema keys are parameters of each FMU: the keys its handle reads (the key table's use flags:
+# the closed loop fj_sim's, the controller fj_ctrl's: simulation.dt, the nominal plant, controller.*).
+# A name the library's table does not have (a schema drifted from it) is in every model, so that the
+# match with the binary reports it.
+_MODEL_USE = {"closed-loop": _lib.USE_SIM, "controller": _lib.USE_CTRL}
 
-# Schema keys that are not FMU variables, and why.
-NOT_VARIABLES = {
+
+def _in_model(what: str, name: str) -> bool:
+    key = _lib.KEY_BY_PATH.get(name.split("[", 1)[0])
+    return key is None or bool(key.use & _MODEL_USE[what])
+
+
+MODEL_KEYS = {what: (lambda name, what=what: _in_model(what, name)) for what in _MODEL_USE}
+
+# Schema keys that are not FMU variables, and why: the host-only keys of the table (the Python
+# package reads them), and the parameter ranges.
+_HOST_REASONS = {
     "simulation.duration": "the DefaultExperiment stopTime",
-    "controller.parameter_ranges": "folded into the controller.theta_bounds start values",
     "simulation.log_every": "flexjoint.simulate's output thinning (the importer picks the output interval)",
     "simulation.max_output_bytes": "flexjoint.simulate's output memory bound (the importer stores the outputs)",
 }
+NOT_VARIABLES = {k.path: _HOST_REASONS.get(k.path, "read by the Python package only") for k in _lib.KEYS if k.host_only}
+NOT_VARIABLES["controller.parameter_ranges"] = "folded into the controller.theta_bounds start values"
 
 
 class FmuTableMismatch(RuntimeError):

@@ -91,7 +91,7 @@ def execute(spec: SweepSpec, prepared, keep_trajectories: bool = False) -> tuple
     buf = _buffers(signals_for(spec, keep_trajectories), n)
     handle = _lib.SimHandle()
     err = ctypes.create_string_buffer(512)
-    status = _lib.fj_sim_create(ctypes.byref(c), ctypes.sizeof(c), ctypes.byref(handle), err, len(err))
+    status = _lib.fj_sim_create(c.buffer, _lib.CONFIG_SIZE, ctypes.byref(handle), err, len(err))
     if status != _lib.OK:
         return _failed(spec, row, "config_error", err.value.decode() or _lib.status_string(status), t0), None
     try:
