@@ -55,6 +55,8 @@ def _parser() -> argparse.ArgumentParser:
                    add_help=False)
     sub.add_parser("sweep-plot", help="pictures of a sweep directory (see flexjoint sweep-plot --help)",
                    add_help=False)
+    sub.add_parser("keys", help="the configuration keys: type, default, unit, range, meaning "
+                                "(see flexjoint keys --help)", add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
                        description="Run one closed-loop configuration. Without --config the paper's "
                                    "scenario with the printed ADSC gains is used (it diverges at t = 0.7 s: "
@@ -148,7 +150,7 @@ def cmd_simulate(args) -> int:
 
 SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.report.theorem",
                "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
-               "sweep-plot": "flexjoint.sweep.plots"}
+               "sweep-plot": "flexjoint.sweep.plots", "keys": "flexjoint.keys"}
 
 
 class _QuietStdout:
