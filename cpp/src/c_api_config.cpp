@@ -402,6 +402,32 @@ std::size_t element_offset(const Ref& r) noexcept {
   }
 }
 
+// The double a parsed path names: a scalar, an element, or plant_change[i].<field> (then the entry's
+// offset and the field's mask bit, 0 for t).
+struct DoubleSlot {
+  std::size_t offset = kNone;
+  std::size_t entry = kNone;
+  uint32_t bit = 0;
+};
+
+int32_t double_slot(const Ref& r, DoubleSlot* d) noexcept {
+  const fj_key_info& k = *r.key;
+  if (r.i < 0) {
+    if ((k.type != FJ_KEY_DOUBLE && k.type != FJ_KEY_OPTIONAL) || k.count != 1) return FJ_ERR_BAD_KIND;
+    d->offset = k.offset;
+    return FJ_OK;
+  }
+  if (k.type == FJ_KEY_CHANGES) {
+    std::size_t field = 0;
+    if (!change_field(r.field, &field, &d->bit)) return FJ_ERR_UNKNOWN_KEY;
+    d->entry = k.offset + static_cast<std::size_t>(r.i) * sizeof(fj_plant_change);
+    d->offset = d->entry + field;
+    return FJ_OK;
+  }
+  d->offset = element_offset(r);
+  return FJ_OK;
+}
+
 }  // namespace
 
 // ---- shared with the other translation units --------------------------------------------------------
@@ -544,26 +570,15 @@ int32_t fj_key_find(const char* path, size_t* index) {
 int32_t fj_config_set_double(fj_config* cfg, size_t cfg_size, const char* path, double value) {
   Ref r;
   if (const int32_t s = fjc::resolve(cfg, cfg_size, path, &r); s != FJ_OK) return s;
-  const fj_key_info& k = *r.key;
-  if (r.i < 0) {
-    if ((k.type != FJ_KEY_DOUBLE && k.type != FJ_KEY_OPTIONAL) || k.count != 1) return FJ_ERR_BAD_KIND;
-    fjc::set_at(cfg, k.offset, value);
-    return FJ_OK;
+  fjc::DoubleSlot d;
+  if (const int32_t s = fjc::double_slot(r, &d); s != FJ_OK) return s;
+  fjc::set_at(cfg, d.offset, value);
+  if (d.entry != kNone) {  // plant_change[i].<field>: its mask bit, and the count covers entry i
+    const std::size_t mask = d.entry + offsetof(fj_plant_change, mask);
+    fjc::set_at(cfg, mask, fjc::get_at<uint32_t>(cfg, mask) | d.bit);
+    if (fjc::get_at<int32_t>(cfg, r.key->count_offset) < r.i + 1)
+      fjc::set_at(cfg, r.key->count_offset, static_cast<int32_t>(r.i + 1));
   }
-  if (k.type == FJ_KEY_CHANGES) {
-    std::size_t field = 0;
-    uint32_t bit = 0;
-    if (!fjc::change_field(r.field, &field, &bit)) return FJ_ERR_UNKNOWN_KEY;
-    const std::size_t entry = k.offset + static_cast<std::size_t>(r.i) * sizeof(fj_plant_change);
-    fjc::set_at(cfg, entry + field, value);
-    if (bit != 0)
-      fjc::set_at(cfg, entry + offsetof(fj_plant_change, mask),
-                  fjc::get_at<uint32_t>(cfg, entry + offsetof(fj_plant_change, mask)) | bit);
-    if (fjc::get_at<int32_t>(cfg, k.count_offset) < r.i + 1)
-      fjc::set_at(cfg, k.count_offset, static_cast<int32_t>(r.i + 1));
-    return FJ_OK;
-  }
-  fjc::set_at(cfg, fjc::element_offset(r), value);
   return FJ_OK;
 }
 
@@ -571,22 +586,10 @@ int32_t fj_config_get_double(const fj_config* cfg, size_t cfg_size, const char* 
   if (value == nullptr) return FJ_ERR_NULL_POINTER;
   Ref r;
   if (const int32_t s = fjc::resolve(cfg, cfg_size, path, &r); s != FJ_OK) return s;
-  const fj_key_info& k = *r.key;
-  if (r.i < 0) {
-    if ((k.type != FJ_KEY_DOUBLE && k.type != FJ_KEY_OPTIONAL) || k.count != 1) return FJ_ERR_BAD_KIND;
-    *value = fjc::get_at<double>(cfg, k.offset);
-    return FJ_OK;
-  }
-  if (k.type == FJ_KEY_CHANGES) {
-    std::size_t field = 0;
-    uint32_t bit = 0;
-    if (!fjc::change_field(r.field, &field, &bit)) return FJ_ERR_UNKNOWN_KEY;
-    const std::size_t entry = k.offset + static_cast<std::size_t>(r.i) * sizeof(fj_plant_change);
-    const bool set = bit == 0 || (fjc::get_at<uint32_t>(cfg, entry + offsetof(fj_plant_change, mask)) & bit) != 0;
-    *value = set ? fjc::get_at<double>(cfg, entry + field) : fjc::kNan;
-    return FJ_OK;
-  }
-  *value = fjc::get_at<double>(cfg, fjc::element_offset(r));
+  fjc::DoubleSlot d;
+  if (const int32_t s = fjc::double_slot(r, &d); s != FJ_OK) return s;
+  const bool unset = d.bit != 0 && (fjc::get_at<uint32_t>(cfg, d.entry + offsetof(fj_plant_change, mask)) & d.bit) == 0;
+  *value = unset ? fjc::kNan : fjc::get_at<double>(cfg, d.offset);  // a parameter the change does not set: NaN
   return FJ_OK;
 }
 
