@@ -41,6 +41,12 @@ import time as _time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+# The plant, its coordinates and the analytic linearization are runtime code of the package (the
+# report and the integrations use them); this reference builds on them and checks them.
+from flexjoint.model import (A0_matrix, A_shift, canonical_params, plant_rhs, plant_step_zoh,  # noqa: F401
+                             theta_true, x_to_z, x_to_z_matrix, z_to_x)
+from flexjoint.report import linearization as _lin
+
 __all__ = [
     "canonical_params", "theta_true", "x_to_z_matrix", "x_to_z", "z_to_x",
     "plant_rhs", "plant_step_zoh", "canonical_rhs", "desired", "A_shift", "A0_matrix",
@@ -63,109 +69,9 @@ E4 = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 # ----------------------------------------------------------------------------------
-# Plant and coordinates
+# Plant and coordinates: flexjoint.model (canonical_params, theta_true, x_to_z_matrix, x_to_z,
+# z_to_x, plant_rhs, plant_step_zoh, A_shift, A0_matrix; imported above)
 # ----------------------------------------------------------------------------------
-def canonical_params(I, J, K, Mgl):
-    """Canonical-form coefficients (a1, a2, a3, b0) of
-    y'''' + a1 y'' + a2 (sin y)'' + a3 sin y = b0 (u - d).
-
-    a1 = K(I+J)/(IJ) [1/s^2], a2 = Mgl/I [1/s^2], a3 = K Mgl/(IJ) [1/s^4],
-    b0 = K/(IJ) [1/(kg m^2 s^2)].
-    """
-    a1 = K * (I + J) / (I * J)
-    a2 = Mgl / I
-    a3 = K * Mgl / (I * J)
-    b0 = K / (I * J)
-    return a1, a2, a3, b0
-
-
-def theta_true(I, J, K, Mgl):
-    """theta = [a1/b0, a2/b0, a3/b0, 1/b0] = [I+J, J Mgl/K, Mgl, I J/K]."""
-    a1, a2, a3, b0 = canonical_params(I, J, K, Mgl)
-    return np.array([a1 / b0, a2 / b0, a3 / b0, 1.0 / b0])
-
-
-def x_to_z_matrix(I, J, K, Mgl=None):
-    """Constant matrix T with z = T x (the map is linear):
-    z1 = q1, z2 = q1', z3 = K(q1/J + q2/I), z4 = K(q1'/J + q2'/I)."""
-    return np.array([
-        [1.0, 0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0, 0.0],
-        [K / J, 0.0, K / I, 0.0],
-        [0.0, K / J, 0.0, K / I],
-    ])
-
-
-def x_to_z(x, I, J, K, Mgl=None):
-    """Physical state x=[q1,q1',q2,q2'] -> canonical state z; x of shape (4,) or (N,4)."""
-    return np.asarray(x, float) @ x_to_z_matrix(I, J, K).T
-
-
-def z_to_x(z, I, J, K, Mgl=None):
-    """Inverse of :func:`x_to_z`: q1 = z1, q1' = z2, q2 = (I/K) z3 - (I/J) z1,
-    q2' = (I/K) z4 - (I/J) z2.  z of shape (4,) or (N,4)."""
-    z = np.asarray(z, float)
-    Tinv = np.array([
-        [1.0, 0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0, 0.0],
-        [-I / J, 0.0, I / K, 0.0],
-        [0.0, -I / J, 0.0, I / K],
-    ])
-    return z @ Tinv.T
-
-
-def plant_rhs(t, x, u, d, I, J, K, Mgl):
-    """Plant dx/dt (eq. 2): q1'' = -(Mgl sin q1 + K(q1-q2))/I, q2'' = (u - d - K(q2-q1))/J.
-    u, d are the torque values [N m] at time t."""
-    q1, w1, q2, w2 = x
-    return np.array([
-        w1,
-        -(Mgl * np.sin(q1) + K * (q1 - q2)) / I,
-        w2,
-        (u - d - K * (q2 - q1)) / J,
-    ])
-
-
-def plant_step_zoh(x, u, dt, I, J, K, Mgl, d=None, t=0.0, substeps=1):
-    """The plant over one sample period with the torque u held (zero-order
-    hold): `substeps` classic fourth-order Runge-Kutta steps of eq. (2),
-    d(t) [N m] (a function of t, or None for 0) evaluated at the stage times.
-    Returns the state at t + dt as a list [q1, q1', q2, q2']. Plain floats, so
-    a Python loop around it (a user's own plant with flexjoint.Controller) is
-    cheap; written from the plant equation, independent of the C++."""
-    h = dt / substeps
-    q1, w1, q2, w2 = (float(v) for v in x)
-    u = float(u)
-
-    def f(tt, a, b, c, e):
-        dd = 0.0 if d is None else float(d(tt))
-        return (b, -(Mgl * math.sin(a) + K * (a - c)) / I, e, (u - dd - K * (c - a)) / J)
-
-    for n in range(substeps):
-        t0 = t + n * h
-        k1 = f(t0, q1, w1, q2, w2)
-        k2 = f(t0 + h / 2, q1 + h / 2 * k1[0], w1 + h / 2 * k1[1], q2 + h / 2 * k1[2], w2 + h / 2 * k1[3])
-        k3 = f(t0 + h / 2, q1 + h / 2 * k2[0], w1 + h / 2 * k2[1], q2 + h / 2 * k2[2], w2 + h / 2 * k2[3])
-        k4 = f(t0 + h, q1 + h * k3[0], w1 + h * k3[1], q2 + h * k3[2], w2 + h * k3[3])
-        q1 += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-        w1 += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-        q2 += h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-        w2 += h / 6 * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])
-    return [q1, w1, q2, w2]
-
-
-def A_shift():
-    """Upper shift matrix A (ones on the superdiagonal)."""
-    return np.diag(np.ones(3), 1)
-
-
-def A0_matrix(k):
-    """A0 = A - k e1^T (first column = -k)."""
-    A0 = A_shift()
-    A0[:, 0] -= np.asarray(k, float)
-    return A0
-
-
 def canonical_rhs(t, z, u, d, a1, a2, a3, b0):
     """z' = A z + a1 F1 + a2 F2 + a3 F3 + b0 e4 (u - d)."""
     y = z[0]
@@ -596,83 +502,6 @@ def jacobian_fd(f, X0, step=1e-6):
     return Jm
 
 
-def _plant_linear(I, J, K, Mgl):
-    Ap = np.array([[0.0, 1.0, 0.0, 0.0],
-                   [-(Mgl + K) / I, 0.0, K / I, 0.0],
-                   [0.0, 0.0, 0.0, 1.0],
-                   [K / J, 0.0, -K / J, 0.0]])
-    Bp = np.array([0.0, 0.0, 0.0, 1.0 / J])
-    return Ap, Bp
-
-
-def _dsc_jacobian_analytic(I, J, K, Mgl, c, tau):
-    """Exact Jacobian of dsc_rhs at the origin (yd = 0), built from the linearised law
-    (sin z1 -> z1), each signal as a row vector over the 7 states."""
-    a1, a2, a3, b0 = canonical_params(I, J, K, Mgl)
-    c1, c2, c3, c4 = c
-    n = 7
-    U = np.eye(n)
-    T = np.zeros((4, n))
-    T[:, :4] = x_to_z_matrix(I, J, K)
-    z1, z2, z3, z4 = T
-    e1 = z1
-    al1 = -c1 * e1
-    z2dd = (al1 - U[4]) / tau
-    e2 = z2 - U[4]
-    al2 = -e1 - c2 * e2 + (a1 + a2) * z1 + z2dd
-    z3dd = (al2 - U[5]) / tau
-    e3 = z3 - U[5]
-    al3 = -e2 - c3 * e3 + z3dd
-    z4dd = (al3 - U[6]) / tau
-    e4 = z4 - U[6]
-    u = (a3 * z1 + z4dd - e3 - c4 * e4) / b0
-    Ap, Bp = _plant_linear(I, J, K, Mgl)
-    Jm = np.zeros((n, n))
-    Jm[:4, :4] = Ap
-    Jm[:4] += np.outer(Bp, u)
-    Jm[4], Jm[5], Jm[6] = z2dd, z3dd, z4dd
-    return Jm
-
-
-def _adsc_jacobian_analytic(I, J, K, Mgl, k, l, tau):
-    """Exact Jacobian at the origin of the ADSC loop with theta_hat frozen at theta_true;
-    state (27) = x(4), omega, phi1, phi2, phi3, v (4 each), v2d, v3d, v4d."""
-    k = np.asarray(k, float)
-    l1, l2, l3, l4 = l
-    tau2, tau3, tau4 = np.broadcast_to(np.asarray(tau, float), (3,))
-    th = theta_true(I, J, K, Mgl)
-    n = 27
-    U = np.eye(n)
-    A0 = A0_matrix(k)
-    y = U[0]
-    om, ph1, ph2, ph3, v = (U[4 + 4 * b: 8 + 4 * b] for b in range(5))
-    s1 = y
-    psi = np.array([ph1[1], ph2[1], ph3[1], l1 * s1 + om[1]])
-    v2bar = -th @ psi
-    v2dd = (v2bar - U[24]) / tau2
-    s2 = v[1] - U[24]
-    v3bar = -l2 * s2 + k[1] * v[0] + v2dd
-    v3dd = (v3bar - U[25]) / tau3
-    s3 = v[2] - U[25]
-    v4bar = -l3 * s3 + k[2] * v[0] + v3dd
-    v4dd = (v4bar - U[26]) / tau4
-    s4 = v[3] - U[26]
-    u = -l4 * s4 + k[3] * v[0] + v4dd
-    Ap, Bp = _plant_linear(I, J, K, Mgl)
-    Jm = np.zeros((n, n))
-    Jm[:4, :4] = Ap
-    Jm[:4] += np.outer(Bp, u)
-    for b in range(5):
-        Jm[4 + 4 * b: 8 + 4 * b, 4 + 4 * b: 8 + 4 * b] = A0
-    Jm[4:8, 0] += k            # omega' = A0 omega + k y
-    Jm[8 + 1, 0] += -1.0       # F1 = -e2 y
-    Jm[12 + 1, 0] += -1.0      # F2 = -e2 sin y ~ -e2 y
-    Jm[16 + 3, 0] += -1.0      # F3 = -e4 sin y ~ -e4 y
-    Jm[20 + 3] += u            # v' = A0 v + e4 u
-    Jm[24], Jm[25], Jm[26] = v2dd, v3dd, v4dd
-    return Jm
-
-
 def closed_loop_rhs_at_origin(kind, I, J, K, Mgl, c=None, tau=None, k=None, l=None):
     """Return (f, X0): the autonomous closed-loop rhs with yd = 0 (and for 'adsc'
     theta_hat frozen at theta_true, Lambda = 0, Delta = 0) restricted to the reduced
@@ -700,12 +529,8 @@ def linearize_closed_loop(kind, I, J, K, Mgl, c=None, tau=None, k=None, l=None,
       kind='adsc': theta_hat frozen at theta_true; state x(4), omega, phi1, phi2, phi3,
                    v (4 each), v2d, v3d, v4d (27); needs k, l (4 each), tau (3 or scalar).
     which: 'fd' (central differences of the closed-loop rhs, step `step`) or 'analytic'."""
-    if which == "analytic":
-        if kind == "dsc":
-            return _dsc_jacobian_analytic(I, J, K, Mgl, c, tau)
-        if kind == "adsc":
-            return _adsc_jacobian_analytic(I, J, K, Mgl, k, l, tau)
-        raise ValueError(f"unknown kind {kind!r}")
+    if which == "analytic":  # flexjoint.report.linearization (check-gains, the stability map)
+        return _lin.jacobian(kind, I, J, K, Mgl, c, tau, k, l)
     f, X0 = closed_loop_rhs_at_origin(kind, I, J, K, Mgl, c, tau, k, l)
     return jacobian_fd(f, X0, step)
 

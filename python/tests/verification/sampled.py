@@ -16,7 +16,10 @@ import math
 
 import numpy as np
 
-from ..config import Config, effective_theta_bounds
+from flexjoint.config import Config, effective_theta_bounds
+# The measurement model (noise, quantizer, delay) is runtime code of the package (the MuJoCo integration
+# makes the library's readings with it); the tests of this mirror check it against the C++.
+from flexjoint.integrations._measurement import Measurement as _Measurement, NoiseSource  # noqa: F401
 
 NAN = float("nan")
 
@@ -64,75 +67,6 @@ def sine_sum(table, t, order):
             if order >= 4:
                 d[4] += w2 * w2 * s
     return d
-
-
-_M64 = (1 << 64) - 1
-
-
-class NoiseSource:
-    """xoshiro256** seeded by splitmix64, Box-Muller (measurement.hpp), bit-for-bit."""
-
-    def __init__(self, seed):
-        self.s = []
-        x = seed & _M64
-        for _ in range(4):
-            x = (x + 0x9E3779B97F4A7C15) & _M64
-            z = x
-            z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _M64
-            z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _M64
-            self.s.append(z ^ (z >> 31))
-        self.spare = None
-
-    @staticmethod
-    def _rotl(x, k):
-        return ((x << k) | (x >> (64 - k))) & _M64
-
-    def _next(self):
-        s = self.s
-        result = (self._rotl((s[1] * 5) & _M64, 7) * 9) & _M64
-        t = (s[1] << 17) & _M64
-        s[2] ^= s[0]
-        s[3] ^= s[1]
-        s[1] ^= s[2]
-        s[0] ^= s[3]
-        s[2] ^= t
-        s[3] = self._rotl(s[3], 45)
-        return result
-
-    def uniform(self):
-        return ((self._next() >> 11) + 0.5) * 2.0 ** -53
-
-    def gaussian(self):
-        if self.spare is not None:
-            v, self.spare = self.spare, None
-            return v
-        r = math.sqrt(-2.0 * math.log(self.uniform()))
-        a = 6.283185307179586 * self.uniform()
-        self.spare = r * math.sin(a)
-        return r * math.cos(a)
-
-
-class _Measurement:
-    def __init__(self, plant):
-        counts = plant["encoder_counts_per_rev"]
-        self.delta = 6.283185307179586 / counts if counts > 0 else 0.0
-        self.inv_delta = 1.0 / self.delta if counts > 0 else 0.0
-        self.std = plant["measurement_noise_std"]
-        self.delay = plant["measurement_delay"]
-        self.noise = NoiseSource(plant["noise_seed"])
-        self.held = None
-
-    def measure(self, q1):
-        a = q1
-        if self.std > 0.0:
-            a += self.std * self.noise.gaussian()
-        if self.delta > 0.0:
-            a = math.floor(a * self.inv_delta + 0.5) * self.delta
-        if self.delay == 0:
-            return a
-        out = a if self.held is None else self.held
-        self.held = a
-        return out
 
 
 def _transition(T, e0, e1, t, order, d):

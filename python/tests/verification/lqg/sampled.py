@@ -1,16 +1,17 @@
 """The lqg closed loop, sample by sample, in NumPy: the independent reference of the C++
 (cpp/include/flexjoint/lqg.hpp, closed_loop.hpp), written from the equations at the top of
 lqg.hpp with the gains of `design` (SciPy). Plant integrator, measurement and reference are
-the ones of flexjoint.verification.sampled (the NumPy mirror of the loop). Slow: a Python loop."""
+the ones of verification.sampled (the NumPy mirror of the loop). Slow: a Python loop."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-from ...config import Config
+from flexjoint.config import Config
+from flexjoint.report.lqg_design import CLIMB_FRACTION, RUNGS, design
+
 from ..sampled import _Measurement, _transition, plant_step, sine_sum
-from .design import CLIMB_FRACTION, RUNGS, design
 
 NAN = float("nan")
 
