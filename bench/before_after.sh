@@ -5,7 +5,7 @@
 # alternating blocks, so that the shared machine's background load hits both
 # alike; then flexjoint.simulate with the two libflexjoint builds, alternating
 # processes. Writes bench/results/before_after.json (rendered into
-# bench/RESULTS.md by `python -m flexjoint bench`) and prints a table.
+# bench/RESULTS.md by `python -m flexjoint bench`, i.e. bench/harness.py) and prints a table.
 #
 #   bash bench/before_after.sh REV [BUILD_DIR]      e.g. bench/before_after.sh HEAD
 #
@@ -54,7 +54,7 @@ import datetime, json, os, statistics, subprocess, sys
 root, work, sha, rounds, how = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5]
 code = r'''
 import json, time, flexjoint
-from flexjoint.bench import SCENARIO
+from harness import SCENARIO  # bench/harness.py
 cfg = flexjoint.Config(SCENARIO)
 flexjoint.simulate(cfg)
 ts = []
@@ -64,7 +64,7 @@ print(json.dumps(sorted(ts)[len(ts) // 2]))
 '''
 def one(side):
     env = dict(os.environ, FLEXJOINT_LIBRARY=f"{work}/{side}/libflexjoint.so",
-               PYTHONPATH=f"{root}/python" + os.pathsep + os.environ.get("PYTHONPATH", ""))
+               PYTHONPATH=f"{root}/python" + os.pathsep + f"{root}/bench" + os.pathsep + os.environ.get("PYTHONPATH", ""))
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(r.stderr.strip().splitlines()[-1] if r.stderr.strip() else "failed")

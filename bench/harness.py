@@ -1,6 +1,12 @@
 """``flexjoint bench`` (also ``python -m flexjoint bench``): how fast is the core,
 and how far ahead of what a user would script instead.
 
+The benchmarks' Python harness, a developer tool of the source checkout (not in the
+installed package): ``python bench/harness.py [options]`` from the repository root, or
+``flexjoint bench [options]`` / ``python -m flexjoint bench`` run inside the checkout
+(the command finds this file). It imports ``flexjoint`` (installed, or PYTHONPATH=python
+with FLEXJOINT_LIBRARY) and the NumPy mirror and reference of python/tests/verification.
+
 One scenario throughout: the paper's plant and gains, y_d = sin t, dt = 1 ms,
 ADSC with tau2..tau4 = 5 ms and eta = 0 (README, "ADSC, tau = 0.005"; the
 printed tau = 0.2 s diverges near t = 0.7 s), 20 s, i.e. 20001 samples.
@@ -11,14 +17,14 @@ every peer once, the fast ones several times), medians over the rounds:
 - ``flexjoint.simulate``: one batch ctypes call, every signal logged;
 - ``Simulation.step_u`` loop: the same loop driven from Python, one ctypes
   call per sample (the per-call cost);
-- ``flexjoint.verification.sampled.simulate_sampled``: the pure-NumPy implementation of
+- ``verification.sampled.simulate_sampled``: the pure-NumPy implementation of
   the same sampled loop (the one the tests compare against);
 - python-control: the same sampled closed loop as one discrete-time
   ``control.nlsys`` (dt = 1 ms) whose update advances the whole loop one
   sample, run with ``control.input_output_response``; its q1 trajectory is
   checked against ``flexjoint.simulate`` (~1e-9);
 - SciPy ``solve_ivp`` on the continuous closed loop
-  (``flexjoint.verification.reference.simulate_adsc``, rtol = 1e-8), which differs from
+  (``verification.reference.simulate_adsc``, rtol = 1e-8), which differs from
   the sampled loop by its O(dt) sampling error (~2e-3 rad).
 
 If the C++ benchmark programs are found (``--cpp-build DIR``, the build
@@ -50,6 +56,10 @@ from pathlib import Path
 
 import numpy as np
 
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT / "python" / "tests") not in sys.path:  # the verification package beside the tests
+    sys.path.append(str(ROOT / "python" / "tests"))
+
 SCENARIO = {
     "controller": {"kind": "adsc", "filter_time_constants": [0.005, 0.005, 0.005], "leakage": 0.0},
     "simulation": {"duration": 20.0, "dt": 0.001},
@@ -61,7 +71,7 @@ PEERS = ("simulate", "step_u", "numpy", "control", "scipy")
 PEER_LABELS = {
     "simulate": "`flexjoint.simulate` (one batch ctypes call)",
     "step_u": "Python loop, one ctypes `Simulation.step_u` per sample",
-    "numpy": "pure NumPy loop (`flexjoint.verification.sampled.simulate_sampled`)",
+    "numpy": "pure NumPy loop (`verification.sampled.simulate_sampled`)",
     "control": "python-control discrete `nlsys` + `input_output_response`",
     "scipy": "SciPy `solve_ivp` DOP853, rtol 1e-8 (`reference.simulate_adsc`)",
 }
@@ -74,17 +84,16 @@ INNER = {"simulate": 10, "step_u": 2, "numpy": 1, "control": 1, "scipy": 1}
 # Where things are
 # ---------------------------------------------------------------------------------
 def repo_root() -> Path | None:
-    """The checkout this module runs from (python/flexjoint/bench.py), or one
-    above the working directory; None for an installed package elsewhere."""
-    here = Path(__file__).resolve().parents[2]
-    for cand in (here, Path.cwd(), *Path.cwd().parents):
+    """The checkout this module runs from (bench/harness.py), or one
+    above the working directory; None elsewhere."""
+    for cand in (ROOT, Path.cwd(), *Path.cwd().parents):
         if (cand / "bench" / "CMakeLists.txt").is_file() and (cand / "cpp" / "include").is_dir():
             return cand
     return None
 
 
 def _library_path() -> str:
-    from . import _lib
+    from flexjoint import _lib
     return str(getattr(_lib.lib, "_name", "?"))
 
 
@@ -192,7 +201,7 @@ def _version(module: str) -> str | None:
 def environment(lib_path: str) -> dict:
     root = repo_root()
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
-    from . import _lib, __version__
+    from flexjoint import _lib, __version__
     return {
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": {"cpu_model": cpu_model(), "cpus": os.cpu_count(), "platform": platform.platform(),
@@ -366,7 +375,7 @@ def run_control(cfg) -> np.ndarray:
 # ---------------------------------------------------------------------------------
 def _peer_functions(cfg, with_control: bool, with_scipy: bool) -> dict:
     import flexjoint
-    from .verification.sampled import simulate_sampled
+    from verification.sampled import simulate_sampled
     n = cfg.n_samples
 
     def step_u():
@@ -381,7 +390,7 @@ def _peer_functions(cfg, with_control: bool, with_scipy: bool) -> dict:
     if with_control:
         fns["control"] = lambda: run_control(cfg)
     if with_scipy:
-        from .verification import reference
+        from verification import reference
         d = cfg.data
         c, pl, ref = d["controller"], d["plant"], d["reference"]
         t_eval = np.arange(n) * d["simulation"]["dt"]
@@ -667,7 +676,7 @@ def render_markdown(result: dict, findings: str | None, before_after: dict | Non
     L = []
     L.append("# flexjoint benchmarks")
     L.append("")
-    L.append("Generated by `python -m flexjoint bench` (python/flexjoint/bench.py) from "
+    L.append("Generated by `python -m flexjoint bench` (bench/harness.py) from "
              f"`{result['json_name']}`; do not edit by hand (the findings section comes from "
              "`bench/findings.md`).")
     L.append("")
@@ -930,7 +939,7 @@ def _describe_scenario(cfg) -> dict:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    from .config import Config
+    from flexjoint.config import Config
 
     repeat = args.repeat if args.repeat is not None else (2 if args.quick else 5)
     if repeat < 1:

@@ -13,10 +13,10 @@ controller.parameter_ranges +-35 % of nominal, 20 s.
 Usage (from the repository root):
 
   export PYTHONPATH=python FLEXJOINT_LIBRARY=$PWD/build/dev/libflexjoint.so
-  python -m flexjoint.tools.tune_hardware evaluate [CONFIG] [--json OUT] [--random N]
+  python -m tools.tune_hardware evaluate [CONFIG] [--json OUT] [--random N]
       # the target table of docs/hardware.md (default CONFIG: the shipped hardware.toml)
-  python -m flexjoint.tools.tune_hardware sweep [CONFIG]   # bandwidth sweeps (gain reasoning)
-  python -m flexjoint.tools.tune_hardware robustness [CONFIG]   # 40 noise-seed runs; 7 x 100 class runs (every
+  python -m tools.tune_hardware sweep [CONFIG]   # bandwidth sweeps (gain reasoning)
+  python -m tools.tune_hardware robustness [CONFIG]   # 40 noise-seed runs; 7 x 100 class runs (every
       # target; seeds 11-13 chose the shipped gains, 21-24 are held out); slower and larger disturbances
 
 Targets (issue 9): see TARGETS below; "class" rows are the randomized scenario
@@ -35,10 +35,10 @@ import sys
 
 import numpy as np
 
-from ..api import simulate
-from ..config import load_toml
-from ..report.metrics import max_abs_error_after, rms_error_window, u_hf_rms
-from ..report.reproduce import inverse_dynamics_peak
+from flexjoint.api import simulate
+from flexjoint.config import load_toml
+from flexjoint.report.metrics import max_abs_error_after, rms_error_window, u_hf_rms
+from flexjoint.report.reproduce import inverse_dynamics_peak
 
 NOMINAL = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
 U_PHYSICAL = 2.17  # N m: steady peak of the inverse dynamics of sin t (issue 9)
@@ -409,7 +409,7 @@ def robustness(cfg: dict, class_seeds=TUNING_CLASS_SEEDS + HOLDOUT_CLASS_SEEDS, 
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m flexjoint.tools.tune_hardware")
+    ap = argparse.ArgumentParser(prog="python -m tools.tune_hardware")
     sub = ap.add_subparsers(dest="cmd", required=True)
     e = sub.add_parser("evaluate")
     e.add_argument("config", nargs="?", default="hardware")

@@ -15,7 +15,7 @@ tau2..tau4, adaptation_gains Lambda, leakage eta, reference.transition_time;
 kfilter_init = "rest", robust_term = 0.
 
 Method:
-  1. screen: linearized margin at the origin (reference.max_real_eigenvalue,
+  1. screen: linearized margin at the origin (flexjoint.report.linearization.max_real_eigenvalue,
      theta frozen) must be < -0.2 1/s, else the candidate is rejected unrun;
   2. differential evolution (scipy, 2 worker processes) on SCORE over the
      search scenarios SEARCH_SCENARIOS (both theta0 signs, PE reference,
@@ -27,9 +27,9 @@ Method:
 Usage (from the repository root):
 
   export PYTHONPATH=python FLEXJOINT_LIBRARY=$PWD/build/libflexjoint.so
-  python -m flexjoint.tools.tune_recommended search --generations 60 --out /tmp/tune.json   # ~15-30 min
-  python -m flexjoint.tools.tune_recommended refine --start /tmp/tune.json --out /tmp/tune2.json
-  python -m flexjoint.tools.tune_recommended evaluate python/flexjoint/configs/recommended.toml \\
+  python -m tools.tune_recommended search --generations 60 --out /tmp/tune.json   # ~15-30 min
+  python -m tools.tune_recommended refine --start /tmp/tune.json --out /tmp/tune2.json
+  python -m tools.tune_recommended evaluate python/flexjoint/configs/recommended.toml \\
       --json /tmp/recommended_eval.json       # the tables of docs/recommended.md
 
 The score is a sum of log-hinge violations (log(max(value/target, 1)),
@@ -51,10 +51,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..verification import reference as _ref
-from ..api import simulate, x_to_z
-from ..config import Config, load_toml
-from ..report.metrics import chatter_rms, moving_average, settling_time, settling_time_all
+from flexjoint.api import simulate, x_to_z
+from flexjoint.config import Config, load_toml
+from flexjoint.report.linearization import max_real_eigenvalue
+from flexjoint.report.metrics import chatter_rms, moving_average, settling_time, settling_time_all
 
 # ----------------------------------------------------------------------------- scenario
 NOMINAL = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
@@ -204,8 +204,8 @@ def gains_from_vector(x) -> dict:
 
 
 def margin(gains: dict, plant=NOMINAL) -> float:
-    return _ref.max_real_eigenvalue("adsc", **plant, k=gains["observer_gains"], l=gains["surface_gains"],
-                                    tau=list(gains["filter_time_constants"]))
+    return max_real_eigenvalue("adsc", **plant, k=gains["observer_gains"], l=gains["surface_gains"],
+                               tau=list(gains["filter_time_constants"]))
 
 
 # ----------------------------------------------------------------------------- score
@@ -644,7 +644,7 @@ def cmd_score(args):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m flexjoint.tools.tune_recommended", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m tools.tune_recommended", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("search", help="differential evolution over the gains")

@@ -146,7 +146,7 @@ def cmd_simulate(args) -> int:
     return EXIT_OK
 
 
-SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.report.theorem",
+SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint._bench", "check-gains": "flexjoint.report.theorem",
                "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
                "sweep-plot": "flexjoint.sweep.plots"}
 

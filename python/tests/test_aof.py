@@ -13,7 +13,7 @@ import flexjoint.config
 from flexjoint.report.metrics import u_hf_rms
 from flexjoint import FlexjointError
 from flexjoint.config import load_toml
-from flexjoint.verification.sampled import simulate_sampled
+from verification.sampled import simulate_sampled
 
 RANGES = {"I": [0.65, 1.35], "J": [0.65, 1.35], "K": [26.0, 54.0], "Mgl": [3.25, 6.75]}
 NOMINAL = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
@@ -69,7 +69,7 @@ def test_cpp_matches_numpy_reference(case, monkeypatch):
         # (a limit cycle against the torque limit: 3 s, before it amplifies the last bits further)
         cfg["simulation"]["duration"] = 3.0
         cfg["plant"].update(I=0.4, J=0.4, K=60.0, Mgl=6.5)
-    from flexjoint.verification.aof import AofController
+    from verification.aof import AofController
     rho_seen = []
     update = AofController._update_activity
 
@@ -261,7 +261,7 @@ def test_numpy_mirror_constants_match_the_header():
     import pathlib
     import re
 
-    from flexjoint.verification import aof as mirror
+    from verification import aof as mirror
 
     header = pathlib.Path(__file__).resolve().parents[2] / "cpp" / "include" / "flexjoint" / "aof.hpp"
     text = header.read_text()
@@ -284,11 +284,11 @@ def test_numpy_mirror_constants_match_the_header():
 
 
 def test_tune_hardware_physical_peak_is_the_inverse_dynamics():
-    """The class runs' u-peak target (tools/tune_hardware.physical_peak, analytic derivatives of a sum
+    """The class runs' u-peak target (tools/tune_hardware.py physical_peak, analytic derivatives of a sum
     of sines) against eq. 1 solved numerically: q2 from the link equation, u from the motor equation
     with q2'' by finite differences; and against reproduce.steady_input_peak for one sine."""
     from flexjoint.report.reproduce import steady_input_peak
-    from flexjoint.tools.tune_hardware import physical_peak
+    from tools.tune_hardware import physical_peak
     p = dict(I=1.2, J=0.8, K=33.0, Mgl=6.1)
     ref = {"amplitudes": [0.7, 0.4, 0.2], "frequencies": [0.6, 1.9, 2.8], "phases": [0.3, 1.1, 2.0]}
     t = np.linspace(9.0, 21.0, 12001)  # dt = 1 ms: finite differences of order 4 overall, rounding 1e-16 / dt^4
@@ -309,7 +309,7 @@ def test_shipped_hardware_class_on_held_out_seed():
     within +-30 %, noise seed and theta_hat(0) side): every run within 0.01 rad after 2.5 s, RMS
     10-20 s <= 2e-4 rad, u HF <= 0.1 N m, no divergence (docs/hardware.md: worst 0.0068 rad,
     1.56e-4 rad, 0.069 N m over the four held-out seeds)."""
-    from flexjoint.tools import tune_hardware as th
+    from tools import tune_hardware as th
     cfg = th.base_config("hardware")
     runs = [th.class_run(c, meta) for c, meta in th.random_class(cfg, 100, th.HOLDOUT_CLASS_SEEDS[0])]
     k = th.class_counts(runs)
@@ -327,7 +327,7 @@ def test_shipped_hardware_does_not_limit_cycle_under_large_disturbances(amplitud
       link at 3.5-4 rad/s (0.53-4.6 rad) and limit-cycled at 4.5 (0.07-0.12 rad): the disturbance biases
       the window's 1/b0 by 16-19 %. The rejecting observer of its own (rejection_observer_bandwidth 21)
       keeps the gain margin."""
-    from flexjoint.tools import tune_hardware as th
+    from tools import tune_hardware as th
     cfg = th.base_config("hardware")
     for scale in (0.5, 1.5):
         r = th.disturbed_run(cfg, amplitude, frequency, scale)

@@ -1,14 +1,21 @@
-"""Smoke test of `flexjoint bench --quick`: every Python peer runs, the JSON has
-its keys and the python-control model reproduces flexjoint.simulate. No
-timing is asserted (benchmarks are not tests)."""
+"""Smoke test of `flexjoint bench --quick` (the harness bench/harness.py of the checkout): every
+Python peer runs, the JSON has its keys and the python-control model reproduces flexjoint.simulate.
+No timing is asserted (benchmarks are not tests)."""
+import importlib.util
 import json
+import sys
+from pathlib import Path
 
 import pytest
 
 pytest.importorskip("control")
 pytest.importorskip("scipy")
 
-from flexjoint import bench  # noqa: E402
+_HARNESS = Path(__file__).resolve().parents[2] / "bench" / "harness.py"
+_spec = importlib.util.spec_from_file_location("flexjoint_bench_harness", _HARNESS)
+bench = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = bench
+_spec.loader.exec_module(bench)
 
 
 def test_bench_quick_writes_results(tmp_path):

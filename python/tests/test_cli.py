@@ -82,8 +82,10 @@ def test_missing_library_is_one_line_and_exit_status_2(tmp_path):
     shutil.copytree(src, dst, ignore=shutil.ignore_patterns("*.so*", "*.dylib", "*.dll", "__pycache__"))
     env = {k: v for k, v in os.environ.items() if k not in ("FLEXJOINT_LIBRARY", "PYTHONPATH")}
     env["PYTHONPATH"] = str(tmp_path / "pkg")
-    for module in ("flexjoint", "flexjoint.tools.tune_hardware"):
-        r = subprocess.run([sys.executable, "-m", module, "--version"], capture_output=True, text=True, env=env,
+    root = Path(__file__).resolve().parents[2]  # the checkout's tools/ (python -m tools.X from the root)
+    for module in ("flexjoint", "tools.tune_hardware"):
+        env_m = dict(env, PYTHONPATH=f"{tmp_path / 'pkg'}{os.pathsep}{root}") if module.startswith("tools.") else env
+        r = subprocess.run([sys.executable, "-m", module, "--version"], capture_output=True, text=True, env=env_m,
                            cwd=tmp_path, timeout=60)
         assert r.returncode == 2, (module, r.stderr)
         assert "Traceback" not in r.stderr

@@ -9,7 +9,7 @@ ct = pytest.importorskip("control")
 
 import flexjoint  # noqa: E402
 import flexjoint.control as fjc  # noqa: E402
-from flexjoint.verification import reference  # noqa: E402
+from verification import reference  # noqa: E402
 
 P = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
 ADSC = {"controller": {"kind": "adsc", "filter_time_constants": [0.005] * 3}}

@@ -1,8 +1,8 @@
 """flexjoint.Controller: the controller alone around a plant of our own.
 
-The plant here is the independent reference (flexjoint.verification.reference.plant_step_zoh,
+The plant here is flexjoint.model.plant_step_zoh (also verification.reference.plant_step_zoh:
 RK4 with the torque held over each 1 ms sample, written from the plant
-equation), so agreement with flexjoint.simulate shows that the component, fed
+equation, not from the C++), so agreement with flexjoint.simulate shows that the component, fed
 a user's measurements, commands what the library's own closed loop does.
 """
 import math
@@ -12,8 +12,8 @@ import pytest
 
 import flexjoint
 from flexjoint import _lib
-from flexjoint.verification import reference
 from flexjoint.config import Config, load_toml
+from verification import reference
 
 CORRECTED = {"controller": {"filter_time_constants": [0.005] * 3}}
 

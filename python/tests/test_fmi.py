@@ -234,7 +234,7 @@ def test_cli_export_fmu(tmp_path):
 
 
 # ---- the controller FMU (fj_ctrl) ----------------------------------------------
-from flexjoint.verification import reference  # noqa: E402
+from verification import reference  # noqa: E402
 
 # Replay tolerance (relative to max(1, |signal|)): the FMU computes u with the
 # same C code as flexjoint.simulate; the reference derivatives come from Python

@@ -1,5 +1,5 @@
 """The known-model baseline (controller kind "lqg"): the C++ trajectory equals the independent
-NumPy/SciPy reference of the same sampled algorithm (flexjoint.verification.lqg, gains from SciPy's DARE
+NumPy/SciPy reference of the same sampled algorithm (verification.lqg, gains from SciPy's DARE
 solver and pole placement, not from the C++) to ~1e-9; qualitative properties on the issue-4
 scenario; configuration errors name the key."""
 import math
@@ -9,8 +9,8 @@ import pytest
 
 import flexjoint
 from flexjoint.report import metrics
-from flexjoint.verification.lqg import design
-from flexjoint.verification.lqg.sampled import simulate_lqg_sampled
+from verification.lqg import design
+from verification.lqg.sampled import simulate_lqg_sampled
 
 ISSUE4 = {
     "plant": {"x0": [0.5, 0.0, 0.0, 0.0], "encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4},

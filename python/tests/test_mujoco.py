@@ -8,7 +8,7 @@ mujoco = pytest.importorskip("mujoco")
 
 import flexjoint  # noqa: E402
 from flexjoint import ConfigError  # noqa: E402
-from flexjoint.verification import reference  # noqa: E402
+from verification import reference  # noqa: E402
 from flexjoint.integrations import mujoco as fjm  # noqa: E402
 
 PLANTS = [dict(I=1.0, J=1.0, K=40.0, Mgl=5.0), dict(I=0.3, J=2.5, K=120.0, Mgl=11.0),

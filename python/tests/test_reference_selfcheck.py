@@ -1,9 +1,6 @@
 """Self-consistency checks of the independent Python reference model
-(python/flexjoint/verification/reference.py).  Run:  /work/venv/bin/pytest -s python/tests/test_reference_selfcheck.py
+(python/tests/verification/reference.py).  Run:  pytest -s python/tests/test_reference_selfcheck.py
 """
-import importlib.util
-import pathlib
-import sys
 import time
 
 import numpy as np
@@ -11,14 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-_PY = pathlib.Path(__file__).resolve().parents[1]
-try:  # package import once python/flexjoint/__init__.py exists
-    sys.path.insert(0, str(_PY))
-    from flexjoint.verification import reference as R  # noqa: E402
-except Exception:  # no package yet (or its __init__ fails): load the file directly
-    _spec = importlib.util.spec_from_file_location("flexjoint_reference", _PY / "flexjoint" / "verification" / "reference.py")
-    R = importlib.util.module_from_spec(_spec)
-    _spec.loader.exec_module(R)
+from verification import reference as R
 
 I, J, K, MGL = 1.0, 1.0, 40.0, 5.0
 PLANT = (I, J, K, MGL)

@@ -1,11 +1,11 @@
 """The C++ loop is the algorithm its headers document: the NumPy
-re-implementation (flexjoint.verification.sampled) of the same sampled-data algorithm
+re-implementation (python/tests/verification/sampled.py) of the same sampled-data algorithm
 gives the same trajectory to ~1e-9 (floating-point rounding only)."""
 import numpy as np
 import pytest
 
 import flexjoint
-from flexjoint.verification.sampled import simulate_sampled
+from verification.sampled import simulate_sampled
 
 CASES = {
     "open-loop": {"controller": {"kind": "open-loop"}},

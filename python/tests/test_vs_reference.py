@@ -1,5 +1,5 @@
 """flexjoint.simulate (C++ sampled-data loop, dt = 1 ms) against the
-independent continuous-time reference (flexjoint.verification.reference: NumPy/SciPy,
+independent continuous-time reference (python/tests/verification/reference.py: NumPy/SciPy,
 solve_ivp at rtol 1e-10, written from the paper-notes equations).
 
 Why the tolerances are what they are: the C++ loop is sampled. u is held
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import flexjoint
-from flexjoint.verification import reference as ref
+from verification import reference as ref
 
 X0 = [0.5, 0.0, 0.0, 0.0]
 K_OBS = [10.0, 50.0, 110.0, 80.0]

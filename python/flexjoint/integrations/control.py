@@ -185,7 +185,7 @@ def plant_system(config: Mapping | Config | None = None, *, name: str = "plant")
     x[k+1] = RK4 over [k dt, (k+1) dt] with u[k] held (plant_substeps
     sub-steps), the configured disturbance and plant changes; outputs = the
     state [q1, q1_dot, q2, q2_dot] (no feedthrough). ``sys.x0`` = plant.x0."""
-    from ..verification.reference import plant_rhs
+    from ..model import plant_rhs
 
     cfg = _config(config)
     data = cfg.data

@@ -304,7 +304,7 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
     reference the controller was given), y_meas, status, theta_hat (N, 4)
     (NaN unless adsc)."""
     from ..controller import Controller
-    from ..verification.sampled import _Measurement
+    from ._measurement import Measurement
 
     cfg = _config(config)
     dt = float(cfg.data["simulation"]["dt"])
@@ -316,7 +316,7 @@ def run_closed_loop(config: Mapping | Config | None = None, *, duration: float |
     out = {"t": t, "x": np.empty((n, 4)), "u": np.empty(n), "y_ref": reference_derivatives(cfg, t, 0)[0],
            "y_meas": np.empty(n), "status": np.empty(n, dtype=np.int32), "theta_hat": np.full((n, 4), np.nan)}
     # the controller's reference, with the start-up transition from the first reading (set at k = 0)
-    sensor = _Measurement(cfg.data["plant"]) if measurement else None
+    sensor = Measurement(cfg.data["plant"]) if measurement else None
     yd = None
     with Controller(cfg) as ctrl:
         for k in range(n):

@@ -54,7 +54,7 @@ def plot_run(run, path, title: str | None = None) -> None:
     _legend(ax)
     i = 3
     if has_zhat:
-        from ..verification.sampled import x_to_z
+        from ..model import x_to_z
         p = cfg["plant"]
         z = np.array([x_to_z(xx, p["I"], p["J"], p["K"], p["Mgl"]) for xx in x])
         err = z - run["z_hat"][v]

@@ -110,16 +110,16 @@ def stability_map(dt: float, n: int = 90) -> dict:
     """max Re(eig) of the linearized closed loops against tau, and the critical taus."""
     from scipy.optimize import brentq
 
-    from ..verification import reference
+    from .linearization import max_real_eigenvalue
     p = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
     c = defaults()["controller"]
 
     def dsc(tau):
-        return reference.max_real_eigenvalue("dsc", **p, c=c["surface_gains"], tau=tau)
+        return max_real_eigenvalue("dsc", **p, c=c["surface_gains"], tau=tau)
 
     def adsc(tau):
-        return reference.max_real_eigenvalue("adsc", **p, k=c["observer_gains"], l=c["surface_gains"],
-                                             tau=[tau] * 3)
+        return max_real_eigenvalue("adsc", **p, k=c["observer_gains"], l=c["surface_gains"],
+                                   tau=[tau] * 3)
 
     taus = np.geomspace(dt, 0.3, n)
     out = {"tau": taus.tolist()}

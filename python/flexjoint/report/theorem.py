@@ -55,16 +55,16 @@ def stability_margin(kind: str, controller: dict, plant: dict) -> float:
     """Largest real part of the eigenvalues of the continuous closed loop
     linearized about the origin (y_ref = 0; for ADSC theta_hat frozen at the
     true theta). Negative: locally stable."""
-    from ..verification import reference
+    from .linearization import max_real_eigenvalue
     p = {k: plant[k] for k in ("I", "J", "K", "Mgl")}
     tau = controller["filter_time_constants"]
     if kind == "dsc":
         if len(set(tau)) != 1:
             raise ValueError("the DSC linearization takes one common tau")
-        return reference.max_real_eigenvalue("dsc", **p, c=controller["surface_gains"], tau=tau[0])
+        return max_real_eigenvalue("dsc", **p, c=controller["surface_gains"], tau=tau[0])
     if kind == "adsc":
-        return reference.max_real_eigenvalue("adsc", **p, k=controller["observer_gains"],
-                                             l=controller["surface_gains"], tau=list(tau))
+        return max_real_eigenvalue("adsc", **p, k=controller["observer_gains"],
+                                   l=controller["surface_gains"], tau=list(tau))
     raise ValueError(f"no linearization for controller kind {kind!r}")
 
 
@@ -157,7 +157,7 @@ def check_gains(config) -> dict:
     elif kind == "lqg":
         import numpy as np
 
-        from ..verification.lqg.design import design
+        from .lqg_design import design
         dt = cfg.data["simulation"]["dt"]
         d = design(dt, plant["I"], plant["J"], plant["K"], plant["Mgl"], ctrl["bandwidth"], ctrl["observer_bandwidth"])
         worst = max(float(np.abs(d.closed_loop_eigenvalues(j)).max()) for j in range(len(d.feedback)))
