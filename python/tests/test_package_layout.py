@@ -35,15 +35,36 @@ def _declared_imports() -> set[str]:
     return names
 
 
-def _imports(path: Path):
-    """(line, top-level module) of every absolute import in the file, function-level ones included."""
+def _imports(path: Path, src: Path):
+    """(line, module) of every import in the file, function-level ones included: the top-level name of an
+    absolute import; a relative one resolved to its dotted name in the package ("flexjoint.x.y")."""
     tree = ast.parse(path.read_text(), filename=str(path))
+    here = path.relative_to(src.parent).with_suffix("").parts  # ("flexjoint", "report", "theorem")
+    package = here[:-1]  # what a relative import starts from (for an __init__.py: its own package)
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield node.lineno, alias.name.split(".")[0]
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             yield node.lineno, node.module.split(".")[0]
+        elif isinstance(node, ast.ImportFrom):
+            base = package[:len(package) - (node.level - 1)] if node.level > 1 else package
+            if node.module:
+                yield node.lineno, ".".join((*base, node.module))
+            else:  # from . import a, b: each name a module or a name of the package
+                for alias in node.names:
+                    yield node.lineno, ".".join((*base, alias.name)) + "?"
+
+
+def _in_package(dotted: str, src: Path) -> bool:
+    """Whether flexjoint.a.b is a module or package of the source tree (a trailing "?": or a name
+    defined in the package it names)."""
+    optional = dotted.endswith("?")
+    parts = dotted.rstrip("?").split(".")[1:]
+    path = src.joinpath(*parts)
+    if path.with_suffix(".py").is_file() or (path / "__init__.py").is_file():
+        return True
+    return optional and (src.joinpath(*parts[:-1]) / "__init__.py").is_file()
 
 
 def _source_package() -> Path:
@@ -56,10 +77,13 @@ def test_runtime_imports_only_itself_the_stdlib_and_declared_dependencies():
     standard library, or a dependency / extra of pyproject.toml. An import of `verification`, `tools`
     or the bench harness (which only resolve in a checkout) fails this test."""
     allowed = set(sys.stdlib_module_names) | _declared_imports() | {"flexjoint", "__future__"}
+    src = _source_package()
     bad = []
-    for path in sorted(_source_package().rglob("*.py")):
-        for line, mod in _imports(path):
-            if mod not in allowed:
+    for path in sorted(src.rglob("*.py")):
+        for line, mod in _imports(path, src):
+            if "." in mod.rstrip("?") and not _in_package(mod, src):
+                bad.append(f"{path.relative_to(ROOT)}:{line}: relative import of {mod.rstrip('?')!r}, not in the package")
+            elif "." not in mod.rstrip("?") and mod not in allowed:
                 bad.append(f"{path.relative_to(ROOT)}:{line}: import of {mod!r}")
     assert not bad, "runtime modules import what the installed package does not have:\n" + "\n".join(bad)
 
