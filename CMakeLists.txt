@@ -48,7 +48,14 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 
 # ---- the C API shared library ---------------------------------------------
-add_library(flexjoint SHARED cpp/src/c_api.cpp)
+# The C API's translation units, compiled once for both binaries that carry them: libflexjoint and
+# the FMU (cpp/fmi; its copy of the C API is compiled in, with the same definitions and visibility).
+add_library(flexjoint_capi OBJECT cpp/src/c_api.cpp)
+target_link_libraries(flexjoint_capi PRIVATE flexjoint_core flexjoint_warnings)
+target_compile_definitions(flexjoint_capi PRIVATE FLEXJOINT_BUILDING_LIBRARY EIGEN_NO_DEBUG)
+set_target_properties(flexjoint_capi PROPERTIES POSITION_INDEPENDENT_CODE ON
+  C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+add_library(flexjoint SHARED $<TARGET_OBJECTS:flexjoint_capi>)
 add_library(flexjoint::c ALIAS flexjoint)
 add_library(flexjoint::flexjoint ALIAS flexjoint)
 # SOVERSION = FJ_ABI_VERSION of the C header (one source of truth): the SONAME

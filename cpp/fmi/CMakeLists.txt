@@ -1,16 +1,8 @@
 # FMI 2.0 Co-Simulation binary of the FMUs written by `flexjoint export-fmu`:
 # flexjoint_fmu.so, self-contained (the C API compiled in, no dependency on
 # libflexjoint), exporting only the fmi2* functions and flexjoint_fmu_describe.
-# The same sources as libflexjoint (whatever the C API grows into).
-get_target_property(_fj_capi_sources flexjoint SOURCES)
-set(_fj_fmu_sources fmu.cpp)
-foreach(_src IN LISTS _fj_capi_sources)
-  if(NOT IS_ABSOLUTE "${_src}")
-    set(_src "${PROJECT_SOURCE_DIR}/${_src}")
-  endif()
-  list(APPEND _fj_fmu_sources "${_src}")
-endforeach()
-add_library(flexjoint_fmu MODULE ${_fj_fmu_sources})
+# The same objects as libflexjoint (flexjoint_capi: whatever the C API grows into), compiled once.
+add_library(flexjoint_fmu MODULE fmu.cpp $<TARGET_OBJECTS:flexjoint_capi>)
 target_include_directories(flexjoint_fmu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(flexjoint_fmu PRIVATE flexjoint_core flexjoint_warnings)
 target_compile_definitions(flexjoint_fmu PRIVATE FLEXJOINT_BUILDING_LIBRARY EIGEN_NO_DEBUG)
