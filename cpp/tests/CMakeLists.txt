@@ -5,6 +5,24 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 include(GoogleTest)
 
+# How the test programs are built (they measure no speed; the library, the FMU and the benchmarks
+# keep the build type's flags):
+#  FLEXJOINT_TEST_OPTIMIZATION  compile options appended for every suite, e.g. "-O1" or "-O0" (the
+#                               ASan tree of scripts/ci/harden.sh); empty: the build type's.
+#  FLEXJOINT_TEST_PCH           one precompiled header for every suite: GoogleTest, Eigen and the core's
+#                               headers. With Clang it also holds the template instantiations that the
+#                               core's non-template classes (Controller, ClosedLoop) need: CMake's
+#                               PCH_INSTANTIATE_TEMPLATES, about 25 s of CPU per suite that includes
+#                               closed_loop.hpp, done once. GCC instantiates them again in every
+#                               suite (57 s each at any -O level, measured): there it saves only the
+#                               parsing. Off by default, so that each suite compiles against the headers
+#                               it includes (every header stays self-contained); scripts/test.sh turns
+#                               it on for its Clang build.
+set(FLEXJOINT_TEST_OPTIMIZATION "" CACHE STRING "Compile options appended for the test programs, e.g. -O1")
+option(FLEXJOINT_TEST_PCH "One precompiled header (GoogleTest, Eigen, the core) for every test program" OFF)
+separate_arguments(_fj_test_opts UNIX_COMMAND "${FLEXJOINT_TEST_OPTIMIZATION}")
+add_compile_options(${_fj_test_opts})
+
 set(FLEXJOINT_CPP_TESTS
   test_plant test_canonical test_kfilters test_lowpass test_baselines test_adsc test_closed_loop
   test_measurement test_controller test_float_scalar test_aof)
@@ -30,3 +48,21 @@ gtest_discover_tests(test_ctrl_api DISCOVERY_TIMEOUT 60)
 add_executable(test_lqg test_lqg.cpp alloc_counter.cpp)
 target_link_libraries(test_lqg PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_lqg DISCOVERY_TIMEOUT 60)
+
+if(FLEXJOINT_TEST_PCH)
+  set(_fj_pch_owner test_plant)
+  target_precompile_headers(${_fj_pch_owner} PRIVATE
+    <cmath> <cstdio> <cstring> <limits> <random> <string> <vector> <gtest/gtest.h>
+    <Eigen/Core> <Eigen/LU> <Eigen/Eigenvalues> <unsupported/Eigen/MatrixFunctions>
+    "${PROJECT_SOURCE_DIR}/cpp/include/flexjoint/flexjoint.hpp"
+    "${PROJECT_SOURCE_DIR}/cpp/include/flexjoint/aof.hpp"
+    "${PROJECT_SOURCE_DIR}/cpp/include/flexjoint/expm.hpp"
+    "${PROJECT_SOURCE_DIR}/cpp/include/flexjoint/measurement.hpp")
+  foreach(_t IN LISTS FLEXJOINT_CPP_TESTS ITEMS test_no_alloc test_c_api test_ctrl_api test_lqg)
+    if(NOT _t STREQUAL _fj_pch_owner)
+      # the same usage requirements as the owner (Eigen's include directory, C++17), so that the PCH fits
+      target_link_libraries(${_t} PRIVATE flexjoint_core)
+      target_precompile_headers(${_t} REUSE_FROM ${_fj_pch_owner})
+    endif()
+  endforeach()
+endif()
