@@ -1,24 +1,91 @@
 #!/usr/bin/env bash
-# Installs what is needed, then runs every test: the C++ suite (GoogleTest and
-# the C example, through ctest) and the Python suite (pytest) against the
-# installed package.
+# The test command (README, Quickstart).
+#
+#   bash scripts/test.sh          what a contributor needs, in under 10 minutes on a fresh 2-core
+#                                 machine: the Python dependencies into .venv (no package build), one
+#                                 C++ build (the library, the FMU, every GoogleTest suite, the C
+#                                 examples; warnings are errors), ctest, and pytest of this source
+#                                 tree against that build's library with every integration
+#                                 (python-control, MuJoCo, FMPy, sweeps with Dask).
+#   bash scripts/test.sh --full   everything (CI: .ci/run): the package installed by pip, the
+#                                 benchmarks' build and smoke tests, the firmware loop's host programs
+#                                 and the Cortex-M4F image on QEMU, the Linux RT loop, the MuJoCo
+#                                 example, the CMake / pkg-config / FetchContent consumers and the
+#                                 wheel, pytest against the installed package, and the hardening jobs
+#                                 (ASan+UBSan build and pytest, valgrind, TSan, fuzzers).
+#
+# Both print the elapsed time at each step. ccache is used when it is installed (bootstrap installs it):
+# it does nothing for a first build, and makes the next ones fast.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+full=0
+case "${1:-}" in
+  --full) full=1 ;;
+  "") ;;
+  *) echo "usage: bash scripts/test.sh [--full]" >&2; exit 2 ;;
+esac
+T0=$SECONDS
+step() { echo "== test: $1 (t = $((SECONDS - T0)) s)"; }
+
+if command -v ccache >/dev/null 2>&1; then
+  # CMake takes these as the default launcher of every tree it configures (also pip's and the CI scripts').
+  export CMAKE_C_COMPILER_LAUNCHER=${CMAKE_C_COMPILER_LAUNCHER:-ccache} CMAKE_CXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER:-ccache}
+  export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD}
+fi
+
+if [ $full -eq 0 ]; then
+  step "bootstrap --deps-only (Debian packages, .venv with the Python dependencies and extras)"
+  bash scripts/bootstrap.sh --deps-only
+
+  # Clang-14 with the test programs at -O0 and one precompiled header that holds the template
+  # instantiations of the core's headers (cpp/tests/CMakeLists.txt): the suites compile in a fifth of the
+  # time GCC takes for them at any -O level (GCC instantiates the controller stack again in every suite).
+  # The library and the FMU are Release (-O3), as shipped. Without clang-14: the default compiler, as --full.
+  B=build/fast
+  if command -v clang++-14 >/dev/null 2>&1; then
+    compiler=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DFLEXJOINT_TEST_OPTIMIZATION=-O0
+              -DFLEXJOINT_TEST_PCH=ON)
+  else
+    echo "test: clang++-14 not found (bootstrap installs it): building with the default compiler, slower"
+    compiler=()
+  fi
+  step "C++: configure, build (warnings are errors)"
+  # Not in this build (they are in --full): the benchmarks, the firmware loop's host programs, the RT loop.
+  cmake -S . -B $B -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_BENCH=OFF \
+    -DFLEXJOINT_BUILD_FIRMWARE_HOST=OFF -DFLEXJOINT_BUILD_RT_LOOP=OFF "${compiler[@]}" >/dev/null
+  cmake --build $B --parallel 2
+  step "ctest"
+  ctest --test-dir $B --output-on-failure --parallel 2
+
+  step "pytest: this source tree against $B/libflexjoint.so (and its FMU binary), two workers"
+  (cd python/tests && PYTHONPATH="$PWD/.." FLEXJOINT_LIBRARY="$PWD/../../$B/libflexjoint.so" \
+     ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. -n 2 --dist loadfile .)
+  step "done (bash scripts/test.sh --full runs everything)"
+  exit 0
+fi
+
+step "bootstrap (the package installed into .venv by pip)"
 bash scripts/bootstrap.sh
 bash scripts/ci/sweep.sh
 
-echo "== C++: configure, build (warnings are errors), ctest"
-cmake -S . -B build/ci -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_BENCH=ON >/dev/null
+step "C++: configure, build every target (warnings are errors), ctest"
+cmake -S . -B build/ci -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_BENCH=ON \
+  -DFLEXJOINT_BUILD_FIRMWARE_HOST=ON -DFLEXJOINT_BUILD_RT_LOOP=ON >/dev/null
 cmake --build build/ci --parallel 2
 ctest --test-dir build/ci --output-on-failure --parallel 2
+step "Cortex-M4F firmware on QEMU"
 bash scripts/ci/cortex_m.sh  # Cortex-M4F float firmware on QEMU vs the host build (issue 8)
 
+step "integrations"
 bash scripts/ci/integ.sh   # python-control and MuJoCo extras, MuJoCo example (integ)
+step "interop"
 bash scripts/ci/interop.sh
 
-echo "== Python: pytest"
+step "pytest against the installed package"
 # Run from a neutral directory so the installed package (not the source tree) is tested.
-cd python/tests
-env -u FLEXJOINT_LIBRARY ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. .
+(cd python/tests && env -u FLEXJOINT_LIBRARY ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. \
+   -n 2 --dist loadfile .)
 
-(cd ../.. && bash scripts/ci/harden.sh)  # issue 10: sanitizers, valgrind, TSan, fuzzers (cwd is python/tests here)
+step "hardening"
+bash scripts/ci/harden.sh  # issue 10: sanitizers, valgrind, TSan, fuzzers
+step "done"

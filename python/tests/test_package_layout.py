@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 # Import names of the distributions pyproject.toml declares (dependencies and extras).
 _DIST_TO_IMPORT = {"numpy": "numpy", "matplotlib": "matplotlib", "scipy": "scipy", "control": "control",
                    "mujoco": "mujoco", "fmpy": "fmpy", "pyarrow": "pyarrow", "tqdm": "tqdm",
-                   "dask[distributed]": ("dask", "distributed"), "pytest": "pytest", "hypothesis": "hypothesis",
+                   "dask[distributed]": ("dask", "distributed"), "pytest": "pytest", "pytest-xdist": "xdist", "hypothesis": "hypothesis",
                    "atheris": "atheris"}
 
 

@@ -27,14 +27,17 @@ fi
 .venv/bin/python -c "import hypothesis, atheris" 2>/dev/null || .venv/bin/python -m pip install -q ".[harden]"
 
 # ---- 1. ASan + UBSan C++ suite -------------------------------------------------------
-step "ASan+UBSan build of the C++ suite (clang-14, -O1)"
+step "ASan+UBSan build of the C++ suite (clang-14: the library -O1, the test programs -O0)"
 # clang-14, not g++: every target builds in ~6.5 min of wall time on 2 cores, where g++ 12 took ~16 min for a subset
 # (measured 2026-12-18: test_closed_loop.cpp alone 61 s against 428 s); clang's UBSan also checks
 # indirect calls through mistyped function pointers (-fsanitize=function), which GCC's has not.
+# The test programs at -O0 with one precompiled header (FLEXJOINT_TEST_OPTIMIZATION, FLEXJOINT_TEST_PCH:
+# Clang keeps the template instantiations of the core's headers in it, cpp/tests/CMakeLists.txt): the
+# suites compile in a fraction of the -O1 time; the library stays -O1 for the ASan pytest below.
 A=build/asan
 CC=clang-14 CXX=clang++-14 cmake -S . -B $A -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g" \
   -DCMAKE_C_FLAGS="-O1 -g" -DFLEXJOINT_WERROR=ON -DFLEXJOINT_SANITIZE=address,undefined \
-  -DFLEXJOINT_BUILD_BENCH=OFF >/dev/null
+  -DFLEXJOINT_BUILD_BENCH=OFF -DFLEXJOINT_TEST_OPTIMIZATION=-O0 -DFLEXJOINT_TEST_PCH=ON >/dev/null
 # Everything the standalone build has (every suite, the C examples, the firmware host programs, the RT
 # loop, the FMU; 378 s from scratch with clang, measured). With g++ only a subset fitted the CI budget.
 cmake --build $A --parallel 2
@@ -62,11 +65,17 @@ LIBSTDCXX=$(g++ -print-file-name=libstdc++.so)
 
 # ---- 3. valgrind on the C example ------------------------------------------------------
 step "valgrind memcheck of the C example"
-V=build/valgrind
-cmake -S . -B $V -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLEXJOINT_WERROR=ON >/dev/null
-cmake --build $V --parallel 2 --target fj_example_loop
+# The example of the main build (scripts/test.sh --full built it: Release, the library as shipped); run
+# alone, this script builds a RelWithDebInfo tree of the example and the library for it.
+EXAMPLE=build/ci/examples/c/fj_example_loop
+if [ ! -x "$EXAMPLE" ]; then
+  V=build/valgrind
+  cmake -S . -B $V -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLEXJOINT_WERROR=ON >/dev/null
+  cmake --build $V --parallel 2 --target fj_example_loop
+  EXAMPLE=$V/examples/c/fj_example_loop
+fi
 valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect \
-  --show-leak-kinds=definite,indirect $V/examples/c/fj_example_loop
+  --show-leak-kinds=definite,indirect "$EXAMPLE"
 
 # ---- 4. ThreadSanitizer --------------------------------------------------------------
 step "ThreadSanitizer: two handles in two threads"
