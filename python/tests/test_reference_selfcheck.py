@@ -268,3 +268,25 @@ def test_paper_adsc_numbers():
     print(f"[ADSC paper gains, tau=0.2] wall {wall2:.2f} s, diverged={r2['diverged']}, "
           f"|x|>1e3 at t = {r2['t_blowup']}")
     assert r2["diverged"] and r2["t_blowup"] < 2.0
+
+
+def test_float_rhs_equal_the_array_equations():
+    """dsc_rhs / adsc_rhs (plain floats, what solve_ivp integrates) are dsc_control + plant_rhs and
+    adsc_control + kfilter_rhs + plant_rhs (the equations as written) to rounding, at random states,
+    gains, references, a disturbance and a full Lambda."""
+    rng = np.random.default_rng(7)
+    dist = lambda t: 0.3 * np.sin(2.0 * t)  # noqa: E731
+    for trial in range(20):
+        plant = dict(I=rng.uniform(0.5, 2), J=rng.uniform(0.5, 2), K=rng.uniform(20, 60), Mgl=rng.uniform(2, 8))
+        ref = dict(amplitudes=tuple(rng.uniform(0.2, 1, 2)), frequencies=tuple(rng.uniform(0.5, 3, 2)),
+                   phases=tuple(rng.uniform(0, 1, 2)), disturbance=dist if trial % 2 else None)
+        t = rng.uniform(0, 20)
+        p = R.make_dsc_params(**plant, c=rng.uniform(1, 10, 4), tau=rng.uniform(0.005, 0.2), **ref)
+        X = rng.normal(size=7)
+        np.testing.assert_allclose(R.dsc_rhs(t, X, p), R.dsc_rhs_arrays(t, X, p), rtol=1e-12, atol=1e-12)
+        lam = np.diag(rng.uniform(0.1, 1000, 4)) + (trial % 3 == 0) * rng.uniform(0, 1, (4, 4))
+        p = R.make_adsc_params(**plant, k=rng.uniform(1, 100, 4), l=rng.uniform(1, 10, 4),
+                               tau=rng.uniform(0.005, 0.2, 3), Lambda=lam, eta=rng.uniform(0, 0.1),
+                               Delta=rng.uniform(-0.1, 0.1), **ref)
+        X = rng.normal(size=31)
+        np.testing.assert_allclose(R.adsc_rhs(t, X, p), R.adsc_rhs_arrays(t, X, p), rtol=1e-12, atol=1e-12)

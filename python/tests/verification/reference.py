@@ -54,8 +54,8 @@ __all__ = [
     "simulate_observer",
     "make_backstepping_params", "backstepping_control", "backstepping_rhs",
     "backstepping_error_matrix", "simulate_backstepping",
-    "make_dsc_params", "dsc_control", "dsc_rhs", "dsc_initial_state", "simulate_dsc",
-    "make_adsc_params", "adsc_control", "adsc_rhs", "adsc_initial_state", "simulate_adsc",
+    "make_dsc_params", "dsc_control", "dsc_rhs", "dsc_rhs_arrays", "dsc_initial_state", "simulate_dsc",
+    "make_adsc_params", "adsc_control", "adsc_rhs", "adsc_rhs_arrays", "adsc_initial_state", "simulate_adsc",
     "jacobian_fd", "linearize_closed_loop", "max_real_eigenvalue",
 ]
 
@@ -89,19 +89,9 @@ def desired(t, amplitudes=(1.0,), frequencies=(1.0,), phases=(0.0,)):
     (For array t of length N: (5, N); for scalar t: (5,).)  Empty amplitudes -> yd = 0.
     """
     if np.ndim(t) == 0:  # fast scalar path (used inside the ODE right-hand sides)
-        t = float(t)
         if not (len(amplitudes) == len(frequencies) == len(phases)):
             raise ValueError("amplitudes, frequencies, phases must have equal length")
-        y = [0.0] * 5
-        for Aj, wj, pj in zip(amplitudes, frequencies, phases):
-            s, c = math.sin(wj * t + pj), math.cos(wj * t + pj)
-            w2 = wj * wj
-            y[0] += Aj * s
-            y[1] += Aj * wj * c
-            y[2] -= Aj * w2 * s
-            y[3] -= Aj * w2 * wj * c
-            y[4] += Aj * w2 * w2 * s
-        return np.array(y)
+        return np.array(_desired_floats(float(t), amplitudes, frequencies, phases))
     t = np.asarray(t, float)
     A = np.asarray(amplitudes, float).ravel()
     w = np.asarray(frequencies, float).ravel()
@@ -117,6 +107,20 @@ def desired(t, amplitudes=(1.0,), frequencies=(1.0,), phases=(0.0,)):
     for n in range(5):
         out[n] = np.sum(A * w ** n * basis[n], axis=-1)
     return out
+
+
+def _desired_floats(t, amplitudes, frequencies, phases):
+    """desired() at one time t, as a list of 5 floats (the right-hand sides' path)."""
+    y = [0.0] * 5
+    for Aj, wj, pj in zip(amplitudes, frequencies, phases):
+        s, c = math.sin(wj * t + pj), math.cos(wj * t + pj)
+        w2 = wj * wj
+        y[0] += Aj * s
+        y[1] += Aj * wj * c
+        y[2] -= Aj * w2 * s
+        y[3] -= Aj * w2 * wj * c
+        y[4] += Aj * w2 * w2 * s
+    return y
 
 
 def _dist(disturbance, t):
@@ -322,11 +326,38 @@ def dsc_control(t, X, p):
                    zd_dot=np.array([z2d_dot, z3d_dot, z4d_dot]))
 
 
-def dsc_rhs(t, X, p):
-    """Closed loop plant + DSC; state X = [x(4), z2d, z3d, z4d]."""
+def dsc_rhs_arrays(t, X, p):
+    """Closed loop plant + DSC; state X = [x(4), z2d, z3d, z4d]: dsc_control and plant_rhs."""
     u, aux = dsc_control(t, X, p)
     dx = plant_rhs(t, X[:4], u, _dist(p["disturbance"], t), p["I"], p["J"], p["K"], p["Mgl"])
     return np.concatenate([dx, aux["zd_dot"]])
+
+
+def dsc_rhs(t, X, p):
+    """dsc_rhs_arrays with the same expressions in plain floats, for solve_ivp (NumPy's per-operation
+    cost on 4-vectors dominated the runs); test_reference_selfcheck checks that the two agree."""
+    I, J, K, Mgl = p["I"], p["J"], p["K"], p["Mgl"]
+    a1, a2, a3, b0, tau = p["a1"], p["a2"], p["a3"], p["b0"], p["tau"]
+    c1, c2, c3, c4 = p["c"].tolist()
+    q1, w1, q2, w2, z2d, z3d, z4d = np.asarray(X, dtype=float).tolist()
+    d0, d1 = _desired_floats(float(t), p["amplitudes"], p["frequencies"], p["phases"])[:2]
+    kj, ki = K / J, K / I  # z = T x (x_to_z_matrix)
+    z1, z2, z3, z4 = q1, w1, kj * q1 + ki * q2, kj * w1 + ki * w2
+    sn = math.sin(z1)
+    e1 = z1 - d0
+    al1 = d1 - c1 * e1
+    z2d_dot = (al1 - z2d) / tau
+    e2 = z2 - z2d
+    al2 = -e1 - c2 * e2 + a1 * z1 + a2 * sn + z2d_dot
+    z3d_dot = (al2 - z3d) / tau
+    e3 = z3 - z3d
+    al3 = -e2 - c3 * e3 + z3d_dot
+    z4d_dot = (al3 - z4d) / tau
+    e4 = z4 - z4d
+    u = (a3 * sn + z4d_dot - e3 - c4 * e4) / b0
+    d = _dist(p["disturbance"], t)
+    return np.array([w1, -(Mgl * math.sin(q1) + K * (q1 - q2)) / I, w2, (u - d - K * (q2 - q1)) / J,
+                     z2d_dot, z3d_dot, z4d_dot])
 
 
 def dsc_initial_state(t0, x0, p):
@@ -416,13 +447,55 @@ def adsc_control(t, X, p):
                    vd_dot=np.array([v2d_dot, v3d_dot, v4d_dot]), theta_dot=th_dot)
 
 
-def adsc_rhs(t, X, p):
-    """Closed loop plant + K-filters + adaptation + ADSC filters; X (31)."""
+def adsc_rhs_arrays(t, X, p):
+    """Closed loop plant + K-filters + adaptation + ADSC filters; X (31): adsc_control, plant_rhs and
+    kfilter_rhs."""
     u, aux = adsc_control(t, X, p)
     x = X[:4]
     dx = plant_rhs(t, x, u, _dist(p["disturbance"], t), p["I"], p["J"], p["K"], p["Mgl"])
     dF = kfilter_rhs(X[4:24].reshape(5, 4), x[0], u, p["k"], p["A0"])
     return np.concatenate([dx, dF.ravel(), aux["theta_dot"], aux["vd_dot"]])
+
+
+def adsc_rhs(t, X, p):
+    """adsc_rhs_arrays with the same expressions in plain floats, for solve_ivp (~3e5 calls per 20 s
+    run; NumPy's per-operation cost on 4-vectors dominated them); test_reference_selfcheck checks that
+    the two agree. K-filters: (F A0^T)[r, i] = F[r, i + 1] - k_i F[r, 0] (A0 = A - k e1^T)."""
+    I, J, K, Mgl = p["I"], p["J"], p["K"], p["Mgl"]
+    k0, k1, k2, k3 = p["k"].tolist()
+    l1, l2, l3, l4 = p["l"].tolist()
+    tau2, tau3, tau4 = p["tau"].tolist()
+    lam, eta, delta = p["Lambda"].tolist(), p["eta"], p["Delta"]
+    (q1, w1, q2, w2, o0, o1, o2, o3, f10, f11, f12, f13, f20, f21, f22, f23, f30, f31, f32, f33,
+     v0, v1, v2, v3, t0, t1, t2, t3, v2d, v3d, v4d) = np.asarray(X, dtype=float).tolist()
+    d0, d1 = _desired_floats(float(t), p["amplitudes"], p["frequencies"], p["phases"])[:2]
+    # the law (adsc_control)
+    y = q1
+    s1 = y - d0
+    psi = (f11, f21, f31, l1 * s1 + o1 - d1)
+    v2bar = -(t0 * psi[0] + t1 * psi[1] + t2 * psi[2] + t3 * psi[3])
+    v2d_dot = (v2bar - v2d) / tau2
+    s2 = v1 - v2d
+    v3bar = -l2 * s2 + k1 * v0 + v2d_dot
+    v3d_dot = (v3bar - v3d) / tau3
+    s3 = v2 - v3d
+    v4bar = -l3 * s3 + k2 * v0 + v3d_dot
+    v4d_dot = (v4bar - v4d) / tau4
+    s4 = v3 - v4d
+    u = -l4 * s4 + k3 * v0 + v4d_dot - delta
+    g = [psi[i] * s1 - eta * th for i, th in enumerate((t0, t1, t2, t3))]
+    th_dot = [row[0] * g[0] + row[1] * g[1] + row[2] * g[2] + row[3] * g[3] for row in lam]
+    # the plant (plant_rhs) and the K-filters (kfilter_rhs)
+    d = _dist(p["disturbance"], t)
+    sy = math.sin(y)
+    return np.array([
+        w1, -(Mgl * math.sin(q1) + K * (q1 - q2)) / I, w2, (u - d - K * (q2 - q1)) / J,
+        o1 - k0 * o0 + k0 * y, o2 - k1 * o0 + k1 * y, o3 - k2 * o0 + k2 * y, -k3 * o0 + k3 * y,
+        f11 - k0 * f10, f12 - k1 * f10 - y, f13 - k2 * f10, -k3 * f10,
+        f21 - k0 * f20, f22 - k1 * f20 - sy, f23 - k2 * f20, -k3 * f20,
+        f31 - k0 * f30, f32 - k1 * f30, f33 - k2 * f30, -k3 * f30 - sy,
+        v1 - k0 * v0, v2 - k1 * v0, v3 - k2 * v0, -k3 * v0 + u,
+        *th_dot, v2d_dot, v3d_dot, v4d_dot])
 
 
 def adsc_initial_state(t0, x0, theta0, p, filters0=None):
