@@ -13,11 +13,12 @@ include(GoogleTest)
 #                               headers. With Clang it also holds the template instantiations that the
 #                               core's non-template classes (Controller, ClosedLoop) need: CMake's
 #                               PCH_INSTANTIATE_TEMPLATES, about 25 s of CPU per suite that includes
-#                               closed_loop.hpp, done once. GCC instantiates them again in every
-#                               suite (57 s each at any -O level, measured): there it saves only the
-#                               parsing. Off by default, so that each suite compiles against the headers
-#                               it includes (every header stays self-contained); scripts/test.sh turns
-#                               it on for its Clang build.
+#                               closed_loop.hpp, done once; with Ninja, -fpch-codegen compiles the header's
+#                               inline functions once too, into an object every suite links (below). GCC
+#                               instantiates them again in every suite (57 s each at any -O level,
+#                               measured): there it saves only the parsing. Off by default, so that each
+#                               suite compiles against the headers it includes (every header stays
+#                               self-contained); scripts/test.sh and the ASan tree turn it on with Clang.
 set(FLEXJOINT_TEST_OPTIMIZATION "" CACHE STRING "Compile options appended for the test programs, e.g. -O1")
 option(FLEXJOINT_TEST_PCH "One precompiled header (GoogleTest, Eigen, the core) for every test program" OFF)
 separate_arguments(_fj_test_opts UNIX_COMMAND "${FLEXJOINT_TEST_OPTIMIZATION}")
@@ -50,19 +51,45 @@ target_link_libraries(test_lqg PRIVATE flexjoint_core flexjoint_warnings GTest::
 gtest_discover_tests(test_lqg DISCOVERY_TIMEOUT 60)
 
 if(FLEXJOINT_TEST_PCH)
-  set(_fj_pch_owner test_plant)
-  target_precompile_headers(${_fj_pch_owner} PRIVATE
+  # The header's owner: an empty translation unit, so that the PCH's own flags (-fpch-codegen) touch no
+  # suite. Every suite reuses the header (the same usage requirements, so that it fits).
+  set(_fj_pch_owner_src ${CMAKE_CURRENT_BINARY_DIR}/fj_test_pch_owner.cpp)
+  if(NOT EXISTS ${_fj_pch_owner_src})
+    file(WRITE ${_fj_pch_owner_src} "// owner of the test programs' precompiled header (cpp/tests/CMakeLists.txt)\n")
+  endif()
+  add_library(flexjoint_test_pch OBJECT ${_fj_pch_owner_src})
+  target_link_libraries(flexjoint_test_pch PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
+  target_precompile_headers(flexjoint_test_pch PRIVATE
     <cmath> <cstdio> <cstring> <limits> <random> <string> <vector> <gtest/gtest.h>
     <Eigen/Core> <Eigen/LU> <Eigen/Eigenvalues> <unsupported/Eigen/MatrixFunctions>
     "${PROJECT_SOURCE_DIR}/cpp/include/flexjoint/flexjoint.hpp"
     "${PROJECT_SOURCE_DIR}/cpp/include/flexjoint/aof.hpp"
     "${PROJECT_SOURCE_DIR}/cpp/include/flexjoint/expm.hpp"
     "${PROJECT_SOURCE_DIR}/cpp/include/flexjoint/measurement.hpp")
+  set(_fj_pch_object "")
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang" AND CMAKE_GENERATOR MATCHES "Ninja")
+    # Clang's -fpch-codegen: the inline functions and instantiations the header holds are compiled once,
+    # into an object of the header that every suite links, instead of once per suite (test_baselines.cpp
+    # at -O0: 18 s -> 4 s of CPU; the header's object 25 s once).
+    target_compile_options(flexjoint_test_pch PRIVATE -fpch-codegen -Wno-unused-command-line-argument)
+    set(_fj_pch_file ${CMAKE_CURRENT_BINARY_DIR}/CMakeFiles/flexjoint_test_pch.dir/cmake_pch.hxx.pch)
+    set(_fj_pch_object ${CMAKE_CURRENT_BINARY_DIR}/fj_test_pch.o)
+    string(TOUPPER "${CMAKE_BUILD_TYPE}" _fj_bt)
+    separate_arguments(_fj_cg_flags UNIX_COMMAND "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_fj_bt}}")
+    get_directory_property(_fj_dir_opts COMPILE_OPTIONS)  # sanitizers and FLEXJOINT_TEST_OPTIMIZATION
+    add_custom_command(OUTPUT ${_fj_pch_object}
+      COMMAND ${CMAKE_CXX_COMPILER} ${_fj_cg_flags} ${_fj_dir_opts} -Wno-unused-command-line-argument -c ${_fj_pch_file}
+              -o ${_fj_pch_object}
+      DEPENDS flexjoint_test_pch ${_fj_pch_file}
+      COMMENT "Compiling the test programs' precompiled header into its object (-fpch-codegen)" VERBATIM)
+    add_custom_target(flexjoint_test_pch_object DEPENDS ${_fj_pch_object})
+  endif()
   foreach(_t IN LISTS FLEXJOINT_CPP_TESTS ITEMS test_no_alloc test_c_api test_ctrl_api test_lqg)
-    if(NOT _t STREQUAL _fj_pch_owner)
-      # the same usage requirements as the owner (Eigen's include directory, C++17), so that the PCH fits
-      target_link_libraries(${_t} PRIVATE flexjoint_core)
-      target_precompile_headers(${_t} REUSE_FROM ${_fj_pch_owner})
+    target_link_libraries(${_t} PRIVATE flexjoint_core)
+    target_precompile_headers(${_t} REUSE_FROM flexjoint_test_pch)
+    if(_fj_pch_object)
+      add_dependencies(${_t} flexjoint_test_pch_object)
+      target_link_libraries(${_t} PRIVATE ${_fj_pch_object})
     endif()
   endforeach()
 endif()
