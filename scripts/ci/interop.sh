@@ -71,6 +71,9 @@ libs = [n for n in names if "libflexjoint" in n]
 assert libs == [f"flexjoint/libflexjoint.so.{abi}"], f"expected one library file, got {libs}"
 assert "flexjoint/include/flexjoint/c/flexjoint.h" in names, "C header missing from the wheel"
 assert "flexjoint/integrations/fmi_binaries/flexjoint_fmu.so" in names, "FMU binary missing from the wheel"
+# The wheel is the runtime: no NumPy mirrors, tuning tools or bench harness (issue 24).
+tooling = [n for n in names if n.startswith(("flexjoint/verification/", "flexjoint/tools/")) or n == "flexjoint/bench.py"]
+assert not tooling, f"developer tooling in the wheel: {tooling}"
 print(f"wheel ok: {whl.rsplit('/', 1)[-1]}: {libs[0]} and flexjoint/include/flexjoint/c/flexjoint.h")
 PYEOF
 python3 -m venv "$WORK/venv"
