@@ -1,4 +1,4 @@
-"""The trajectory generator's NumPy reference (flexjoint.verification.trajectory) and the
+"""The trajectory generator's NumPy reference (verification.trajectory) and the
 fixture the C++ tests compare against (cpp/tests/data/trajectory_reference.inc).
 
 How the C++ generator is compared with this reference: GoogleTest (cpp/tests/test_trajectory.cpp)
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexjoint.verification import trajectory as tr
+from verification import trajectory as tr
 
 FIXTURE = Path(__file__).resolve().parents[2] / "cpp" / "tests" / "data" / "trajectory_reference.inc"
 NUMBER = re.compile(r"-?\d+\.\d*(?:e[-+]?\d+)?|-?\d+e[-+]?\d+")
@@ -27,7 +27,7 @@ def test_committed_fixture_is_what_the_reference_computes():
     # Same text around the numbers, and the same numbers to 1e-12 (another NumPy / SciPy
     # may round the last bits differently).
     assert NUMBER.sub("#", committed) == NUMBER.sub("#", fresh), \
-        "regenerate: python -m flexjoint.verification.trajectory --write-fixture " + str(FIXTURE)
+        "regenerate: PYTHONPATH=python/tests python -m verification.trajectory --write-fixture " + str(FIXTURE)
     a = np.array([float(x) for x in NUMBER.findall(committed)])
     b = np.array([float(x) for x in NUMBER.findall(fresh)])
     assert a.shape == b.shape
