@@ -17,6 +17,7 @@ flexjoint.h, "controller component", for what happens inside).
 from __future__ import annotations
 
 import ctypes
+import numbers
 import weakref
 from typing import Mapping
 
@@ -52,12 +53,59 @@ def _merged(base: dict, update: Mapping) -> dict:
     return out
 
 
-def _f64(a, name: str, shape=None) -> np.ndarray:
-    arr = np.ascontiguousarray(a, dtype=np.float64)
-    if shape is not None and arr.ndim != len(shape):
-        raise FlexjointError(f"{name}: expected {len(shape)} dimension(s), got shape {arr.shape}",
-                             _lib.ERR_BAD_LENGTH)
-    return arr
+def _short(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:40] + f"... ({type(v).__name__})"
+
+
+def _real(where: str, v) -> float:
+    """A real number (int, float, a NumPy real scalar or 0-d array) as a float; anything else (a string,
+    even "0.1"; a bool; None; a complex; a list; an int beyond the double range) is a FlexjointError."""
+    if type(v) is float:
+        return v
+    if isinstance(v, np.ndarray) and v.ndim == 0 and v.dtype.kind in "iuf":
+        v = v[()]
+    if isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)):
+        try:
+            return float(v)
+        except (OverflowError, TypeError, ValueError):
+            pass
+    raise FlexjointError(f"{where} must be a real number, got {_short(v)}", _lib.ERR_OUT_OF_RANGE)
+
+
+def _raw(a, what: str) -> np.ndarray:
+    """`a` as an array of real numbers without a copy where it already is one (a NumPy array, a broadcast
+    view); strings, None, objects and complex values are the FlexjointError "`what`, got ..."."""
+    try:
+        raw = np.asarray(a)
+    except (TypeError, ValueError, OverflowError):
+        raw = None
+    if raw is None or raw.dtype.kind not in "iuf":
+        raise FlexjointError(f"{what}, got {_short(a)}", _lib.ERR_OUT_OF_RANGE)
+    return raw
+
+
+def _f64(a, what: str) -> np.ndarray:
+    """As _raw, as a contiguous float64 array."""
+    return np.ascontiguousarray(_raw(a, what), dtype=np.float64)
+
+
+# Bytes per sample of a replay: the output arrays (u 8, status 4, flags 4, theta_hat, z_hat, surfaces
+# 3 x 32) and the inputs' float64 copies (replay: y, y_ref, y_ref_dot; replay_state: x and m + 1 derivatives).
+REPLAY_OUTPUT_BYTES = 8 + 4 + 4 + 3 * 32
+
+
+def _check_replay_size(config: Config, n: int, input_bytes: int, what: str) -> None:
+    """Refuse (before allocating) a replay whose arrays would exceed simulation.max_output_bytes."""
+    from .config import _human_bytes
+    limit = config.data["simulation"]["max_output_bytes"]
+    need = n * (REPLAY_OUTPUT_BYTES + input_bytes)
+    if need > limit:
+        fit = max(1, limit // (REPLAY_OUTPUT_BYTES + input_bytes))
+        raise ConfigError(f"{what}: {n} samples would take {_human_bytes(need)} of arrays "
+                          f"({REPLAY_OUTPUT_BYTES + input_bytes} B per sample; simulation.max_output_bytes = "
+                          f"{_human_bytes(limit)}): replay at most {fit} samples per call (the controller continues "
+                          "from its state), or raise simulation.max_output_bytes", _lib.ERR_OUT_OF_RANGE)
 
 
 def _dp(a: np.ndarray | None, ctype=ctypes.c_double):
@@ -82,6 +130,7 @@ class Controller:
         self._finalizer = weakref.finalize(self, _lib.fj_ctrl_destroy, handle)
         self._in = _lib.CtrlInput()
         self._out = _lib.CtrlOutput()
+        self._next = _lib.CtrlOutput()
         self._refresh_kind()
 
     # -- lifecycle -------------------------------------------------------------
@@ -122,8 +171,10 @@ class Controller:
         Same kind: the controller's states are kept; another kind starts at rest."""
         if isinstance(config, Config):
             new = config
-        else:
+        elif isinstance(config, Mapping):
             new = Config(resolve(_merged(self.config.to_dict(), config)))
+        else:
+            raise ConfigError(f"configure: expected a mapping or a Config, got {type(config).__name__}")
         cfg = ctrl_config_to_c(new)
         status = _lib.fj_ctrl_configure(self.handle, ctypes.byref(cfg), ctypes.sizeof(cfg))
         if status != _lib.OK:
@@ -134,10 +185,13 @@ class Controller:
 
     # -- stepping ----------------------------------------------------------------
     def _step(self) -> float:
+        # into a second output struct, swapped in only when the step was accepted: a refused step
+        # (negative status) leaves u, status, flags and the estimates of the last step as they were
         status = _lib.fj_ctrl_step(self.handle, ctypes.byref(self._in), ctypes.sizeof(self._in),
-                                   ctypes.byref(self._out), ctypes.sizeof(self._out))
+                                   ctypes.byref(self._next), ctypes.sizeof(self._next))
         if status < 0:
             self._check(status, "step")
+        self._out, self._next = self._next, self._out
         return self._out.u
 
     def step(self, y: float, y_ref: float, y_ref_dot: float = 0.0, *y_ref_higher: float) -> float:
@@ -149,12 +203,15 @@ class Controller:
         if self.reads_full_state:
             raise FlexjointError(f"step: kind {self.kind} reads the full state; use step_state(x, y_ref_derivs)",
                                  _lib.ERR_BAD_KIND)
-        d = [y_ref, y_ref_dot, *y_ref_higher]
-        if len(d) > 5 or len(d) < self.reference_order + 1:
+        n = 2 + len(y_ref_higher)
+        if n > 5 or n < self.reference_order + 1:
             raise FlexjointError(f"step: kind {self.kind} needs the reference and its derivatives up to order "
-                                 f"{self.reference_order} (got {len(d)} values)", _lib.ERR_BAD_LENGTH)
-        self._in.y = y
-        self._in.y_ref[:] = [float(v) for v in d] + [0.0] * (5 - len(d))
+                                 f"{self.reference_order} (got {n} values)", _lib.ERR_BAD_LENGTH)
+        yv = _real("step: y", y)
+        d = [_real("step: y_ref", y_ref), _real("step: y_ref_dot", y_ref_dot)]
+        d += [_real(f"step: y_ref derivative {m}", v) for m, v in enumerate(y_ref_higher, start=2)]
+        self._in.y = yv
+        self._in.y_ref[:] = d + [0.0] * (5 - n)
         return self._step()
 
     def step_state(self, x, y_ref_derivs) -> float:
@@ -162,10 +219,15 @@ class Controller:
         y_ref_derivs = [y_d, y_d', ...] (backstepping needs up to y_d'''', DSC
         up to y_d'; see `reference_order`). Any kind accepts it (ADSC reads
         x[0] as y)."""
-        xs = [float(v) for v in x]
-        if len(xs) != 4:
-            raise FlexjointError(f"step_state: x must hold 4 values, got {len(xs)}", _lib.ERR_BAD_LENGTH)
-        d = [float(v) for v in np.atleast_1d(y_ref_derivs)]
+        xa = _f64(x, "step_state: x must be 4 real numbers")
+        if xa.ndim != 1 or xa.size != 4:
+            raise FlexjointError(f"step_state: x must hold 4 values, got shape {xa.shape}", _lib.ERR_BAD_LENGTH)
+        xs = xa.tolist()
+        da = _f64(y_ref_derivs, "step_state: y_ref_derivs must be real numbers [y_d, y_d', ...]")
+        if da.ndim > 1:
+            raise FlexjointError(f"step_state: y_ref_derivs must be real numbers [y_d, y_d', ...], got an array "
+                                 f"of shape {da.shape}", _lib.ERR_BAD_LENGTH)
+        d = np.atleast_1d(da).tolist()
         if not self.reference_order + 1 <= len(d) <= 5:
             raise FlexjointError(f"step_state: kind {self.kind} needs y_ref_derivs with "
                                  f"{self.reference_order + 1}..5 values [y_d, y_d', ...], got {len(d)}",
@@ -224,7 +286,7 @@ class Controller:
 
     @state.setter
     def state(self, value) -> None:
-        v = np.ascontiguousarray(value, dtype=np.float64).ravel()
+        v = _f64(value, "state: expected real numbers (a vector of Controller.state_size)").ravel()
         self._check(_lib.fj_ctrl_set_state(self.handle, _dp(v), v.size), "state")
 
     # -- batch -------------------------------------------------------------------
@@ -233,30 +295,36 @@ class Controller:
         what would it have commanded? y, y_ref, y_ref_dot: arrays of n samples
         (ADSC). Continues from the current state. Returns a dict of arrays:
         u (n), status (n), flags (n), theta_hat, z_hat, surfaces (n, 4)."""
-        yv = _f64(y, "y").ravel()
-        ref = np.column_stack([_f64(y_ref, "y_ref").ravel(), _f64(y_ref_dot, "y_ref_dot").ravel()]) \
-            if np.size(y_ref) == np.size(y_ref_dot) else None
-        if ref is None or ref.shape[0] != yv.size:
-            raise FlexjointError(f"replay: y, y_ref, y_ref_dot must have the same length "
-                                 f"(got {np.size(y)}, {np.size(y_ref)}, {np.size(y_ref_dot)})", _lib.ERR_BAD_LENGTH)
         if self.reads_full_state:
             raise FlexjointError(f"replay: kind {self.kind} reads the full state; use replay_state(x, y_ref_derivs)",
                                  _lib.ERR_BAD_KIND)
-        return self._run(yv.size, y=yv, ref=np.ascontiguousarray(ref))
+        arrays = [_raw(a, f"replay: {name} must be real numbers")
+                  for a, name in ((y, "y"), (y_ref, "y_ref"), (y_ref_dot, "y_ref_dot"))]
+        sizes = [a.size for a in arrays]
+        if len(set(sizes)) != 1:
+            raise FlexjointError(f"replay: y, y_ref, y_ref_dot must have the same length (got {sizes[0]}, {sizes[1]}, "
+                                 f"{sizes[2]})", _lib.ERR_BAD_LENGTH)
+        _check_replay_size(self.config, sizes[0], 3 * 8, "replay")   # before any copy is made
+        yv = np.ascontiguousarray(arrays[0], dtype=np.float64).ravel()
+        ref = np.empty((sizes[0], 2))
+        ref[:, 0], ref[:, 1] = arrays[1].ravel(), arrays[2].ravel()
+        return self._run(yv.size, y=yv, ref=ref)
 
     def replay_state(self, x, y_ref_derivs) -> dict:
         """As `replay` from recorded full states x (n, 4) and y_ref_derivs
         (n, m + 1) = [y_d, y_d', ...] per sample (m >= reference_order)."""
-        xv = _f64(x, "x")
-        if xv.ndim != 2 or xv.shape[1] != 4:
-            raise FlexjointError(f"replay_state: x must have shape (n, 4), got {xv.shape}", _lib.ERR_BAD_LENGTH)
-        ref = _f64(y_ref_derivs, "y_ref_derivs")
-        if ref.ndim == 1:
-            ref = ref[:, None]
-        if ref.ndim != 2 or ref.shape[0] != xv.shape[0]:
-            raise FlexjointError(f"replay_state: y_ref_derivs must have shape (n, m + 1) with n = {xv.shape[0]}, "
-                                 f"got {ref.shape}", _lib.ERR_BAD_LENGTH)
-        return self._run(xv.shape[0], x=np.ascontiguousarray(xv), ref=np.ascontiguousarray(ref))
+        xr = _raw(x, "replay_state: x must be real numbers")
+        if xr.ndim != 2 or xr.shape[1] != 4:
+            raise FlexjointError(f"replay_state: x must have shape (n, 4), got {xr.shape}", _lib.ERR_BAD_LENGTH)
+        rr = _raw(y_ref_derivs, "replay_state: y_ref_derivs must be real numbers")
+        if rr.ndim == 1:
+            rr = rr[:, None]
+        if rr.ndim != 2 or rr.shape[0] != xr.shape[0]:
+            raise FlexjointError(f"replay_state: y_ref_derivs must have shape (n, m + 1) with n = {xr.shape[0]}, "
+                                 f"got {rr.shape}", _lib.ERR_BAD_LENGTH)
+        _check_replay_size(self.config, xr.shape[0], 8 * (4 + rr.shape[1]), "replay_state")  # before any copy
+        return self._run(xr.shape[0], x=np.ascontiguousarray(xr, dtype=np.float64),
+                         ref=np.ascontiguousarray(rr, dtype=np.float64))
 
     def _run(self, n: int, ref: np.ndarray, y: np.ndarray | None = None, x: np.ndarray | None = None) -> dict:
         out = {"u": np.empty(n), "status": np.empty(n, dtype=np.int32), "flags": np.empty(n, dtype=np.int32),
