@@ -22,6 +22,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 from . import _lib
+from ._io import read_text
 from ._lib import FlexjointError
 
 # Schema: each leaf is (default, kind) with kind one of
@@ -460,19 +461,12 @@ def load_toml(path: str | Path) -> dict:
     p = Path(path)
     if not p.exists() and (SHIPPED / f"{path}.toml").exists():
         p = SHIPPED / f"{path}.toml"
-    try:
-        with open(p, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
+    if not p.exists() and not p.is_symlink():
         shipped = ", ".join(shipped_names())
-        raise ConfigError(f"configuration file {str(path)!r} not found (shipped: {shipped})") from None
-    except IsADirectoryError:
-        raise ConfigError(f"configuration file {str(path)!r} is a directory, not a TOML file") from None
-    except PermissionError:
-        raise ConfigError(f"configuration file {str(path)!r}: permission denied") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"configuration file {str(path)!r} is not UTF-8 text (byte {exc.start}): "
-                          "not a TOML file") from None
+        raise ConfigError(f"configuration file {str(path)!r} not found (shipped: {shipped})")
+    try:
+        # _io.read_text: a FIFO with no writer, a device or a huge file is an error, not a hang
+        return tomllib.loads(read_text(p, "configuration file", ConfigError))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from None
     except RecursionError:
