@@ -11,25 +11,39 @@ a C API, driven from Python through ctypes.
 """
 import sys as _sys
 
+from . import _interrupt
+
+# The command line (python -m flexjoint[.module], the flexjoint script) gets one signal policy from this
+# line on (flexjoint/_interrupt.py: Ctrl-C is exit 130 and one line at any moment, never a traceback);
+# imported as a library, flexjoint leaves the host program's signal handlers alone.
+_CLI = _interrupt.command_line()
+if _CLI:
+    _interrupt.install()
 try:
     from ._lib import FlexjointError, version as library_version
+    from .api import Run, Simulation, canonical_params, simulate, x_to_z, z_to_x
+    from .config import Config, ConfigError, defaults
+    from .controller import Controller
+    from .paths import get_include, get_library
+    from . import sweep  # noqa: E402  (callable: flexjoint.sweep(spec, out=...))
+    if _CLI:
+        from . import cli as _cli  # noqa: F401  (loaded here, inside the guard, for the flexjoint script)
+except KeyboardInterrupt:
+    if not _CLI:
+        raise
+    _sys.stderr.write(_interrupt.message() + "\n")
+    raise SystemExit(_interrupt.status()) from None
 except ImportError as _exc:
-    # On the command line (python -m flexjoint[.module], or the flexjoint script) a missing library
-    # is a usage error: one line and exit status 2, not a traceback. Imported as a library it stays
-    # an ImportError with the full list of paths tried.
-    _argv0 = (getattr(_sys, "argv", None) or [""])[0]  # an embedded interpreter may have no argv
-    if _argv0 == "-m" or _argv0.rsplit("/", 1)[-1] == "flexjoint":
-        _tried = getattr(_exc, "tried", None)
-        _sys.stderr.write((f"flexjoint: cannot load the shared library (tried {', '.join(_tried)}); install the "
-                           "package (pip install .) or set FLEXJOINT_LIBRARY to a built libflexjoint.so\n")
-                          if _tried else f"flexjoint: {_exc}\n")
-        raise SystemExit(2) from None
-    raise
-from .api import Run, Simulation, canonical_params, simulate, x_to_z, z_to_x
-from .config import Config, ConfigError, defaults
-from .controller import Controller
-from .paths import get_include, get_library
-from . import sweep  # noqa: E402  (callable: flexjoint.sweep(spec, out=...))
+    # On the command line a library that cannot be used (not found, not flexjoint's, another ABI, a missing
+    # symbol) is a usage error: one line and exit status 2, not a traceback. Imported as a library it stays
+    # an ImportError with the same words (and the full list of paths tried).
+    if not (_CLI and getattr(_exc, "flexjoint_library", False)):   # _lib.LibraryError
+        raise
+    _tried = getattr(_exc, "tried", None)
+    _sys.stderr.write((f"flexjoint: cannot load the shared library (tried {', '.join(_tried)}); install the "
+                       "package (pip install .) or set FLEXJOINT_LIBRARY to a built libflexjoint.so\n")
+                      if _tried else f"{' '.join(str(_exc).split())}\n")
+    raise SystemExit(2) from None
 
 __version__ = "0.1.0"
 __all__ = ["Config", "ConfigError", "Controller", "FlexjointError", "Run", "Simulation", "canonical_params", "defaults",

@@ -4,9 +4,13 @@ This is the only module that touches ctypes. Each C function is declared
 here with argtypes and restype; `check` turns every non-zero status into a
 `FlexjointError` carrying the C message.
 
-The library is looked up, in order, at ``$FLEXJOINT_LIBRARY`` (a path to a
-development build, e.g. ``build/libflexjoint.so``) and beside this file
-(where ``pip install .`` puts it). The ABI version is checked at import.
+The library is ``$FLEXJOINT_LIBRARY`` when that is set (a path to a development
+build, e.g. ``build/libflexjoint.so``; a path that cannot be used is an
+ImportError naming it and the reason, never a silent fall-back to the installed
+copy), else the one beside this file (where ``pip install .`` puts it). That it
+is flexjoint's library (``fj_abi_version``), its ABI version and every symbol
+declared here are checked at import: an ImportError whose one
+line the command line prints with exit status 2 (`LibraryError`).
 """
 from __future__ import annotations
 
@@ -166,44 +170,84 @@ class CtrlRunBuffers(ctypes.Structure):
 LIBRARY_PATH: Path | None = None  # the file _load() opened (flexjoint.get_library())
 
 
+def LibraryError(message: str, tried: list[str] | None = None) -> ImportError:
+    """The ImportError of a shared library that cannot be used: the message names the file (and
+    FLEXJOINT_LIBRARY when it came from there) and the reason; `tried`: the paths looked at, when none
+    was found. A plain ImportError (as a traceback shows it), marked for the command line's one line."""
+    exc = ImportError(message)
+    exc.flexjoint_library = True
+    if tried is not None:
+        exc.tried = tried  # the command line's one-line message (flexjoint/__init__.py)
+    return exc
+
+
 def _candidates() -> list[Path]:
-    paths = []
+    """Where the library is looked for: $FLEXJOINT_LIBRARY (then only there), else beside this file."""
     env = os.environ.get("FLEXJOINT_LIBRARY")
     if env:
-        paths.append(Path(env))
+        return [Path(env)]
     here = Path(__file__).resolve().parent
-    for name in (f"libflexjoint.so.{ABI_VERSION}", "libflexjoint.so", "libflexjoint.dylib", "flexjoint.dll"):
-        paths.append(here / name)
-    return paths
+    return [here / name for name in (f"libflexjoint.so.{ABI_VERSION}", "libflexjoint.so", "libflexjoint.dylib",
+                                     "flexjoint.dll")]
+
+
+def _open(path: Path, label: str) -> ctypes.CDLL:
+    """Load `path` and check it is this package's library (fj_abi_version present and equal to
+    ABI_VERSION); LibraryError "flexjoint: LABEL: reason" otherwise."""
+    if not path.exists():
+        raise LibraryError(f"flexjoint: {label}: not found")
+    if path.is_dir():
+        raise LibraryError(f"flexjoint: {label}: is a directory, not a shared library")
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as exc:
+        raise LibraryError(f"flexjoint: {label}: cannot be loaded ({' '.join(str(exc).split())})") from None
+    if not hasattr(lib, "fj_abi_version"):
+        raise LibraryError(f"flexjoint: {label}: is not the flexjoint library (no fj_abi_version); point "
+                           "FLEXJOINT_LIBRARY at a built libflexjoint.so, or unset it")
+    abi = lib.fj_abi_version
+    abi.restype, abi.argtypes = c_int32, []
+    if abi() != ABI_VERSION:
+        raise LibraryError(f"flexjoint: {label}: has C ABI {abi()}, this package needs {ABI_VERSION}; rebuild it "
+                           "or reinstall the package")
+    return lib
 
 
 def _load() -> ctypes.CDLL:
+    """The library: $FLEXJOINT_LIBRARY if set (a path that cannot be used is an error naming it and why,
+    never a silent fall-back to another copy), else the one beside this file."""
+    global LIBRARY_PATH
+    env = os.environ.get("FLEXJOINT_LIBRARY")
+    if env:
+        path = Path(env)
+        lib = _open(path, f"FLEXJOINT_LIBRARY={env}")
+        LIBRARY_PATH = path.resolve()
+        return lib
     tried = []
     for path in _candidates():
         if path.is_file():
-            try:
-                lib = ctypes.CDLL(str(path))
-                global LIBRARY_PATH
-                LIBRARY_PATH = path.resolve()
-                return lib
-            except OSError as exc:  # pragma: no cover - broken file
-                tried.append(f"{path} ({exc})")
-        else:
-            tried.append(f"{path} (not found)")
-    exc = ImportError("flexjoint: cannot load the shared library; tried:\n  " + "\n  ".join(tried)
-                      + "\n" + _INSTALL_HINT)
-    exc.tried = tried  # the command line's one-line message (flexjoint/__init__.py)
-    raise exc
+            lib = _open(path, str(path))
+            LIBRARY_PATH = path.resolve()
+            return lib
+        tried.append(f"{path} (not found)")
+    raise LibraryError("flexjoint: cannot load the shared library; tried:\n  " + "\n  ".join(tried) + "\n"
+                       + _INSTALL_HINT, tried)
 
 
 _INSTALL_HINT = "Install the package (pip install .) or set FLEXJOINT_LIBRARY to a built libflexjoint.so."
 
 
 lib = _load()
+_LABEL = f"FLEXJOINT_LIBRARY={os.environ['FLEXJOINT_LIBRARY']}" if os.environ.get("FLEXJOINT_LIBRARY") else \
+    str(LIBRARY_PATH)
 
 
 def _proto(name, restype, *argtypes):
-    fn = getattr(lib, name)
+    try:
+        fn = getattr(lib, name)
+    except AttributeError:
+        raise LibraryError(f"flexjoint: {_LABEL}: lacks {name} (a build of another version of flexjoint?); "
+                           "rebuild it or reinstall the package") from None
     fn.restype = restype
     fn.argtypes = list(argtypes)
     return fn
@@ -255,15 +299,15 @@ fj_ctrl_get_state = _proto("fj_ctrl_get_state", c_int32, CtrlHandle, _DP, c_size
 fj_ctrl_set_state = _proto("fj_ctrl_set_state", c_int32, CtrlHandle, _DP, c_size_t)
 fj_ctrl_last_error = _proto("fj_ctrl_last_error", c_char_p, CtrlHandle)
 
-if fj_abi_version() != ABI_VERSION:
-    raise ImportError(f"flexjoint: library ABI {fj_abi_version()} differs from the Python side's "
-                      f"{ABI_VERSION}; rebuild or reinstall")
+if fj_abi_version() != ABI_VERSION:  # checked by _open already; kept beside the layout checks
+    raise LibraryError(f"flexjoint: {_LABEL}: has C ABI {fj_abi_version()}, this package needs {ABI_VERSION}; "
+                       "rebuild it or reinstall the package")
 _probe = Config()
 if fj_config_default(ctypes.byref(_probe), ctypes.sizeof(Config)) != OK:
-    raise ImportError("flexjoint: struct layout of fj_config differs between C and Python")
+    raise LibraryError(f"flexjoint: {_LABEL}: struct layout of fj_config differs between C and Python")
 _probe = CtrlConfig()
 if fj_ctrl_config_default(ctypes.byref(_probe), ctypes.sizeof(CtrlConfig)) != OK:
-    raise ImportError("flexjoint: struct layout of fj_ctrl_config differs between C and Python")
+    raise LibraryError(f"flexjoint: {_LABEL}: struct layout of fj_ctrl_config differs between C and Python")
 del _probe
 
 

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _lib
+from . import _interrupt, _lib
+from ._io import check_output_file
 from .config import Config, ConfigError, shipped_names
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_UNSTABLE, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
@@ -25,7 +26,7 @@ EXIT_STATUSES = (
     (EXIT_BAD_INPUT, "bad input: configuration, option, file or output path (one line on stderr names it)"),
     (EXIT_UNSTABLE, "check-gains: the linearized closed loop is unstable"),
     (EXIT_STOPPED, "simulate: the run stopped (divergence or controller fault); --allow-stop makes it 0"),
-    (EXIT_INTERRUPTED, "interrupted (Ctrl-C)"),
+    (EXIT_INTERRUPTED, "interrupted (Ctrl-C, SIGINT; SIGTERM: 143); a sweep keeps its finished runs for --resume"),
 )
 
 
@@ -81,6 +82,7 @@ def check_output_path(path: str, what: str, suffixes=None) -> Path:
     p = Path(path)
     if p.is_dir():
         raise CliError(f"{what} {path!r} is a directory")
+    check_output_file(p, what, CliError)   # /dev/full, a FIFO: not a file a rename can replace
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise CliError(f"{what} {path!r}: directory {str(parent)!r} does not exist")
@@ -132,18 +134,24 @@ def cmd_simulate(args) -> int:
     run = simulate(cfg)
     # Files first: a closed stdout or an interrupt during the printing cannot lose them.
     wrote = []
-    if args.out:
-        wrote.append(run.save(args.out))
-    if args.plot:
-        from .report.plots import plot_run
-        plot_run(run, args.plot)
-        wrote.append(args.plot)
+    for option, path, write in (("--out", args.out, lambda p: run.save(p)),
+                                ("--plot", args.plot, lambda p: (_plot(run, p), p)[1])):
+        if path:
+            try:
+                wrote.append(write(path))
+            except OSError as exc:   # a full disk: the file is not there (written atomically), say which
+                raise CliError(f"{option} {path!r}: cannot write it ({exc.strerror or exc})") from None
     print(_summary(run))
     for path in wrote:
         print(f"wrote {path}")
     if run.diverged and not args.allow_stop:
         return EXIT_STOPPED
     return EXIT_OK
+
+
+def _plot(run, path) -> None:
+    from .report.plots import plot_run
+    plot_run(run, path)
 
 
 SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.report.theorem",
@@ -229,8 +237,8 @@ def _guarded(fn, *args) -> int:
         print(f"flexjoint: cannot access{where}: {_one_line(exc.strerror or exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("flexjoint: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print(_interrupt.message(), file=sys.stderr)
+        return _interrupt.status()
     except SystemExit:
         raise
     except Exception as exc:  # noqa: BLE001 - the last line of defence: never a traceback
@@ -246,8 +254,16 @@ def _guarded(fn, *args) -> int:
 
 
 def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in SUBCOMMANDS:
-        import importlib
-        return _guarded(lambda rest: importlib.import_module(SUBCOMMANDS[argv[0]]).main(rest), argv[1:])
-    return _guarded(lambda: cmd_simulate(_parser().parse_args(argv)))
+    """Run one command; its exit status. On the command line (flexjoint/_interrupt.py) an interrupt at
+    any moment is exit 130 and one line on stderr, also one that a library swallowed."""
+    try:
+        argv = list(sys.argv[1:] if argv is None else argv)
+        if argv and argv[0] in SUBCOMMANDS:
+            import importlib
+            status = _guarded(lambda rest: importlib.import_module(SUBCOMMANDS[argv[0]]).main(rest), argv[1:])
+        else:
+            status = _guarded(lambda: cmd_simulate(_parser().parse_args(argv)))
+    except KeyboardInterrupt:   # between two statements of the guard itself
+        print(_interrupt.message(), file=sys.stderr)
+        status = _interrupt.status()
+    return _interrupt.finish(status)

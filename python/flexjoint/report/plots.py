@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import matplotlib
 
@@ -94,5 +95,9 @@ def plot_run(run, path, title: str | None = None) -> None:
             title += f" (stopped at t = {float(run['diverged_at']):.3f} s: {run.get('stop_message', '')})"
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    # atomically (a temporary file, then a rename): an interrupt or a full disk leaves no partial figure
+    from .._io import atomic_write
+    try:
+        atomic_write(path, lambda fh: fig.savefig(fh, dpi=110, format=Path(path).suffix.lstrip(".").lower()))
+    finally:
+        plt.close(fig)

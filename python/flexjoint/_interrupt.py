@@ -1,0 +1,133 @@
+"""The signal policy of the command line (``flexjoint ...``, ``python -m flexjoint[.module]``).
+
+One policy for every command, installed by ``flexjoint/__init__.py`` before anything else is imported
+when the process is the command line (`command_line()`), never when flexjoint is imported as a library
+(a host program keeps its own handlers):
+
+- SIGINT (Ctrl-C) and SIGTERM raise KeyboardInterrupt in the main thread, at any moment from the
+  package's first line on; the command cleans up (a partial output is removed, a sweep keeps its
+  finished runs for --resume), prints ONE line ("flexjoint: interrupted") and exits 130 (SIGTERM: 143).
+- Never swallowed: a KeyboardInterrupt that library code swallows (a finalizer, a callback, an
+  ``except BaseException``) is delivered again (`unraisable`), and a command that returns after an
+  interrupt all the same exits 130, not 0 (`finish`).
+- A second signal during the clean-up ends the process at once (exit 130, the same line).
+- After the command's work is done (`finish`), a signal ends the process at once with the same status:
+  the files are complete by then (every output is written atomically), nothing is left to clean up.
+
+The status of an interrupt is 128 + the signal number (130 SIGINT, 143 SIGTERM), as a shell reports it.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+_state = {"signum": 0, "installed": False, "redeliver": False, "done": False}
+SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None), getattr(signal, "SIGTERM", None)) if s is not None)
+
+
+def command_line() -> bool:
+    """Whether this process is flexjoint's command line: ``python -m flexjoint[.module] ...`` or the
+    ``flexjoint`` console script (not ``python -m otherpackage`` that imports flexjoint, not ``-c``)."""
+    orig = list(getattr(sys, "orig_argv", None) or [])
+    args = orig[1:]
+    i = 0
+    while i < len(args):
+        a = args[i]
+        if a == "-m":
+            mod = args[i + 1] if i + 1 < len(args) else ""
+            return mod == "flexjoint" or mod.startswith("flexjoint.")
+        if a.startswith("-m"):
+            return a[2:] == "flexjoint" or a[2:].startswith("flexjoint.")
+        if a in ("-c", "-") or a.startswith("-c"):
+            return False
+        if a in ("-W", "-X", "--check-hash-based-pycs"):
+            i += 2
+            continue
+        if not a.startswith("-"):
+            break   # a script path
+        i += 1
+    argv0 = (getattr(sys, "argv", None) or [""])[0] or ""
+    return os.path.basename(argv0) == "flexjoint"
+
+
+def status() -> int:
+    """The exit status of the interrupt that happened (130 if none was recorded, e.g. a KeyboardInterrupt
+    raised by other means)."""
+    return 128 + (_state["signum"] or signal.SIGINT)
+
+
+def message() -> str:
+    return "flexjoint: terminated" if _state["signum"] == getattr(signal, "SIGTERM", -1) else "flexjoint: interrupted"
+
+
+def interrupted() -> bool:
+    return bool(_state["signum"])
+
+
+def _write(text: str) -> None:
+    try:
+        os.write(2, (text + "\n").encode())
+    except OSError:
+        pass
+
+
+def _handler(signum, frame):
+    if _state["redeliver"]:            # unraisable(): the first KeyboardInterrupt was swallowed, raise it again
+        _state["redeliver"] = False
+        raise KeyboardInterrupt
+    if _state["done"] or _state["signum"]:
+        # after the work (finish), or a second signal during the clean-up: end now, same status and line
+        _state["signum"] = _state["signum"] or signum
+        try:
+            sys.stdout.flush()
+        except Exception:  # noqa: BLE001 - a closed or broken stdout: nothing to keep
+            pass
+        _write(message())
+        os._exit(status())
+    _state["signum"] = signum
+    raise KeyboardInterrupt
+
+
+def unraisable(hook_args) -> None:
+    """sys.unraisablehook of the command line: a KeyboardInterrupt raised inside a finalizer or a
+    callback (where Python would print "Exception ignored" and go on) is delivered again to the main
+    thread; anything else is one warning line instead of a traceback."""
+    exc = hook_args.exc_value
+    if isinstance(exc, KeyboardInterrupt):
+        if not _state["done"]:
+            import _thread
+            _state["redeliver"] = True
+            _thread.interrupt_main(_state["signum"] or signal.SIGINT)
+        return
+    where = getattr(hook_args, "object", None)
+    _write(f"flexjoint: warning: ignored {type(exc).__name__} in {where!r}: {' '.join(str(exc).split())}")
+
+
+def install() -> None:
+    """Install the policy (the command line only; idempotent)."""
+    if _state["installed"]:
+        return
+    try:
+        for s in SIGNALS:
+            signal.signal(s, _handler)
+    except ValueError:   # not the main thread: leave the process's handlers alone
+        return
+    sys.unraisablehook = unraisable
+    _state["installed"] = True
+
+
+def installed() -> bool:
+    return _state["installed"]
+
+
+def finish(code: int) -> int:
+    """The exit status of a command that returned `code`: an interrupt that happened (and was swallowed
+    somewhere) still makes it 128 + signum. From here on a signal ends the process at once."""
+    if not _state["installed"]:
+        return code
+    _state["done"] = True
+    if _state["signum"] and code != status():
+        _write(message())
+        code = status()
+    return code
