@@ -21,7 +21,8 @@
 // Sampling: the FMU's time advances in whole samples of simulation.dt. At a
 // communication point t the outputs are the sample taken at t (the plant state
 // x(t), the torque u(t) applied over [t, t + dt), y_ref(t), the estimates).
-// fmi2DoStep(h) takes round(h / dt) samples; h must be a multiple of dt.
+// fmi2DoStep(h) takes round(h / dt) samples; h must be a multiple of dt, of at most
+// kMaxStepSamples (10^7) samples.
 // The controller FMU has direct feedthrough: its outputs at t are fj_ctrl_step
 // of the inputs set at t (recomputed from the state saved at the start of the
 // sample whenever an input changes, so the state advances exactly once per
@@ -726,6 +727,10 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
   return c ? fail(*as_instance(c), "fmi2GetRealOutputDerivatives: not supported") : fmi2Error;
 }
 
+// The most samples one fmi2DoStep takes (a documented maximum, docs/interop.md): a longer communication
+// step is refused before any sample, so one call cannot block for hours (1e9 s at 1 ms is 1e12 samples).
+constexpr int64_t kMaxStepSamples = 10000000;
+
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean) {
   if (c == nullptr) return fmi2Error;
@@ -740,7 +745,20 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
   }
   const double n_real = communicationStepSize / dt;
   const double n_round = std::nearbyint(n_real);
-  if (!(communicationStepSize >= 0.0) || std::fabs(n_real - n_round) > 1e-6 || n_round > 1e12) {
+  if (!(communicationStepSize >= 0.0) || std::isnan(n_real)) {
+    log(m, fmi2Error, "logStatusError",
+        "communication step %.17g s is not a whole number of samples of simulation.dt = %.17g s",
+        communicationStepSize, dt);
+    return fmi2Error;
+  }
+  if (!(n_round <= static_cast<double>(kMaxStepSamples))) {  // checked before any sample: nothing changes
+    log(m, fmi2Error, "logStatusError",
+        "communication step %.17g s is %.6g samples of simulation.dt = %.17g s; at most %lld samples per "
+        "fmi2DoStep: make shorter steps",
+        communicationStepSize, n_real, dt, static_cast<long long>(kMaxStepSamples));
+    return fmi2Error;
+  }
+  if (std::fabs(n_real - n_round) > 1e-6) {
     log(m, fmi2Error, "logStatusError",
         "communication step %.17g s is not a whole number of samples of simulation.dt = %.17g s",
         communicationStepSize, dt);

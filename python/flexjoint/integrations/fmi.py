@@ -36,6 +36,7 @@ from typing import Iterable, Mapping
 from xml.etree import ElementTree as ET
 
 from .. import _lib
+from .._io import atomic_write
 from ..config import SCHEMA, Config, ConfigError, effective_theta_bounds
 
 MODELS = {"closed-loop": 0, "controller": 1}
@@ -65,12 +66,19 @@ class FmuTableMismatch(RuntimeError):
 
 
 def binary_path() -> Path:
-    """The FMU binary: ``$FLEXJOINT_FMU_BINARY``, else the installed package's,
-    else the development build beside ``$FLEXJOINT_LIBRARY`` (build/dev)."""
-    candidates = []
-    if os.environ.get("FLEXJOINT_FMU_BINARY"):
-        candidates.append(Path(os.environ["FLEXJOINT_FMU_BINARY"]))
-    candidates.append(Path(__file__).resolve().parent / "fmi_binaries" / "flexjoint_fmu.so")
+    """The FMU binary: ``$FLEXJOINT_FMU_BINARY`` when set (a path that cannot be used is an error naming it,
+    never a silent fall-back), else the installed package's, else the development build beside
+    ``$FLEXJOINT_LIBRARY`` (build/dev)."""
+    env = os.environ.get("FLEXJOINT_FMU_BINARY")
+    if env:
+        p = Path(env)
+        if not p.exists():
+            raise _lib.FlexjointError(f"FLEXJOINT_FMU_BINARY={env}: not found", _lib.ERR_NULL_POINTER)
+        if not p.is_file():
+            raise _lib.FlexjointError(f"FLEXJOINT_FMU_BINARY={env}: not a file (a built flexjoint_fmu.so)",
+                                      _lib.ERR_NULL_POINTER)
+        return p
+    candidates = [Path(__file__).resolve().parent / "fmi_binaries" / "flexjoint_fmu.so"]
     if os.environ.get("FLEXJOINT_LIBRARY"):
         candidates.append(Path(os.environ["FLEXJOINT_LIBRARY"]).resolve().parent / "cpp" / "fmi" / "flexjoint_fmu.so")
     for c in candidates:
@@ -81,17 +89,36 @@ def binary_path() -> Path:
                               _lib.ERR_NULL_POINTER)
 
 
+def _binary_label(path: Path) -> str:
+    env = os.environ.get("FLEXJOINT_FMU_BINARY")
+    return f"FLEXJOINT_FMU_BINARY={env}" if env else str(path)
+
+
 def describe(what: str) -> dict:
-    """The binary's table for model `what`: {"guid", "variables": [{name, vr, type, causality, ...}]}."""
+    """The binary's table for model `what`: {"guid", "variables": [{name, vr, type, causality, ...}]}.
+    A binary that cannot be loaded or is not flexjoint's FMU binary is a FlexjointError naming it."""
     if what not in MODELS:
         raise ConfigError(f"--what: expected one of {', '.join(MODELS)}, got {what!r}", _lib.ERR_BAD_KIND)
-    lib = ctypes.CDLL(str(binary_path()))
+    path = binary_path()
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as exc:
+        raise _lib.FlexjointError(f"{_binary_label(path)}: cannot be loaded ({' '.join(str(exc).split())})",
+                                  _lib.ERR_ABI_MISMATCH) from None
+    if not hasattr(lib, "flexjoint_fmu_describe"):
+        raise _lib.FlexjointError(f"{_binary_label(path)}: is not a flexjoint FMU binary (no flexjoint_fmu_describe); "
+                                  "point FLEXJOINT_FMU_BINARY at a built flexjoint_fmu.so, or unset it",
+                                  _lib.ERR_ABI_MISMATCH)
     lib.flexjoint_fmu_describe.restype = ctypes.c_char_p
     lib.flexjoint_fmu_describe.argtypes = [ctypes.c_int]
     text = lib.flexjoint_fmu_describe(MODELS[what])
     if text is None:
-        raise _lib.FlexjointError(f"the FMU binary {binary_path()} has no {what} model", _lib.ERR_BAD_KIND)
-    return json.loads(text.decode())
+        raise _lib.FlexjointError(f"the FMU binary {path} has no {what} model", _lib.ERR_BAD_KIND)
+    try:
+        return json.loads(text.decode())
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise _lib.FlexjointError(f"{_binary_label(path)}: its variable table is not valid JSON ({exc})",
+                                  _lib.ERR_ABI_MISMATCH) from None
 
 
 def schema_variables(data: Mapping) -> list[dict]:
@@ -260,17 +287,23 @@ def export_fmu(out: str | Path, what: str = "closed-loop", config: Mapping | Con
     out = Path(out)
     binary = binary_path()
     lic = Path(__file__).resolve().parent / "fmi_binaries" / "LICENSE-FMI.txt"
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("modelDescription.xml", xml)
-        z.write(binary, f"binaries/linux64/{MODEL_IDENTIFIERS[what]}.so")
-        z.writestr("resources/start_values.txt", starts)
-        z.writestr("resources/config.json", cfg.to_json())
-        if lic.is_file():
-            z.write(lic, "documentation/licenses/LICENSE-FMI.txt")
+
+    def write(fh):
+        with zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", xml)
+            z.write(binary, f"binaries/linux64/{MODEL_IDENTIFIERS[what]}.so")
+            z.writestr("resources/start_values.txt", starts)
+            z.writestr("resources/config.json", cfg.to_json())
+            if lic.is_file():
+                z.write(lic, "documentation/licenses/LICENSE-FMI.txt")
+
+    # atomically: a temporary file beside `out`, then a rename; a full disk or an interrupt leaves no
+    # partial .fmu (and an existing one as it was)
+    atomic_write(out, write)
     return out
 
 
-def main(argv: Iterable[str] | None = None) -> int:
+def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="flexjoint export-fmu",
                                 description="Write an FMI 2.0 Co-Simulation FMU of the closed loop "
                                             "(plant + controller) or of the controller alone.")
@@ -278,10 +311,19 @@ def main(argv: Iterable[str] | None = None) -> int:
     p.add_argument("--config", help="TOML file, or the name of a shipped configuration (start values)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override one key (as in flexjoint simulate); repeatable")
-    p.add_argument("--out", required=True, help="the .fmu file to write")
-    args = p.parse_args(list(argv) if argv is not None else None)
+    p.add_argument("--out", required=True, help="the .fmu file to write (atomically: a temporary file, then a rename)")
+    return p
+
+
+def main(argv: Iterable[str] | None = None) -> int:
+    args = parser().parse_args(list(argv) if argv is not None else None)
+    from ..cli import CliError, check_output_path
+    check_output_path(args.out, "--out")   # before the export: a missing folder, a device, a directory
     cfg = Config.load(args.config, args.overrides)
-    path = export_fmu(args.out, args.what, cfg)
+    try:
+        path = export_fmu(args.out, args.what, cfg)
+    except OSError as exc:   # a full disk: nothing is left behind (atomic), say which file
+        raise CliError(f"--out {args.out!r}: cannot write it ({exc.strerror or exc})") from None
     print(f"wrote {path} ({args.what}, FMI 2.0 Co-Simulation, {len(describe(args.what)['variables'])} variables)")
     return 0
 
