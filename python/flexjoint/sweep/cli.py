@@ -1,15 +1,16 @@
 """``flexjoint sweep SPEC.toml --out DIR``: run a sweep from the command line.
 
-Exit status: 0 done; 2 bad spec or option (one line naming the key); 4 the
-sweep was interrupted (the finished runs are in DIR: rerun with --resume).
+Exit status: 0 done; 2 bad spec or option (one line naming the key), checked
+before DIR is created; 130 the sweep was interrupted (Ctrl-C; SIGTERM: 143):
+the finished runs are in DIR, rerun with --resume (flexjoint/_interrupt.py has
+the policy every command shares).
 """
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
 
+from .. import _interrupt
 from .._lib import FlexjointError
 from .core import SCHEDULERS, SweepInterrupted, default_workers, sweep
 from .spec import shipped_specs
@@ -36,34 +37,33 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace a sweep already in DIR")
     p.add_argument("--keep-trajectories", action="store_true", help="also save each run's signals (DIR/trajectories/run-N.npz)")
     p.add_argument("--batch-size", type=int, default=None, help="runs per task [default: automatic]")
+    p.add_argument("--max-memory-bytes", type=int, default=None, metavar="BYTES",
+                   help="the sweep-level memory budget, checked before anything runs "
+                        "[default: the spec's options.max_memory_bytes, else 2 GiB]")
     p.add_argument("--quiet", action="store_true", help="no progress bar (it is off anyway when stderr is not a terminal)")
     return p
 
 
-def _stop(signum, frame):
-    raise KeyboardInterrupt
-
-
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
-    previous = None
-    if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _stop)   # a scheduler's kill stops cleanly too: exit 4
-    try:
-        return _run(args)
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+    # SIGINT and SIGTERM (a scheduler's kill) stop cleanly through the command line's one signal policy
+    # (flexjoint/_interrupt.py): the finished runs are kept, exit 130 / 143
+    return _run(parser().parse_args(argv))
 
 
 def _run(args) -> int:
     try:
         res = sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler, address=args.address,
                     resume=args.resume, overwrite=args.overwrite, keep_trajectories=args.keep_trajectories,
-                    quiet=True if args.quiet else None, batch_size=args.batch_size)
+                    quiet=True if args.quiet else None, batch_size=args.batch_size,
+                    max_memory_bytes=args.max_memory_bytes)
     except SweepInterrupted as exc:
-        print(f"flexjoint sweep: stopped: {exc}", file=sys.stderr)
-        return 4
+        print(f"flexjoint sweep: {exc}", file=sys.stderr)
+        return _interrupt.status()
+    except MemoryError:
+        print("flexjoint sweep: out of memory: this machine has less free memory than the sweep's budget "
+              "(options.max_memory_bytes, --max-memory-bytes) allows; lower it, or use fewer --workers",
+              file=sys.stderr)
+        return 2
     except FlexjointError as exc:
         print(f"flexjoint sweep: {exc}", file=sys.stderr)
         return 2

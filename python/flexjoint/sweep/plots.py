@@ -9,7 +9,10 @@
   metric, missing it, or stopped (diverged): the stable / performing region
   of, e.g., a filter constant against a surface gain.
 
-Exit status 2 (one line) for a directory without results or a bad option.
+A swept key whose values are strings (``controller.kind``) is a categorical axis.
+Exit status 2 (one line) for a directory without results, a damaged one (sweep.json
+without metrics or of the wrong shape, results without rows or without a column it
+names, a file that is not Parquet) or a bad option; nothing is drawn or created then.
 """
 from __future__ import annotations
 
@@ -33,6 +36,11 @@ def _fmt(v) -> str:
     return f"{v:.3g}"
 
 
+def _order(v):
+    """Sort key of a column's values: numbers by value, then strings by name (a column holds one kind)."""
+    return (1, str(v), 0.0) if isinstance(v, str) else (0, "", float(v))
+
+
 def _cols(table, names):
     return {n: table.column(n).to_numpy(zero_copy_only=False) for n in names}
 
@@ -50,6 +58,16 @@ def _pick_metric(meta, metric):
     return metric
 
 
+def _save(fig, path: Path) -> None:
+    """savefig atomically (a temporary file, then a rename): an interrupt leaves no partial picture."""
+    import matplotlib.pyplot as plt
+    from .._io import atomic_write
+    try:
+        atomic_write(path, lambda fh: fig.savefig(fh, dpi=130, format="png"))
+    finally:
+        plt.close(fig)
+
+
 def heatmap(table, meta: dict, metric: str, x: str, y: str, path: Path, log: bool | None = None) -> Path:
     import matplotlib
     matplotlib.use("Agg")
@@ -57,8 +75,8 @@ def heatmap(table, meta: dict, metric: str, x: str, y: str, path: Path, log: boo
     from matplotlib.colors import LogNorm
 
     c = _cols(table, [x, y, metric, "status"])
-    xs = sorted(set(c[x].tolist()))
-    ys = sorted(set(c[y].tolist()))
+    xs = sorted(set(c[x].tolist()), key=_order)
+    ys = sorted(set(c[y].tolist()), key=_order)
     med = np.full((len(ys), len(xs)), np.nan)
     stopped = np.zeros((len(ys), len(xs)))
     count = np.zeros((len(ys), len(xs)))
@@ -107,8 +125,7 @@ def heatmap(table, meta: dict, metric: str, x: str, y: str, path: Path, log: boo
     n_stop = int(stopped.sum())
     ax.set_title(f"{metric} over {x} x {y}\n{table.num_rows} runs, {n_stop} stopped (red x: every run of the "
                  f"cell stopped: diverged)", fontsize=10)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save(fig, path)
     return path
 
 
@@ -122,7 +139,7 @@ def cdf(table, meta: dict, metric: str, path: Path, group: list[str]) -> Path:
     for i in range(table.num_rows):
         g = tuple(c[k][i] for k in group)
         groups.setdefault(g, []).append(i)
-    keys = sorted(groups)[:8]
+    keys = sorted(groups, key=lambda g: tuple(_order(v) for v in g))[:8]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2 + 0.2 * min(len(keys), 8)), layout="constrained")
     all_v = c[metric][np.isfinite(c[metric])]
     pos = all_v.size and all_v.min() > 0 and all_v.max() / max(all_v.min(), 1e-300) > 100
@@ -151,16 +168,35 @@ def cdf(table, meta: dict, metric: str, path: Path, group: list[str]) -> Path:
                frameon=False)
     a1.set_title(f"CDF of {metric} (stopped runs: never reached)", fontsize=10)
     a2.set_title(f"histogram of {metric}", fontsize=10)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save(fig, path)
     return path
 
 
-def _value_axes(ax, xv, yv) -> None:
-    """Log scale for positive values spanning > 8x; ticks at the values when there are few (a grid)."""
+def _positions(values) -> tuple[np.ndarray, list | None]:
+    """Numbers to plot a column at: the values themselves, or for a column of strings (a swept choice such as
+    controller.kind) the index of each value among the sorted distinct ones, with those as the labels."""
+    v = np.asarray(values)
+    if v.dtype.kind in "iufb":
+        return v.astype(float), None
+    labels = sorted({str(x) for x in v.tolist()})
+    index = {name: i for i, name in enumerate(labels)}
+    return np.array([index[str(x)] for x in v.tolist()], dtype=float), labels
+
+
+def _value_axes(ax, xv, yv, labels=(None, None)) -> None:
+    """Log scale for positive values spanning > 8x; ticks at the values when there are few (a grid);
+    the names of a categorical axis (labels) at its positions."""
     from matplotlib.ticker import FuncFormatter, NullFormatter, NullLocator
 
-    for vals, axis, setter in ((xv, ax.xaxis, ax.set_xscale), (yv, ax.yaxis, ax.set_yscale)):
+    for vals, axis, setter, names, lim in ((xv, ax.xaxis, ax.set_xscale, labels[0], ax.set_xlim),
+                                           (yv, ax.yaxis, ax.set_yscale, labels[1], ax.set_ylim)):
+        if names is not None:
+            lim(-0.5, len(names) - 0.5)
+            axis.set_major_locator(matplotlib_fixed(np.arange(len(names))))
+            axis.set_major_formatter(FuncFormatter(lambda v, _, names=names: names[int(round(v))]
+                                                   if 0 <= round(v) < len(names) else ""))
+            axis.set_minor_locator(NullLocator())
+            continue
         vals = np.asarray(vals, dtype=float)
         vals = vals[np.isfinite(vals)]
         if not vals.size:
@@ -186,6 +222,8 @@ def region(table, meta: dict, metric: str, x: str, y: str, threshold: float | No
     import matplotlib.pyplot as plt
 
     c = _cols(table, [x, y, metric, "status"])
+    (px, lx), (py, ly) = _positions(c[x]), _positions(c[y])
+    c[x], c[y] = px, py
     ok = c["status"] == "ok"
     v = c[metric]
     if threshold is None:
@@ -202,14 +240,13 @@ def region(table, meta: dict, metric: str, x: str, y: str, threshold: float | No
     ax.scatter(c[x][poor], c[y][poor], s=ms, c="#f39c12", marker="^", label=f"{metric} > {_fmt(threshold)} "
                f"or undefined ({int(poor.sum())})")
     ax.scatter(c[x][stop], c[y][stop], s=ms, c="#c0392b", marker="x", label=f"stopped / diverged ({int(stop.sum())})")
-    _value_axes(ax, c[x], c[y])
+    _value_axes(ax, c[x], c[y], (lx, ly))
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, frameon=False)
     ax.set_title(f"stability / performance region: {metric} <= {_fmt(threshold)}\n{n} runs", fontsize=10)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save(fig, path)
     return path
 
 
@@ -218,10 +255,15 @@ def plot_dir(path: str | Path, metric: str | None = None, kinds=("auto",), x: st
     """Draw the pictures of a sweep directory; the PNG paths."""
     path = Path(path)
     meta = read_meta(path)
+    _check_meta(path, meta)
+    if threshold is not None and not math.isfinite(threshold):
+        raise ConfigError(f"--threshold: expected a finite number, got {threshold!r}")
     table = read_results(path)
     metric = _pick_metric(meta, metric)
+    _check_table(path, meta, table)
     out_dir = Path(out_dir) if out_dir else path / "plots"
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"--out-dir {str(out_dir)!r}: exists and is not a directory")
     grid = list(meta.get("grid", [])) + list(meta.get("zip", []))[:1]
     rand = list(meta.get("random", []))
     swept = grid + rand
@@ -229,6 +271,9 @@ def plot_dir(path: str | Path, metric: str | None = None, kinds=("auto",), x: st
         if k is not None and k not in swept:
             raise ConfigError(f"--x/--y {k!r}: not a swept key of this sweep (keys: {', '.join(swept)})")
     kinds = set(kinds)
+    unknown = kinds - set(KINDS)
+    if unknown:
+        raise ConfigError(f"--kind {sorted(unknown)[0]!r}: expected one of {', '.join(KINDS)}")
     if "auto" in kinds:
         kinds.discard("auto")
         if len(grid) >= 2:
@@ -243,6 +288,10 @@ def plot_dir(path: str | Path, metric: str | None = None, kinds=("auto",), x: st
             kinds.add("line")
     made = []
     safe = metric.replace("/", "_")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out-dir {str(out_dir)!r}: cannot create it ({exc.strerror or exc})") from None
     if "heatmap" in kinds:
         hx, hy = x or (grid[0] if grid else None), y or (grid[1] if len(grid) > 1 else None)
         if hx is None or hy is None or hx == hy:
@@ -261,6 +310,36 @@ def plot_dir(path: str | Path, metric: str | None = None, kinds=("auto",), x: st
             raise ConfigError("region: needs two swept keys (--x KEY --y KEY)")
         made.append(region(table, meta, metric, rx, ry, threshold, out_dir / f"region_{safe}.png"))
     return made
+
+
+def _check_meta(path: Path, meta: dict) -> None:
+    """sweep.json as a sweep writes it: the parts the pictures read, of the right types."""
+    where = f"{path / 'sweep.json'}"
+    for k in ("grid", "zip", "random"):
+        v = meta.get(k, [])
+        if not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
+            raise ConfigError(f"{where}: {k}: expected a list of key names, got {v!r}")
+    if not isinstance(meta.get("n_samples", 1), int) or isinstance(meta.get("n_samples", 1), bool):
+        raise ConfigError(f"{where}: n_samples: expected an integer, got {meta.get('n_samples')!r}")
+    metrics = meta.get("metrics")
+    if not isinstance(metrics, dict) or not metrics:
+        raise ConfigError(f"{where}: sweep.json has no metrics (a table of the recorded metric columns)")
+
+
+def _check_table(path: Path, meta: dict, table) -> None:
+    """The results hold runs and every column sweep.json names, the metrics as numbers."""
+    if table.num_rows == 0:
+        raise ConfigError(f"{path}: the sweep's results hold no runs")
+    for name in list(meta.get("grid", [])) + list(meta.get("zip", [])) + list(meta.get("random", [])) + \
+            list(meta["metrics"]) + ["status"]:
+        if name not in table.column_names:
+            raise ConfigError(f"{path}: column {name!r} of sweep.json is not in the results (a damaged or "
+                              "foreign results file)")
+    import pyarrow as pa
+    for name in meta["metrics"]:
+        t = table.schema.field(name).type
+        if not (pa.types.is_floating(t) or pa.types.is_integer(t)):
+            raise ConfigError(f"{path}: metric column {name!r} holds {t}, not numbers")
 
 
 def _cdf_groups(table, grid: list[str]) -> list[str]:
@@ -282,7 +361,7 @@ def _line(table, meta, metric, x, path):
     c = _cols(table, [x, metric, "status"])
     fig, ax = plt.subplots(figsize=(7, 4.6), constrained_layout=True)
     ok = c["status"] == "ok"
-    xs = c[x].astype(float)
+    xs, labels = _positions(c[x])
     ax.plot(xs[ok], c[metric][ok], "o", color="#2c7fb8", alpha=0.5, ms=4, label="runs")
     uniq = np.unique(xs[ok])
     if len(uniq) < ok.sum():
@@ -293,15 +372,17 @@ def _line(table, meta, metric, x, path):
         ybot = float(fin.min()) if fin.size else 0.0
         ax.plot(xs[~ok], np.full(int((~ok).sum()), ybot), "x", color="#c0392b", ms=9, mew=2,
                 label="stopped / diverged")
-    _value_axes(ax, xs, c[metric][ok & np.isfinite(c[metric])] if ok.any() else xs)
+    _value_axes(ax, xs, c[metric][ok & np.isfinite(c[metric])] if ok.any() else xs, (labels, None))
     ax.set_xlabel(x)
     ax.set_ylabel(metric)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"{metric} against {x}\n{table.num_rows} runs, {int((~ok).sum())} stopped", fontsize=10)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _save(fig, path)
     return path
+
+
+KINDS = ("auto", "heatmap", "cdf", "region", "line")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -309,17 +390,21 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"flexjoint sweep-plot: {message}\n")
 
 
-def main(argv=None) -> int:
+def parser() -> argparse.ArgumentParser:
     p = _Parser(prog="flexjoint sweep-plot", description="Pictures of a sweep directory (PNG, in DIR/plots).")
     p.add_argument("dir", metavar="DIR")
     p.add_argument("--metric", help="metric column [default: the spec's first]")
-    p.add_argument("--kind", action="append", choices=("auto", "heatmap", "cdf", "region", "line"),
+    p.add_argument("--kind", action="append", choices=KINDS,
                    help="which picture (repeatable) [default: auto, every one that applies]")
     p.add_argument("--x", help="x axis key (heat map / region)")
     p.add_argument("--y", help="y axis key (heat map / region)")
     p.add_argument("--threshold", type=float, help="region: the metric's limit [default: its median]")
     p.add_argument("--out-dir", help="where to write the PNGs [default: DIR/plots]")
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
     try:
         made = plot_dir(args.dir, args.metric, args.kind or ("auto",), args.x, args.y, args.threshold, args.out_dir)
     except FlexjointError as exc:

@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import _lib
 from ..api import RUN_FIELDS, _INT_FIELDS
-from ..config import ConfigError, to_c_struct
+from ..config import ConfigError, check_output_size, sample_count, to_c_struct
 from .metrics import RunView, evaluate, needed_signals
 from .spec import SweepSpec
 
@@ -75,6 +75,7 @@ def prepare(spec: SweepSpec, run: int):
     row = {"run": run, **values}
     try:
         data = spec.resolved(values)
+        check_output_size(data, sample_count(data))   # simulation.max_output_bytes, before any allocation
         c = to_c_struct(data)
     except ConfigError as exc:
         return row, None, str(exc), time.perf_counter() - t0
@@ -88,6 +89,8 @@ def execute(spec: SweepSpec, prepared, keep_trajectories: bool = False) -> tuple
     if data is None:
         return _failed(spec, row, "config_error", c, t0), None
     n = int(round(data["simulation"]["duration"] / data["simulation"]["dt"])) + 1   # = Config.n_samples
+    if data["simulation"]["log_every"] > 1:
+        return _execute_strided(spec, row, data, n, keep_trajectories, t0)
     buf = _buffers(signals_for(spec, keep_trajectories), n)
     handle = _lib.SimHandle()
     err = ctypes.create_string_buffer(512)
@@ -120,6 +123,40 @@ def execute(spec: SweepSpec, prepared, keep_trajectories: bool = False) -> tuple
     traj = None
     if keep_trajectories:
         traj = {k: v[:n].copy() for k, v in a.items()}
+        traj.update(n_valid=nv, diverged_at=row["diverged_at"], config=json.dumps(data, sort_keys=True))
+    row["wall_time"] = time.perf_counter() - t0
+    return row, traj
+
+
+def _execute_strided(spec: SweepSpec, row: dict, data: dict, n: int, keep: bool, t0: float):
+    """A run with simulation.log_every = L > 1: as flexjoint.simulate runs it (Simulation.run steps it in
+    chunks and keeps samples 0, L, 2L, ...), so memory is the kept rows, not every sample, and the metrics
+    are those of simulate's output."""
+    from ..api import Simulation
+    from ..config import Config
+    try:
+        sim = Simulation(Config(data))
+    except ConfigError as exc:
+        return _failed(spec, row, "config_error", str(exc), t0), None
+    with sim:
+        run = sim.run(n)
+    nv = int(run["n_valid"])
+    stopped = not math.isnan(run["diverged_at"])
+    view = None if stopped else RunView(t=run["t"][:nv], e=run["x"][:nv, 0] - run["y_ref"][:nv], u=run["u"][:nv],
+                                        flags=run["flags"][:nv], theta_hat=run["theta_hat"][:nv], config=data)
+    row.update(evaluate(spec.metrics, view))
+    if not stopped:
+        status = _lib.OK
+    elif nv < len(run["status"]):   # the kept rows from the stop on hold its status
+        status = int(run["status"][nv])
+    else:   # the stop came after the last kept sample: the C message says which stop it was
+        status = _lib.CONTROLLER_FAULT if "controller" in run["stop_message"] else _lib.DIVERGED
+    row["status"] = STATUS_TEXT.get(status, str(status))
+    row["diverged_at"] = float(run["diverged_at"]) if stopped else math.nan
+    row["message"] = run["stop_message"]
+    traj = None
+    if keep:
+        traj = {k: np.asarray(run[k]) for k in RUN_FIELDS}
         traj.update(n_valid=nv, diverged_at=row["diverged_at"], config=json.dumps(data, sort_keys=True))
     row["wall_time"] = time.perf_counter() - t0
     return row, traj
@@ -197,41 +234,66 @@ def _warm_up(spec: SweepSpec) -> None:
     _lib.version()
 
 
-def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: Results, *, address: str | None,
-                 workers: int, log=None) -> dict:
-    """Tasks on a Dask distributed cluster: `address` (tcp://HOST:PORT) of a
-    running scheduler, or None for a LocalCluster of `workers` processes
-    (one thread each). Returns facts about the cluster used."""
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise ConfigError("--scheduler dask needs the distributed package: pip install 'flexjoint[dask]'") from None
-    cluster = None
-    t_start = time.perf_counter()
-    if address is None:
-        import dask
-        # tasks go to the workers as soon as they are submitted (queued there), not one at a time as
-        # workers free up: no scheduler round trip between two tasks of a worker
-        # and no statistical profiler (a thread that takes the GIL every 10 ms to walk the compute thread's stack)
-        with dask.config.set({"distributed.scheduler.worker-saturation": math.inf,
-                              "distributed.worker.profile.enabled": False,
-                              "distributed.admin.system-monitor.gil.enabled": False}):
-            # the workers load the very library this process loaded (whichever flexjoint package their
-            # inherited sys.path finds first)
-            lib_path = os.environ.get("FLEXJOINT_LIBRARY") or getattr(_lib.lib, "_name", None)
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   silence_logs=40, env={"FLEXJOINT_LIBRARY": lib_path} if lib_path else {})
-        client = Client(cluster)
-    else:
+class DaskBackend:
+    """A Dask distributed cluster for a sweep: `address` (tcp://HOST:PORT) of a running scheduler, or
+    None for a LocalCluster of `workers` processes (one thread each). Opened (connected, started)
+    before the output folder is created, so an unreachable scheduler leaves nothing behind."""
+
+    def __init__(self, spec: SweepSpec, address: str | None, workers: int):
         try:
-            client = Client(address, timeout=10)
-        except (OSError, TimeoutError) as exc:
-            raise ConfigError(f"--address {address}: cannot reach a Dask scheduler ({exc})") from None
-    try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise ConfigError("--scheduler dask needs the distributed package: pip install 'flexjoint[dask]'") from None
+        self.spec = spec
+        self.cluster = None
+        self.t_start = time.perf_counter()
+        if address is None:
+            import dask
+            # tasks go to the workers as soon as they are submitted (queued there), not one at a time as
+            # workers free up: no scheduler round trip between two tasks of a worker
+            # and no statistical profiler (a thread that takes the GIL every 10 ms to walk the compute thread's stack)
+            with dask.config.set({"distributed.scheduler.worker-saturation": math.inf,
+                                  "distributed.worker.profile.enabled": False,
+                                  "distributed.admin.system-monitor.gil.enabled": False}):
+                # the workers load the very library this process loaded (whichever flexjoint package their
+                # inherited sys.path finds first)
+                lib_path = os.environ.get("FLEXJOINT_LIBRARY") or getattr(_lib.lib, "_name", None)
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=40,
+                                            env={"FLEXJOINT_LIBRARY": lib_path} if lib_path else {})
+            try:
+                self.client = Client(self.cluster)
+            except BaseException:
+                self.cluster.close()
+                raise
+        else:
+            try:
+                self.client = Client(address, timeout=10)
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ConfigError(f"--address {address}: cannot reach a Dask scheduler "
+                                  f"({' '.join(str(exc).split())})") from None
+
+    def close(self) -> None:
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def run(self, tasks: Iterable[list[int]], keep: bool, on_done: Results) -> dict:
+        """Run the tasks; facts about the cluster used."""
+        from distributed import as_completed
+        client, spec = self.client, self.spec
         info = {"scheduler": client.scheduler.address, "workers": len(client.scheduler_info()["workers"])}
         spec_f = client.scatter(spec, broadcast=True)
         client.run(_warm_up, spec)   # imports and buffers on every worker, before the clock of the first task
-        info["startup_seconds"] = time.perf_counter() - t_start   # cluster start / connect + scatter + warm-up
+        info["startup_seconds"] = time.perf_counter() - self.t_start   # cluster start / connect + scatter + warm-up
         window = 8 * max(1, info["workers"])
         it = iter(tasks)
         futures = [client.submit(run_task, spec_f, t, keep, pure=False) for t in itertools.islice(it, window)]
@@ -247,7 +309,10 @@ def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: R
             client.cancel(list(ac.futures) if hasattr(ac, "futures") else [])
             raise
         return info
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+
+
+def execute_dask(spec: SweepSpec, tasks: list[list[int]], keep: bool, on_done: Results, *, address: str | None,
+                 workers: int, log=None) -> dict:
+    """Tasks on a Dask distributed cluster (see DaskBackend); facts about the cluster used."""
+    with DaskBackend(spec, address, workers) as backend:
+        return backend.run(tasks, keep, on_done)

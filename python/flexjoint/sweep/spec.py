@@ -29,7 +29,14 @@ A spec (TOML file or mapping) has
   ``metric = "max_abs_error"`` is that metric under its own column name, so
   the same metric can be recorded with several arguments;
 - ``[options]`` (optional): ``batch_size`` (runs per task), ``chunk_rows``
-  (rows per Parquet chunk file).
+  (rows per Parquet chunk file), ``max_memory_bytes`` (the sweep-level memory budget,
+  default 2 GiB: a sweep whose table, run buffers and bookkeeping would need more is
+  refused before anything runs or is written).
+
+Sizes: every run honours ``simulation.log_every`` and ``simulation.max_output_bytes`` as
+`flexjoint.simulate` does (the base, each grid / zip value and each distribution's extremes
+are checked when the spec is read); ``integers`` draws within int64, or within uint64 when
+``hi`` is beyond it (``plant.noise_seed``).
 
 Run ``r`` is grid point ``r // n`` and sample ``r % n``. Sample ``j``'s values
 come from ``numpy.random.default_rng([seed, j])`` (a key's draws in the order
@@ -53,8 +60,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from .. import _lib
+from .._io import read_text
 from .._lib import FlexjointError
-from ..config import SCHEMA, SHIPPED, Config, ConfigError, _coerce, load_toml
+from ..config import SCHEMA, SHIPPED, Config, ConfigError, _coerce, check_output_size, load_toml
 
 SPEC_KEYS = ("base", "set", "grid", "zip", "random", "metrics", "options", "description", "name")
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
@@ -63,6 +71,8 @@ _CHANGE_RE = re.compile(r"^plant_change\[(\d+)\]\.([A-Za-z_][A-Za-z0-9_]*)$")
 CHANGE_FIELDS = ("t", "I", "J", "K", "Mgl")
 ALL = -1   # KeyPath.index of key[*]: every item
 _RESERVED_COLUMNS = ("run", "status", "diverged_at", "wall_time", "message")
+INT64_MIN, INT64_MAX, UINT64_MAX = -2 ** 63, 2 ** 63 - 1, 2 ** 64 - 1
+OPTION_KEYS = ("batch_size", "chunk_rows", "max_memory_bytes")
 
 
 class SpecError(ConfigError):
@@ -181,7 +191,10 @@ class Distribution:
             raise SpecError(f"random.{self.key.text!r}: no normal draw inside bounds {list(self.bounds)} "
                             f"in 10000 tries")
         if self.kind == "integers":
-            return int(rng.integers(self.params[0], self.params[1], endpoint=True))
+            lo, hi = self.params
+            if hi > INT64_MAX:   # the uint64 range (plant.noise_seed): the same generator, its uint64 draw
+                return int(rng.integers(lo, hi, endpoint=True, dtype=np.uint64))
+            return int(rng.integers(lo, hi, endpoint=True))
         if self.kind == "choice":
             return self.params[int(rng.integers(0, len(self.params)))]
         raise AssertionError(self.kind)  # pragma: no cover
@@ -217,6 +230,9 @@ def _distribution(key: KeyPath, value) -> Distribution:
         params = tuple(float(v) for v in p) if kind != "integers" else tuple(p)
         if kind == "integers" and not all(isinstance(v, int) for v in p):
             raise SpecError(f"{where}: integers needs two integers [lo, hi], got {p!r}")
+        if kind == "integers" and not (INT64_MIN <= p[0] and p[1] <= INT64_MAX or 0 <= p[0] and p[1] <= UINT64_MAX):
+            raise SpecError(f"{where}: integers needs lo and hi within -2^63 .. 2^63 - 1, or within 0 .. 2^64 - 1, "
+                            f"got {p!r}")
         if not all(math.isfinite(v) for v in params):
             raise SpecError(f"{where}: {kind} parameters must be finite, got {p!r}")
         if kind in ("uniform", "log_uniform", "integers") and not params[0] <= params[1]:
@@ -256,6 +272,7 @@ class SweepSpec:
     metrics: list[MetricSpec]
     batch_size: int | None = None
     chunk_rows: int | None = None
+    max_memory_bytes: int | None = None
     source: dict = field(default_factory=dict)   # the spec as given (for DIR/spec.json)
 
     # -- the runs -------------------------------------------------------------------------
@@ -276,6 +293,24 @@ class SweepSpec:
     @property
     def n_runs(self) -> int:
         return self.n_grid * self.n_samples
+
+    def max_kept_rows(self) -> tuple[int, int]:
+        """(an upper bound of the rows a run keeps, the smallest simulation.log_every), from the base and
+        every swept value of simulation.duration, .dt and .log_every (the longest, finest run that keeps
+        the most samples): what the sweep-level memory budget counts per worker."""
+        sim = self._resolved_base["simulation"]
+        cands = {k: [sim[k]] for k in ("duration", "dt", "log_every")}
+        for key, vals in self.grid + self.zipped:
+            if key.path[:1] == ("simulation",) and key.path[-1] in cands and key.index is None:
+                cands[key.path[-1]] += [v for v in vals if _is_number(v)]
+        for d in self.random:
+            if d.key.path[:1] == ("simulation",) and d.key.path[-1] in cands:
+                cands[d.key.path[-1]] += [v for v in d.extremes() if _is_number(v)]
+        duration, dt = max(cands["duration"]), min(v for v in cands["dt"] if v > 0)
+        every = max(1, int(min(cands["log_every"])))
+        n = duration / dt
+        n = int(min(n, 2 ** 53)) + 1 if math.isfinite(n) else 2 ** 53
+        return -(-n // every), every
 
     @property
     def keys(self) -> list[str]:
@@ -425,7 +460,9 @@ def _check_value(data: dict, key: KeyPath, value, where: str, resolved_base: Map
     d = copy.deepcopy(data)
     _apply(d, key, value, resolved_base)
     try:
-        Simulation(Config(d)).close()
+        cfg = Config(d)
+        check_output_size(cfg.data, cfg.n_samples)   # simulation.max_output_bytes, as simulate checks it
+        Simulation(cfg).close()
     except FlexjointError as exc:
         raise SpecError(f"{where}: value {value!r}: {exc}") from None
 
@@ -435,18 +472,20 @@ def parse_spec(spec: Mapping | str | Path, spec_dir: Path | None = None) -> Swee
     Raises SpecError (a ConfigError) naming the key on any problem."""
     if isinstance(spec, (str, Path)):
         p = Path(spec)
-        if not p.exists() and (SHIPPED_SPECS / f"{spec}.toml").exists():
-            p = SHIPPED_SPECS / f"{spec}.toml"
+        if not p.exists() and not p.is_symlink():
+            if (SHIPPED_SPECS / f"{spec}.toml").exists():
+                p = SHIPPED_SPECS / f"{spec}.toml"
+            else:
+                names = ", ".join(shipped_specs())
+                raise SpecError(f"sweep spec {str(spec)!r} not found (shipped: {names})")
+        # _io.read_text: not UTF-8, a FIFO with no writer, a device, a directory: one error naming the file
+        text = read_text(p, "sweep spec", SpecError)
         try:
-            with open(p, "rb") as fh:
-                raw = tomllib.load(fh)
-        except FileNotFoundError:
-            names = ", ".join(shipped_specs())
-            raise SpecError(f"sweep spec {str(spec)!r} not found (shipped: {names})") from None
+            raw = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise SpecError(f"{spec}: invalid TOML: {exc}") from None
-        except IsADirectoryError:
-            raise SpecError(f"sweep spec {str(spec)!r} is a directory") from None
+        except RecursionError:
+            raise SpecError(f"{spec}: invalid TOML: nested too deeply") from None
         return parse_spec(raw, p.resolve().parent)
     if isinstance(spec, SweepSpec):
         return spec
@@ -471,6 +510,10 @@ def parse_spec(spec: Mapping | str | Path, spec_dir: Path | None = None) -> Swee
             resolved = Config(data).data
         except ConfigError as exc:
             raise SpecError(f"set.{text!r}: {exc}") from None
+    try:   # the base's own run must fit simulation.max_output_bytes (the sweep honours it as simulate does)
+        check_output_size(resolved, Config(resolved).n_samples)
+    except ConfigError as exc:
+        raise SpecError(f"{'set' if spec.get('set') else 'base'}: {exc}") from None
 
     seen: dict[KeyPath, str] = {}
 
@@ -552,9 +595,9 @@ def parse_spec(spec: Mapping | str | Path, spec_dir: Path | None = None) -> Swee
     metrics = _parse_metrics(_table(spec, "metrics"), {k.text for k in seen})
 
     opts = _table(spec, "options")
-    bad = [k for k in opts if k not in ("batch_size", "chunk_rows")]
+    bad = [k for k in opts if k not in OPTION_KEYS]
     if bad:
-        raise SpecError(f"unknown key options.{bad[0]!r} (known: batch_size, chunk_rows)")
+        raise SpecError(f"unknown key options.{bad[0]!r} (known: {', '.join(OPTION_KEYS)})")
     for k in opts:
         if not isinstance(opts[k], int) or isinstance(opts[k], bool) or opts[k] < 1:
             raise SpecError(f"options.{k}: expected an integer >= 1, got {opts[k]!r}")
@@ -562,6 +605,7 @@ def parse_spec(spec: Mapping | str | Path, spec_dir: Path | None = None) -> Swee
     s = SweepSpec(base=base if isinstance(base, str) else None, base_data=data, grid=grid, zipped=zipped,
                   random=dists, n_samples=n_samples, seed=seed, metrics=metrics,
                   batch_size=opts.get("batch_size"), chunk_rows=opts.get("chunk_rows"),
+                  max_memory_bytes=opts.get("max_memory_bytes"),
                   source=json.loads(json.dumps(dict(spec), default=str)))
     s._resolved_base = resolved
     return s
@@ -581,6 +625,9 @@ def _parse_metrics(table: dict, swept: set[str]) -> list[MetricSpec]:
             raise SpecError(f"{where}: expected a table of arguments (or true), got {value!r}")
         args = dict(value)
         metric = args.pop("metric", column)
+        if not isinstance(metric, str):
+            raise SpecError(f"{where}: metric: expected the name of a metric (a string; known: "
+                            f"{', '.join(sorted(METRICS))}), got {metric!r}")
         if metric not in METRICS:
             raise SpecError(f"{where}: unknown metric {metric!r} (known: {', '.join(sorted(METRICS))})")
         if column in _RESERVED_COLUMNS or column in swept:
