@@ -14,13 +14,16 @@ FIFO): a rename would replace the device node, a write would never fail or never
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import select
+import shutil
+import signal
 import stat
 import tempfile
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 MAX_INPUT_BYTES = 16 * 2 ** 20   # a configuration or a spec is a few kB
 PIPE_SECONDS = 5.0               # a pipe must deliver its whole text within this
@@ -138,3 +141,32 @@ def atomic_write(path: str | Path, write: Callable[[object], None]) -> Path:
             pass
         raise
     return path
+
+
+@contextlib.contextmanager
+def staged_directory(out: str | Path) -> Iterator[Path]:
+    """A fresh folder beside `out` to write a command's many files into; when the block ends normally
+    they are moved into `out` (created if missing; files of the same name replaced, others kept), with
+    SIGINT / SIGTERM held back for the few renames; when it raises (an error, an interrupt) the staging
+    folder is removed and `out` is as it was. So an interrupted `reproduce` leaves no half-written folder."""
+    out = Path(out)
+    parent = out.parent if str(out.parent) else Path(".")
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
+    try:
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    blocked = {s for s in (signal.SIGINT, signal.SIGTERM)}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for src in sorted(stage.rglob("*")):
+            if src.is_dir():
+                continue
+            dst = out / src.relative_to(stage)
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(src, dst)
+        shutil.rmtree(stage, ignore_errors=True)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)

@@ -578,7 +578,15 @@ def main(argv=None) -> int:
     if out.exists() and not out.is_dir():
         from ..cli import CliError
         raise CliError(f"--out {str(out)!r} exists and is not a directory")
-    result = run_reproduction(out, duration=args.duration, log=lambda s: print(s, flush=True))
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        from ..cli import CliError
+        raise CliError(f"--out {str(out)!r}: directory {str(out.parent)!r} does not exist")
+    from .._io import staged_directory
+    # written into a staging folder beside --out and moved in at the end: an interrupt or an error
+    # leaves --out as it was (no half-written reproduction)
+    with staged_directory(out) as stage:
+        result = run_reproduction(stage, duration=args.duration,
+                                  log=lambda s: print(s.replace(str(stage), str(out)), flush=True))
     if args.readme:
         readme = Path(args.readme)
         update_readme(readme, result, out, readme.parent / "docs" / "figures")
