@@ -31,6 +31,19 @@
  *    fj_canonical_params, fj_x_to_z, fj_z_to_x) are safe from any thread. The
  *    string of fj_sim_last_error() / fj_ctrl_last_error() belongs to the handle.
  *    Tested under ThreadSanitizer (cpp/harden/tsan_two_handles.cpp).
+ *  - Thread safety, in full (each point is what tsan_two_handles.cpp runs):
+ *    may be shared: nothing mutable; the library keeps no global or static
+ *      mutable state, so handles may be created, configured, stepped, reset
+ *      and destroyed in parallel threads, one thread per handle at a time, and
+ *      the handle-free calls above run alongside them;
+ *    may move: a handle has no thread affinity; another thread may use it
+ *      after a hand-over that orders the calls (a mutex, a join, a
+ *      release/acquire flag);
+ *    may not be shared: one handle (fj_sim, fj_ctrl, or the caller memory of a
+ *      placed fj_ctrl) between threads whose calls overlap, fj_*_last_error()
+ *      included: the library takes no lock, such calls race (the test's
+ *      --overlap run shows ThreadSanitizer reporting it). The string a
+ *      fj_*_last_error() returns is valid until the next call on that handle.
  *
  * Units: SI throughout (rad, rad/s, s, N m, kg m^2, N m/rad).
  */
