@@ -5,7 +5,8 @@
 #      leak checks;
 #   2. the pytest suite against that ASan library (LD_PRELOAD of clang's ASan runtime, detect_leaks=0 for Python);
 #   3. valgrind memcheck of the C example (--error-exitcode);
-#   4. ThreadSanitizer: two handles stepped in two threads (cpp/harden/tsan_two_handles.cpp);
+#   4. ThreadSanitizer: the threading contract (cpp/harden/tsan_two_handles.cpp), and its --overlap run
+#      (what the contract forbids) must be reported;
 #   5. the fuzzers, ~45 s each (scripts/fuzz.sh; FUZZ_SECONDS overrides).
 # The bad-input corpus (python/tests/corpus) runs in step 2 and in the main pytest.
 set -euo pipefail
@@ -69,11 +70,15 @@ valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=de
   --show-leak-kinds=definite,indirect $V/examples/c/fj_example_loop
 
 # ---- 4. ThreadSanitizer --------------------------------------------------------------
-step "ThreadSanitizer: two handles in two threads"
+step "ThreadSanitizer: the threading contract of flexjoint.h (handles in parallel threads, hand-over)"
 mkdir -p build/tsan
 clang++-14 -std=c++17 -O1 -g -fsanitize=thread -Icpp/include -I/usr/include/eigen3 -DEIGEN_NO_DEBUG \
   cpp/harden/tsan_two_handles.cpp cpp/src/c_api.cpp -o build/tsan/tsan_two_handles -pthread
 TSAN_OPTIONS=halt_on_error=1 build/tsan/tsan_two_handles
+# what the contract forbids (two threads on one handle at once) must be reported: the build sees races
+if TSAN_OPTIONS=halt_on_error=1 build/tsan/tsan_two_handles --overlap >/dev/null 2>&1; then
+  echo "harden: ThreadSanitizer reported no race for overlapping calls on one handle"; exit 1
+fi
 
 # ---- 5. fuzzers ------------------------------------------------------------------------
 step "fuzzers (${FUZZ_SECONDS:-45} s each)"
