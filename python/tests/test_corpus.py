@@ -99,7 +99,7 @@ def surfaces() -> dict[str, set[str]]:
     import flexjoint
     from flexjoint import cli
     from flexjoint.integrations import fmi
-    from flexjoint.sweep import cli as sweep_cli, plots, spec
+    from flexjoint.sweep import cli as sweep_cli, plots, results, spec
     out = {
         "sweep": _options(sweep_cli.parser()),
         "sweep-plot": _options(plots.parser()) | {f"--kind={k}" for k in plots.KINDS},
@@ -107,7 +107,7 @@ def surfaces() -> dict[str, set[str]]:
         "spec": set(spec.SPEC_KEYS) - {"description", "name"} | {f"random.{k}" for k in spec.DISTRIBUTIONS}
         | {"random.n", "random.seed", "random.bounds", "grid.scale", "metrics.metric"}
         | {f"options.{k}" for k in spec.OPTION_KEYS},
-        "sweep-folder": set(spec.FOLDER_PARTS),
+        "sweep-folder": set(results.FOLDER_PARTS),
         "controller": {n for n, v in vars(flexjoint.Controller).items()
                        if not n.startswith("_") and (callable(v) or isinstance(v, property) and v.fset)}
         | {"__init__"},
@@ -143,7 +143,7 @@ def test_corpus_is_complete():
         assert {f"type_{slug}", f"choice_{slug}"} & names, f"no corpus case for {key}"
     for case in CASES + CONTROLLER_CASES + FMU_CASES:
         d = directives(case)
-        assert d["exit"] is not None or "raises" in d or "status" in d, f"{case.name}: no expectation"
+        assert d["exit"] is not None or {"raises", "result", "status", "after"} & set(d), f"{case.name}: no expectation"
         if d["exit"] is not None:
             assert "stderr" in d or "stdout" in d, f"{case.name}: no expectation"
     covered = _covered(CASES + CONTROLLER_CASES + FMU_CASES)
@@ -189,8 +189,9 @@ def _has_library(pid: int) -> bool:
 
 
 class _Result:
-    def __init__(self, returncode, stdout, stderr, checks):
+    def __init__(self, returncode, stdout, stderr, checks, expect=None):
         self.returncode, self.stdout, self.stderr, self.checks = returncode, stdout, stderr, checks
+        self.expect = expect or {}   # the stdout / stderr fragments, placeholders filled in
 
 
 def _run(case: Path, tmp: Path) -> _Result:
@@ -255,6 +256,7 @@ def _run(case: Path, tmp: Path) -> _Result:
         proc.kill()
         out, err = proc.communicate()
         return _Result("timeout", out, err, checks + [f"did not end within {timeout:g} s"])
+    expect = {k: fmt(d[k]) for k in ("stdout", "stderr") if k in d}
     for line in d["absent"]:
         for p in shlex.split(fmt(line)):
             hits = list(tmp.glob(os.path.relpath(p, tmp))) if p.startswith(str(tmp)) else \
@@ -267,7 +269,7 @@ def _run(case: Path, tmp: Path) -> _Result:
     for p, digest in unchanged.items():
         if _tree(Path(p)) != digest:
             checks.append(f"{p} was changed")
-    return _Result(proc.returncode, out, err, checks)
+    return _Result(proc.returncode, out, err, checks, expect)
 
 
 @pytest.fixture(scope="module")
@@ -297,10 +299,9 @@ def test_case(case, results):
     assert not r.checks, f"{r.checks}\n{where}"
     assert r.returncode == int(d["exit"]), where
     assert "Traceback" not in r.stderr, where
-    if "stderr" in d:
-        assert d["stderr"] in r.stderr, where
-    if "stdout" in d:
-        assert d["stdout"] in r.stdout, where
+    for k in ("stdout", "stderr"):
+        if k in d:
+            assert r.expect.get(k, d[k]) in getattr(r, k), where
     if r.returncode in (2, 130):
         assert len(r.stderr.strip().splitlines()) == 1, where
 
