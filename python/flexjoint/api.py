@@ -76,6 +76,12 @@ def _ptr(a: np.ndarray, ctype=ctypes.c_double):
 class Simulation:
     """A closed-loop simulation handle.
 
+    Threads: distinct Simulations are independent and may run in different
+    threads at once (`run` is one C call that releases the GIL); one Simulation
+    must not be called from two threads at the same time (no lock: serialize the
+    calls); it may be handed to another thread between calls. `simulate` and
+    `flexjoint.sweep` make their own handles and are safe from any thread.
+
     >>> with Simulation({"controller": {"kind": "dsc"}}) as sim:
     ...     sample = sim.step()
     """

@@ -116,7 +116,14 @@ class Controller:
     """One controller (kind backstepping, dsc, adsc or lqg) behind the C handle
     fj_ctrl. `step` per sample; `replay` for a whole logged run in one C call.
     Use as a context manager or call `close()`; it is also freed when garbage
-    collected."""
+    collected.
+
+    Threads: distinct Controllers are independent and may be used from different
+    threads at once (the C calls release the GIL, so they run in parallel). One
+    Controller is not thread-safe: its calls take no lock, so two threads must
+    not call it at the same time (serialize them, e.g. own it in the control
+    thread); handing it to another thread between calls is fine. Bad arguments
+    raise FlexjointError (ConfigError for a configuration) and change nothing."""
 
     def __init__(self, config: Mapping | Config | None = None):
         self.config = config if isinstance(config, Config) else Config(config)

@@ -366,8 +366,8 @@ def _spec_file(tmp_path, n) -> Path:
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT, signal.SIGTERM])
 def test_resume_after_kill(tmp_path, sig):
-    """Kill a sweep halfway (SIGKILL: no clean-up at all; SIGINT, SIGTERM: exit 4); --resume finishes it with only
-    the missing runs, and the table equals an uninterrupted sweep's."""
+    """Kill a sweep halfway (SIGKILL: no clean-up at all; SIGINT, SIGTERM: exit 130 / 143, the command line's
+    signal policy); --resume finishes it with only the missing runs, and the table equals an uninterrupted sweep's."""
     spec = _spec_file(tmp_path, 60)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "flexjoint", "sweep", str(spec), "--out", str(out), "--workers", "1"]
@@ -382,7 +382,7 @@ def test_resume_after_kill(tmp_path, sig):
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     if sig in (signal.SIGINT, signal.SIGTERM):
-        assert proc.returncode == 4, err
+        assert proc.returncode == 128 + sig, err
         assert "--resume" in err and err.count("\n") == 1
     else:
         assert proc.returncode == -signal.SIGKILL
