@@ -7,9 +7,10 @@ when the process is the command line (`command_line()`), never when flexjoint is
 - SIGINT (Ctrl-C) and SIGTERM raise KeyboardInterrupt in the main thread, at any moment from the
   package's first line on; the command cleans up (a partial output is removed, a sweep keeps its
   finished runs for --resume), prints ONE line ("flexjoint: interrupted") and exits 130 (SIGTERM: 143).
-- Never swallowed: a KeyboardInterrupt that library code swallows (a finalizer, a callback, an
-  ``except BaseException``) is delivered again (`unraisable`), and a command that returns after an
-  interrupt all the same exits 130, not 0 (`finish`).
+- Never swallowed: a KeyboardInterrupt that Python "ignores" (raised inside a finalizer or a ctypes
+  callback) is raised again 10 ms later in the main thread (`unraisable`, through SIGALRM, which the
+  command line owns), and a command that returns after an interrupt that library code swallowed
+  (``except BaseException: pass``) all the same exits 130, not 0 (`finish`).
 - A second signal during the clean-up ends the process at once (exit 130, the same line).
 - After the command's work is done (`finish`), a signal ends the process at once with the same status:
   the files are complete by then (every output is written atomically), nothing is left to clean up.
@@ -72,10 +73,15 @@ def _write(text: str) -> None:
         pass
 
 
-def _handler(signum, frame):
-    if _state["redeliver"]:            # unraisable(): the first KeyboardInterrupt was swallowed, raise it again
+def _redeliver(signum, frame):
+    """SIGALRM armed by unraisable(): raise the swallowed KeyboardInterrupt again, outside the finalizer
+    (if it lands in one again, it is swallowed again and re-armed: it ends up in the command's code)."""
+    if _state["redeliver"] and not _state["done"]:
         _state["redeliver"] = False
         raise KeyboardInterrupt
+
+
+def _handler(signum, frame):
     if _state["done"] or _state["signum"]:
         # after the work (finish), or a second signal during the clean-up: end now, same status and line
         _state["signum"] = _state["signum"] or signum
@@ -96,9 +102,11 @@ def unraisable(hook_args) -> None:
     exc = hook_args.exc_value
     if isinstance(exc, KeyboardInterrupt):
         if not _state["done"]:
-            import _thread
+            # not now (that would raise inside this hook, inside the finalizer): 10 ms later, in the main
+            # thread, wherever it then is
             _state["redeliver"] = True
-            _thread.interrupt_main(_state["signum"] or signal.SIGINT)
+            _state["signum"] = _state["signum"] or signal.SIGINT
+            signal.setitimer(signal.ITIMER_REAL, 0.01)
         return
     where = getattr(hook_args, "object", None)
     _write(f"flexjoint: warning: ignored {type(exc).__name__} in {where!r}: {' '.join(str(exc).split())}")
@@ -111,6 +119,7 @@ def install() -> None:
     try:
         for s in SIGNALS:
             signal.signal(s, _handler)
+        signal.signal(signal.SIGALRM, _redeliver)
     except ValueError:   # not the main thread: leave the process's handlers alone
         return
     sys.unraisablehook = unraisable

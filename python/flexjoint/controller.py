@@ -297,24 +297,34 @@ class Controller:
         self._check(_lib.fj_ctrl_set_state(self.handle, _dp(v), v.size), "state")
 
     # -- batch -------------------------------------------------------------------
-    def replay(self, y, y_ref, y_ref_dot) -> dict:
+    def replay(self, y, y_ref, y_ref_dot, *y_ref_higher) -> dict:
         """Run a recorded measurement through the controller in one C call:
-        what would it have commanded? y, y_ref, y_ref_dot: arrays of n samples
-        (ADSC). Continues from the current state. Returns a dict of arrays:
-        u (n), status (n), flags (n), theta_hat, z_hat, surfaces (n, 4)."""
+        what would it have commanded? y, y_ref, y_ref_dot (and, as `step` takes
+        them, the higher derivatives of y_d for the kinds that read them: lqg,
+        aof): arrays of n samples. Continues from the current state; the same as
+        n calls of `step`, bit for bit. Returns a dict of arrays: u (n), status
+        (n), flags (n), theta_hat, z_hat, surfaces (n, 4). Refused (before
+        anything is allocated) when its arrays would exceed
+        simulation.max_output_bytes: replay a long log in pieces."""
         if self.reads_full_state:
             raise FlexjointError(f"replay: kind {self.kind} reads the full state; use replay_state(x, y_ref_derivs)",
                                  _lib.ERR_BAD_KIND)
+        m = 2 + len(y_ref_higher)
+        if m > 5 or m < self.reference_order + 1:
+            raise FlexjointError(f"replay: kind {self.kind} needs the reference and its derivatives up to order "
+                                 f"{self.reference_order} (got {m} arrays)", _lib.ERR_BAD_LENGTH)
+        names = ["y", "y_ref", "y_ref_dot"] + [f"y_ref derivative {k}" for k in range(2, m)]
         arrays = [_raw(a, f"replay: {name} must be real numbers")
-                  for a, name in ((y, "y"), (y_ref, "y_ref"), (y_ref_dot, "y_ref_dot"))]
+                  for a, name in zip((y, y_ref, y_ref_dot, *y_ref_higher), names)]
         sizes = [a.size for a in arrays]
         if len(set(sizes)) != 1:
-            raise FlexjointError(f"replay: y, y_ref, y_ref_dot must have the same length (got {sizes[0]}, {sizes[1]}, "
-                                 f"{sizes[2]})", _lib.ERR_BAD_LENGTH)
-        _check_replay_size(self.config, sizes[0], 3 * 8, "replay")   # before any copy is made
+            raise FlexjointError(f"replay: {', '.join(names)} must have the same length (got "
+                                 f"{', '.join(str(n) for n in sizes)})", _lib.ERR_BAD_LENGTH)
+        _check_replay_size(self.config, sizes[0], (1 + m) * 8, "replay")   # before any copy is made
         yv = np.ascontiguousarray(arrays[0], dtype=np.float64).ravel()
-        ref = np.empty((sizes[0], 2))
-        ref[:, 0], ref[:, 1] = arrays[1].ravel(), arrays[2].ravel()
+        ref = np.empty((sizes[0], m))
+        for j, a in enumerate(arrays[1:]):
+            ref[:, j] = a.ravel()
         return self._run(yv.size, y=yv, ref=ref)
 
     def replay_state(self, x, y_ref_derivs) -> dict:

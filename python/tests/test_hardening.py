@@ -246,3 +246,196 @@ def test_a_reference_that_overflows_is_a_controller_fault_not_a_rejection():
     assert run.n_valid == 0 and int(run.status[0]) == _lib.CONTROLLER_FAULT and run.diverged_at == 0.0
     with pytest.raises(ConfigError, match=r"reference\.transition_time = 1e-05 s must be 0 \(none\) or at least"):
         Config({"reference": {"transition_time": 1e-5}})
+
+
+# ---- issue 25: the surfaces added since (sweep, Controller, threads, interrupts) ----------------------------------
+@pytest.mark.skipif("libasan" in os.environ.get("LD_PRELOAD", ""),
+                    reason="peak RSS is meaningless under AddressSanitizer (shadow memory, quarantine)")
+def test_sweep_honours_log_every_peak_rss(tmp_path):
+    """Issue 25.7: a sweep ignored simulation.log_every (a 5e4 s run with log_every = 1000 peaked at 3.55 GB in
+    `sweep --workers 1`). 5e6 samples here: the signals a metric reads would take 280 MB per run unthinned;
+    with log_every = 1000 the whole sweep process stays under 300 MB peak (pyarrow and NumPy included)."""
+    pytest.importorskip("pyarrow")
+    spec = tmp_path / "long.toml"
+    spec.write_text('base = "recommended"\n[set]\n"simulation.duration" = 5000.0\n"simulation.log_every" = 1000\n'
+                    '[grid]\n"plant.K" = [40.0]\n[metrics]\nmax_abs_error = { after = 10.0 }\n')
+    script = textwrap.dedent(f"""
+        import sys
+        from flexjoint.cli import main
+        rc = main(["sweep", {str(spec)!r}, "--out", {str(tmp_path / 'out')!r}, "--workers", "1", "--quiet"])
+        print([line.split()[1] for line in open("/proc/self/status") if line.startswith("VmHWM:")][0])
+        sys.exit(rc)
+    """)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    peak_mb = int(r.stdout.split()[-1]) / 1024
+    assert peak_mb < 300, f"peak RSS {peak_mb:.0f} MB"
+    from flexjoint.sweep import read_results
+    row = read_results(tmp_path / "out").to_pylist()[0]
+    run = flexjoint.simulate({"controller": {"kind": "adsc"}, **flexjoint.Config.load("recommended").to_dict(),
+                              "simulation": {**flexjoint.Config.load("recommended").data["simulation"],
+                                             "duration": 5000.0, "log_every": 1000}, "plant":
+                              {**flexjoint.Config.load("recommended").data["plant"], "K": 40.0}})
+    e = run.x[:, 0] - run.y_ref
+    assert row["max_abs_error"] == float(np.abs(e[run.t >= 10.0 - 1e-12]).max())   # simulate's kept samples
+
+
+def test_sweep_with_log_every_keeps_simulates_trajectories(tmp_path):
+    """A thinned run in a sweep is flexjoint.simulate's run: trajectories and metrics, also after a stop."""
+    pytest.importorskip("pyarrow")
+    from flexjoint.sweep import parse_spec
+    spec = {"set": {"simulation.duration": 3.0, "simulation.log_every": 7},   # the paper's gains: tau 0.2 diverges
+            "grid": {"controller.filter_time_constants[*]": [0.005, 0.2], "controller.kind": ["adsc", "dsc"]},
+            "metrics": {"max_abs_error": {"after": 0.5}, "max_abs_u": {}, "saturated_fraction": {}}}
+    res = flexjoint.sweep(spec, tmp_path / "t", workers=2, quiet=True, keep_trajectories=True)
+    s = parse_spec(spec)
+    assert "diverged" in res.status_counts()   # tau = 0.2 s with the printed gains: a stop among them
+    for row in res.to_pylist():
+        direct = flexjoint.simulate(s.config(row["run"]))
+        data = np.load(tmp_path / "t" / "trajectories" / f"run-{row['run']:07d}.npz")
+        for k in api.RUN_FIELDS:
+            assert _same(data[k], direct[k]), (row["run"], k)
+        assert row["status"] == ("ok" if not direct.diverged else "diverged")
+
+
+def test_sweep_failure_before_the_first_run_leaves_nothing(tmp_path, monkeypatch):
+    """Issue 25.6: an error found after --out was created left sweep.json and an empty chunks/, and the same
+    command then failed with "already holds a sweep". Now what the call created goes again."""
+    pytest.importorskip("pyarrow")
+    from flexjoint.sweep import runner
+    spec = {"base": "recommended", "set": {"simulation.duration": 0.3}, "grid": {"plant.K": [30.0, 40.0]},
+            "metrics": {"max_abs_error": {}}}
+    real = runner.run_task
+
+    def broken(*a, **kw):
+        raise MemoryError
+    monkeypatch.setattr(runner, "run_task", broken)
+    with pytest.raises(MemoryError):
+        flexjoint.sweep(spec, tmp_path / "out", workers=1, quiet=True)
+    assert not (tmp_path / "out").exists()
+    (tmp_path / "mine").mkdir()        # a folder of the user's: it stays, emptied of what the sweep made
+    with pytest.raises(MemoryError):
+        flexjoint.sweep(spec, tmp_path / "mine", workers=1, quiet=True)
+    assert (tmp_path / "mine").is_dir() and not list((tmp_path / "mine").iterdir())
+    from flexjoint.sweep import cli as sweep_cli   # the command line: one line, exit 2, advice that applies
+    spec_file = tmp_path / "s.toml"
+    spec_file.write_text('base = "recommended"\n[set]\n"simulation.duration" = 0.3\n[grid]\n"plant.K" = [30.0]\n'
+                         '[metrics]\nmax_abs_error = {}\n')
+    assert sweep_cli.main([str(spec_file), "--out", str(tmp_path / "cli"), "--quiet"]) == 2
+    assert not (tmp_path / "cli").exists()
+    monkeypatch.setattr(runner, "run_task", real)
+    assert flexjoint.sweep(spec, tmp_path / "out", workers=1, quiet=True).n_runs == 2   # the same command runs
+
+
+def test_distinct_controllers_and_simulations_run_in_parallel_threads_bit_identically():
+    """What the docstrings promise: distinct Controller / Simulation objects in different threads at once
+    (the C calls release the GIL) give what each gives alone, bit for bit."""
+    import threading
+    cfgs = [{"controller": {"kind": k, "filter_time_constants": [0.01] * 3}} for k in ("adsc", "dsc", "lqg", "adsc")]
+    t = np.arange(20000) * 1e-3
+
+    def ctrl_seq(cfg):
+        with flexjoint.Controller(cfg) as c:
+            if c.reads_full_state:
+                x = np.column_stack([0.5 * np.cos(t), -0.5 * np.sin(t), 0.5 * np.cos(t), -0.5 * np.sin(t)])
+                out = c.replay_state(x, np.column_stack([np.sin(t), np.cos(t)]))
+            else:
+                d = [np.sin(t), np.cos(t), -np.sin(t), -np.cos(t), np.sin(t)][:max(2, c.reference_order + 1)]
+                out = c.replay(0.5 * np.cos(t), *d)
+            us = [c.step(0.4, 0.0, 1.0, *([0.0] * max(0, c.reference_order - 1))) if not c.reads_full_state
+                  else c.step_state([0.4, 0, 0, 0], [0.0, 1.0]) for _ in range(200)]
+            return out["u"].tobytes() + np.array(us).tobytes() + c.state.tobytes()
+
+    def sim_seq(cfg):
+        with flexjoint.Simulation({**cfg, "simulation": {"duration": 5.0}}) as s:
+            return s.run(5001)["x"].tobytes()
+    jobs = [(ctrl_seq, c) for c in cfgs] + [(sim_seq, c) for c in cfgs[:2]]
+    alone = [fn(c) for fn, c in jobs]
+    got = [None] * len(jobs)
+
+    def work(i):
+        got[i] = jobs[i][0](jobs[i][1])
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(len(jobs))]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert got == alone
+
+
+_INTERRUPT_PRELUDE = """
+import os, signal, sys, time
+from flexjoint import _interrupt
+_interrupt.install()          # what the command line does at the package's first line
+"""
+
+
+def test_an_interrupt_swallowed_by_a_finalizer_is_delivered_again():
+    """Issue 25.12: twice in ~24 tries an interrupt was swallowed and the command ran to completion (exit 0).
+    A KeyboardInterrupt raised inside a finalizer is "ignored" by Python; the policy delivers it again."""
+    script = _INTERRUPT_PRELUDE + textwrap.dedent("""
+        class Slow:
+            def __del__(self):
+                os.kill(os.getpid(), signal.SIGINT)   # the signal lands while a finalizer runs
+                time.sleep(0.5)
+        try:
+            Slow()
+            time.sleep(10)
+            print("swallowed")
+            sys.exit(0)
+        except KeyboardInterrupt:
+            sys.stderr.write(_interrupt.message() + "\\n")
+            sys.exit(_interrupt.status())
+    """)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 130 and "swallowed" not in r.stdout, (r.returncode, r.stdout, r.stderr)
+    assert r.stderr.strip() == "flexjoint: interrupted" and "Traceback" not in r.stderr
+
+
+def test_a_command_that_returns_after_an_interrupt_still_exits_130():
+    script = _INTERRUPT_PRELUDE + textwrap.dedent("""
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(10)
+        except KeyboardInterrupt:
+            pass                   # library code that swallows it
+        sys.exit(_interrupt.finish(0))
+    """)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 130 and r.stderr.strip() == "flexjoint: interrupted", (r.returncode, r.stderr)
+
+
+def test_a_second_signal_during_the_clean_up_ends_at_once():
+    script = _INTERRUPT_PRELUDE + textwrap.dedent("""
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(10)
+        except KeyboardInterrupt:
+            os.kill(os.getpid(), signal.SIGTERM)   # a clean-up that hangs, and the user presses again
+            time.sleep(10)
+            print("not reached")
+    """)
+    t0 = __import__("time").monotonic()
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 130 and "not reached" not in r.stdout, (r.returncode, r.stdout, r.stderr)
+    assert r.stderr.strip() == "flexjoint: interrupted"
+    assert __import__("time").monotonic() - t0 < 9   # not the 10 s sleep: ended by the second signal
+
+
+def test_the_policy_is_not_installed_when_imported_as_a_library():
+    r = subprocess.run([sys.executable, "-c", "import signal, flexjoint; "
+                        "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler, "
+                        "signal.getsignal(signal.SIGTERM) == signal.SIG_DFL, flexjoint._interrupt.installed())"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.stdout.split() == ["True", "True", "False"], r.stdout + r.stderr
+    from flexjoint import _interrupt
+    import sys as _s
+    for argv, cli in ((["python", "-m", "flexjoint", "simulate"], True), (["python", "-m", "flexjoint.sweep.cli"], True),
+                      (["python", "-m", "pytest"], False), (["python", "-c", "import flexjoint"], False),
+                      (["python", "-X", "dev", "-m", "flexjoint"], True), (["python", "script.py"], False)):
+        old = _s.orig_argv
+        try:
+            _s.orig_argv = argv
+            assert _interrupt.command_line() is cli, argv
+        finally:
+            _s.orig_argv = old

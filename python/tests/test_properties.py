@@ -130,3 +130,136 @@ def test_rejected_configure_changes_nothing(cfg, bad, warmup):
         if bad[1] in ("observer_gains", "tau", "kind"):  # the same controller error through set_controller
             assert _lib.fj_sim_set_controller(a.handle, ctypes.byref(ctrl), ctypes.sizeof(ctrl)) < 0
         assert _raw(a.run(100)) == _raw(b.run(100))
+
+
+# ---- issue 25: the sweep and Controller.replay ------------------------------------------------------------------
+SWEEP_SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                                  HealthCheck.function_scoped_fixture])
+METRIC_CHOICES = {"max_abs_error": {"after": 0.05}, "rms_error": {"from": 0.0, "to": 0.2}, "max_abs_u": {},
+                  "final_abs_error": {}, "settling_time": {"tol": 0.2}, "saturated_fraction": {},
+                  "late": {"metric": "max_abs_error", "after": 0.1}}
+
+
+@st.composite
+def sweep_specs(draw):
+    """Small sweep specs of any shape: grid axes, a zip group, random draws of every distribution."""
+    spec = {"base": "recommended", "set": {"simulation.duration": 0.2, "plant.measurement_noise_std": 1e-4},
+            "metrics": {k: METRIC_CHOICES[k] for k in draw(st.lists(st.sampled_from(sorted(METRIC_CHOICES)),
+                                                                      min_size=1, max_size=3, unique=True))}}
+    grid = {}
+    if draw(st.booleans()):
+        grid["plant.K"] = draw(st.lists(st.floats(20.0, 60.0), min_size=1, max_size=3, unique=True))
+    if draw(st.booleans()):
+        grid["controller.kind"] = draw(st.lists(st.sampled_from(["dsc", "adsc", "lqg"]), min_size=1, max_size=2,
+                                                unique=True))
+    if grid:
+        spec["grid"] = grid
+    if draw(st.booleans()):
+        spec["zip"] = {"plant.I": [0.8, 1.2], "plant.J": [1.1, 0.9]}
+    rnd = {}
+    for key, dist in (("plant.Mgl", {"uniform": [3.0, 7.0]}), ("plant.noise_seed", {"integers": [0, 2 ** 64 - 1]}),
+                      ("controller.aof.bandwidth", {"log_uniform": [3.0, 8.0]}),
+                      ("plant.x0[0]", {"normal": [0.3, 0.1], "bounds": [0.0, 0.6]}),
+                      ("reference.amplitudes[0]", {"choice": [0.5, 1.0]})):
+        if draw(st.booleans()):
+            rnd[key] = dist
+    if rnd or not grid:
+        spec["random"] = {"n": draw(st.integers(1, 4)), "seed": draw(st.integers(0, 2 ** 32)), **rnd}
+    return spec
+
+
+def _same_rows(a, b):
+    assert a.column_names == b.column_names
+    for name in a.column_names:
+        if name == "wall_time":
+            continue
+        x, y = a.column(name).to_pylist(), b.column(name).to_pylist()
+        assert all(u == v or (isinstance(u, float) and u != u and v != v) for u, v in zip(x, y)), name
+        assert len(x) == len(y)
+
+
+class _Killed(BaseException):
+    """Stands for a kill: nothing runs after it (no clean-up code catches a BaseException of its own)."""
+
+
+@SWEEP_SETTINGS
+@given(spec=sweep_specs(), kill_after=st.integers(0, 6))
+def test_sweep_specs_that_parse_run_bit_identically(spec, kill_after, tmp_path_factory, monkeypatch):
+    """Any spec that parses runs to the same table on 1 and 2 workers, and after a kill at a random chunk
+    --resume completes it to that table too."""
+    pytest.importorskip("pyarrow")
+    from flexjoint.sweep import parse_spec, read_results, results
+    try:
+        parsed = parse_spec(spec)
+    except flexjoint.ConfigError:
+        assume(False)
+    one = flexjoint.sweep(parsed, workers=1, quiet=True)
+    two = flexjoint.sweep(parsed, workers=2, quiet=True, batch_size=1)
+    _same_rows(one.table, two.table)
+    assume(parsed.n_runs > 1)
+    out = tmp_path_factory.mktemp("kill") / "out"
+    real = results.ResultDir.write_chunk
+    written = []
+
+    def write_then_die(self, rows):
+        if len(written) > kill_after % (parsed.n_runs - 1):   # dead: the clean-up's own flush writes nothing either
+            raise _Killed
+        real(self, rows)
+        written.append(len(rows))
+        if len(written) > kill_after % (parsed.n_runs - 1):
+            raise _Killed
+    monkeypatch.setattr(results.ResultDir, "write_chunk", write_then_die)
+    with pytest.raises(_Killed):
+        flexjoint.sweep(parsed, out, workers=1, quiet=True, chunk_rows=1, batch_size=1)
+    monkeypatch.setattr(results.ResultDir, "write_chunk", real)
+    partial = read_results(out)
+    assert partial.num_rows == sum(written) < parsed.n_runs
+    resumed = flexjoint.sweep(parsed, out, workers=2, quiet=True, resume=True)
+    assert resumed.ran == parsed.n_runs - partial.num_rows
+    _same_rows(one.table, resumed.table)
+
+
+@st.composite
+def replay_inputs(draw):
+    kind = draw(st.sampled_from(["adsc", "lqg", "dsc", "backstepping"]))
+    n = draw(st.integers(1, 400))
+    seed = draw(st.integers(0, 2 ** 32 - 1))
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 1e-3
+    y = 0.5 * np.cos(t) + np.cumsum(rng.normal(0, 1e-4, n))
+    for _ in range(draw(st.integers(0, 4))):   # faults of a reading: NaN, inf, a jump
+        y[rng.integers(0, n)] = rng.choice([np.nan, np.inf, 5.0])
+    return kind, t, y, seed
+
+
+@SETTINGS
+@given(inp=replay_inputs())
+def test_replay_equals_a_loop_of_step(inp):
+    """Controller.replay (one C call) gives, bit for bit, what a loop of step gives, for every output and
+    the state afterwards, faults of the reading included; replay_state likewise for the full-state kinds."""
+    kind, t, y, seed = inp
+    cfg = {"controller": {"kind": kind, "filter_time_constants": [0.02] * 3}}
+    a, b = flexjoint.Controller(cfg), flexjoint.Controller(cfg)
+    refs = np.column_stack([np.sin(t), np.cos(t), -np.sin(t), -np.cos(t), np.sin(t)])
+    order = a.reference_order
+    names = ("u", "status", "flags", "theta_hat", "z_hat", "surfaces")
+    loop = {k: [] for k in names}
+    if a.reads_full_state:
+        x = np.column_stack([y, np.cos(t), y, np.cos(t)])
+        got = a.replay_state(x, refs[:, :order + 1])
+        for k in range(t.size):
+            b.step_state(x[k], refs[k, :order + 1])
+            for name in names:
+                loop[name].append(getattr(b, name))
+    else:
+        got = a.replay(y, *refs[:, :max(2, order + 1)].T)
+        for k in range(t.size):
+            b.step(y[k], *refs[k, :max(2, order + 1)])
+            for name in names:
+                loop[name].append(getattr(b, name))
+    for name in names:
+        want = np.array(loop[name])
+        assert got[name].tobytes() == want.astype(got[name].dtype).tobytes(), (name, seed)
+    assert a.state.tobytes() == b.state.tobytes()
+    a.close()
+    b.close()
