@@ -26,7 +26,8 @@ STRING_RANDOM_SPEC = {"base": "recommended", "set": {"simulation.duration": 0.3}
 SLOW_SPEC = {"base": "recommended", "set": {"simulation.duration": 20.0}, "grid": {"plant.K": [30.0, 50.0]},
              "random": {"n": 200, "seed": 5, "plant.Mgl": {"uniform": [4.0, 6.0]}},
              "metrics": {"max_abs_error": {"after": 1.0}}, "options": {"chunk_rows": 2, "batch_size": 1}}
-SPECS = {"tiny": TINY_SPEC, "slow": SLOW_SPEC, "string": STRING_SPEC, "string_line": STRING_LINE_SPEC, "string_random": STRING_RANDOM_SPEC}
+SPECS = {"tiny": TINY_SPEC, "slow": SLOW_SPEC, "string": STRING_SPEC, "string_line": STRING_LINE_SPEC,
+         "string_random": STRING_RANDOM_SPEC}
 _BUILT: dict[str, Path] = {}
 _CACHE = Path(os.environ.get("TMPDIR", "/tmp")) / f"flexjoint-corpus-{os.getpid()}"
 
@@ -190,6 +191,7 @@ def fmu_binary() -> str:
 
 def cleanup() -> None:
     shutil.rmtree(_CACHE, ignore_errors=True)
+    _BUILT.clear()
 
 
 if __name__ == "__main__":  # pragma: no cover - build the cached folders by hand

@@ -34,7 +34,6 @@ one line on stderr. Add a case: drop a file in the folder.
 """
 from __future__ import annotations
 
-import ast
 import hashlib
 import math
 import os
@@ -94,8 +93,6 @@ def _options(parser) -> set[str]:
 def surfaces() -> dict[str, set[str]]:
     """What each surface offers a user, read from the code: a new option, spec key, method or
     command without a corpus case fails test_corpus_is_complete."""
-    import inspect
-
     import flexjoint
     from flexjoint import cli
     from flexjoint.integrations import fmi

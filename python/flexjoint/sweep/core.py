@@ -175,7 +175,8 @@ def sweep(spec: Mapping | str | Path | SweepSpec, out: str | Path | None = None,
         raise ConfigError(f"--workers: expected an integer >= 1, got {workers!r}")
     if out is None and (resume or keep_trajectories):
         raise ConfigError("--resume and --keep-trajectories need an output directory (--out)")
-    for name, v in (("--batch-size", batch_size), ("--chunk-rows", chunk_rows), ("--max-memory-bytes", max_memory_bytes)):
+    for name, v in (("--batch-size", batch_size), ("--chunk-rows", chunk_rows),
+                    ("--max-memory-bytes", max_memory_bytes)):
         if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):
             raise ConfigError(f"{name}: expected an integer >= 1, got {v!r}")
     chunk = chunk_rows or s.chunk_rows or 2000
