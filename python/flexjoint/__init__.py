@@ -11,11 +11,17 @@ a C API, driven from Python through ctypes.
 """
 import sys as _sys
 
-from . import _interrupt
-
-# The command line (python -m flexjoint[.module], the flexjoint script) gets one signal policy from this
-# line on (flexjoint/_interrupt.py: Ctrl-C is exit 130 and one line at any moment, never a traceback);
+# The command line (python -m flexjoint[.module], the flexjoint script) gets one signal policy from here
+# on (flexjoint/_interrupt.py: Ctrl-C is exit 130 and one line at any moment, never a traceback);
 # imported as a library, flexjoint leaves the host program's signal handlers alone.
+try:
+    from . import _interrupt
+except KeyboardInterrupt:   # while the policy's own (small) module loads
+    from . import _interrupt
+    if not _interrupt.command_line():
+        raise
+    _sys.stderr.write("flexjoint: interrupted\n")
+    raise SystemExit(130) from None
 _CLI = _interrupt.command_line()
 if _CLI:
     _interrupt.install()
@@ -34,6 +40,9 @@ except KeyboardInterrupt:
     _sys.stderr.write(_interrupt.message() + "\n")
     raise SystemExit(_interrupt.status()) from None
 except ImportError as _exc:
+    if _CLI and _interrupt.interrupted():   # a dependency turned the interrupt into an ImportError (NumPy does)
+        _sys.stderr.write(_interrupt.message() + "\n")
+        raise SystemExit(_interrupt.status()) from None
     # On the command line a library that cannot be used (not found, not flexjoint's, another ABI, a missing
     # symbol) is a usage error: one line and exit status 2, not a traceback. Imported as a library it stays
     # an ImportError with the same words (and the full list of paths tried).

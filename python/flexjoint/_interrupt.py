@@ -14,14 +14,22 @@ when the process is the command line (`command_line()`), never when flexjoint is
 - A second signal during the clean-up ends the process at once (exit 130, the same line).
 - After the command's work is done (`finish`), a signal ends the process at once with the same status:
   the files are complete by then (every output is written atomically), nothing is left to clean up.
+  An interrupted command ends through os._exit: CPython would otherwise turn exit 130 into a death by
+  SIGINT (-2) when the KeyboardInterrupt had ended code that an extension module ran at an import.
+- Not covered: the interpreter's own start-up before the package's first line runs (Python's
+  initialization, site, runpy finding the package: milliseconds, more on a loaded machine); a signal
+  there is Python's (a KeyboardInterrupt traceback, or before Python has a handler, a death by SIGINT).
 
 The status of an interrupt is 128 + the signal number (130 SIGINT, 143 SIGTERM), as a shell reports it.
 """
 from __future__ import annotations
 
 import os
-import signal
 import sys
+
+# _signal, the builtin module (loaded with the interpreter), not signal.py: importing signal.py builds its
+# enums (milliseconds on a loaded machine), and this module is imported before the policy is in place.
+import _signal as signal
 
 _state = {"signum": 0, "installed": False, "redeliver": False, "done": False}
 SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None), getattr(signal, "SIGTERM", None)) if s is not None)
@@ -136,7 +144,18 @@ def finish(code: int) -> int:
     if not _state["installed"]:
         return code
     _state["done"] = True
-    if _state["signum"] and code != status():
-        _write(message())
-        code = status()
+    if _state["signum"]:
+        if code != status():
+            _write(message())
+            code = status()
+        # End here, not through the interpreter's exit: when the KeyboardInterrupt ended a piece of code an
+        # extension module ran (PyRun_String at an import), CPython would kill itself with SIGINT at exit
+        # (returncode -2 after "interrupted": issue 25.12's check-gains case). Every output is complete or
+        # removed by now; flush what was printed.
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:  # noqa: BLE001 - a closed pipe: nothing to keep
+                pass
+        os._exit(code)
     return code

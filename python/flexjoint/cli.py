@@ -219,6 +219,24 @@ def _guarded(fn, *args) -> int:
         status = fn(*args)
         sys.stdout.flush()
         return status
+    except SystemExit:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and a documented status
+        if isinstance(exc, KeyboardInterrupt) or _interrupt.interrupted():
+            # also an error that a library raised because of the interrupt (e.g. an ImportError of NumPy's)
+            print(_interrupt.message(), file=sys.stderr)
+            return _interrupt.status()
+        return _failure(exc)
+    finally:
+        sys.stdout = stdout
+        warnings.showwarning = show
+        argparse.ArgumentParser.error = usage_error
+
+
+def _failure(exc: BaseException) -> int:
+    """The one line and exit status of a failure of a command."""
+    try:
+        raise exc
     except ConfigError as exc:
         print(f"flexjoint: configuration error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -236,21 +254,12 @@ def _guarded(fn, *args) -> int:
         where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
         print(f"flexjoint: cannot access{where}: {_one_line(exc.strerror or exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print(_interrupt.message(), file=sys.stderr)
-        return _interrupt.status()
-    except SystemExit:
-        raise
     except Exception as exc:  # noqa: BLE001 - the last line of defence: never a traceback
         if os.environ.get("FLEXJOINT_DEBUG"):
             raise
         print(f"flexjoint: internal error ({type(exc).__name__}: {_one_line(exc)}); please report it "
               "(FLEXJOINT_DEBUG=1 shows the traceback)", file=sys.stderr)
         return EXIT_INTERNAL
-    finally:
-        sys.stdout = stdout
-        warnings.showwarning = show
-        argparse.ArgumentParser.error = usage_error
 
 
 def main(argv=None) -> int:

@@ -9,9 +9,12 @@ status. A command that goes on working after the signal and exits 0 swallowed it
     FLEXJOINT_INTERRUPT_SECONDS  delays are drawn uniformly from 0 .. this (default 3.0)
     FLEXJOINT_INTERRUPT_SEED     seed of the draws (default 25)
 
-One outcome is allowed besides exit 130: a signal in the first milliseconds, before the interpreter
-has a SIGINT handler at all, ends the process by the signal itself (returncode -2, nothing on stderr;
-a shell reports it as 130). It is counted and printed, as is every outcome.
+Two outcomes are allowed besides exit 130, both in the interpreter's start-up before the package's
+first line runs (where the package cannot act): before Python has a SIGINT handler the signal ends
+the process itself (returncode -2, nothing on stderr; a shell reports it as 130); after that and
+before the package, Python's own KeyboardInterrupt traceback with no frame of flexjoint's (exit 1 or -2),
+or Python's "Exception ignored" of it in an import-lock callback (the interrupt swallowed, the command
+runs on). They are counted and printed, as is every outcome.
 """
 from __future__ import annotations
 
@@ -135,6 +138,16 @@ def _one(name: str, delay: float, d: Path) -> tuple[str, str]:
     rc = proc.returncode
     lines = err.strip().splitlines()
     if "Traceback" in err:
+        if sent and rc in (1, -signal.SIGINT) and err.rstrip().endswith("KeyboardInterrupt") \
+                and "flexjoint" not in err:
+            # raised in the interpreter's start-up, before the package's first line ran (no frame of
+            # flexjoint's): outside what the package can handle, counted
+            return "before the package", f"exit {rc}"
+        head = err.split("\nKeyboardInterrupt")[0]
+        if sent and err.startswith("Exception ignored in") and "\nKeyboardInterrupt" in err and "flexjoint" not in head:
+            # Python's own unraisable hook ignored it in an import-lock callback before the package's first
+            # line installed the policy (which would have raised it again): swallowed by the interpreter
+            return "before the package (swallowed)", f"exit {rc}"
         return "fail", f"traceback (exit {rc}): {err[-400:]}"
     if not sent:
         if rc not in (0, 3):
