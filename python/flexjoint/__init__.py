@@ -20,8 +20,7 @@ except KeyboardInterrupt:   # while the policy's own (small) module loads
     from . import _interrupt
     if not _interrupt.command_line():
         raise
-    _sys.stderr.write("flexjoint: interrupted\n")
-    raise SystemExit(130) from None
+    _interrupt.interrupted_during_startup()
 _CLI = _interrupt.command_line()
 if _CLI:
     _interrupt.install()
@@ -37,12 +36,10 @@ try:
 except KeyboardInterrupt:
     if not _CLI:
         raise
-    _sys.stderr.write(_interrupt.message() + "\n")
-    raise SystemExit(_interrupt.status()) from None
+    _interrupt.interrupted_during_startup()   # one line, exit 130, at once (not through the interpreter's exit)
 except ImportError as _exc:
     if _CLI and _interrupt.interrupted():   # a dependency turned the interrupt into an ImportError (NumPy does)
-        _sys.stderr.write(_interrupt.message() + "\n")
-        raise SystemExit(_interrupt.status()) from None
+        _interrupt.interrupted_during_startup()
     # On the command line a library that cannot be used (not found, not flexjoint's, another ABI, a missing
     # symbol) is a usage error: one line and exit status 2, not a traceback. Imported as a library it stays
     # an ImportError with the same words (and the full list of paths tried).
@@ -53,6 +50,12 @@ except ImportError as _exc:
                        "package (pip install .) or set FLEXJOINT_LIBRARY to a built libflexjoint.so\n")
                       if _tried else f"{' '.join(str(_exc).split())}\n")
     raise SystemExit(2) from None
+except Exception:
+    # an error raised because of an interrupt (Python wraps a KeyboardInterrupt in __set_name__ into a
+    # RuntimeError while a class is created) is the interrupt
+    if _CLI and _interrupt.interrupted():
+        _interrupt.interrupted_during_startup()
+    raise
 
 __version__ = "0.1.0"
 __all__ = ["Config", "ConfigError", "Controller", "FlexjointError", "Run", "Simulation", "canonical_params", "defaults",

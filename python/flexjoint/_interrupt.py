@@ -12,8 +12,10 @@ when the process is the command line (`command_line()`), never when flexjoint is
   command line owns), and a command that returns after an interrupt that library code swallowed
   (``except BaseException: pass``) all the same exits 130, not 0 (`finish`).
 - A second signal during the clean-up ends the process at once (exit 130, the same line).
-- After the command's work is done (`finish`), a signal ends the process at once with the same status:
-  the files are complete by then (every output is written atomically), nothing is left to clean up.
+- After the command's work is done (`finish`: its files are complete, every output being written
+  atomically), SIGINT and SIGTERM are blocked: a signal then changes nothing, the command exits with its
+  own status (late in the interpreter's exit Python restores the default handler, and a signal would
+  kill the process silently).
   An interrupted command ends through os._exit: CPython would otherwise turn exit 130 into a death by
   SIGINT (-2) when the KeyboardInterrupt had ended code that an extension module ran at an import.
 - Not covered: the interpreter's own start-up before the package's first line runs (Python's
@@ -138,24 +140,40 @@ def installed() -> bool:
     return _state["installed"]
 
 
+def _exit(code: int):
+    """End the process now with `code`, after flushing what was printed. Not through the interpreter's exit:
+    when the KeyboardInterrupt ended code that an extension module ran at an import (PyRun_String), CPython
+    would turn any exit status into a death by SIGINT (-2) at exit (issue 25.12's check-gains case)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001 - a closed pipe: nothing to keep
+            pass
+    os._exit(code)
+
+
+def interrupted_during_startup():
+    """The package's import was interrupted (flexjoint/__init__.py): one line, exit 128 + signum, now."""
+    _write(message())
+    _exit(status())
+
+
 def finish(code: int) -> int:
     """The exit status of a command that returned `code`: an interrupt that happened (and was swallowed
     somewhere) still makes it 128 + signum. From here on a signal ends the process at once."""
     if not _state["installed"]:
         return code
+    try:
+        # the work is done and its files are complete: from here on a signal changes nothing (it stays
+        # pending until the process ends; otherwise, late in the interpreter's exit after Python has
+        # restored the default handler, it would kill the process silently)
+        signal.pthread_sigmask(signal.SIG_BLOCK, set(SIGNALS))
+    except KeyboardInterrupt:   # it arrived just now: recorded by the handler
+        pass
     _state["done"] = True
     if _state["signum"]:
         if code != status():
             _write(message())
             code = status()
-        # End here, not through the interpreter's exit: when the KeyboardInterrupt ended a piece of code an
-        # extension module ran (PyRun_String at an import), CPython would kill itself with SIGINT at exit
-        # (returncode -2 after "interrupted": issue 25.12's check-gains case). Every output is complete or
-        # removed by now; flush what was printed.
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except Exception:  # noqa: BLE001 - a closed pipe: nothing to keep
-                pass
-        os._exit(code)
+        _exit(code)   # every output is complete or removed by now
     return code

@@ -117,6 +117,11 @@ def _commands(d: Path):
     }
 
 
+# The last line each command prints when its work is done.
+DONE = {"simulate": "wrote run.png", "check-gains": "Sampling: dt", "reproduce": "claims:", "export-fmu": "wrote x.fmu",
+        "sweep": "wrote out/results.parquet", "sweep-plot": "wrote out/plots/"}
+
+
 def _one(name: str, delay: float, d: Path) -> tuple[str, str]:
     """(outcome, detail): interrupted, finished (ended before the signal), early (killed by the signal
     before the interpreter had a handler), or fail."""
@@ -126,6 +131,7 @@ def _one(name: str, delay: float, d: Path) -> tuple[str, str]:
     if name == "sweep-plot":
         corpus_fixtures.sweep_dir(d, "tiny")
     cmd, check = _commands(d)[name]
+    done = DONE[name.split("-dask")[0]]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=d,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(delay)
@@ -158,9 +164,9 @@ def _one(name: str, delay: float, d: Path) -> tuple[str, str]:
             return "fail", f"exit 130 but stderr {lines!r}"
         outcome = "interrupted"
     elif rc == -signal.SIGINT and not err.strip():
-        outcome = "early"
-    elif rc in (0, 3) and lag < 0.2:
-        outcome = "finished"   # it ended within moments of the signal: its work was done
+        outcome = "early"   # before the interpreter had a SIGINT handler
+    elif rc in (0, 3) and lag < 1.0 and done in out:
+        outcome = "finished"   # its work was done (its last line printed) when the signal came: it changes nothing
     else:
         return "fail", f"exit {rc} {lag:.2f} s after the signal (swallowed?); stderr {lines[-3:]!r}"
     bad = _check_sweep(d, cmd) if check is None else check(d)
