@@ -13,9 +13,10 @@ when the process is the command line (`command_line()`), never when flexjoint is
   (``except BaseException: pass``) all the same exits 130, not 0 (`finish`).
 - A second signal during the clean-up ends the process at once (exit 130, the same line).
 - After the command's work is done (`finish`: its files are complete, every output being written
-  atomically), SIGINT and SIGTERM are blocked: a signal then changes nothing, the command exits with its
-  own status (late in the interpreter's exit Python restores the default handler, and a signal would
-  kill the process silently).
+  atomically), SIGINT and SIGTERM are ignored: a signal then changes nothing, the command exits with its
+  own status (late in the interpreter's exit Python puts back the default action of a signal it
+  handled, and a signal there, delivered to any thread, killed the process silently).
+- `deferred()`: a block a signal must not cut in half (reproduce's final renames) acts on it at its end.
   An interrupted command ends through os._exit: CPython would otherwise turn exit 130 into a death by
   SIGINT (-2) when the KeyboardInterrupt had ended code that an extension module ran at an import.
 - Not covered: the interpreter's own start-up before the package's first line runs (Python's
@@ -33,7 +34,7 @@ import sys
 # enums (milliseconds on a loaded machine), and this module is imported before the policy is in place.
 import _signal as signal
 
-_state = {"signum": 0, "installed": False, "redeliver": False, "done": False}
+_state = {"signum": 0, "installed": False, "redeliver": False, "done": False, "defer": False, "pending": False}
 SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None), getattr(signal, "SIGTERM", None)) if s is not None)
 
 
@@ -92,6 +93,9 @@ def _redeliver(signum, frame):
 
 
 def _handler(signum, frame):
+    if _state["defer"] and not _state["signum"]:   # inside deferred(): acted on when the block ends
+        _state["signum"], _state["pending"] = signum, True
+        return
     if _state["done"] or _state["signum"]:
         # after the work (finish), or a second signal during the clean-up: end now, same status and line
         _state["signum"] = _state["signum"] or signum
@@ -140,6 +144,23 @@ def installed() -> bool:
     return _state["installed"]
 
 
+class deferred:
+    """A block that a signal must not cut in half (a few renames): a signal that arrives inside it is
+    acted on (KeyboardInterrupt) when the block ends. Outside the command line a no-op."""
+
+    def __enter__(self):
+        self._was = _state["defer"]
+        _state["defer"] = _state["installed"]
+        return self
+
+    def __exit__(self, *exc):
+        _state["defer"] = self._was
+        if _state["pending"] and not self._was:
+            _state["pending"] = False
+            raise KeyboardInterrupt
+        return False
+
+
 def _exit(code: int):
     """End the process now with `code`, after flushing what was printed. Not through the interpreter's exit:
     when the KeyboardInterrupt ended code that an extension module ran at an import (PyRun_String), CPython
@@ -164,10 +185,12 @@ def finish(code: int) -> int:
     if not _state["installed"]:
         return code
     try:
-        # the work is done and its files are complete: from here on a signal changes nothing (it stays
-        # pending until the process ends; otherwise, late in the interpreter's exit after Python has
-        # restored the default handler, it would kill the process silently)
-        signal.pthread_sigmask(signal.SIG_BLOCK, set(SIGNALS))
+        # the work is done and its files are complete: from here on a signal changes nothing. Ignored, not
+        # blocked: a signal may go to any thread (OpenBLAS's, say), and late in the interpreter's exit
+        # Python puts back the default action for a signal it handled (not for an ignored one), which
+        # killed the process silently (-2)
+        for s in SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
     except KeyboardInterrupt:   # it arrived just now: recorded by the handler
         pass
     _state["done"] = True

@@ -18,7 +18,6 @@ import contextlib
 import os
 import select
 import shutil
-import signal
 import stat
 import tempfile
 import time
@@ -146,8 +145,8 @@ def atomic_write(path: str | Path, write: Callable[[object], None]) -> Path:
 @contextlib.contextmanager
 def staged_directory(out: str | Path) -> Iterator[Path]:
     """A fresh folder beside `out` to write a command's many files into; when the block ends normally
-    they are moved into `out` (created if missing; files of the same name replaced, others kept), with
-    SIGINT / SIGTERM held back for the few renames; when it raises (an error, an interrupt) the staging
+    they are moved into `out` (created if missing; files of the same name replaced, others kept), a
+    signal during the few renames acted on after them (_interrupt.deferred); when it raises (an error, an interrupt) the staging
     folder is removed and `out` is as it was. So an interrupted `reproduce` leaves no half-written folder."""
     out = Path(out)
     parent = out.parent if str(out.parent) else Path(".")
@@ -157,9 +156,8 @@ def staged_directory(out: str | Path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
-    blocked = {s for s in (signal.SIGINT, signal.SIGTERM)}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
-    try:
+    from ._interrupt import deferred
+    with deferred():   # a signal during the renames is acted on after them: --out is complete then
         out.mkdir(parents=True, exist_ok=True)
         for src in sorted(stage.rglob("*")):
             if src.is_dir():
@@ -168,5 +166,3 @@ def staged_directory(out: str | Path) -> Iterator[Path]:
             dst.parent.mkdir(parents=True, exist_ok=True)
             os.replace(src, dst)
         shutil.rmtree(stage, ignore_errors=True)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
