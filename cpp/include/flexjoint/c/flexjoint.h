@@ -42,18 +42,31 @@
  *    reuses of that slot. An fj_ctrl placed with fj_ctrl_init is the caller's
  *    memory with a magic word (cleared by fj_ctrl_destroy).
  *  - Threading: distinct handles (fj_sim or fj_ctrl) are fully independent
- *    (no shared mutable state; creating and destroying heap handles takes a
- *    lock, every other call on a handle is lock-free): each may be driven from
- *    its own thread. One handle is NOT thread-safe: calls on the same handle
- *    must not overlap (serialize them, e.g. own the handle in the control
- *    thread), and a handle must not be destroyed while another thread uses it.
- *    The calls without a handle (fj_status_*, fj_flag_*, fj_version,
- *    fj_abi_*, fj_key_*, fj_output_*, fj_struct_size, fj_config_default,
- *    fj_config_set_* / get_* on the caller's own struct, fj_ctrl_size,
- *    fj_theta_box, fj_canonical_params, fj_x_to_z, fj_z_to_x) are safe from
- *    any thread. The string of fj_sim_last_error() / fj_ctrl_last_error()
- *    belongs to the handle. Tested under ThreadSanitizer
- *    (cpp/harden/tsan_two_handles.cpp).
+ *    (no shared mutable state but the table of live heap handles: creating
+ *    and destroying a heap handle takes its lock, every other call on a handle
+ *    is lock-free): each may be driven from its own thread. One handle is NOT
+ *    thread-safe: calls on the same handle must not overlap (serialize them,
+ *    e.g. own the handle in the control thread), and a handle must not be
+ *    destroyed while another thread uses it. The calls without a handle
+ *    (fj_status_*, fj_flag_*, fj_version, fj_abi_*, fj_key_*, fj_output_*,
+ *    fj_struct_size, fj_config_default, fj_config_set_* / get_* on the
+ *    caller's own struct, fj_ctrl_size, fj_theta_box, fj_canonical_params,
+ *    fj_x_to_z, fj_z_to_x) are safe from any thread. The string of
+ *    fj_sim_last_error() / fj_ctrl_last_error() belongs to the handle. Tested
+ *    under ThreadSanitizer (cpp/harden/tsan_two_handles.cpp).
+ *  - Thread safety, in full (each point is what tsan_two_handles.cpp runs):
+ *    may be shared: nothing mutable but the handle table, which the library
+ *      guards itself; so handles may be created, configured, stepped, reset
+ *      and destroyed in parallel threads, one thread per handle at a time, and
+ *      the handle-free calls above run alongside them;
+ *    may move: a handle has no thread affinity; another thread may use it
+ *      after a hand-over that orders the calls (a mutex, a join, a
+ *      release/acquire flag);
+ *    may not be shared: one handle (fj_sim, fj_ctrl, or the caller memory of a
+ *      placed fj_ctrl) between threads whose calls overlap, fj_*_last_error()
+ *      included: the library takes no lock for them, such calls race (the
+ *      test's --overlap run shows ThreadSanitizer reporting it). The string a
+ *      fj_*_last_error() returns is valid until the next call on that handle.
  *
  * Units: SI throughout (rad, rad/s, s, N m, kg m^2, N m/rad).
  *
