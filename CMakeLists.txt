@@ -12,6 +12,10 @@ else()
   set(_fj_default_extras ON)
 endif()
 option(FLEXJOINT_BUILD_TESTS "Build the GoogleTest suite and the C example" ${_fj_default_extras})
+# With the tests: the host programs of the Cortex-M firmware loop and the Linux real-time loop, with
+# their ctest cases (scripts/test.sh turns both off; scripts/test.sh --full builds them).
+option(FLEXJOINT_BUILD_FIRMWARE_HOST "Build the firmware loop's host programs (firmware/cortex-m) with the tests" ON)
+option(FLEXJOINT_BUILD_RT_LOOP "Build the Linux real-time loop (examples/rt) with the tests" ON)
 option(FLEXJOINT_BUILD_BENCH "Build the Google Benchmark programs" OFF)
 option(FLEXJOINT_WERROR "Treat warnings as errors" OFF)
 set(FLEXJOINT_SANITIZE "" CACHE STRING "Sanitizers for tests and library, e.g. address,undefined")
@@ -48,7 +52,16 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 
 # ---- the C API shared library ---------------------------------------------
-add_library(flexjoint SHARED cpp/src/c_api.cpp)
+# The C API's translation units, compiled once for both binaries that carry them: libflexjoint and
+# the FMU (cpp/fmi; its copy of the C API is compiled in, with the same definitions and visibility).
+# Split by handle (cpp/src/c_api_internal.hpp lists the units).
+add_library(flexjoint_capi OBJECT cpp/src/c_api_config.cpp cpp/src/c_api_sim.cpp cpp/src/c_api_ctrl.cpp
+  cpp/src/c_api_misc.cpp cpp/src/c_api_handles.cpp)
+target_link_libraries(flexjoint_capi PRIVATE flexjoint_core flexjoint_warnings)
+target_compile_definitions(flexjoint_capi PRIVATE FLEXJOINT_BUILDING_LIBRARY EIGEN_NO_DEBUG)
+set_target_properties(flexjoint_capi PROPERTIES POSITION_INDEPENDENT_CODE ON
+  C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+add_library(flexjoint SHARED $<TARGET_OBJECTS:flexjoint_capi>)
 add_library(flexjoint::c ALIAS flexjoint)
 add_library(flexjoint::flexjoint ALIAS flexjoint)
 # SOVERSION = FJ_ABI_VERSION of the C header (one source of truth): the SONAME
@@ -89,10 +102,15 @@ endif()
 # ---- tests, example, benchmarks -------------------------------------------
 if(FLEXJOINT_BUILD_TESTS)
   enable_testing()
+  add_subdirectory(cpp/tools)  # the C header's generator and its freshness test
   add_subdirectory(cpp/tests)
   add_subdirectory(examples/c)
-  add_subdirectory(firmware/cortex-m)  # host build of the Cortex-M firmware loop (issue 8)
-  add_subdirectory(examples/rt)  # Linux real-time loop (issue 8)
+  if(FLEXJOINT_BUILD_FIRMWARE_HOST)
+    add_subdirectory(firmware/cortex-m)  # host build of the Cortex-M firmware loop (issue 8)
+  endif()
+  if(FLEXJOINT_BUILD_RT_LOOP)
+    add_subdirectory(examples/rt)  # Linux real-time loop (issue 8)
+  endif()
 endif()
 if(FLEXJOINT_BUILD_BENCH)
   add_subdirectory(bench)

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# Paired before/after timing of the core: the headers (and c_api.cpp) of git
+# Paired before/after timing of the core: the headers (and cpp/src/c_api*.cpp) of git
 # revision REV ("before") against the working tree ("after"), compiled into
 # one program (the "before" side's namespaces renamed) that times both in
 # alternating blocks, so that the shared machine's background load hits both
 # alike; then flexjoint.simulate with the two libflexjoint builds, alternating
 # processes. Writes bench/results/before_after.json (rendered into
-# bench/RESULTS.md by `python -m flexjoint bench`) and prints a table.
+# bench/RESULTS.md by `python -m flexjoint bench`, i.e. bench/harness.py) and prints a table.
 #
 #   bash bench/before_after.sh REV [BUILD_DIR]      e.g. bench/before_after.sh HEAD
 #
@@ -38,7 +38,7 @@ ba="$root/bench/before_after"
   -c "$ba/side.cpp" -o "$work/side_after.o" &
 for side in before after; do
   "$CXX" "${flags[@]}" -DEIGEN_NO_DEBUG -DFLEXJOINT_BUILDING_LIBRARY -fPIC -shared -fvisibility=hidden \
-    -fvisibility-inlines-hidden "${eigen[@]}" -I "$work/$side/cpp/include" "$work/$side/cpp/src/c_api.cpp" \
+    -fvisibility-inlines-hidden "${eigen[@]}" -I "$work/$side/cpp/include" "$work/$side"/cpp/src/c_api*.cpp \
     -o "$work/$side/libflexjoint.so" &
 done
 "$CXX" "${flags[@]}" -c "$ba/main.cpp" -o "$work/main.o"
@@ -54,7 +54,7 @@ import datetime, json, os, statistics, subprocess, sys
 root, work, sha, rounds, how = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5]
 code = r'''
 import json, time, flexjoint
-from flexjoint.bench import SCENARIO
+from harness import SCENARIO  # bench/harness.py
 cfg = flexjoint.Config(SCENARIO)
 flexjoint.simulate(cfg)
 ts = []
@@ -64,7 +64,7 @@ print(json.dumps(sorted(ts)[len(ts) // 2]))
 '''
 def one(side):
     env = dict(os.environ, FLEXJOINT_LIBRARY=f"{work}/{side}/libflexjoint.so",
-               PYTHONPATH=f"{root}/python" + os.pathsep + os.environ.get("PYTHONPATH", ""))
+               PYTHONPATH=f"{root}/python" + os.pathsep + f"{root}/bench" + os.pathsep + os.environ.get("PYTHONPATH", ""))
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(r.stderr.strip().splitlines()[-1] if r.stderr.strip() else "failed")

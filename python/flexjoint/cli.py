@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _lib
+from . import _interrupt, _lib
+from ._io import check_output_file
 from .config import Config, ConfigError, shipped_names
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_UNSTABLE, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
@@ -25,7 +26,7 @@ EXIT_STATUSES = (
     (EXIT_BAD_INPUT, "bad input: configuration, option, file or output path (one line on stderr names it)"),
     (EXIT_UNSTABLE, "check-gains: the linearized closed loop is unstable"),
     (EXIT_STOPPED, "simulate: the run stopped (divergence or controller fault); --allow-stop makes it 0"),
-    (EXIT_INTERRUPTED, "interrupted (Ctrl-C)"),
+    (EXIT_INTERRUPTED, "interrupted (Ctrl-C, SIGINT; SIGTERM: 143); a sweep keeps its finished runs for --resume"),
 )
 
 
@@ -55,6 +56,8 @@ def _parser() -> argparse.ArgumentParser:
                    add_help=False)
     sub.add_parser("sweep-plot", help="pictures of a sweep directory (see flexjoint sweep-plot --help)",
                    add_help=False)
+    sub.add_parser("keys", help="the configuration keys: type, default, unit, range, meaning "
+                                "(see flexjoint keys --help)", add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
                        description="Run one closed-loop configuration. Without --config the paper's "
                                    "scenario with the printed ADSC gains is used (it diverges at t = 0.7 s: "
@@ -81,6 +84,7 @@ def check_output_path(path: str, what: str, suffixes=None) -> Path:
     p = Path(path)
     if p.is_dir():
         raise CliError(f"{what} {path!r} is a directory")
+    check_output_file(p, what, CliError)   # /dev/full, a FIFO: not a file a rename can replace
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise CliError(f"{what} {path!r}: directory {str(parent)!r} does not exist")
@@ -132,12 +136,13 @@ def cmd_simulate(args) -> int:
     run = simulate(cfg)
     # Files first: a closed stdout or an interrupt during the printing cannot lose them.
     wrote = []
-    if args.out:
-        wrote.append(run.save(args.out))
-    if args.plot:
-        from .report.plots import plot_run
-        plot_run(run, args.plot)
-        wrote.append(args.plot)
+    for option, path, write in (("--out", args.out, lambda p: run.save(p)),
+                                ("--plot", args.plot, lambda p: (_plot(run, p), p)[1])):
+        if path:
+            try:
+                wrote.append(write(path))
+            except OSError as exc:   # a full disk: the file is not there (written atomically), say which
+                raise CliError(f"{option} {path!r}: cannot write it ({exc.strerror or exc})") from None
     print(_summary(run))
     for path in wrote:
         print(f"wrote {path}")
@@ -146,9 +151,14 @@ def cmd_simulate(args) -> int:
     return EXIT_OK
 
 
-SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint.bench", "check-gains": "flexjoint.report.theorem",
+def _plot(run, path) -> None:
+    from .report.plots import plot_run
+    plot_run(run, path)
+
+
+SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint._bench", "check-gains": "flexjoint.report.theorem",
                "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
-               "sweep-plot": "flexjoint.sweep.plots"}
+               "sweep-plot": "flexjoint.sweep.plots", "keys": "flexjoint.keys"}
 
 
 class _QuietStdout:
@@ -211,6 +221,24 @@ def _guarded(fn, *args) -> int:
         status = fn(*args)
         sys.stdout.flush()
         return status
+    except SystemExit:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and a documented status
+        if isinstance(exc, KeyboardInterrupt) or _interrupt.interrupted():
+            # also an error that a library raised because of the interrupt (e.g. an ImportError of NumPy's)
+            print(_interrupt.message(), file=sys.stderr)
+            return _interrupt.status()
+        return _failure(exc)
+    finally:
+        sys.stdout = stdout
+        warnings.showwarning = show
+        argparse.ArgumentParser.error = usage_error
+
+
+def _failure(exc: BaseException) -> int:
+    """The one line and exit status of a failure of a command."""
+    try:
+        raise exc
     except ConfigError as exc:
         print(f"flexjoint: configuration error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -228,26 +256,25 @@ def _guarded(fn, *args) -> int:
         where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
         print(f"flexjoint: cannot access{where}: {_one_line(exc.strerror or exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("flexjoint: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except SystemExit:
-        raise
     except Exception as exc:  # noqa: BLE001 - the last line of defence: never a traceback
         if os.environ.get("FLEXJOINT_DEBUG"):
             raise
         print(f"flexjoint: internal error ({type(exc).__name__}: {_one_line(exc)}); please report it "
               "(FLEXJOINT_DEBUG=1 shows the traceback)", file=sys.stderr)
         return EXIT_INTERNAL
-    finally:
-        sys.stdout = stdout
-        warnings.showwarning = show
-        argparse.ArgumentParser.error = usage_error
 
 
 def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in SUBCOMMANDS:
-        import importlib
-        return _guarded(lambda rest: importlib.import_module(SUBCOMMANDS[argv[0]]).main(rest), argv[1:])
-    return _guarded(lambda: cmd_simulate(_parser().parse_args(argv)))
+    """Run one command; its exit status. On the command line (flexjoint/_interrupt.py) an interrupt at
+    any moment is exit 130 and one line on stderr, also one that a library swallowed."""
+    try:
+        argv = list(sys.argv[1:] if argv is None else argv)
+        if argv and argv[0] in SUBCOMMANDS:
+            import importlib
+            status = _guarded(lambda rest: importlib.import_module(SUBCOMMANDS[argv[0]]).main(rest), argv[1:])
+        else:
+            status = _guarded(lambda: cmd_simulate(_parser().parse_args(argv)))
+    except KeyboardInterrupt:   # between two statements of the guard itself
+        print(_interrupt.message(), file=sys.stderr)
+        status = _interrupt.status()
+    return _interrupt.finish(status)

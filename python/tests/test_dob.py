@@ -1,4 +1,4 @@
-"""The dob controller's NumPy reference (flexjoint.verification.dob) and its linear analysis:
+"""The dob controller's NumPy reference (verification.dob) and its linear analysis:
 the fixture the C++ tests replay is what the reference computes, the linear closed loop the
 robustness analysis uses is the sampled loop (against a time-domain run of the reference on the
 independent rig), and the gain rule is robustly stable over the 16 corners of every plant of the
@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexjoint.verification import dob
-from flexjoint.verification.estimator import EstimatorMirror
-from flexjoint.verification.rig import Rig, RigParams
+from verification import dob
+from verification.estimator import EstimatorMirror
+from verification.rig import Rig, RigParams
 
 FIXTURE = Path(__file__).resolve().parents[2] / "cpp" / "tests" / "data" / "dob_reference.inc"
 
@@ -51,7 +51,7 @@ def test_committed_fixture_is_what_the_reference_computes():
         np.testing.assert_array_equal(np.isnan(y), np.isnan(ys))
         ok = ~np.isnan(y)
         np.testing.assert_allclose(y[ok], np.asarray(ys)[ok], rtol=0, atol=1e-12,
-                                   err_msg=f"{name}: regenerate with python -m flexjoint.verification.dob "
+                                   err_msg=f"{name}: regenerate with python -m verification.dob "
                                            f"--write-fixture {FIXTURE}")
         np.testing.assert_allclose(u, us, rtol=0, atol=1e-9)
 

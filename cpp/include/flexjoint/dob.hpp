@@ -4,7 +4,7 @@
 // joints): the joint is controlled as a rigid body in physical coordinates, its
 // elastic mode left near where it is and given a little damping. Reads the link
 // angle q1 (or the motor angle q2) and y_d..y_d''''. NumPy reference:
-// python/flexjoint/verification/dob.py (agrees to ~1e-9); docs/dob.md.
+// python/tests/verification/dob.py (agrees to ~1e-9); docs/dob.md.
 //
 // Model (eq. 1), the nominal one of the plant section, d a motor-side lumped
 // disturbance (everything the model does not explain), x = [q1, q1', q2, q2']:

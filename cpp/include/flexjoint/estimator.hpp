@@ -1,7 +1,7 @@
 // flexjoint: the least-squares parameter estimator on the filtered regression of
 // the flexible joint (the estimator of aof.hpp, section 4., as its own block),
 // with optional friction regressors and an information measure for gating.
-// NumPy reference: python/flexjoint/verification/estimator.py.
+// NumPy reference: python/tests/verification/estimator.py.
 //
 // Model (eq. 1 with motor-side friction), flat in y = q1, linear in theta:
 //   theta4 y'''' + theta1 y'' + theta2 (sin y)'' + theta3 sin y

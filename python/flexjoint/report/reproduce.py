@@ -110,16 +110,16 @@ def stability_map(dt: float, n: int = 90) -> dict:
     """max Re(eig) of the linearized closed loops against tau, and the critical taus."""
     from scipy.optimize import brentq
 
-    from ..verification import reference
+    from .linearization import max_real_eigenvalue
     p = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0)
     c = defaults()["controller"]
 
     def dsc(tau):
-        return reference.max_real_eigenvalue("dsc", **p, c=c["surface_gains"], tau=tau)
+        return max_real_eigenvalue("dsc", **p, c=c["surface_gains"], tau=tau)
 
     def adsc(tau):
-        return reference.max_real_eigenvalue("adsc", **p, k=c["observer_gains"], l=c["surface_gains"],
-                                             tau=[tau] * 3)
+        return max_real_eigenvalue("adsc", **p, k=c["observer_gains"], l=c["surface_gains"],
+                                   tau=[tau] * 3)
 
     taus = np.geomspace(dt, 0.3, n)
     out = {"tau": taus.tolist()}
@@ -578,7 +578,15 @@ def main(argv=None) -> int:
     if out.exists() and not out.is_dir():
         from ..cli import CliError
         raise CliError(f"--out {str(out)!r} exists and is not a directory")
-    result = run_reproduction(out, duration=args.duration, log=lambda s: print(s, flush=True))
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        from ..cli import CliError
+        raise CliError(f"--out {str(out)!r}: directory {str(out.parent)!r} does not exist")
+    from .._io import staged_directory
+    # written into a staging folder beside --out and moved in at the end: an interrupt or an error
+    # leaves --out as it was (no half-written reproduction)
+    with staged_directory(out) as stage:
+        result = run_reproduction(stage, duration=args.duration,
+                                  log=lambda s: print(s.replace(str(stage), str(out)), flush=True))
     if args.readme:
         readme = Path(args.readme)
         update_readme(readme, result, out, readme.parent / "docs" / "figures")
