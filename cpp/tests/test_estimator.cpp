@@ -85,7 +85,7 @@ RigRun excited_run(const RigParams& r, int n, double dt, double amplitude = 1.0)
 
 // The aof's estimator and this block, fed what the aof was fed (the measured y, the torque it
 // applied, the load direction of its feedback model before the step), agree bit for bit over a
-// run with rejected readings, a long gap (restart) and the identification window's end.
+// run with rejected readings, a long gap (restart) and the end of the window it restarts.
 TEST(Estimator, BitIdenticalToTheAofEstimator) {
   SimConfig sim = hardware_config(1.3);
   ClosedLoop loop;
@@ -93,7 +93,7 @@ TEST(Estimator, BitIdenticalToTheAofEstimator) {
   ASSERT_EQ(loop.configure(sim, &diag), Status::ok) << diag.message;
   std::vector<double> ys, yds[5];
   Sample s;
-  for (int k = 0; k < 8000; ++k) {
+  for (int k = 0; k < 9000; ++k) {
     ASSERT_EQ(loop.step(&s), Status::ok);
     ys.push_back(s.y_meas);
   }
@@ -106,7 +106,7 @@ TEST(Estimator, BitIdenticalToTheAofEstimator) {
       << diag.message;
   double u_prev = 0.0;
   int checked = 0, rejected = 0, restarted = 0;
-  for (int k = 0; k < 8000; ++k) {
+  for (int k = 0; k < 9000; ++k) {
     ControllerInput in;
     const double t = k * 1e-3;
     in.y = (k % 997 == 500 || (k >= 5000 && k < 5150)) ? std::nan("") : ys[k];
@@ -139,10 +139,10 @@ TEST(Estimator, BitIdenticalToTheAofEstimator) {
     }
     ++checked;
   }
-  EXPECT_EQ(checked, 8000);
+  EXPECT_EQ(checked, 9000);
   EXPECT_GT(rejected, 150);
   EXPECT_EQ(restarted, 1);
-  EXPECT_FALSE(est.in_window());
+  EXPECT_FALSE(est.in_window());  // the window restarted at the gap (k = 5150) ended 3 s later
 }
 
 // Noise-free, excited data of a plant with motor viscous and Coulomb friction (tanh of the
