@@ -133,6 +133,10 @@ const char* const FJ_KFILTER_INIT_LIST_names[] = {
 #define FJ_X(C, name, text, value, doc) text,
     FJ_KFILTER_INIT_LIST(FJ_X)};
 #undef FJ_X
+const char* const FJ_DOB_SENSOR_LIST_names[] = {
+#define FJ_X(C, name, text, value, doc) text,
+    FJ_DOB_SENSOR_LIST(FJ_X)};
+#undef FJ_X
 
 constexpr std::size_t kNone = static_cast<std::size_t>(-1);
 constexpr uint32_t kUse_sim = FJ_KEY_USE_SIM;

@@ -72,6 +72,10 @@ Status read_setup(const fj_config* cfg, size_t cfg_size, const char* fn, fj_conf
   SimConfig sc;
   if (const Status s = fjc::to_sim_config(*full, &sc, d); s != Status::ok) return s;
   *setup = setup_of(sc);
+  if (sc.controller.kind == flexjoint::ControllerKind::dob && sc.controller.dob.sensor == flexjoint::DobSensor::motor)
+    return flexjoint::fail(d, Status::bad_kind,
+                           "controller.dob.sensor = motor: fj_ctrl_input carries no motor angle yet (use link; the "
+                           "C++ Controller reads ControllerInput::y_motor)");
   return Status::ok;
 }
 

@@ -29,6 +29,10 @@ FJ_DISTURBANCE_KIND_LIST(FJ_X)
   static_assert(FJ_KFILTER_INIT_##C == static_cast<int>(flexjoint::KFilterInit::name), "kfilter_init " #name);
 FJ_KFILTER_INIT_LIST(FJ_X)
 #undef FJ_X
+#define FJ_X(C, name, text, value, doc)                                                                     \
+  static_assert(FJ_DOB_SENSOR_##C == static_cast<int>(flexjoint::DobSensor::name), "dob sensor " #name);
+FJ_DOB_SENSOR_LIST(FJ_X)
+#undef FJ_X
 #define FJ_X(C, name, bit, doc) static_assert(FJ_FLAG_##C == flexjoint::flag::name, "flag " #name);
 FJ_FLAG_LIST(FJ_X)
 #undef FJ_X

@@ -96,7 +96,7 @@ inline void fill_row(double* d, int cols) noexcept {
 inline void fill_time(double* d, double t) noexcept { *d = t; }
 inline void fill_code(int32_t* d, Status st) noexcept { *d = fjc::code(st); }
 inline void fill_zero(int32_t* d) noexcept { *d = 0; }
-inline void fill_zero(double* d) noexcept { *d = 0.0; }
+[[maybe_unused]] inline void fill_zero(double* d) noexcept { *d = 0.0; }  // (no double row fills zero today)
 
 }  // namespace
 

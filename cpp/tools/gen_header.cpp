@@ -56,6 +56,10 @@ std::string block_kinds() {
   o << "/** controller.kfilter_init */\nenum fj_kfilter_init {\n";
   FJ_KFILTER_INIT_LIST(FJ_X)
   o << "};\n";
+  prefix = "FJ_DOB_SENSOR_";
+  o << "/** controller.dob.sensor */\nenum fj_dob_sensor {\n";
+  FJ_DOB_SENSOR_LIST(FJ_X)
+  o << "};\n";
 #undef FJ_X
   return o.str();
 }
@@ -74,6 +78,7 @@ std::string enum_of(const char* list) {
   if (s == "FJ_CONTROLLER_KIND_LIST") return "enum fj_controller_kind";
   if (s == "FJ_DISTURBANCE_KIND_LIST") return "enum fj_disturbance_kind";
   if (s == "FJ_KFILTER_INIT_LIST") return "enum fj_kfilter_init";
+  if (s == "FJ_DOB_SENSOR_LIST") return "enum fj_dob_sensor";
   std::cerr << "gen_header: no C enum for the choices " << s << " (add it to block_kinds and enum_of)\n";
   std::exit(2);
 }

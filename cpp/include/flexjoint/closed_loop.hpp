@@ -381,6 +381,9 @@ class ClosedLoop {
     switch (c.kind) {
       case ControllerKind::open_loop: return observer_.configure(c.observer, config_.dt, diag);
       default: {
+        if (c.kind == ControllerKind::dob && c.dob.sensor == DobSensor::motor)
+          return fail(diag, Status::bad_kind,
+                      "controller.dob.sensor = motor: the simulator has no motor encoder yet (use link)");
         // The baselines know the parameters the run starts with (nominal model).
         ControllerSetup setup;
         setup.dt = config_.dt;
@@ -417,6 +420,11 @@ class ClosedLoop {
         out->theta_hat = th;
         break;
       }
+      case ControllerKind::dob:  // the observer's estimate in z-coordinates of the nominal model
+        out->z_hat = x_to_z(controller_.dob().state_estimate(), controller_.dob().model());
+        out->z_hat_true_params.setConstant(nan);
+        out->theta_hat = controller_.dob().theta_hat().head<4>();
+        break;
       default:
         out->z_hat.setConstant(nan);
         out->z_hat_true_params.setConstant(nan);

@@ -104,7 +104,11 @@ struct ParameterRanges {
 };
 
 /// Which angle the dob controller reads (dob.hpp 6.).
-enum class DobSensor : std::int32_t { link = 0, motor = 1 };
+enum class DobSensor : std::int32_t {
+#define FJ_X(C, name, text, value, doc) name = value,
+  FJ_DOB_SENSOR_LIST(FJ_X)
+#undef FJ_X
+};
 
 inline const char* dob_sensor_name(DobSensor s) noexcept { return s == DobSensor::motor ? "motor" : "link"; }
 

@@ -101,7 +101,7 @@ extern "C" {
 /** The minor ABI version: bumped when members are appended to a struct (a new
  *  configuration key, a new output); a caller built against any minor of this
  *  major runs against a library of the same or a later minor. */
-#define FJ_ABI_MINOR 0
+#define FJ_ABI_MINOR 1
 
 /** The FJ_ABI_VERSION the library was built with. */
 FJ_API int32_t fj_abi_version(void);
@@ -181,6 +181,7 @@ enum fj_controller_kind {
     FJ_CONTROLLER_ADSC = 3,  /**< "adsc": y = q1 only, K-filters, adaptive (eq. 15-30) */
     FJ_CONTROLLER_LQG = 4,  /**< "lqg": y = q1 only, known nominal model: flatness feedforward, Kalman filter with a disturbance state, pole placement (lqg.hpp) */
     FJ_CONTROLLER_AOF = 5,  /**< "aof": y = q1 only, adaptive output feedback for hardware (aof.hpp) */
+    FJ_CONTROLLER_DOB = 6,  /**< "dob": y = q1 (or q2), stiff joints: disturbance-observer output feedback with adaptive feedforward (dob.hpp) */
 };
 /** disturbance.kind: d(t) enters the motor equation, J q2'' + K (q2 - q1) + d = u. */
 enum fj_disturbance_kind {
@@ -192,6 +193,11 @@ enum fj_disturbance_kind {
 enum fj_kfilter_init {
     FJ_KFILTER_INIT_ZERO = 0,  /**< "zero": the K-filters start at zero (the paper) */
     FJ_KFILTER_INIT_REST = 1,  /**< "rest": the K-filters start at rest for the first measured y */
+};
+/** controller.dob.sensor */
+enum fj_dob_sensor {
+    FJ_DOB_SENSOR_LINK = 0,  /**< "link": dob reads the link angle q1 (y); the adaptive feedforward runs */
+    FJ_DOB_SENSOR_MOTOR = 1,  /**< "motor": dob reads the motor angle q2 (y_motor); no adaptation */
 };
 /* >>> generated: kinds */
 
@@ -257,7 +263,7 @@ typedef struct fj_config {
     double disturbance_step_time;  /**< disturbance.step_time [s] (finite): time of the step disturbance */
     int32_t plant_change_count;  /**< plant_change.count (0..16): number of timed plant changes */
     fj_plant_change plant_change[FJ_MAX_PLANT_CHANGES];  /**< plant_change [s, plant.*] (t >= 0 in order; the parameters valid): timed parameter changes, e.g. [{t=10.0, Mgl=7.5}] (keys t, I, J, K, Mgl; up to 16); the first plant_change_count used */
-    int32_t controller_kind;  /**< controller.kind (a choice): the controller: open-loop, backstepping, dsc, adsc (the paper), lqg (known-model baseline), aof (hardware); enum fj_controller_kind */
+    int32_t controller_kind;  /**< controller.kind (a choice): the controller: open-loop, backstepping, dsc, adsc (the paper), lqg (known-model baseline), aof (hardware), dob (stiff joints); enum fj_controller_kind */
     double controller_observer_gains[4];  /**< controller.observer_gains (A0 = A - k e1^T Hurwitz): k of the K-filters (eq. 12) */
     double controller_surface_gains[4];  /**< controller.surface_gains (>= 0): l1..l4 (ADSC), c1..c4 (backstepping, DSC) */
     double controller_filter_time_constants[3];  /**< controller.filter_time_constants [s] (>= dt): tau2..tau4 (ADSC), the DSC filters */
@@ -292,6 +298,19 @@ typedef struct fj_config {
     double controller_frozen_reference_change;  /**< controller.frozen_reference_change [rad] (> 0): see frozen_samples */
     double controller_bandwidth;  /**< controller.bandwidth [rad/s] (0 < bandwidth dt <= 1): lqg: closed-loop bandwidth: the plant poles on the Butterworth circle of this radius */
     double controller_observer_bandwidth;  /**< controller.observer_bandwidth [rad/s] (0 < it dt <= 1): lqg: Kalman filter bandwidth (its 5 poles, disturbance state included, near the Butterworth circle of this radius) */
+    double controller_dob_bandwidth;  /**< controller.dob.bandwidth [rad/s] (>= 0, <= pi/dt): dob: feedback's rigid pair, Butterworth-2 of radius w_c; 0: the gain rule */
+    double controller_dob_observer_bandwidth;  /**< controller.dob.observer_bandwidth [rad/s] (>= 0, <= pi/dt): dob: observer's rigid pair and disturbance, Butterworth-3 of radius w_o; 0: the gain rule */
+    double controller_dob_damping;  /**< controller.dob.damping ([0, 1)): dob: damping of the feedback's elastic pair; 0: the gain rule */
+    double controller_dob_observer_damping;  /**< controller.dob.observer_damping ([0, 1)): dob: damping of the observer's elastic pair; 0: the gain rule */
+    int32_t controller_dob_sensor;  /**< controller.dob.sensor (a choice): dob: the measured angle, link (q1) or motor (q2, no adaptation); enum fj_dob_sensor */
+    int32_t controller_dob_adaptation;  /**< controller.dob.adaptation (0 or 1): dob: 1: adaptive feedforward from the estimator (link sensor); 0: the nominal feedforward */
+    double controller_dob_regressor_bandwidth;  /**< controller.dob.regressor_bandwidth [rad/s] (> 0, <= pi/dt): dob: the estimator's regression filter lambda^4/(s + lambda)^4 */
+    double controller_dob_forgetting_time;  /**< controller.dob.forgetting_time [s] (> 0 (inf: none)): dob: the estimator's random walk along the load direction */
+    double controller_dob_dead_zone;  /**< controller.dob.dead_zone [N m] (>= 0): dob: dead zone on the estimator's filtered prediction error */
+    double controller_dob_error_scale;  /**< controller.dob.error_scale [N m] (> 0): dob: sigma_e of the estimator's prior, P(0) = (half-width / sigma_e)^2 per parameter */
+    double controller_dob_identified_threshold;  /**< controller.dob.identified_threshold (> 0): dob: a parameter enters the feedforward once its relative posterior std (estimator.hpp 6.) is below it */
+    double controller_dob_friction_bounds[4];  /**< controller.dob.friction_bounds [N m s/rad, N m] (lo <= 0 <= hi, finite): dob: [b_lo, b_hi, Fc_lo, Fc_hi], box of the estimated total viscous and motor Coulomb friction; 0, 0: off */
+    double controller_dob_coulomb_velocity;  /**< controller.dob.coulomb_velocity [rad/s] (> 0): dob: v_c of the Coulomb regressor tanh(q2' / v_c) */
 /* >>> generated: config */
 } fj_config;
 
@@ -588,11 +607,13 @@ typedef struct fj_ctrl_output {
 } fj_ctrl_output;
 
 /** Upper bounds of fj_ctrl_size for a static buffer (checked when the
- *  library is built; fj_ctrl_init still checks the real size and alignment). */
-#define FJ_CTRL_STORAGE_BYTES 8192
+ *  library is built; fj_ctrl_init still checks the real size and alignment).
+ *  8.1 (kind dob): 8192 -> 16384 bytes, 128 -> 256 state values; a buffer of
+ *  the 8.0 bound is refused by fj_ctrl_init (mem_len too small, a clear error). */
+#define FJ_CTRL_STORAGE_BYTES 16384
 #define FJ_CTRL_STORAGE_ALIGN 64
 /** Largest fj_ctrl_state_size of the kinds of this version. */
-#define FJ_CTRL_MAX_STATE 128
+#define FJ_CTRL_MAX_STATE 256
 
 /** Caller arrays of fj_ctrl_run (n samples). Inputs: y (n; ADSC, lqg, aof) or
  *  x (4 n, row-major; backstepping, DSC), y_ref (n (y_ref_order + 1),
