@@ -1,4 +1,4 @@
-"""Measurements of the dob controller on the stiff-joint family of issue 21 (docs/dob.md).
+"""Measurements of the dob controller on the stiff-joint family of issue 21 (figures in the opening comment of cpp/include/flexjoint/dob.hpp).
 
 Drives the C++ harness ``dob_eval`` (cpp/tests/dob_eval.cpp: the controller component of the core
 against the independent plant of cpp/tests/joint_rig.hpp) until the C API carries the kind:

@@ -1,5 +1,5 @@
 // dob_eval: the measurement harness of the dob controller until the C API carries the kind
-// (tools/eval_dob.py drives it and computes the metrics of docs/dob.md).
+// (tools/eval_dob.py drives it and computes the metrics; figures in dob.hpp).
 // The controller component (controller.hpp, kind dob) against the independent plant of
 // joint_rig.hpp (friction, torque lag, delay, quantization, noise), one run per call:
 //

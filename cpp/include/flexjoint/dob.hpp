@@ -4,7 +4,7 @@
 // joints): the joint is controlled as a rigid body in physical coordinates, its
 // elastic mode left near where it is and given a little damping. Reads the link
 // angle q1 (or the motor angle q2) and y_d..y_d''''. NumPy reference:
-// python/tests/verification/dob.py (agrees to ~1e-9); docs/dob.md.
+// python/tests/verification/dob.py (agrees to ~1e-9).
 //
 // Model (eq. 1), the nominal one of the plant section, d a motor-side lumped
 // disturbance (everything the model does not explain), x = [q1, q1', q2, q2']:
@@ -52,7 +52,7 @@
 //    elastic pair at w_ec = max(w_r, 1.5 w_c) with damping zeta_c (Ackermann, delta form,
 //    scaled). Saturation: the observer gets the applied torque (anti-windup); the
 //    reference state the feedback sees is limited (kErrorLimit) so that an infeasible
-//    command saturates and recovers instead of winding the loop up (docs/dob.md).
+//    command saturates and recovers instead of winding the loop up.
 // 6. Sensor. Link (q1): C = e1, the estimator runs. Motor (q2): C = e3, no adaptation
 //    (the estimator's regression is on the link angle; theta_a = theta_nom).
 // 7. Gain rule (a key of 0): w_o = w_rmin / 3, w_c = ..., see rule_gains().
@@ -60,6 +60,30 @@
 // Sampled order at t_k: predict and correct with y_k; estimator; gates; feedforward and
 // reference state; u_k, clamped; remember the applied torque and du_k. The first sample
 // starts the observer at rest at y_0. step() is noexcept, O(1), no heap.
+//
+// Measured (issue 21 targets: max |e| during moves <= 0.01 rad, residual from 0.5 s after
+// arrival <= 1e-3 rad, u HF RMS at rest <= 0.5 % of the limit, theta on a bound <= 5 %).
+// `python -m tools.eval_dob --harness BUILD/cpp/tests/dob_eval` (the Controller component
+// against the independent plant of cpp/tests/joint_rig.hpp; moves 0 -> 1 -> 0 -> 1 -> 0 rad
+// at the fastest degree-9 profile for 50 % of the limit, 1 ms torque lag, 2 samples delay,
+// 65536 counts/rev, noise 1e-4 rad; the gain rule of 7.; worst of the 16 corners of +-30 %,
+// idle starts 0 / 3 / 10 / 60 s; "first" = the first move, "later" = the adapted ones):
+//   plant      friction  first move  later moves  residual        u HF [N m]   theta on a bound
+//   K = 400    off       0.097-0.147 0.028-0.082  0.066-0.090     0.021-0.025  19-96 %
+//   K = 400    on        0.109-0.153 0.071-0.140  0.055-0.062     0.075-0.142  85-98 %
+//   K = 4000   off       0.010-0.012 0.0055-0.0056 3.4e-4-1.1e-3  0.092-0.104  19-98 %
+//   K = 4000   on        0.0099-0.011 0.0051-0.0098 1.1e-3-1.6e-3 0.073-0.083  93-98 %
+//   horizontal off       0.189       0.039-0.191  0.113-0.121     0.0066-0.0072 99.5-99.9 %
+//   horizontal on        0.387-0.390 0.126-0.169  0.262-0.270     0.0069-0.0070 90-97 % (656-688 saturated)
+//   sine class with friction, max |e| after 3 s: K = 400 0.048, K = 4000 0.0050, horizontal 0.084.
+// Nominal plant (idle 3 s, no friction): K = 400 0.0084 rad / residual 3.0e-3 / u HF 0.0036;
+// K = 4000 0.0046 / 1.1e-4 / 0.077; horizontal 0.0152 / 3.2e-3 / 0.0002. No lost link, fault
+// or non-finite value anywhere. Targets MET: u HF on K = 400 and the horizontal joint, K = 4000
+// nominal; NOT met: max |e| and the residual at the corners of K = 400 and the horizontal joint
+// (the 30 % feedforward error before the estimate is in; 5x smaller on the later moves), K = 4000
+// at the limit (0.010-0.012 rad, u HF 0.09-0.10 N m against 0.1), theta on a bound (the
+// viscous estimate runs to its lower bound -0.05 on friction-free plants: the lag and delay read
+// as negative damping; at the corners the truth itself is on the box).
 //
 // Scalar: the loop's type (double; float for a Cortex-M4F build). configure computes
 // everything in double and rounds it once.
