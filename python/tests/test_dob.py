@@ -150,3 +150,49 @@ def test_estimator_mirror_identifies_friction_on_the_rig():
     truth = np.concatenate([th, [p.b1 + p.b2, p.Fc]])
     assert np.all(np.abs(est.theta_ls[:4] / truth[:4] - 1) < 0.05), est.theta_ls
     assert np.all(np.abs(est.theta_ls[4:] - truth[4:]) < 0.03), est.theta_ls
+
+
+# ---- the kind through the key table: flexjoint.simulate and flexjoint.Controller ---------------------
+
+def _dob_config(K=4000.0, **dob):
+    return {"simulation": {"duration": 6.0},
+            "plant": {"I": 0.8, "J": 0.4, "K": K, "Mgl": 8.0, "measurement_noise_std": 1e-4,
+                      "encoder_counts_per_rev": 65536},
+            "controller": {"kind": "dob", "torque_limit": 20.0, "dob": dob,
+                           "parameter_ranges": {"I": [0.56, 1.04], "J": [0.28, 0.52], "K": [0.7 * K, 1.3 * K],
+                                                "Mgl": [5.6, 10.4]}},
+            "reference": {"amplitudes": [0.5], "frequencies": [1.0], "phases": [0.0]}}
+
+
+def test_simulate_runs_kind_dob_and_tracks_on_the_nominal_plant():
+    import flexjoint
+    r = flexjoint.simulate(_dob_config())
+    assert np.all(np.asarray(r.status) == 0)
+    e = np.abs(r.x[:, 0] - np.asarray(r.y_ref).reshape(len(r.t), -1)[:, 0])
+    # nominal plant, y_d = 0.5 sin t: measured 8.6e-5 rad after 3 s (the noise floor is 1e-4)
+    assert np.max(e[3000:]) < 1e-3
+    assert np.all(np.isfinite(r.u)) and np.max(np.abs(r.u)) <= 20.0
+    th = np.asarray(r.theta_hat)[-1]
+    # the estimate of the nominal plant: theta = [I + J, Mgl J/K, Mgl, I J/K]
+    np.testing.assert_allclose(th[[0, 2]], [1.2, 8.0], rtol=0.02)
+
+
+def test_controller_kind_dob_steps_and_checks_the_reference_order():
+    import flexjoint
+    cfg = _dob_config()
+    c = flexjoint.Controller(cfg)
+    assert c.kind == "dob" and c.reference_order == 4
+    u = [c.step(0.01 * k * 1e-3, 0.0, 0.0, 0.0, 0.0, 0.0) for k in range(50)]
+    assert all(np.isfinite(u))
+    with pytest.raises(flexjoint.FlexjointError, match="derivatives up to order 4"):
+        c.step(0.0, 0.0)
+
+
+@pytest.mark.parametrize("dob, words", [({"damping": 1.5}, "controller.dob.damping"),
+                                        ({"sensor": "motor"}, "motor"),
+                                        ({"sensor": "encoder"}, "controller.dob.sensor"),
+                                        ({"friction_bounds": [0.1, 1.0, -0.05, 1.0]}, "friction_bounds")])
+def test_bad_dob_keys_are_clear_errors(dob, words):
+    import flexjoint
+    with pytest.raises((flexjoint.FlexjointError, flexjoint.ConfigError), match=words):
+        flexjoint.simulate(_dob_config(**dob))
