@@ -107,7 +107,8 @@ TEST(ConfigKeys, TableIsWellFormed) {
     EXPECT_TRUE(paths.insert(k.path).second) << "duplicate key " << k.path;
     EXPECT_NE(std::strlen(k.doc), 0u) << k.path;
     EXPECT_NE(std::strlen(k.range), 0u) << k.path;
-    EXPECT_EQ(k.abi_minor, 0) << k.path;  // ABI 8.0: every key appeared in minor 0
+    // 8.0: every key but the dob's; 8.1 appended controller.dob.* (rows only ever appended)
+    EXPECT_EQ(k.abi_minor, std::strncmp(k.path, "controller.dob.", 15) == 0 ? 1 : 0) << k.path;
     size_t index = SIZE_MAX;
     EXPECT_EQ(fj_key_find(k.path, &index), FJ_OK);
     EXPECT_EQ(&all[index], &k) << k.path;
@@ -370,7 +371,7 @@ TEST(ConfigKeys, UninitializedAndForeignStructsAreRefusedWithAMessage) {
 }
 
 TEST(ConfigKeys, KnownSizesFollowTheMinors) {
-  // ABI 8.0: one minor; the size of minor 0 is sizeof, and fj_struct_size says so for every struct.
+  // The size of the newest minor is sizeof, and fj_struct_size says so for every struct.
   const size_t own[] = {sizeof(fj_config),      sizeof(fj_sample),           sizeof(fj_run_buffers),
                         sizeof(fj_ctrl_input),  sizeof(fj_ctrl_output),      sizeof(fj_ctrl_run_buffers),
                         sizeof(fj_key_info),    sizeof(fj_output_info)};
@@ -383,6 +384,11 @@ TEST(ConfigKeys, KnownSizesFollowTheMinors) {
     EXPECT_EQ(s, own[w]) << w;
   }
   size_t s = 0;
+  // 8.1 appended the controller.dob.* members to fj_config: an 8.0 caller's struct ends before them
+  ASSERT_EQ(fj_struct_size(FJ_STRUCT_CONFIG, 0, &s), FJ_OK);
+  EXPECT_EQ(s, offsetof(fj_config, controller_dob_bandwidth));
+  ASSERT_EQ(fj_struct_size(FJ_STRUCT_CTRL_INPUT, 0, &s), FJ_OK);
+  EXPECT_EQ(s, sizeof(fj_ctrl_input));
   EXPECT_EQ(fj_struct_size(FJ_STRUCT_OUTPUT_INFO + 1, 0, &s), FJ_ERR_OUT_OF_RANGE);
   EXPECT_EQ(fj_struct_size(FJ_STRUCT_CONFIG, FJ_ABI_MINOR + 1, &s), FJ_ERR_OUT_OF_RANGE);
   // The rule on a struct with members of minors 0, 0, 1, 2: {double a; int32_t b; | int32_t c; | double d;}

@@ -163,7 +163,8 @@ TEST(Dob, ReplaysTheNumPyReference) {
       u_prev = u;
     }
     EXPECT_LT(worst, 1e-9) << "max |u_c++ - u_numpy| [N m]";
-    for (int i = 0; i < 6; ++i) EXPECT_NEAR(law.theta_hat()(i), sc.theta_end[i], 1e-9 * (1.0 + std::abs(sc.theta_end[i])));
+    for (int i = 0; i < 6; ++i)
+      EXPECT_NEAR(law.theta_hat()(i), sc.theta_end[i], 1e-9 * (1.0 + std::abs(sc.theta_end[i])));
     std::printf("[ %s ] max |u - u_ref| = %.3g N m over %d samples (%d held)\n", sc.name, worst, sc.n, holds);
   }
 }
@@ -413,7 +414,8 @@ TEST(Dob, NoAllocationInConfigureResetStepHoldRestart) {
 // holds the joint however long the estimator sees no excitation (all 16 corners, K = 400,
 // 1 ms lag, 2 samples delay). The bounds are the qualitative property (no lost link, no fault,
 // the error back near zero), with a margin over what is measured (worst 0.147 rad during the
-// first move, 0.015 rad in the last second of the 3 s dwell after it); the targets are DISABLED_IdleStartMeetsTheTargets.
+// first move, 0.015 rad in the last second of the 3 s dwell after it); the targets are
+// DISABLED_IdleStartMeetsTheTargets.
 // The gates stay shut over idle starts up to 10 s; after 60 s at rest the closed loop's noise
 // has informed I + J, I J / K and the friction terms below the threshold (measured: gates 1),
 // and the move after it is better than after a short idle (0.055 vs 0.147 rad worst).
@@ -450,7 +452,8 @@ TEST(Dob, IdleStartsOfAnyLengthKeepTheLink) {
       worst = std::max(worst, r.max_e_moving);
       worst_final = std::max(worst_final, r.final_e);
     }
-    std::printf("[ idle %4.0f s ] worst over the corners: max |e| during the move %.4f rad, in the last second of the dwell %.4f rad\n",
+    std::printf("[ idle %4.0f s ] worst over the corners: max |e| during the move %.4f rad, "
+                "in the last second of the dwell %.4f rad\n",
                 idle, worst, worst_final);
   }
 }
