@@ -355,7 +355,8 @@ TEST(ConfigKeys, UninitializedAndForeignStructsAreRefusedWithAMessage) {
     EXPECT_EQ(fj_sim_create(&c, bad, &sim, err, sizeof err), FJ_ERR_ABI_MISMATCH) << bad;
     const std::string m = err;
     EXPECT_NE(m.find("cfg_size = " + std::to_string(bad)), std::string::npos) << m;
-    EXPECT_NE(m.find("8.0: " + std::to_string(sizeof c) + " B"), std::string::npos) << m;  // the known sizes
+    EXPECT_NE(m.find("8." + std::to_string(FJ_ABI_MINOR) + ": " + std::to_string(sizeof c) + " B"), std::string::npos)
+        << m;  // the known sizes
     EXPECT_EQ(fj_config_default(&c, bad), FJ_ERR_ABI_MISMATCH);
   }
   // A handle's calls check the same (with the message in its last error).

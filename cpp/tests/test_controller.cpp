@@ -229,7 +229,7 @@ TEST(Controller, OpenLoopAndUnknownKindsAreRejected) {
   s.controller.kind = ControllerKind::open_loop;
   EXPECT_EQ(c.configure(s, &d), Status::bad_kind);
   EXPECT_NE(std::string(d.message).find("open-loop"), std::string::npos) << d.message;
-  s.controller.kind = static_cast<ControllerKind>(6);  // not a kind (lqg = 4 and aof = 5 are)
+  s.controller.kind = static_cast<ControllerKind>(7);  // not a kind (lqg = 4, aof = 5 and dob = 6 are)
   EXPECT_EQ(c.configure(s, &d), Status::bad_kind);
   s.controller.kind = static_cast<ControllerKind>(17);
   EXPECT_EQ(c.configure(s, &d), Status::bad_kind);

@@ -183,7 +183,7 @@ TEST(CtrlApi, ConfigureIsValidateThenCommit) {
   bad.controller_max_measurement_step = kNan;
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, sizeof(bad)), FJ_ERR_NOT_FINITE);
   bad = active;
-  bad.controller_kind = 6;  // no such kind
+  bad.controller_kind = 7;  // no such kind
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, sizeof(bad)), FJ_ERR_BAD_KIND);
   EXPECT_EQ(fj_ctrl_configure(c.h, nullptr, sizeof(bad)), FJ_ERR_NULL_POINTER);
   EXPECT_EQ(fj_ctrl_configure(c.h, &bad, 3), FJ_ERR_ABI_MISMATCH);

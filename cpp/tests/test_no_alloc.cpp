@@ -32,7 +32,13 @@ TEST_P(NoAllocationPerKind, HundredThousandClosedLoopSteps) {
   cfg.plant_changes[0].time = 50.0;
   cfg.plant_changes[0].mask = PlantChange::kMgl;
   cfg.plant_changes[0].params.gravity_torque = 7.5;
-  if (GetParam() == ControllerKind::aof) {  // aof needs a theta box
+  if (GetParam() == ControllerKind::dob) {  // dob is for stiff joints: one of issue 21's
+    cfg.plant.link_inertia = 0.8;
+    cfg.plant.motor_inertia = 0.4;
+    cfg.plant.stiffness = 4000.0;
+    cfg.plant.gravity_torque = 8.0;
+  }
+  if (GetParam() == ControllerKind::aof || GetParam() == ControllerKind::dob) {  // they need a theta box
     const Vec4 th = CanonicalParams::from_plant(cfg.plant).theta();
     cfg.controller.theta_min = th * 0.5;
     cfg.controller.theta_max = th * 2.0;
@@ -72,7 +78,7 @@ TEST_P(NoAllocationPerKind, HundredThousandClosedLoopSteps) {
 INSTANTIATE_TEST_SUITE_P(AllKinds, NoAllocationPerKind,
                          ::testing::Values(ControllerKind::open_loop, ControllerKind::backstepping,
                                            ControllerKind::dsc, ControllerKind::adsc, ControllerKind::lqg,
-                                           ControllerKind::aof),
+                                           ControllerKind::aof, ControllerKind::dob),
                          [](const ::testing::TestParamInfo<ControllerKind>& param_info) {
                            switch (param_info.param) {
                              case ControllerKind::open_loop: return std::string("open_loop");
@@ -81,6 +87,7 @@ INSTANTIATE_TEST_SUITE_P(AllKinds, NoAllocationPerKind,
                              case ControllerKind::adsc: return std::string("adsc");
                              case ControllerKind::lqg: return std::string("lqg");
                              case ControllerKind::aof: return std::string("aof");
+                             case ControllerKind::dob: return std::string("dob");
                            }
                            return std::string("unknown");
                          });
