@@ -3,6 +3,15 @@ tune_hardware (the hardware configuration's target table, docs/hardware.md) and 
 recommended configuration's search, docs/recommended.md). Run them from the repository root, e.g.
 ``python -m tools.tune_hardware evaluate`` (flexjoint installed, or PYTHONPATH=python with
 FLEXJOINT_LIBRARY set to a built libflexjoint.so)."""
-# Imported while ``python -m tools.X`` locates the module (sys.argv[0] is still "-m"): a missing shared
-# library is then flexjoint's one-line usage error with exit status 2, not a traceback.
-import flexjoint  # noqa: F401,E402
+# Imported while ``python -m tools.X`` locates the module: a shared library that cannot be used is then
+# flexjoint's one-line usage error with exit status 2 (as on flexjoint's command line), not a traceback.
+import sys
+
+try:
+    import flexjoint  # noqa: F401
+except ImportError as exc:
+    if not getattr(exc, "flexjoint_library", False):  # not flexjoint's _lib.LibraryError
+        raise
+    from flexjoint._interrupt import library_error_line
+    sys.stderr.write(library_error_line(exc))
+    raise SystemExit(2) from None

@@ -95,8 +95,9 @@ inline void fill_row(double* d, int cols) noexcept {
 }
 inline void fill_time(double* d, double t) noexcept { *d = t; }
 inline void fill_code(int32_t* d, Status st) noexcept { *d = fjc::code(st); }
+// (which overloads the table of outputs.def uses depends on its rows)
 inline void fill_zero(int32_t* d) noexcept { *d = 0; }
-inline void fill_zero(double* d) noexcept { *d = 0.0; }
+[[maybe_unused]] inline void fill_zero(double* d) noexcept { *d = 0.0; }
 
 }  // namespace
 

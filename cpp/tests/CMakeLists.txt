@@ -63,7 +63,7 @@ add_executable(test_lqg test_lqg.cpp alloc_counter.cpp)
 target_link_libraries(test_lqg PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_lqg DISCOVERY_TIMEOUT 60)
 # The trajectory generator (trajectory.hpp, reference.hpp); reads data/trajectory_reference.inc
-# (written by python/flexjoint/verification/trajectory.py) and counts allocations of its step.
+# (written by python/tests/verification/trajectory.py) and counts allocations of its step.
 add_executable(test_trajectory test_trajectory.cpp alloc_counter.cpp)
 target_link_libraries(test_trajectory PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_trajectory DISCOVERY_TIMEOUT 60)

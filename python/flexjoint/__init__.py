@@ -45,10 +45,7 @@ except ImportError as _exc:
     # an ImportError with the same words (and the full list of paths tried).
     if not (_CLI and getattr(_exc, "flexjoint_library", False)):   # _lib.LibraryError
         raise
-    _tried = getattr(_exc, "tried", None)
-    _sys.stderr.write((f"flexjoint: cannot load the shared library (tried {', '.join(_tried)}); install the "
-                       "package (pip install .) or set FLEXJOINT_LIBRARY to a built libflexjoint.so\n")
-                      if _tried else f"{' '.join(str(_exc).split())}\n")
+    _sys.stderr.write(_interrupt.library_error_line(_exc))
     raise SystemExit(2) from None
 except Exception:
     # an error raised because of an interrupt (Python wraps a KeyboardInterrupt in __set_name__ into a

@@ -63,6 +63,15 @@ def command_line() -> bool:
     return os.path.basename(argv0) == "flexjoint"
 
 
+def library_error_line(exc: ImportError) -> str:
+    """The command line's one line for a shared library that cannot be used (_lib.LibraryError)."""
+    tried = getattr(exc, "tried", None)
+    if tried:
+        return (f"flexjoint: cannot load the shared library (tried {', '.join(tried)}); install the "
+                "package (pip install .) or set FLEXJOINT_LIBRARY to a built libflexjoint.so\n")
+    return f"{' '.join(str(exc).split())}\n"
+
+
 def status() -> int:
     """The exit status of the interrupt that happened (130 if none was recorded, e.g. a KeyboardInterrupt
     raised by other means)."""

@@ -1,6 +1,6 @@
 // flexjoint: adaptive output-feedback controller (kind aof, "adaptive output
 // feedback"), for hardware: reads y = q1 only, noise-aware. Reference
-// implementation in NumPy: python/flexjoint/verification/aof.py (agrees to ~1e-9).
+// implementation in NumPy: python/tests/verification/aof.py (agrees to ~1e-9).
 //
 // Plant (eq. 1), flat in y, linear in theta = [I + J, Mgl J/K, Mgl, I J/K]
 // = [a1/b0, a2/b0, a3/b0, 1/b0] (canonical.hpp):

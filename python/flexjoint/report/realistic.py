@@ -122,8 +122,9 @@ def scenarios(base: dict, duration: float) -> dict:
         out["theta0_other_side"] = ("theta_hat(0) on the other side of theta", other, 2.5)
     out["disturbance"] = ("disturbance 0.5 sin 3t N m", _variant(b, disturbance__kind="sine", disturbance__amplitude=0.5,
                                                                 disturbance__frequency=3.0), 2.5)
-    out["payload"] = ("payload Mgl 5 -> 7.5 at t = 10 s", {**copy.deepcopy(b), "plant_change": [{"t": 10.0, "Mgl": 7.5}]},
-                      12.0)
+    tp = min(10.0, 0.5 * duration)  # at 10 s; in a shorter run (reproduce --duration) at its middle
+    out["payload"] = (f"payload Mgl 5 -> 7.5 at t = {tp:g} s", {**copy.deepcopy(b), "plant_change": [{"t": tp, "Mgl": 7.5}]},
+                      tp + 2.0)
     out["pe"] = ("y_d = sin t + 0.5 sin 2.3 t", _variant(b, reference__amplitudes=PE_REFERENCE["amplitudes"],
                                                         reference__frequencies=PE_REFERENCE["frequencies"],
                                                         reference__phases=PE_REFERENCE["phases"]), 2.5)

@@ -148,6 +148,8 @@ def recommended_scenarios(base: dict) -> dict:
 
     nominal = {k: base["plant"][k] for k in ("I", "J", "K", "Mgl")}
     theta0 = base["controller"]["theta0"]
+    # at 10 s; in a shorter run (reproduce --duration) at its middle, so that it happens
+    t_payload = min(10.0, 0.5 * base["simulation"]["duration"])
     theta = theta_of(nominal)
     other = [2 * th - t0 for th, t0 in zip(theta, theta0)]  # 1.5x <-> 0.5x
     out = {
@@ -161,8 +163,8 @@ def recommended_scenarios(base: dict) -> dict:
         "recommended_disturbance": ("disturbance 0.5 sin 3t N m",
                                     variant(disturbance__kind="sine", disturbance__amplitude=0.5,
                                             disturbance__frequency=3.0), None),
-        "recommended_payload": ("payload change Mgl 5 -> 7.5 at t = 10 s",
-                                {**copy.deepcopy(base), "plant_change": [{"t": 10.0, "Mgl": 7.5}]}, 10.0),
+        "recommended_payload": (f"payload change Mgl 5 -> 7.5 at t = {t_payload:g} s",
+                                {**copy.deepcopy(base), "plant_change": [{"t": t_payload, "Mgl": 7.5}]}, t_payload),
         "recommended_params_heavy_soft": ("true plant I, J, Mgl +30 %, K -30 % (bounds from nominal)",
                                           variant(plant__I=1.3 * nominal["I"], plant__J=1.3 * nominal["J"],
                                                   plant__K=0.7 * nominal["K"], plant__Mgl=1.3 * nominal["Mgl"]),
