@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # The test command (README, Quickstart).
 #
-#   bash scripts/test.sh          what a contributor needs, in under 10 minutes on a fresh 2-core
-#                                 machine: the Python dependencies into .venv (no package build), one
-#                                 C++ build (the library, the FMU, every GoogleTest suite, the C
-#                                 examples; warnings are errors), ctest, and pytest of this source
-#                                 tree against that build's library with every integration
-#                                 (python-control, MuJoCo, FMPy, sweeps with Dask).
+#   bash scripts/test.sh          what a contributor needs: the Python dependencies into .venv (no
+#                                 package build), one C++ build (the library, the FMU, every GoogleTest
+#                                 suite, the C examples; warnings are errors), ctest, and pytest of this
+#                                 source tree against that build's library with every integration
+#                                 (python-control, MuJoCo, FMPy, sweeps with Dask), without the tests
+#                                 marked slow (python/tests/conftest.py: half of the suite's time).
 #   bash scripts/test.sh --full   everything (CI: .ci/run): the package installed by pip, the
 #                                 benchmarks' build and smoke tests, the firmware loop's host programs
 #                                 and the Cortex-M4F image on QEMU, the Linux RT loop, the MuJoCo
@@ -57,10 +57,10 @@ if [ $full -eq 0 ]; then
   step "ctest"
   ctest --test-dir $B --output-on-failure --parallel 2
 
-  step "pytest: this source tree against $B/libflexjoint.so (and its FMU binary), two workers"
+  step "pytest: this source tree against $B/libflexjoint.so (and its FMU binary), two workers, not the slow ones"
   (cd python/tests && PYTHONPATH="$PWD/.." FLEXJOINT_LIBRARY="$PWD/../../$B/libflexjoint.so" \
-     ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. -n 2 --dist loadfile .)
-  step "done (bash scripts/test.sh --full runs everything)"
+     ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. -n 2 --dist loadfile -m "not slow" .)
+  step "done (bash scripts/test.sh --full runs everything, also the pytest marked slow: python/tests/conftest.py)"
   exit 0
 fi
 

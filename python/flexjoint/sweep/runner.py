@@ -31,6 +31,22 @@ STATUS_TEXT = {_lib.OK: "ok", _lib.DIVERGED: "diverged", _lib.CONTROLLER_FAULT: 
 STATUS_TEXT.update({getattr(_lib, "MEASUREMENT_REJECTED", 3): "measurement_rejected"})
 
 
+def _quiet_resource_tracker() -> None:
+    """On the command line an interrupt ends the process through os._exit (flexjoint/_interrupt.py); the
+    semaphores of the LocalCluster's processes are then unlinked by multiprocessing's resource tracker,
+    which says so on stderr ("There appear to be 12 leaked semaphore objects", a UserWarning of its own
+    process, found by test_interrupts after "flexjoint: interrupted"). The clean-up is the tracker's job;
+    its message is silenced for the tracker this process starts (it inherits the environment). Imported
+    as a library, flexjoint leaves the environment alone."""
+    from .. import _interrupt
+    if not _interrupt.command_line():
+        return
+    rule = "ignore:resource_tracker:UserWarning"
+    current = os.environ.get("PYTHONWARNINGS", "")
+    if rule not in current.split(","):
+        os.environ["PYTHONWARNINGS"] = f"{current},{rule}" if current else rule
+
+
 class _Buffers:
     """Output arrays for runs of up to n samples (reused run after run)."""
 
@@ -258,6 +274,7 @@ class DaskBackend:
                 # the workers load the very library this process loaded (whichever flexjoint package their
                 # inherited sys.path finds first)
                 lib_path = os.environ.get("FLEXJOINT_LIBRARY") or getattr(_lib.lib, "_name", None)
+                _quiet_resource_tracker()
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                             dashboard_address=None, silence_logs=40,
                                             env={"FLEXJOINT_LIBRARY": lib_path} if lib_path else {})
