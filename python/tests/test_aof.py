@@ -48,6 +48,9 @@ def test_cpp_matches_numpy_reference(case, monkeypatch):
            "controller": _aof(theta0=[1.0, 0.0625, 2.5, 0.0125],
                               aof={"identified_bandwidth": 10.0, "identified_observer_bandwidth": 11.5})}
     if case == "disturbance_payload":
+        # 5 s: the disturbance delays the information gate (aof.hpp 9.) past the window's end by a
+        # few samples, and rho (rise time 0.2 s after the 1 s blend) needs the extra 0.5 s to pass 0.9
+        cfg["simulation"]["duration"] = 5.0
         cfg["disturbance"] = {"kind": "sine", "amplitude": 0.5, "frequency": 3.0}
         cfg["plant_change"] = [{"t": 1.5, "Mgl": 7.5}]
         cfg["controller"]["torque_limit"] = 4.0

@@ -34,7 +34,8 @@
 //    the truth (separation). Df^ uses y^ = y_d + eps^1, y^' = y_d' + eps^2, y^'' = y_d'' + eps^3.
 //    The feedback model theta_c starts at the centre of the theta box (geometric mean
 //    of the bounds where both are > 0), follows theta_hat during the start-up
-//    identification window (4.) from kScheduleTime on, and is frozen at its end: over
+//    identification window (4.) from kScheduleTime on while the data determine it, and is
+//    frozen when it is committed (9.): over
 //    the +-30 % box b0 / b0_c spans 0.4 .. 2.5, beyond the gain margin of any fixed
 //    design, while the start-up transient determines theta4 = 1 / b0 within ~10 % by 3 s
 //    (measured, docs/hardware.md). After the window a single sine excites one
@@ -78,8 +79,11 @@
 //    than ~1.6 (the gain margin of this design; the +-30 % box spans b0 / b0_c = 0.4 .. 2.5)
 //    limit-cycles against the torque limit. After kStartGraceTime, kMinAlternations
 //    saturations at alternating limits within one kWindowTime window step b0_c up by
-//    kRungRatio (kRungs rungs, back to rung 0 at reset only): u = u_ff + Df^ - theta_c4 r^-j (...).
-// 7. Identified-model gains. Until the end of the identification window the robust
+//    kRungRatio (kRungs rungs): u = u_ff + Df^ - theta_c4 r^-j (...). It does not latch: one rung
+//    back after kCalmTime without a saturated sample, and rung 0 when the feedback model is
+//    committed (9.: the limit cycle's cause, an undetermined model, is gone). A saturation whose
+//    feedforward alone exceeds the limit (an infeasible reference, not a limit cycle) is not counted.
+// 7. Identified-model gains. Until the feedback model is committed (9.) the robust
 //    binomial gains (w_c, w_o) run (outside the start-up gains of 5.). Then the observer
 //    switches to the 5th-order Butterworth pattern of radius w_io
 //    (identified_observer_bandwidth), L_i = c_i w_io^i, and the feedback blends over
@@ -88,7 +92,7 @@
 //    margin (b0 / b0_c in 0.65 .. 1.55; Butterworth: 0.84 .. 1.15, linear analysis) and
 //    gets the Butterworth pattern's rejection of sigma at equal noise. w_ic = w_io = 0
 //    (the default): the robust gains throughout.
-// 8. Disturbance-activity scheduling (with 7. only). The noise band of u and the rejection
+// 8. Disturbance-activity scheduling (with 7. only, after the commit of 9.). The noise band of u and the rejection
 //    of a varying sigma trade against each other through (w_ic, w_io): the quiet pair
 //    (10, 11.5) rad/s leaves 0.019 rad under 0.5 sin 3t, the pair that rejects it within
 //    0.01 rad doubles the noise band of u (docs/hardware.md). So after the identification
@@ -113,6 +117,18 @@
 //    rho = 0 throughout; 0.5 sin 3t: a = 0.36-0.40 N m, rho = 1 from ~4.3 s; payload step
 //    Mgl 5 -> 7.5: a = 0.48-0.50 N m after the step, rho = 1.
 //
+// 9. Information gate. The start-up transient determines the model (3.), a joint that starts at
+//    rest on its reference and holds does not: whatever the window's least squares ends with
+//    there is its prior. So the feedback model follows theta_hat, and is committed (frozen, with
+//    the identified gains of 7. and the scheduling of 8. from then on), only where the data
+//    determine it: sqrt(P_ii / P_ii(0)) <= kGateRatio for theta1, theta3 and theta4 (the
+//    covariance of the least squares against its prior: what the data have taught; following in the
+//    window needs <= kFollowRatio for theta1 and theta4, the loop's gain and resonance). The commit is
+//    the first such sample after the identification window (the free response nu has decayed by
+//    then); until then the robust gains run, for as long as it takes (an idle start of any length),
+//    and the supervisor (6.) guards the corners of the box beyond their gain margin. Measured
+//    (docs/hardware.md): the issue-9 start-up commits at the end of the window as before; after an
+//    idle start the first move commits it.
 // Sampled order at t_k: observer and filters advanced with e_k, y_k (w_{k-1},
 // u_{k-1} held), estimator, then u_k with the new theta_hat. step() is
 // noexcept, O(1), no heap.
@@ -145,6 +161,19 @@ class Aof {
   /// hundred samples is not yet determined by the data). Measured (docs/hardware.md): 0.3 /
   /// 0.5 / 0.7 s gave 29 / 30 / 30 class runs and 16 / 16 / 15 corners within the targets.
   static constexpr double kScheduleTime = 0.5;  ///< [s]
+  /// Information gate (9.): the feedback model follows theta_hat, and is committed with the identified
+  /// gains, only where the data determine it: sqrt(P_ii / P_ii(0)) <= kGateRatio for theta1, theta3 and
+  /// theta4 (the least-squares covariance against its prior: what the data have taught, whatever the
+  /// noise level). theta2 = Mgl J/K, which weights the small (sin y)'' term of the model, is not gated
+  /// (measured: it is the last to be determined, 0.39-0.50 at 3 s of the saturated start-up transient
+  /// that determines the others to 0.007-0.05).
+  static constexpr double kGateRatio = 0.1;
+  /// ... and the feedback model follows theta_hat in the window while theta1 and theta4 (the loop gain
+  /// b0 = 1/theta4 and a1 = theta1/theta4) are determined to kFollowRatio: the saturated start-up
+  /// transient gets there by 0.3-0.5 s, where the scheduling matters on the low-b0 corners (measured:
+  /// following only once kGateRatio holds, ~1.25 s, left 0.12-0.18 rad after 2.5 s on 3 of 100 class runs
+  /// of seed 21), an idle start never does (the ratios stay at 1.0).
+  static constexpr double kFollowRatio = 0.8;
   /// P(0) of theta = kStartPrior P0: the start-up transient determines theta better than the
   /// prior. Measured: x1: 1 of 40 seed runs above RMS 2e-4 rad (median 1.5e-4); x10: none
   /// (median 4.9e-5); x100 and x1000 lose class runs (the first estimates are too free).
@@ -183,6 +212,10 @@ class Aof {
   static constexpr int kRungs = 4;
   static constexpr double kWindowTime = 1.0;  ///< [s]
   static constexpr int kMinAlternations = 4;
+  /// The supervisor climbs back one rung after kCalmTime without a saturated sample (it does not latch),
+  /// and returns to rung 0 when the feedback model is committed (9.). A command whose feedforward alone
+  /// exceeds the limit (an infeasible reference) does not count as an alternation.
+  static constexpr double kCalmTime = 5.0;  ///< [s]
   static constexpr double kRungRatio = 1.4142135623730951;
   /// Coefficients of s^3, s^2, s^1 of the unit 4th-order Butterworth polynomial
   /// s^4 + 2.6131 s^3 + 3.4142 s^2 + 2.6131 s + 1 (poles e^{j pi (2k + 3) / 8}).
@@ -279,6 +312,8 @@ class Aof {
     next.k_blend_ = static_cast<std::int64_t>(std::ceil(kBlendTime / h));
     next.k_grace_ = static_cast<std::int64_t>(std::ceil(kStartGraceTime / h));
     next.k_window_ = static_cast<std::int64_t>(std::ceil(kWindowTime / h));
+    next.k_calm_ = static_cast<std::int64_t>(std::ceil(kCalmTime / h));
+
     for (int j = 0; j < kRungs; ++j) next.rung_scale_[j] = std::pow(kRungRatio, -j);
     next.p0_ = a.covariance.asDiagonal();
     next.p_trace_max_ = a.covariance.sum();
@@ -314,6 +349,8 @@ class Aof {
     rung_ = 0;
     sat_count_ = 0;
     last_sat_sign_ = 0;
+    calm_ = 0;
+    k_commit_ = kNotCommitted;
   }
 
   /// u_k from y_k [rad] and y_d, its derivatives 0..4 at t_k (yd[5]). The
@@ -374,8 +411,16 @@ class Aof {
       }
       theta_hat_ = theta_ls_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
       if (theta_hat_ != theta_ls_) flags_ |= kFlagProjection;
-      // the feedback model follows the estimate during the identification window (3.)
-      if (k_ >= k_schedule_ && k_ <= k_ident_) theta_fb_ = theta_hat_;
+      // the feedback model follows the estimate during the identification window while the data
+      // determine it (3., 9.), and is committed at the first determined sample after the window
+      if (k_ >= k_schedule_ && k_ <= k_ident_ && information_ratio(false) <= kFollowRatio)
+        theta_fb_ = theta_hat_;
+      if (k_ > k_ident_ && k_commit_ == kNotCommitted && information_ratio() <= kGateRatio) {
+        theta_fb_ = theta_hat_;
+        k_commit_ = k_;
+        rung_ = 0;  // the supervisor's cause, an undetermined feedback model, is gone
+        sat_count_ = 0;
+      }
     }
     const Vec4& tf = theta_fb_;   // the feedback's model (3.)
     const Vec4& th = theta_hat_;  // the feedforward's
@@ -390,16 +435,16 @@ class Aof {
     const double sa = std::sin(yd_ahead[0]), ca = std::cos(yd_ahead[0]);
     const double u_ff = th(0) * yd_ahead[2] + th(1) * (ca * yd_ahead[2] - sa * yd_ahead[1] * yd_ahead[1]) +
                         th(2) * sa + th(3) * yd_ahead[4];
-    if (schedule_ && k_ > k_ident_) update_activity(tf(3));
+    if (schedule_ && k_ > k_commit_) update_activity(tf(3));
     // feedback gains: robust until the end of the identification window, then blended to the
     // identified ones over k_blend samples (7.), those interpolated by rho toward the
     // rejecting ones (8.); on top, the start-up ones until k_start_end, then blended to those
     // over k_blend samples (5.)
     Vec4 kfb = kfb_robust_;
-    if (k_ > k_ident_) {
+    if (k_ > k_commit_) {
       const Vec4 kid = rho_ > 0.0 ? Vec4(kfb_ident_ + rho_ * (kfb_reject_ - kfb_ident_)) : kfb_ident_;
-      const double r = k_ < k_ident_ + k_blend_
-                           ? static_cast<double>(k_ - k_ident_) / static_cast<double>(k_blend_)
+      const double r = k_ < k_commit_ + k_blend_
+                           ? static_cast<double>(k_ - k_commit_) / static_cast<double>(k_blend_)
                            : 1.0;
       kfb += r * (kid - kfb_robust_);
     }
@@ -423,13 +468,18 @@ class Aof {
     const double applied = command > limit ? limit : (command < -limit ? -limit : command);
     if (k_ > k_grace_) {  // limit-cycle supervisor (after the saturated start)
       if (applied != command) {
+        calm_ = 0;
         const int sign = command > 0.0 ? 1 : -1;
-        if (sign == -last_sat_sign_) ++sat_count_;  // saturated at the opposite limit: one alternation
+        // saturated at the opposite limit: one alternation (not where the reference itself asks for more)
+        if (sign == -last_sat_sign_ && std::abs(u_ff) <= limit) ++sat_count_;
         last_sat_sign_ = sign;
         if (sat_count_ >= kMinAlternations) {  // a limit cycle: one rung down at once
           if (rung_ < kRungs - 1) ++rung_;
           sat_count_ = 0;
         }
+      } else if (rung_ > 0 && ++calm_ >= k_calm_) {  // calm again: one rung back (no latching)
+        --rung_;
+        calm_ = 0;
       }
       if (k_ % k_window_ == 0) sat_count_ = 0;
     }
@@ -481,12 +531,13 @@ class Aof {
     first_ = true;
     k_ = 0;
     k_start_end_ = k_start_;
+    k_commit_ = kNotCommitted;  // committed again after the new window (theta_c kept until then)
     rho_ = act_mean_ = act_var_ = act_band_ = 0.0;  // measured again after the new window
     restart_free_response();
   }
 
   /// Size of the flat state of get_state / set_state.
-  static constexpr int kStateSize = 112;
+  static constexpr int kStateSize = 114;
   /// Every changing quantity (not the configuration) as doubles: [eps (5), filters (12,
   /// column-major), P (64, column-major, over [theta, nu]), theta_hat (4), theta_ls (4), nu (4),
   /// theta_c (4), y_prev, sin y_prev, u_prev, e_prev, w_prev, samples since reset, flags, first,
@@ -521,6 +572,8 @@ class Aof {
     v[109] = rho_;
     v[110] = act_mean_;
     v[111] = act_var_;
+    v[112] = k_commit_ == kNotCommitted ? -1.0 : static_cast<double>(k_commit_);
+    v[113] = static_cast<double>(calm_);
   }
   /// Inverse of get_state (validated by the caller with state_valid). Real-time safe.
   void set_state(const double* v) noexcept {
@@ -549,6 +602,8 @@ class Aof {
     rho_ = v[109];
     act_mean_ = v[110];
     act_var_ = v[111];
+    k_commit_ = v[112] < 0.0 ? kNotCommitted : static_cast<std::int64_t>(v[112]);
+    calm_ = static_cast<std::int64_t>(v[113]);
   }
   /// The counters and booleans of a flat state are in range, theta_c4 > 0 (the
   /// feedback divides by it), rho in [0, 1] and the activity variance >= 0.
@@ -558,7 +613,7 @@ class Aof {
     return count(v[102]) && count(f) && (f <= 3.0 || (f >= kFlagReducedGain && f <= kFlagReducedGain + 3.0)) &&
            (v[104] == 0.0 || v[104] == 1.0) && count(v[105]) && count(v[106]) && v[106] < kRungs &&
            count(v[107]) && (v[108] == -1.0 || v[108] == 0.0 || v[108] == 1.0) && v[96] > 0.0 &&
-           v[109] >= 0.0 && v[109] <= 1.0 && v[111] >= 0.0;
+           v[109] >= 0.0 && v[109] <= 1.0 && v[111] >= 0.0 && (v[112] == -1.0 || count(v[112])) && count(v[113]);
   }
 
   const Vec4& theta_hat() const noexcept { return theta_hat_; }
@@ -584,6 +639,21 @@ class Aof {
   double activity() const noexcept { return std::sqrt(act_var_); }
   /// The feedback model theta_c (3.).
   const Vec4& feedback_model() const noexcept { return theta_fb_; }
+  /// Information gate (9.): max over theta1, theta3 (if with_load), theta4 of sqrt(P_ii / P_ii(0)); the
+  /// feedback model is committed at <= kGateRatio, followed in the window at <= kFollowRatio (without theta3).
+  double information_ratio(bool with_load = true) const noexcept {
+    const Mat4 p = covariance();
+    double worst = 0.0;
+    for (int i = 0; i < 4; ++i) {
+      if (i == 1 || (i == 2 && !with_load)) continue;
+      const double prior = kStartPrior * p0_(i, i);
+      const double r = prior > 0.0 ? std::sqrt(std::max(p(i, i), 0.0) / prior) : 0.0;
+      worst = r > worst ? r : worst;
+    }
+    return worst;
+  }
+  /// True once the feedback model has been committed (9.); the sample of the commit.
+  bool committed() const noexcept { return k_commit_ != kNotCommitted && k_ >= k_commit_; }
   /// Least-squares covariance of theta (the theta block of P).
   Mat4 covariance() const noexcept { return k_ > k_ident_ ? p4_ : Mat4(p_.topLeftCorner<4, 4>()); }
   const ControllerConfig& config() const noexcept { return config_; }
@@ -598,7 +668,7 @@ class Aof {
   /// The observer that runs: the start-up one until k_start_end, the robust one until the
   /// end of the identification window, then the identified one (7.).
   int observer_index() const noexcept {
-    return k_ < k_start_end_ ? kObsStart : (k_ <= k_ident_ ? kObsRobust : kObsIdent);
+    return k_ < k_start_end_ ? kObsStart : (k_ <= k_commit_ ? kObsRobust : kObsIdent);
   }
   /// The observer of this sample: obs_[observer_index()]; after the window with rho > 0 its
   /// interpolation toward the rejecting one (8.); over the k_blend samples after the start-up
@@ -628,7 +698,7 @@ class Aof {
   /// One sample of the activity measure and of rho (8.); th4 = theta_c4.
   void update_activity(double th4) noexcept {
     const double d_raw = th4 * eps_(4);
-    if (k_ == k_ident_ + 1) act_band_ = act_mean_ = d_raw;  // a constant does not count
+    if (k_ == k_commit_ + 1) act_band_ = act_mean_ = d_raw;  // a constant does not count
     act_band_ += band_gain_ * (d_raw - act_band_);  // the band of disturbances, not the noise of sigma^
     const double d = act_band_;
     act_mean_ += act_gain_ * (d - act_mean_);
@@ -637,7 +707,7 @@ class Aof {
     const double lo = config_.aof.activity_low, hi = config_.aof.activity_high;
     double target = (std::sqrt(act_var_) - lo) / (hi - lo);
     target = target < 0.0 ? 0.0 : (target > 1.0 ? 1.0 : target);
-    if (k_ < k_ident_ + k_blend_) target = 0.0;  // the blend to the identified gains first
+    if (k_ < k_commit_ + k_blend_) target = 0.0;  // the blend to the identified gains first
     rho_ += (target > rho_ ? rho_rise_ : rho_fall_) * (target - rho_);
     if (rho_ > 0.5 && k_ < k_start_end_) k_start_end_ = k_;  // the start-up gains end (5.)
   }
@@ -745,6 +815,10 @@ class Aof {
   double y_prev_ = 0.0, s_prev_ = 0.0, u_prev_ = 0.0, e_prev_ = 0.0, w_prev_ = 0.0;
   std::int64_t k_ = 0;           // samples since reset
   std::int64_t k_ident_ = 0;     // last sample of the identification window
+  static constexpr std::int64_t kNotCommitted = std::numeric_limits<std::int64_t>::max() / 4;
+  std::int64_t k_commit_ = kNotCommitted;  // sample at which the feedback model was committed (9.)
+  std::int64_t k_calm_ = 1, calm_ = 0;     // supervisor: samples without saturation before a rung back
+
   std::int64_t k_schedule_ = 0;  // first sample at which theta_c follows theta_hat
   std::int32_t flags_ = 0;
   bool first_ = true;

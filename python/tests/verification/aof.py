@@ -25,7 +25,11 @@ In short (y = q1 measured, e = y - y_d, theta = [I + J, Mgl J/K, Mgl, I J/K]):
               activity_low to activity_high (0.08 / 0.2 N m); observer and feedback interpolated by rho
               toward the patterns at rejection_boost (1.2) x radius (the observer's at
               rejection_observer_bandwidth where it is > 0); rho > 1/2 ends the start-up gains;
-  supervisor: 4 saturations at alternating limits within a 1 s window raise b0_c by sqrt 2 (3 rungs).
+  supervisor: 4 saturations at alternating limits within a 1 s window raise b0_c by sqrt 2 (3 rungs;
+              not counted where |u_ff| exceeds the limit); one rung back after 5 s without saturation;
+  information gate: theta_c follows theta_hat in the window while sqrt(P_ii / P_ii(0)) <= 0.8 for
+              theta1, theta4, and is committed (frozen, identified gains and scheduling from then on,
+              supervisor back to rung 0) at the first sample after it with <= 0.1 for theta1, theta3, theta4.
 """
 from __future__ import annotations
 
@@ -58,6 +62,9 @@ RHO_FALL = 2.0  # s
 START_TIME = 6.0
 BLEND_TIME = 1.0
 START_GRACE_TIME = 1.5
+GATE_RATIO = 0.1
+FOLLOW_RATIO = 0.8
+CALM_TIME = 5.0
 RUNGS = 4
 WINDOW_TIME = 1.0
 MIN_ALTERNATIONS = 4
@@ -128,6 +135,7 @@ class AofController:
         self.k_blend = math.ceil(BLEND_TIME / h)
         self.k_grace = math.ceil(START_GRACE_TIME / h)
         self.k_window = math.ceil(WINDOW_TIME / h)
+        self.k_calm = math.ceil(CALM_TIME / h)
         self.rung_scale = [RUNG_RATIO ** -j for j in range(RUNGS)]
         cl = _chain_gains(lam, 4)
         self.lam4 = cl[3]
@@ -174,6 +182,8 @@ class AofController:
         self.rung = 0
         self.sat_count = 0  # alternations of the saturated sign in the current window
         self.last_sat_sign = 0
+        self.calm = 0
+        self.k_commit = None  # sample of the commit of the feedback model (information gate)
 
     def restart_free_response(self):
         """nu = 0 with covariance NU_VARIANCE I, uncorrelated with theta."""
@@ -187,6 +197,7 @@ class AofController:
         self.first = True
         self.k = 0
         self.k_start_end = self.k_start
+        self.k_commit = None
         self.rho = self.act_mean = self.act_var = self.act_band = 0.0
         self.restart_free_response()
 
@@ -211,8 +222,17 @@ class AofController:
         gain = pphi / (1.0 + phi @ pphi)
         return p - np.outer(gain, pphi), gain * err
 
+    def _committed(self) -> bool:
+        return self.k_commit is not None and self.k > self.k_commit
+
+    def information_ratio(self, with_load: bool = True) -> float:
+        """max over theta1, theta3 (with_load), theta4 of sqrt(P_ii / P_ii(0)) (the information gate)."""
+        p0 = START_PRIOR * np.diag(self.p0)
+        return max(math.sqrt(max(self.P[i, i], 0.0) / p0[i]) if p0[i] > 0 else 0.0
+                   for i in ((0, 2, 3) if with_load else (0, 3)))
+
     def _observer_index(self) -> int:
-        return 1 if self.k < self.k_start_end else (2 if self.k <= self.k_ident else 0)
+        return 1 if self.k < self.k_start_end else (0 if self._committed() else 2)
 
     def _current_observer(self):
         """obs[index], interpolated toward the rejecting one by rho after the window and from
@@ -235,7 +255,7 @@ class AofController:
 
     def _update_activity(self, th4):
         d_raw = th4 * self.eps[4]
-        if self.k == self.k_ident + 1:
+        if self.k == self.k_commit + 1:
             self.act_band = self.act_mean = d_raw
         self.act_band += self.band_gain * (d_raw - self.act_band)
         d = self.act_band
@@ -244,7 +264,7 @@ class AofController:
         self.act_var += self.act_gain * (dev * dev - self.act_var)
         target = (math.sqrt(self.act_var) - self.act_low) / (self.act_high - self.act_low)
         target = min(max(target, 0.0), 1.0)
-        if self.k < self.k_ident + self.k_blend:
+        if self.k < self.k_commit + self.k_blend:
             target = 0.0
         self.rho += (self.rho_rise if target > self.rho else self.rho_fall) * (target - self.rho)
         if self.rho > 0.5 and self.k < self.k_start_end:
@@ -306,8 +326,14 @@ class AofController:
             self.theta = np.minimum(np.maximum(self.theta_ls, self.th_min), self.th_max)
             if np.any(self.theta != self.theta_ls):
                 self.flags |= 2
-            if self.k_schedule <= self.k <= self.k_ident:  # the feedback model follows (aof.hpp 3.)
+            # the information gate (aof.hpp 9.): follow in the window, commit after it
+            if self.k_schedule <= self.k <= self.k_ident and self.information_ratio(False) <= FOLLOW_RATIO:
                 self.theta_fb = self.theta.copy()
+            if self.k > self.k_ident and self.k_commit is None and self.information_ratio() <= GATE_RATIO:
+                self.theta_fb = self.theta.copy()
+                self.k_commit = self.k
+                self.rung = 0
+                self.sat_count = 0
         tc, th, eps = self.theta_fb, self.theta, self.eps
         self.eta = np.array([yd[0] + eps[0], yd[1] + eps[1], yd[2] + eps[2], yd[3] + eps[3]])
         s1, c1 = math.sin(self.eta[0]), math.cos(self.eta[0])
@@ -318,12 +344,12 @@ class AofController:
         d0, d1, d2, _, d4 = yd_ahead
         sa, ca = math.sin(d0), math.cos(d0)
         u_ff = th[0] * d2 + th[1] * (ca * d2 - sa * d1 * d1) + th[2] * sa + th[3] * d4
-        if self.schedule and self.k > self.k_ident:
+        if self.schedule and self._committed():
             self._update_activity(tc[3])
         kfb = self.kfb_robust
-        if self.k > self.k_ident:
+        if self._committed():
             kid = self.kfb_ident + self.rho * (self.kfb_reject - self.kfb_ident) if self.rho > 0.0 else self.kfb_ident
-            r = (self.k - self.k_ident) / self.k_blend if self.k < self.k_ident + self.k_blend else 1.0
+            r = (self.k - self.k_commit) / self.k_blend if self.k < self.k_commit + self.k_blend else 1.0
             kfb = self.kfb_robust + r * (kid - self.kfb_robust)
         fb = kfb @ eps[0:4]
         if self.k < self.k_start_end + self.k_blend:
@@ -341,14 +367,20 @@ class AofController:
         applied = min(max(command, -self.limit), self.limit)
         if self.k > self.k_grace:  # limit-cycle supervisor (aof.hpp)
             if applied != command:
+                self.calm = 0
                 sign = 1 if command > 0.0 else -1
-                if sign == -self.last_sat_sign:
+                if sign == -self.last_sat_sign and abs(u_ff) <= self.limit:  # not an infeasible reference
                     self.sat_count += 1
                 self.last_sat_sign = sign
                 if self.sat_count >= MIN_ALTERNATIONS:
                     if self.rung < RUNGS - 1:
                         self.rung += 1
                     self.sat_count = 0
+            elif self.rung > 0:
+                self.calm += 1
+                if self.calm >= self.k_calm:  # calm again: one rung back (no latching)
+                    self.rung -= 1
+                    self.calm = 0
             if self.k % self.k_window == 0:
                 self.sat_count = 0
         if self.rung > 0:
