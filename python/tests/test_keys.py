@@ -174,7 +174,7 @@ def test_statuses_kinds_flags_are_the_library_lists():
         assert getattr(_lib, ("ERR_" if code < 0 else "") + name.upper()) == code
     assert _lib.ERR_UNKNOWN_KEY == -14 and _lib.ERR_BAD_HANDLE == -15 and _lib.MEASUREMENT_REJECTED == 3
     assert list(_lib.CONTROLLER_KINDS) == ["open-loop", "backstepping", "dsc", "adsc", "lqg", "aof", "dob"]
-    assert list(_lib.CONTROLLER_KINDS.values()) == list(range(6))
+    assert list(_lib.CONTROLLER_KINDS.values()) == list(range(7))
     assert SCHEMA["controller"]["kind"][1] == "str:" + ",".join(_lib.CONTROLLER_KINDS)
     assert SCHEMA["disturbance"]["kind"][1] == "str:" + ",".join(_lib.DISTURBANCE_KINDS)
     assert _lib.FLAGS == {"saturated": 1, "projection": 2, "rejected": 4, "reacquired": 8, "frozen": 16,
