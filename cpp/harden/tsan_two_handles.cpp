@@ -111,7 +111,7 @@ bool drive_ctrl(int which, std::vector<double>* out) {
   out->clear();
   if (!ctrl_steps(ctrl, 0, kSteps / 2, out)) return false;
   fj_config bad = c;
-  bad.dt = -1.0;
+  bad.simulation_dt = -1.0;
   if (fj_ctrl_configure(ctrl, &bad, sizeof bad) == FJ_OK || std::strlen(fj_ctrl_last_error(ctrl)) == 0) return false;
   if (!ctrl_steps(ctrl, kSteps / 2, kSteps, out)) return false;
   if (fj_ctrl_reset(ctrl) != FJ_OK || !ctrl_steps(ctrl, 0, 10, out)) return false;
