@@ -315,6 +315,56 @@ TEST(Controller, ConfigureIsValidateThenCommit) {
   EXPECT_EQ(before, after);
 }
 
+// The kinds share one storage (a variant): a controller switched to another
+// kind runs it exactly as a fresh controller of that kind, a refused switch
+// leaves the running kind as it was, and the size is the largest kind's.
+TEST(Controller, SwitchingKindsRunsTheNewKindFromRest) {
+  static_assert(sizeof(Controller) < sizeof(detail::AofKind) + sizeof(detail::DobKind),
+                "the kinds share one storage");
+  const SimConfig hw = flexjoint_test::hardware_config(1.0);
+  ControllerSetup aof;
+  aof.dt = hw.dt;
+  aof.model = hw.plant;
+  aof.controller = hw.controller;
+  ASSERT_EQ(aof.controller.kind, ControllerKind::aof);
+  ControllerInput in;
+  in.yd[0] = 0.1;
+  in.yd[1] = 0.3;
+  auto run = [&](Controller& c, int n) {
+    std::vector<double> u;
+    for (int k = 0; k < n; ++k) {
+      in.y = 0.05 * std::sin(0.01 * k);
+      ControllerOutput out;
+      (void)c.step(in, &out);
+      u.push_back(out.u);
+    }
+    return u;
+  };
+  Diagnostic d;
+  Controller switched;
+  ASSERT_EQ(switched.configure(corrected_adsc(), &d), Status::ok);
+  (void)run(switched, 200);
+  ASSERT_EQ(switched.configure(aof, &d), Status::ok);
+  Controller fresh;
+  ASSERT_EQ(fresh.configure(aof, &d), Status::ok);
+  EXPECT_EQ(run(switched, 300), run(fresh, 300));
+  // A refused switch (to lqg with a bad bandwidth) keeps the running aof.
+  ControllerSetup bad = aof;
+  bad.controller.kind = ControllerKind::lqg;
+  bad.controller.bandwidth = -1.0;
+  EXPECT_NE(switched.configure(bad, &d), Status::ok);
+  EXPECT_EQ(switched.kind(), ControllerKind::aof);
+  EXPECT_EQ(run(switched, 100), run(fresh, 100));
+  // The law accessors: the configured one, a default one for another kind.
+  EXPECT_EQ(switched.aof().theta_hat(), fresh.aof().theta_hat());
+  EXPECT_TRUE(switched.adsc().theta_hat().allFinite());
+  // And back: adsc from rest.
+  ASSERT_EQ(switched.configure(corrected_adsc(), &d), Status::ok);
+  Controller adsc;
+  ASSERT_EQ(adsc.configure(corrected_adsc(), &d), Status::ok);
+  EXPECT_EQ(run(switched, 200), run(adsc, 200));
+}
+
 TEST(Controller, StateRoundTripContinuesBitIdentically) {
   for (ControllerKind kind :
        {ControllerKind::backstepping, ControllerKind::dsc, ControllerKind::adsc, ControllerKind::lqg}) {

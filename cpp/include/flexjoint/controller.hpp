@@ -68,6 +68,7 @@
 #include <cstdint>
 #include <limits>
 #include <type_traits>
+#include <variant>
 
 #include "flexjoint/adsc.hpp"
 #include "flexjoint/aof.hpp"
@@ -321,19 +322,53 @@ struct UnsupportedKind {
 
 class Controller {
  private:
-  // The one place that maps a kind to its adapter. Adding a kind: a member
-  // below and one case here.
+  // The kinds share one storage (a variant: the Controller is as large as
+  // its largest kind, not the sum of all of them; FJ_CTRL_STORAGE_BYTES).
+  // Only the configured kind exists; configure() emplaces it.
+  using Impl = std::variant<detail::UnsupportedKind, detail::BacksteppingKind, detail::DscKind, detail::AdscKind,
+                            detail::AofKind, detail::LqgKind, detail::DobKind>;
+
+  // The one place that maps a kind to its adapter. Adding a kind: an
+  // alternative of Impl and one case here.
+  template <typename F>
+  static decltype(auto) with_kind(ControllerKind k, F&& f) noexcept {
+    switch (k) {
+      case ControllerKind::backstepping: return f(static_cast<detail::BacksteppingKind*>(nullptr));
+      case ControllerKind::dsc: return f(static_cast<detail::DscKind*>(nullptr));
+      case ControllerKind::adsc: return f(static_cast<detail::AdscKind*>(nullptr));
+      case ControllerKind::aof: return f(static_cast<detail::AofKind*>(nullptr));
+      case ControllerKind::lqg: return f(static_cast<detail::LqgKind*>(nullptr));
+      case ControllerKind::dob: return f(static_cast<detail::DobKind*>(nullptr));
+      default: return f(static_cast<detail::UnsupportedKind*>(nullptr));
+    }
+  }
+
+  // f(the adapter of kind k); the variant holds kind k (an invariant kept by
+  // configure(), which emplaces it before the first dispatch).
   template <typename Self, typename F>
   static decltype(auto) dispatch(Self& self, ControllerKind k, F&& f) noexcept {
-    switch (k) {
-      case ControllerKind::backstepping: return f(self.backstepping_);
-      case ControllerKind::dsc: return f(self.dsc_);
-      case ControllerKind::adsc: return f(self.adsc_);
-      case ControllerKind::aof: return f(self.aof_);
-      case ControllerKind::lqg: return f(self.lqg_);
-      case ControllerKind::dob: return f(self.dob_);
-      default: return f(self.unsupported_);
-    }
+    return with_kind(k, [&](auto* tag) noexcept -> decltype(auto) {
+      using T = std::remove_pointer_t<decltype(tag)>;
+      return f(*std::get_if<T>(&self.impl_));
+    });
+  }
+
+  // Makes the variant hold kind k (a default-constructed adapter when it
+  // held another kind; kept as it is when it holds k).
+  void select(ControllerKind k) noexcept {
+    with_kind(k, [&](auto* tag) noexcept {
+      using T = std::remove_pointer_t<decltype(tag)>;
+      if (std::get_if<T>(&impl_) == nullptr) impl_.template emplace<T>();
+    });
+  }
+
+  // The law of kind T: the configured one, or (when another kind is
+  // configured) a default-constructed one.
+  template <typename T>
+  const auto& law_of() const noexcept {
+    if (const T* p = std::get_if<T>(&impl_)) return p->law;
+    static const T idle{};
+    return idle.law;
   }
 
  public:
@@ -373,6 +408,7 @@ class Controller {
   Status configure(const ControllerSetup& setup, Diagnostic* diag) noexcept {
     if (Status s = setup.validate(diag); s != Status::ok) return s;
     Controller next = *this;
+    next.select(setup.controller.kind);
     const Status s = dispatch(next, setup.controller.kind,
                               [&](auto& impl) noexcept -> Status { return impl.configure(setup, diag); });
     if (s != Status::ok) return s;
@@ -424,7 +460,7 @@ class Controller {
       }
     }
     const bool full = reads_full_state();
-    const double reading = k == ControllerKind::dob ? dob_.reading(in) : in.y;  // the angle the kind reads
+    const double reading = k == ControllerKind::dob ? std::get_if<detail::DobKind>(&impl_)->reading(in) : in.y;  // the angle the kind reads
     const Vec4 m = full ? in.x : Vec4(reading, 0.0, 0.0, 0.0);
     const bool finite = full ? m.allFinite() : std::isfinite(reading);
     bool plausible = true;
@@ -572,14 +608,14 @@ class Controller {
   std::int32_t rejections() const noexcept { return rejections_; }
   /// The jump bound per sample in use [rad].
   double measurement_step_bound() const noexcept { return bound_; }
-  /// The ADSC law (valid when kind() == adsc).
-  const Adsc& adsc() const noexcept { return adsc_.law; }
-  /// The adaptive output-feedback law (valid when kind() == aof).
-  const Aof& aof() const noexcept { return aof_.law; }
-  /// The lqg law (valid when kind() == lqg).
-  const Lqg& lqg() const noexcept { return lqg_.law; }
-  /// The dob law (valid when kind() == dob).
-  const Dob& dob() const noexcept { return dob_.law; }
+  /// The ADSC law: the configured one when kind() == adsc, else a default-constructed one.
+  const Adsc& adsc() const noexcept { return law_of<detail::AdscKind>(); }
+  /// The adaptive output-feedback law: the configured one when kind() == aof, else a default-constructed one.
+  const Aof& aof() const noexcept { return law_of<detail::AofKind>(); }
+  /// The lqg law: the configured one when kind() == lqg, else a default-constructed one.
+  const Lqg& lqg() const noexcept { return law_of<detail::LqgKind>(); }
+  /// The dob law: the configured one when kind() == dob, else a default-constructed one.
+  const Dob& dob() const noexcept { return law_of<detail::DobKind>(); }
 
   /// Which derivatives of y_d the configured kind reads (yd[0..order]).
   int reference_order() const noexcept {
@@ -603,13 +639,7 @@ class Controller {
   }
 
   ControllerSetup setup_{};
-  detail::BacksteppingKind backstepping_{};
-  detail::DscKind dsc_{};
-  detail::AdscKind adsc_{};
-  detail::AofKind aof_{};
-  detail::LqgKind lqg_{};
-  detail::DobKind dob_{};
-  detail::UnsupportedKind unsupported_{};
+  Impl impl_{};  ///< the configured kind's adapter (see select)
   double bound_ = 0.0;
   Vec4 last_ = Vec4::Zero();
   double u_ = 0.0;

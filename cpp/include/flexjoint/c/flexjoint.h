@@ -608,9 +608,12 @@ typedef struct fj_ctrl_output {
 
 /** Upper bounds of fj_ctrl_size for a static buffer (checked when the
  *  library is built; fj_ctrl_init still checks the real size and alignment).
- *  8.1 (kind dob): 8192 -> 16384 bytes, 128 -> 256 state values; a buffer of
- *  the 8.0 bound is refused by fj_ctrl_init (mem_len too small, a clear error). */
-#define FJ_CTRL_STORAGE_BYTES 16384
+ *  The kinds share one storage (a controller is as large as its largest
+ *  kind), so the 8.0 bound holds for every kind of 8.x. FJ_CTRL_MAX_STATE
+ *  grew in 8.1 (kind dob: 128 -> 256 values); a buffer of the 8.0 bound still
+ *  holds the state of every 8.0 kind, and fj_ctrl_get_state refuses a buffer
+ *  too small for dob's with a clear error. */
+#define FJ_CTRL_STORAGE_BYTES 8192
 #define FJ_CTRL_STORAGE_ALIGN 64
 /** Largest fj_ctrl_state_size of the kinds of this version. */
 #define FJ_CTRL_MAX_STATE 256
