@@ -1,0 +1,81 @@
+"""Sphinx configuration of the flexjoint documentation site (bash scripts/docs.sh builds it).
+
+The guides are the Markdown files of this directory (myst-parser); the C and C++ API reference is
+Doxygen XML of cpp/include/flexjoint/ rendered by breathe (doxygen runs at the start of every build,
+_ext/flexjoint_docs.py); the Python API reference is autodoc of the package in python/, imported
+against a built library (FLEXJOINT_LIBRARY, as the tests do: no mock). The key, status, flag and
+output tables are generated from that library's tables (fj_key_at, fj_status_at, fj_flag_at,
+fj_output_at) while the site is built.
+"""
+import os
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+sys.path.insert(0, str(ROOT / "python"))
+sys.path.insert(0, str(DOCS / "_ext"))
+
+if not os.environ.get("FLEXJOINT_LIBRARY"):
+    built = ROOT / "build" / "docs" / "lib" / "libflexjoint.so"
+    if built.exists():
+        os.environ["FLEXJOINT_LIBRARY"] = str(built)
+
+import flexjoint  # noqa: E402  (the real library: an import error stops the build here, in its own words)
+
+project = "flexjoint"
+author = "the flexjoint developers"
+copyright = "2026, the flexjoint developers"
+release = flexjoint.__version__
+version = release
+
+extensions = [
+    "myst_parser",
+    "breathe",
+    "sphinx.ext.autodoc",
+    "flexjoint_docs",
+]
+
+source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
+root_doc = "index"
+exclude_patterns = ["_build", "_generated", "Doxyfile", "figures/README*"]
+myst_heading_anchors = 3
+myst_enable_extensions = ["colon_fence"]
+# The guides name their files as code (`docs/keys.md`); links between them are checked by Sphinx
+# (myst: a missing target is a warning, so an error under -W).
+
+html_theme = "furo"
+html_title = f"flexjoint {release}"
+html_static_path = []
+
+# Doxygen XML (written by flexjoint_docs at builder-inited into this directory).
+DOXYGEN_OUT = Path(os.environ.get("FJ_DOXYGEN_OUT", ROOT / "build" / "docs" / "doxygen"))
+breathe_projects = {"flexjoint": str(DOXYGEN_OUT / "xml")}
+breathe_default_project = "flexjoint"
+breathe_domain_by_extension = {"h": "c", "hpp": "cpp"}
+breathe_default_members = ()
+breathe_show_include = False
+
+autodoc_member_order = "bysource"
+autodoc_typehints = "description"
+autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": True}
+
+nitpicky = True
+# Types that no page of this site declares (the C standard library's, Eigen's, the STL's, NumPy's):
+# references to them cannot resolve, and are not broken links of the site.
+nitpick_ignore = [
+    ("c:identifier", t) for t in ("int32_t", "uint32_t", "int64_t", "uint64_t", "size_t", "uint8_t", "FJ_API")
+] + [
+    ("cpp:identifier", t) for t in ("int32_t", "uint32_t", "int64_t", "uint64_t", "size_t", "uint8_t",
+                                    "std", "Eigen", "Scalar", "N", "Rows", "Cols")
+]
+nitpick_ignore_regex = [
+    (r"cpp:identifier", r"(std|Eigen)::.*"),
+    # Eigen's static constructors in default member initializers (Vec4::Zero(), Mat5::Identity()).
+    (r"cpp:identifier", r".*::(Zero|Ones|Identity|Constant)"),
+    # flexjoint::detail is the implementation (not rendered): members of the public classes name it.
+    (r"cpp:identifier", r"detail(::.*)?"),
+    (r"py:class", r"(numpy|np|pathlib|os|ctypes|collections\.abc|typing|argparse)\..*"),
+    (r"py:class", r"flexjoint\._lib\..*"),  # the private ctypes layer is not documented
+    (r"py:class", r"(Mapping|Iterable|Sequence|Callable|Path|ndarray|optional|array_like|array-like)"),
+]
