@@ -17,7 +17,7 @@ sys.path.insert(0, str(ROOT / "python"))
 sys.path.insert(0, str(DOCS / "_ext"))
 
 if not os.environ.get("FLEXJOINT_LIBRARY"):
-    built = ROOT / "build" / "docs" / "lib" / "libflexjoint.so"
+    built = ROOT / "build" / "docs" / "cmake" / "libflexjoint.so"  # scripts/docs.sh builds it there
     if built.exists():
         os.environ["FLEXJOINT_LIBRARY"] = str(built)
 
@@ -75,6 +75,11 @@ nitpick_ignore_regex = [
     (r"cpp:identifier", r".*::(Zero|Ones|Identity|Constant)"),
     # flexjoint::detail is the implementation (not rendered): members of the public classes name it.
     (r"cpp:identifier", r"detail(::.*)?"),
+    # Names the C++ domain cannot resolve from breathe's output although the page declares them: the
+    # enclosing namespace of a qualified name, template parameters (S, Scalar, N, Sink) and the class-local
+    # Eigen aliases of the templates (VecN, MatN, Vec4S, Vec6S, Segment).
+    (r"cpp:identifier", r"(flexjoint|S|Scalar|N|Sink|VecN|MatN|Vec\dS|Mat\dS|Mat\d\dS|Segment)"),
+    (r"cpp:identifier", r"(Status|KFilterInit|DobSensor|ControllerKind|ReferenceKind|DisturbanceKind)::\w+"),
     (r"py:class", r"(numpy|np|pathlib|os|ctypes|collections\.abc|typing|argparse)\..*"),
     (r"py:class", r"flexjoint\._lib\..*"),  # the private ctypes layer is not documented
     (r"py:class", r"(Mapping|Iterable|Sequence|Callable|Path|ndarray|optional|array_like|array-like)"),
