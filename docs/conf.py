@@ -44,6 +44,9 @@ myst_enable_extensions = ["colon_fence"]
 # The guides name their files as code (`docs/keys.md`); links between them are checked by Sphinx
 # (myst: a missing target is a warning, so an error under -W).
 
+# No typographic quotes: q1' is a derivative and "none" a TOML string, in the tables as in the text.
+smartquotes = False
+
 html_theme = "furo"
 html_title = f"flexjoint {release}"
 html_static_path = []
