@@ -19,7 +19,8 @@ ROOT = Path(__file__).resolve().parents[2]
 _DIST_TO_IMPORT = {"numpy": "numpy", "matplotlib": "matplotlib", "scipy": "scipy", "control": "control",
                    "mujoco": "mujoco", "fmpy": "fmpy", "pyarrow": "pyarrow", "tqdm": "tqdm",
                    "dask[distributed]": ("dask", "distributed"), "pytest": "pytest", "pytest-xdist": "xdist", "hypothesis": "hypothesis",
-                   "atheris": "atheris"}
+                   "atheris": "atheris", "sphinx": "sphinx", "breathe": "breathe", "furo": "furo",
+                   "myst-parser": "myst_parser"}
 
 
 def _declared_imports() -> set[str]:
