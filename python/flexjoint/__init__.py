@@ -31,6 +31,7 @@ try:
     from .controller import Controller
     from .paths import get_include, get_library
     from . import sweep  # noqa: E402  (callable: flexjoint.sweep(spec, out=...))
+    from .designer import Design, design
     if _CLI:
         from . import cli as _cli  # noqa: F401  (loaded here, inside the guard, for the flexjoint script)
 except KeyboardInterrupt:
@@ -55,5 +56,5 @@ except Exception:
     raise
 
 __version__ = "0.1.0"
-__all__ = ["Config", "ConfigError", "Controller", "FlexjointError", "Run", "Simulation", "canonical_params", "defaults",
-           "get_include", "get_library", "library_version", "simulate", "sweep", "x_to_z", "z_to_x", "__version__"]
+__all__ = ["Config", "ConfigError", "Controller", "Design", "FlexjointError", "Run", "Simulation", "canonical_params", "defaults",
+           "design", "get_include", "get_library", "library_version", "simulate", "sweep", "x_to_z", "z_to_x", "__version__"]

@@ -24,7 +24,7 @@ EXIT_STATUSES = (
     (EXIT_OK, "success"),
     (EXIT_INTERNAL, "internal error (a bug: please report it; FLEXJOINT_DEBUG=1 shows the traceback)"),
     (EXIT_BAD_INPUT, "bad input: configuration, option, file or output path (one line on stderr names it)"),
-    (EXIT_UNSTABLE, "check-gains: the linearized closed loop is unstable"),
+    (EXIT_UNSTABLE, "check-gains: the linearized closed loop is unstable; design: a target of the check is unmet"),
     (EXIT_STOPPED, "simulate: the run stopped (divergence or controller fault); --allow-stop makes it 0"),
     (EXIT_INTERRUPTED, "interrupted (Ctrl-C, SIGINT; SIGTERM: 143); a sweep keeps its finished runs for --resume"),
 )
@@ -48,6 +48,8 @@ def _parser() -> argparse.ArgumentParser:
                                      "(see flexjoint reproduce --help)", add_help=False)
     sub.add_parser("check-gains", help="theorem conditions and linearized stability margin of a configuration "
                                        "(see flexjoint check-gains --help)", add_help=False)
+    sub.add_parser("design", help="a complete, checked configuration for a joint from its I, J, K, Mgl "
+                                  "(see flexjoint design --help)", add_help=False)
     sub.add_parser("bench", help="time the core against the alternatives (see flexjoint bench --help)",
                    add_help=False)
     sub.add_parser("export-fmu", help="write an FMI 2.0 Co-Simulation FMU (see flexjoint export-fmu --help)",
@@ -158,7 +160,8 @@ def _plot(run, path) -> None:
 
 SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint._bench", "check-gains": "flexjoint.report.theorem",
                "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
-               "sweep-plot": "flexjoint.sweep.plots", "keys": "flexjoint.keys"}
+               "sweep-plot": "flexjoint.sweep.plots", "keys": "flexjoint.keys",
+               "design": "flexjoint.designer.cli"}
 
 
 class _QuietStdout:

@@ -95,9 +95,11 @@ def surfaces() -> dict[str, set[str]]:
     command without a corpus case fails test_corpus_is_complete."""
     import flexjoint
     from flexjoint import cli
+    from flexjoint.designer import cli as design_cli
     from flexjoint.integrations import fmi
     from flexjoint.sweep import cli as sweep_cli, plots, results, spec
     out = {
+        "design": _options(design_cli._parser()),
         "sweep": _options(sweep_cli.parser()),
         "sweep-plot": _options(plots.parser()) | {f"--kind={k}" for k in plots.KINDS},
         "export-fmu": _options(fmi.parser()) | {f"--what={k}" for k in fmi.MODELS},

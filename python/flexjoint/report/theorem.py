@@ -173,15 +173,121 @@ def check_gains(config) -> dict:
         say(f"Sampled loop linearized at the origin (nominal plant, every supervisor rung): spectral radius "
             f"{worst:.6g}, i.e. max Re = {m:.4g} 1/s: {verdict}. The design assumes the nominal model: a plant "
             "off nominal moves these poles (simulate the uncertainty you expect).")
+        if ranges:
+            _lqg_corners(cfg.data, d, out, say)
+    elif kind == "dob":
+        _check_dob(cfg.data, out, say)
+    elif kind == "aof":
+        _check_aof(cfg.data, out, say)
+    elif kind == "backstepping":
+        say("Controller kind backstepping: no filter constants or adaptation to check (e' = M e, exponentially "
+            "stable for any c_i > 0 with exact parameters; it reads the full state and the exact model).")
     else:
-        say(f"Controller kind {kind}: no filter constants or adaptation to check (backstepping: e' = M e, "
-            "exponentially stable for any c_i > 0 with exact parameters).")
+        say(f"Controller kind {kind}: u = 0 (open loop), nothing to check: the plant's own dynamics "
+            "(undamped about its equilibrium) decide.")
     dt = cfg.data["simulation"]["dt"]
     if kind in ("dsc", "adsc"):
         tmin = min(ctrl["filter_time_constants"])
         say(f"Sampling: dt = {dt:g} s, smallest tau = {tmin:g} s ({tmin / dt:.3g} samples); the filters are "
             "discretized exactly for inputs linear between samples, so any tau >= dt is accurate.")
     return out
+
+
+def _box(ranges):
+    from .dob_analysis import box_corners
+    return list(box_corners(ranges))
+
+
+def _lqg_corners(data: dict, d, out: dict, say) -> None:
+    """The lqg's fixed filter and feedback (nominal model) with the true plant at each corner of
+    parameter_ranges: the sampled loop of dob_analysis (same structure: 5-state filter, u = -F x + d)."""
+    from . import dob_analysis as da
+    g = dict(phi=d.phi, gu=d.gu, gg=d.gg, F=d.feedback[0], L=d.kalman, sensor=0, dt=d.dt)
+    model = (d.I, d.J, d.K, d.Mgl)
+    worst, where = da.robust_margin(g, model, _box(data["controller"]["parameter_ranges"]), lag=0.0,
+                                    delay=int(data["plant"].get("measurement_delay", 0)), angles=(0.0,))
+    out["corners_max_real_eigenvalue"] = worst
+    p, _ = where
+    say(f"Over the 16 corners of controller.parameter_ranges (the lqg keeps its nominal model): worst max Re = "
+        f"{worst:.4g} 1/s at I = {p['I']:.4g}, J = {p['J']:.4g}, K = {p['K']:.4g}, Mgl = {p['Mgl']:.4g}: "
+        + ("stable at every corner." if worst < 0 else "UNSTABLE at that corner: the known-model design does not "
+           "hold over this box (use aof or dob, flexjoint design)."))
+
+
+def _check_dob(data: dict, out: dict, say) -> None:
+    """Robust stability of the dob's sampled loop over the box corners (docs/dob.md's analysis): 1 ms torque
+    lag, the configured delay (at least 1), gravity stiffness at 0 and 1 rad; the nominal noise band of u."""
+    import math
+
+    from ..config import theta_bounds_from_ranges
+    from . import dob_analysis as da
+    import numpy as np
+    ctrl, plant, dt = data["controller"], data["plant"], data["simulation"]["dt"]
+    model = (plant["I"], plant["J"], plant["K"], plant["Mgl"])
+    ranges = ctrl.get("parameter_ranges")
+    if ranges:
+        lo, hi = (np.array(v) for v in zip(*theta_bounds_from_ranges(ranges)))
+    else:
+        b = ctrl.get("theta_bounds")
+        lo, hi = (np.array(v) for v in zip(*b)) if b else (None, None)
+    o = ctrl["dob"]
+    g = da.gains(model, dt, o["bandwidth"], o["observer_bandwidth"], o["damping"], o["observer_damping"],
+                 o["sensor"], lo, hi)
+    say(f"dob: feedback Butterworth-2 of radius w_c = {g['wc']:.4g} rad/s, observer Butterworth-3 of radius "
+        f"w_o = {g['wo']:.4g} rad/s (elastic pairs at max(w_r, 1.5 w), damping {g['zc']:.3g} / {g['zo']:.3g}); "
+        f"resonance {g['wr']:.4g} rad/s, the lowest over the box {g['wrmin']:.4g} rad/s")
+    delay = max(1, int(plant.get("measurement_delay", 0)))
+    plants = _box(ranges) if ranges else [dict(zip(("I", "J", "K", "Mgl"), model))]
+    worst, (p, q0) = da.robust_margin(g, model, plants, lag=1e-3, delay=delay, angles=(0.0, 1.0))
+    out["max_real_eigenvalue"] = worst
+    verdict = "stable at every corner" if worst < 0 else "UNSTABLE"
+    say(f"Sampled loop (observer, feedback, 1 ms torque lag, {delay} sample(s) of delay) over the "
+        f"{len(plants)} corners of the box x the gravity stiffness at 0 and 1 rad: worst max Re = {worst:.4g} 1/s "
+        f"at I = {p['I']:.4g}, J = {p['J']:.4g}, K = {p['K']:.4g}, Mgl = {p['Mgl']:.4g}, q1 = {q0:g} rad: {verdict}.")
+    q = 2 * math.pi / plant["encoder_counts_per_rev"] if plant["encoder_counts_per_rev"] else 0.0
+    sigma = math.sqrt(plant["measurement_noise_std"] ** 2 + q * q / 12)
+    nz = da.u_noise_rms(g, model, dict(zip(("I", "J", "K", "Mgl"), model)), sigma, lag=1e-3, delay=delay, nfreq=600)
+    out["u_noise_rms"] = nz
+    say(f"Noise band of u (above 20 rad/s) on the nominal plant for the sensor's {sigma:.3g} rad: {nz:.3g} N m"
+        + (f" ({100 * nz / ctrl['torque_limit']:.2g} % of the torque limit; issue 21's target 0.5 %)."
+           if ctrl.get("torque_limit") else "."))
+
+
+def _check_aof(data: dict, out: dict, say) -> None:
+    """The aof's radii against the plant's scales (no linear model of the adaptive loop as a whole): the
+    resonance over the box, the spread of b0 = K / (I J) about the feedback model at the box's centre
+    against the pole patterns' tolerances (docs/hardware.md's linear analysis of the error loop), the
+    regressor's noise gain."""
+    import math
+    ctrl, plant = data["controller"], data["plant"]
+    a = ctrl["aof"]
+    I, J, K = plant["I"], plant["J"], plant["K"]
+    ranges = ctrl.get("parameter_ranges") or {"I": [I, I], "J": [J, J], "K": [K, K]}
+    res = [math.sqrt(k * (1 / i + 1 / j)) for i in ranges["I"] for j in ranges["J"] for k in ranges["K"]]
+    b0 = [k / (i * j) for i in ranges["I"] for j in ranges["J"] for k in ranges["K"]]
+    th4 = [i * j / k for i in ranges["I"] for j in ranges["J"] for k in ranges["K"]]
+    b0c = 1.0 / (0.5 * (min(th4) + max(th4)))
+    lo, hi = min(b0) / b0c, max(b0) / b0c
+    out["b0_ratio"] = [lo, hi]
+    say(f"aof: resonance sqrt(K (1/I + 1/J)) over the box {min(res):.4g}-{max(res):.4g} rad/s; observer radii "
+        f"{a['observer_bandwidth']:g} (window) / {a['identified_observer_bandwidth']:g} (identified) / "
+        f"{a['rejection_observer_bandwidth']:g} (rejecting) rad/s, feedback {a['bandwidth']:g} / "
+        f"{a['identified_bandwidth']:g} rad/s.")
+    ok_window = 0.65 <= lo and hi <= 1.55
+    say(f"  b0 = K / (I J) over the box is {lo:.3g}-{hi:.3g} x the feedback model's at the centre: the window's "
+        f"binomial poles tolerate 0.65-1.55 (linear analysis of the error loop, docs/hardware.md): "
+        + ("inside." if ok_window else "OUTSIDE: the robust window cannot hold every corner (start-up gains and "
+           "identification carry it, simulate the corners)."))
+    say("  After the identification window the Butterworth patterns tolerate b0 / b0_c only in 0.84-1.15: they "
+        "rely on the identified b0_c (within ~7 % measured on the paper plant).")
+    if max(res) > 0 and a["identified_observer_bandwidth"] < 1.7 * max(res) and min(res) > 2 * a["identified_bandwidth"]:
+        say(f"  The resonance lies above the feedback band: measured on stiff joints (issue 21), the aof holds only "
+            f"with an observer radius about 1.7-2.2x the resonance ({1.7 * min(res):.3g}-{2.2 * max(res):.3g} rad/s "
+            "here) and then its noise band is large; kind dob (flexjoint design) is meant for such joints.")
+    lam = a["regressor_bandwidth"]
+    sigma = plant["measurement_noise_std"]
+    say(f"  Regressor s^4 F[y] passes the measurement noise with gain lambda^4 = {lam ** 4:.4g} "
+        f"({lam ** 4 * sigma:.3g} rad/s^4 for {sigma:g} rad); identification window 15 / lambda = {15 / lam:.3g} s.")
 
 
 def main(argv=None) -> int:

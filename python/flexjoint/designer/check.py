@@ -1,0 +1,185 @@
+"""The check of `flexjoint.design`: the designed controller (`flexjoint.Controller`, the core's
+controller component, one sample at a time) against a plant of its own, vectorized over the runs:
+
+    I q1'' + Mgl sin q1 + K (q1 - q2) + D (q1' - q2') + b1 q1'            = 0
+    J q2'' + K (q2 - q1) + D (q2' - q1') + b2 q2' + Fc tanh(q2' / v_c)    = tau
+    T tau' = u - tau          (first-order torque lag, exact over each RK4 sub-step; T = 0: tau = u)
+
+classic RK4 with 4 sub-steps per sample, u held over the sample; the reading q1 plus Gaussian noise,
+quantized to the encoder's counts, delayed by a whole number of samples. v_c = 1e-3 rad/s.
+
+Scenario of each run (issue 21): at rest at 0 for `idle` s, then the fastest degree-9 move 0 -> 1 rad for
+50 % of the torque limit on the nominal plant, then `dwell` s at rest. Runs: the 16 corners of the
+uncertainty box, `n_random` points inside it (seeded) and the nominal plant, each without friction and
+with every friction level given. Figures per run: max |e| during the move, the residual max |e| from
+0.5 s after arrival to the end, u HF RMS over the same window (`report.metrics.u_hf_rms`'s filter), the
+samples at the torque limit after 0.5 s, the share of samples with theta_hat on a bound, faults, a
+non-finite value, a lost link (|e| > 0.5 rad).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import rules
+
+LOST_LINK = 0.5   # rad
+
+
+@dataclass
+class RunFigures:
+    label: str
+    plant: dict
+    friction: dict
+    max_e_move: float
+    residual: float
+    u_hf: float
+    saturated: int
+    on_bound: float
+    faults: int
+    finite: bool
+    lost: bool
+
+
+@dataclass
+class CheckResult:
+    runs: list = field(default_factory=list)
+    move_time: float = math.nan
+    targets: dict = field(default_factory=dict)
+
+    def worst(self, attr: str, friction: bool | None = None) -> float:
+        vals = [getattr(r, attr) for r in self.runs if friction is None or bool(r.friction) == friction]
+        vals = [v for v in vals if v is not None and not (isinstance(v, float) and math.isnan(v))]
+        return max(vals) if vals else math.nan
+
+
+def _points(I, J, K, Mgl, u, n_random, seed):
+    pts = [("nominal", dict(I=I, J=J, K=K, Mgl=Mgl))]
+    for signs in itertools.product((-1, 1), repeat=4):
+        p = dict(I=I * (1 + signs[0] * u), J=J * (1 + signs[1] * u), K=K * (1 + signs[2] * u),
+                 Mgl=Mgl * (1 + signs[3] * u))
+        pts.append(("corner " + "".join("+" if s > 0 else "-" for s in signs), p))
+    rng = np.random.default_rng(seed)
+    for k in range(n_random):
+        f = 1 + u * rng.uniform(-1, 1, 4)
+        pts.append((f"random {k}", dict(I=I * f[0], J=J * f[1], K=K * f[2], Mgl=Mgl * f[3])))
+    return pts
+
+
+def _uhf(u: np.ndarray, dt: float, i0: int, wc: float = 20.0) -> float:
+    from scipy import signal
+    if not np.all(np.isfinite(u)) or i0 >= len(u) - 16:
+        return math.nan
+    sos = signal.butter(2, wc / (2 * math.pi), fs=1 / dt, output="sos")
+    hf = u - signal.sosfiltfilt(sos, u)
+    return float(np.sqrt(np.mean(hf[i0:] ** 2)))
+
+
+def run_check(config: dict, nominal: dict, *, uncertainty: float, frictions=(), n_random: int = 8,
+              idle: float = 3.0, dwell: float = 2.5, lag: float = 1e-3, delay: int = 2, seed: int = 1,
+              substeps: int = 4) -> CheckResult:
+    """Simulate the designed configuration `config` (a resolved mapping) on the scenario above."""
+    from ..controller import Controller
+    from ..config import theta_bounds_from_ranges
+
+    dt = float(config["simulation"]["dt"])
+    limit = float(config["controller"]["torque_limit"])
+    counts = int(config["plant"]["encoder_counts_per_rev"])
+    noise = float(config["plant"]["measurement_noise_std"])
+    I0, J0, K0, M0 = (nominal[k] for k in ("I", "J", "K", "Mgl"))
+    T = rules.fastest_move(I0, J0, K0, M0, 0.5 * limit)
+    res = CheckResult(move_time=T)
+    if not math.isfinite(T):
+        return res
+    n = int(round((idle + T + dwell) / dt))
+    t = np.arange(n) * dt
+    yd = rules.poly9(0.0, 1.0, T, t - idle)
+    moving = (t >= idle) & (t < idle + T)
+    i_res = int(math.ceil((idle + T + 0.5) / dt))
+
+    cases = []
+    for fr in [{}] + [dict(f) for f in frictions if f]:
+        for label, p in _points(I0, J0, K0, M0, uncertainty, n_random, seed):
+            cases.append((label, p, fr))
+    N = len(cases)
+    P = {k: np.array([c[1][k] for c in cases]) for k in ("I", "J", "K", "Mgl")}
+    b1 = np.array([c[2].get("link_viscous_friction", 0.0) for c in cases])
+    b2 = np.array([c[2].get("motor_viscous_friction", 0.0) for c in cases])
+    Fc = np.array([c[2].get("motor_coulomb_friction", 0.0) for c in cases])
+    D = np.array([c[2].get("transmission_damping", 0.0) for c in cases])
+    vc = 1e-3
+
+    def rhs(x, tau):
+        spring = P["K"] * (x[0] - x[2]) + D * (x[1] - x[3])
+        fr = b2 * x[3] + Fc * np.tanh(x[3] / vc)
+        return np.array([x[1], -(P["Mgl"] * np.sin(x[0]) + spring + b1 * x[1]) / P["I"], x[3],
+                         (tau + spring - fr) / P["J"]])
+
+    ctrls = [Controller(config) for _ in range(N)]
+    order = ctrls[0].reference_order
+    lo, hi = (np.array(v) for v in zip(*theta_bounds_from_ranges(config["controller"]["parameter_ranges"])))
+    tol = 1e-9 * np.maximum(np.abs(hi), 1e-12)
+    rng = np.random.default_rng(seed + 1000)
+    x = np.zeros((4, N))
+    tau = np.zeros(N)
+    line = np.zeros((delay + 1, N))
+    q = 2 * math.pi / counts if counts > 0 else 0.0
+    h = dt / substeps
+    E = np.empty((n, N))
+    U = np.empty((n, N))
+    on_bound = np.zeros(N)
+    faults = np.zeros(N, int)
+    alive = np.ones(N, bool)
+    a_half, a_full = (math.exp(-0.5 * h / lag), math.exp(-h / lag)) if lag > 0 else (0.0, 0.0)
+    u = np.zeros(N)
+    for k in range(n):
+        E[k] = x[0] - yd[k, 0]
+        a = x[0] + noise * rng.standard_normal(N)
+        if q > 0:
+            a = np.floor(a / q + 0.5) * q
+        line = np.roll(line, 1, axis=0)
+        line[0] = a
+        y = line[delay] if k >= delay else line[k]
+        ref = yd[k, :order + 1]
+        for i, c in enumerate(ctrls):
+            if alive[i]:
+                u[i] = c.step(float(y[i]), *ref)
+                if c.status != 0:
+                    faults[i] += 1
+                th = c.theta_hat
+                if np.any((th <= lo + tol) | (th >= hi - tol)):
+                    on_bound[i] += 1
+        for _ in range(substeps):
+            if lag > 0:
+                t0, tm, t1 = tau, u + (tau - u) * a_half, u + (tau - u) * a_full
+            else:
+                t0 = tm = t1 = u
+            k1 = rhs(x, t0)
+            k2 = rhs(x + 0.5 * h * k1, tm)
+            k3 = rhs(x + 0.5 * h * k2, tm)
+            k4 = rhs(x + h * k3, t1)
+            x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            tau = t1
+        U[k] = u
+        bad = ~np.isfinite(x).all(axis=0) | (np.abs(E[k]) > 10.0)
+        if bad.any():
+            alive &= ~bad
+            x[:, bad] = 0.0
+    for c in ctrls:
+        c.close()
+    i_sat = int(0.5 / dt)
+    for i, (label, p, fr) in enumerate(cases):
+        e, uu = E[:, i], U[:, i]
+        finite = bool(alive[i] and np.all(np.isfinite(e)) and np.all(np.isfinite(uu)))
+        res.runs.append(RunFigures(
+            label=label, plant=p, friction=fr,
+            max_e_move=float(np.max(np.abs(e[moving]))) if finite else math.inf,
+            residual=float(np.max(np.abs(e[i_res:]))) if finite else math.inf,
+            u_hf=_uhf(uu, dt, i_res) if finite else math.inf,
+            saturated=int(np.sum(np.abs(uu[i_sat:]) >= limit * (1 - 1e-9))),
+            on_bound=float(on_bound[i] / n), faults=int(faults[i]), finite=finite,
+            lost=(not finite) or bool(np.max(np.abs(e)) > LOST_LINK)))
+    return res

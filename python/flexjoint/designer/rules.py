@@ -1,0 +1,107 @@
+"""The design rules of `flexjoint.design` (docs/design.md): from the plant's own scales to a kind and its
+gains. Every number here is a scale of the plant, the sensor, the torque limit or the sample rate, or a
+ratio stated (with the measurement behind it) in docs/design.md; nothing is a table of tuned cases.
+
+Scales (nominal plant I, J, K, Mgl; relative half-width u of the box):
+
+    theta            = [I + J, Mgl J/K, Mgl, I J/K]
+    w_r              = sqrt(K (1/I + 1/J))                        nominal resonance
+    w_rmin, w_rmax   = sqrt(theta1 / theta4) at the box's extremes lowest / highest resonance
+    T_move           fastest degree-9 rest-to-rest move of 1 rad whose nominal inverse dynamics stays
+                     within 50 % of the torque limit; w_move = 2 pi / T_move
+    w_nyq            = pi / dt
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+POLY9 = np.array([0, 0, 0, 0, 0, 126, -420, 540, -315, 70], float)
+PAPER = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0, torque_limit=20.0)   # the plant the shipped aof gains belong to
+
+# Ratios of the rules (docs/design.md says where each comes from)
+DOB_OBSERVER_RATIO = 1.0 / 3.0      # w_o = w_rmin / 3           (docs/dob.md's rule)
+DOB_FEEDBACK_RATIO = 0.4            # w_c <= 0.4 w_rmin          (docs/dob.md's rule)
+DOB_DAMPING = 0.2                   # zeta_c = zeta_o            (docs/dob.md's rule)
+NOISE_SHARE = 0.7                   # the rule's nominal u noise band <= 0.7 x the target (corners are louder)
+NYQUIST_SHARE = 0.25                # no rate of the rules above pi / (4 dt)
+NOISE_GAIN = 0.5                    # u HF ~ NOISE_GAIN (I + J) w_c^2 sigma_eff (the aof's rough scale)
+AUTO_RATIO = 2.0                    # dob iff 0.4 w_rmin >= AUTO_RATIO w_move (docs/design.md)
+UHF_TARGET = 0.005                  # the issue's u HF RMS target: 0.5 % of the torque limit
+
+
+def theta_of(I, J, K, Mgl) -> list[float]:
+    return [I + J, Mgl * J / K, Mgl, I * J / K]
+
+
+def box(I, J, K, Mgl, u) -> dict:
+    return {"I": [I * (1 - u), I * (1 + u)], "J": [J * (1 - u), J * (1 + u)],
+            "K": [K * (1 - u), K * (1 + u)], "Mgl": [Mgl * (1 - u), Mgl * (1 + u)]}
+
+
+def resonances(I, J, K, Mgl, u) -> tuple[float, float, float]:
+    """(w_r nominal, w_rmin, w_rmax) with the theta box of parameter_ranges (what the dob computes)."""
+    b = box(I, J, K, Mgl, u)
+    th1 = (b["I"][0] + b["J"][0], b["I"][1] + b["J"][1])
+    th4 = (b["I"][0] * b["J"][0] / b["K"][1], b["I"][1] * b["J"][1] / b["K"][0])
+    return math.sqrt(K * (1 / I + 1 / J)), math.sqrt(th1[0] / th4[1]), math.sqrt(th1[1] / th4[0])
+
+
+def poly9(a: float, b: float, T: float, t: np.ndarray) -> np.ndarray:
+    """y_d^(0..4) (shape (len(t), 5)) of the rest-to-rest degree-9 move a -> b in T (t from its start)."""
+    t = np.asarray(t, float)
+    s = np.clip(t / T, 0.0, 1.0)
+    out = np.zeros((len(t), 5))
+    c = POLY9.copy()
+    for k in range(5):
+        out[:, k] = np.polynomial.polynomial.polyval(s, c) / T ** k
+        c = np.polynomial.polynomial.polyder(c)
+    out *= (b - a)
+    out[:, 0] += a
+    inside = (t > 0) & (t < T)
+    out[~inside, 1:] = 0.0
+    return out
+
+
+def inverse_dynamics(I, J, K, Mgl, yd: np.ndarray, b1=0.0, b2=0.0, Fc=0.0, vc=1e-3) -> np.ndarray:
+    """u of eq. (1) (with the friction terms of the check's plant) along y_d^(0..4) (rows)."""
+    y, y1, y2, y3, y4 = yd.T
+    s, c = np.sin(y), np.cos(y)
+    q2d = y1 + (I * y3 + Mgl * c * y1 + b1 * y2) / K
+    q2dd = y2 + (I * y4 + Mgl * (c * y2 - s * y1 * y1) + b1 * y3) / K
+    return J * q2dd + I * y2 + b1 * y1 + Mgl * s + b2 * q2d + Fc * np.tanh(q2d / vc)
+
+
+def fastest_move(I, J, K, Mgl, torque: float, distance: float = 1.0) -> float:
+    """Shortest duration of the degree-9 move 0 -> distance whose nominal inverse dynamics stays within
+    `torque` (bisection on 400 points of the move); inf if even 60 s does not fit (gravity alone)."""
+    t01 = np.linspace(0.0, 1.0, 400)
+
+    def peak(T):
+        return float(np.max(np.abs(inverse_dynamics(I, J, K, Mgl, poly9(0.0, distance, T, t01 * T)))))
+
+    lo, hi = 1e-3, 60.0
+    if peak(hi) > torque:
+        return math.inf
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if peak(mid) > torque else (lo, mid)
+    return hi
+
+
+def noise_sigma(counts: int, noise: float) -> float:
+    """The measurement's effective noise: Gaussian std and the quantizer's q / sqrt(12)."""
+    q = 2 * math.pi / counts if counts > 0 else 0.0
+    return math.sqrt(noise ** 2 + q ** 2 / 12.0)
+
+
+def noise_bandwidth(M: float, sigma: float, limit: float) -> float:
+    """The feedback radius whose u HF RMS reaches the target, UHF_TARGET limit = NOISE_GAIN M w^2 sigma."""
+    if sigma <= 0:
+        return math.inf
+    return math.sqrt(UHF_TARGET * limit / (NOISE_GAIN * M * sigma))
+
+
+def choose_kind(w_rmin: float, w_move: float) -> str:
+    return "dob" if DOB_FEEDBACK_RATIO * w_rmin >= AUTO_RATIO * w_move else "aof"
