@@ -180,40 +180,45 @@ def design(I, J, K, Mgl, *, uncertainty=0.3, encoder_counts_per_rev=65536, measu
 
 
 def _dob_gains(I, J, K, Mgl, u, sigma, limit, w_rmin, w_nyq, frictions, reasons, dt, scales) -> dict:
-    """docs/dob.md's rule (w_o = w_rmin / 3, w_c = 0.4 w_rmin), both scaled down together by the largest
-    factor in (0, 1] whose noise band of u on the nominal plant (linear analysis with the check's 1 ms
-    lag and 2 samples of delay, noise sigma) stays within the target."""
+    """docs/dob.md's rule (w_o = w_rmin / 3, w_c = 0.4 w_rmin, damping 0.2), the damping lowered where the
+    noise band of u on the nominal plant (linear analysis with the check's 1 ms lag and 2 samples of
+    delay, noise sigma) would pass NOISE_SHARE x the target."""
     from ..report import dob_analysis as da
     model = (I, J, K, Mgl)
     tmin, tmax = _theta_box(I, J, K, Mgl, u)
     truth = dict(I=I, J=J, K=K, Mgl=Mgl)
     target = rules.UHF_TARGET * limit
 
-    def noise(f):
-        d = da.gains(model, dt, f * rules.DOB_FEEDBACK_RATIO * w_rmin, f * rules.DOB_OBSERVER_RATIO * w_rmin,
-                     rules.DOB_DAMPING, rules.DOB_DAMPING, theta_min=tmin, theta_max=tmax)
+    w_c = min(rules.DOB_FEEDBACK_RATIO * w_rmin, rules.NYQUIST_SHARE * w_nyq)
+    w_o = min(rules.DOB_OBSERVER_RATIO * w_rmin, rules.NYQUIST_SHARE * w_nyq)
+
+    def noise(z):
+        d = da.gains(model, dt, w_c, w_o, z, z, theta_min=tmin, theta_max=tmax)
         return da.u_noise_rms(d, model, truth, sigma, lag=1e-3, delay=2, nfreq=600), d
 
-    f_hi = min(1.0, rules.NYQUIST_SHARE * w_nyq / (rules.DOB_FEEDBACK_RATIO * w_rmin))
-    n_hi, d = noise(f_hi)
-    f = f_hi
-    if n_hi > rules.NOISE_SHARE * target:
-        lo, hi = 0.02, f_hi
-        for _ in range(14):
-            mid = math.sqrt(lo * hi)
-            lo, hi = (mid, hi) if noise(mid)[0] <= rules.NOISE_SHARE * target else (lo, mid)
-        f = lo
-        n_hi, d = noise(f)
-    w_c, w_o = f * rules.DOB_FEEDBACK_RATIO * w_rmin, f * rules.DOB_OBSERVER_RATIO * w_rmin
+    # the noise band of u comes from the damping the loop adds to the elastic mode (measured with the
+    # linear analysis: at K = 4000 w_c 0.4 -> 1 x the rule moves it by 1 %, the damping 0.05 -> 0.2 by 2.5x):
+    # the rule's damping, lowered where the nominal band would pass NOISE_SHARE x the target
+    z = rules.DOB_DAMPING
+    n_z, d = noise(z)
+    if n_z > rules.NOISE_SHARE * target:
+        lo, hi = rules.DOB_DAMPING_MIN, z
+        if noise(lo)[0] > rules.NOISE_SHARE * target:
+            z = lo
+        else:
+            for _ in range(10):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if noise(mid)[0] <= rules.NOISE_SHARE * target else (lo, mid)
+            z = lo
+        n_z, d = noise(z)
     margin, where = da.robust_margin(d, model, da.corners(I, J, K, Mgl, u), lag=1e-3, delay=2)
-    reasons.append(f"dob: w_o = {f:.3g} x w_rmin / 3 = {w_o:.4g} rad/s, w_c = {f:.3g} x 0.4 w_rmin = {w_c:.4g} "
-                   f"rad/s (factor {f:.3g}: the largest <= 1 whose nominal u noise band, {n_hi:.3g} N m, is within "
-                   f"{rules.NOISE_SHARE:g} x the target {target:.3g} N m); damping {rules.DOB_DAMPING:g}; worst "
+    reasons.append(f"dob: w_o = w_rmin / 3 = {w_o:.4g} rad/s, w_c = 0.4 w_rmin = {w_c:.4g} rad/s; damping of the "
+                   f"elastic pairs {z:.3g} (the rule's {rules.DOB_DAMPING:g}, lowered until the nominal noise band "
+                   f"of u, {n_z:.3g} N m, is within {rules.NOISE_SHARE:g} x the target {target:.3g} N m); worst "
                    f"max Re(s) over the 16 corners (lag 1 ms, delay 2, 0 and 1 rad) {margin:.3g} 1/s")
     scales["dob_margin"] = margin
-    scales["dob_noise"] = n_hi
-    g = {"bandwidth": w_c, "observer_bandwidth": w_o, "damping": rules.DOB_DAMPING,
-         "observer_damping": rules.DOB_DAMPING, "sensor": "link", "adaptation": 1}
+    scales["dob_noise"] = n_z
+    g = {"bandwidth": w_c, "observer_bandwidth": w_o, "damping": z, "observer_damping": z, "sensor": "link", "adaptation": 1}
     if frictions:
         b = max(f.get("motor_viscous_friction", 0.0) + f.get("link_viscous_friction", 0.0) for f in frictions)
         fc = max(f.get("motor_coulomb_friction", 0.0) for f in frictions)

@@ -80,30 +80,55 @@ def _uhf(u: np.ndarray, dt: float, i0: int, wc: float = 20.0) -> float:
 
 def run_check(config: dict, nominal: dict, *, uncertainty: float, frictions=(), n_random: int = 8,
               idle: float = 3.0, dwell: float = 2.5, lag: float = 1e-3, delay: int = 2, seed: int = 1,
-              substeps: int = 4) -> CheckResult:
-    """Simulate the designed configuration `config` (a resolved mapping) on the scenario above."""
-    from ..controller import Controller
-    from ..config import theta_bounds_from_ranges
-
+              workers: int = 2) -> CheckResult:
+    """Simulate the designed configuration `config` (a resolved mapping) on the scenario above; the runs
+    are split over `workers` processes (1: in this one)."""
     dt = float(config["simulation"]["dt"])
     limit = float(config["controller"]["torque_limit"])
-    counts = int(config["plant"]["encoder_counts_per_rev"])
-    noise = float(config["plant"]["measurement_noise_std"])
     I0, J0, K0, M0 = (nominal[k] for k in ("I", "J", "K", "Mgl"))
     T = rules.fastest_move(I0, J0, K0, M0, 0.5 * limit)
     res = CheckResult(move_time=T)
     if not math.isfinite(T):
         return res
+    cases = []
+    for fr in [{}] + [dict(f) for f in frictions if f]:
+        for label, p in _points(I0, J0, K0, M0, uncertainty, n_random, seed):
+            cases.append((label, p, fr))
+    args = dict(idle=idle, dwell=dwell, lag=lag, delay=delay, T=T)
+    if workers > 1 and len(cases) > 4:
+        import concurrent.futures as cf
+        import multiprocessing as mp
+        chunks = [cases[i::workers] for i in range(workers)]
+        with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+            parts = list(ex.map(_run_cases, [config] * workers, chunks, [args] * workers,
+                                [seed + 1000 + i for i in range(workers)]))
+        runs = [r for part in parts for r in part]
+        rank = {(c[0], tuple(sorted(c[2].items()))): i for i, c in enumerate(cases)}
+        runs.sort(key=lambda r: rank[(r.label, tuple(sorted(r.friction.items())))])
+        res.runs = runs
+    else:
+        res.runs = _run_cases(config, cases, args, seed + 1000)
+    return res
+
+
+def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
+    import ctypes
+
+    from .. import _lib
+    from ..config import Config, theta_bounds_from_ranges
+    from ..controller import Controller
+
+    idle, dwell, lag, delay, T = (args[k] for k in ("idle", "dwell", "lag", "delay", "T"))
+    dt = float(config["simulation"]["dt"])
+    limit = float(config["controller"]["torque_limit"])
+    counts = int(config["plant"]["encoder_counts_per_rev"])
+    noise = float(config["plant"]["measurement_noise_std"])
     n = int(round((idle + T + dwell) / dt))
     t = np.arange(n) * dt
     yd = rules.poly9(0.0, 1.0, T, t - idle)
     moving = (t >= idle) & (t < idle + T)
     i_res = int(math.ceil((idle + T + 0.5) / dt))
 
-    cases = []
-    for fr in [{}] + [dict(f) for f in frictions if f]:
-        for label, p in _points(I0, J0, K0, M0, uncertainty, n_random, seed):
-            cases.append((label, p, fr))
     N = len(cases)
     P = {k: np.array([c[1][k] for c in cases]) for k in ("I", "J", "K", "Mgl")}
     b1 = np.array([c[2].get("link_viscous_friction", 0.0) for c in cases])
@@ -111,46 +136,80 @@ def run_check(config: dict, nominal: dict, *, uncertainty: float, frictions=(), 
     Fc = np.array([c[2].get("motor_coulomb_friction", 0.0) for c in cases])
     D = np.array([c[2].get("transmission_damping", 0.0) for c in cases])
     vc = 1e-3
+    iI, iJ, Kp, Mp = 1.0 / P["I"], 1.0 / P["J"], P["K"], P["Mgl"]
+    has_fc = bool(np.any(Fc))
+    # RK4 sub-steps: the fastest mode (the resonance at the stiffest point, the Coulomb slope Fc / (v_c J))
+    # times the sub-step within 1 (RK4 is stable to 2.8 and accurate to ~1e-4 per step there)
+    w_fast = float(np.max(np.sqrt(Kp * (iI + iJ))))
+    if has_fc:
+        w_fast = max(w_fast, float(np.max(Fc * iJ / vc)))
+    substeps = max(1, int(math.ceil(w_fast * dt / 0.5)))
 
     def rhs(x, tau):
-        spring = P["K"] * (x[0] - x[2]) + D * (x[1] - x[3])
-        fr = b2 * x[3] + Fc * np.tanh(x[3] / vc)
-        return np.array([x[1], -(P["Mgl"] * np.sin(x[0]) + spring + b1 * x[1]) / P["I"], x[3],
-                         (tau + spring - fr) / P["J"]])
+        spring = Kp * (x[0] - x[2]) + D * (x[1] - x[3])
+        fr = b2 * x[3] + (Fc * np.tanh(x[3] / vc) if has_fc else 0.0)
+        out = np.empty_like(x)
+        out[0] = x[1]
+        out[1] = -(Mp * np.sin(x[0]) + spring + b1 * x[1]) * iI
+        out[2] = x[3]
+        out[3] = (tau + spring - fr) * iJ
+        return out
 
-    ctrls = [Controller(config) for _ in range(N)]
+    cfg = Config(config)
+    ctrls = [Controller(cfg) for _ in range(N)]
     order = ctrls[0].reference_order
+    # the controller component's C call directly (Controller.step checks each argument; these are ours)
+    step = _lib.fj_ctrl_step
+    calls = []
+    for c in ctrls:
+        inp, out = _lib.CtrlInput(), _lib.CtrlOutput()
+        calls.append((inp, out, (c.handle, ctypes.byref(inp), ctypes.sizeof(inp), ctypes.byref(out),
+                                 ctypes.sizeof(out))))
     lo, hi = (np.array(v) for v in zip(*theta_bounds_from_ranges(config["controller"]["parameter_ranges"])))
     tol = 1e-9 * np.maximum(np.abs(hi), 1e-12)
-    rng = np.random.default_rng(seed + 1000)
+    rng = np.random.default_rng(seed)
     x = np.zeros((4, N))
     tau = np.zeros(N)
-    line = np.zeros((delay + 1, N))
+    ring = np.zeros((delay + 1, N))
     q = 2 * math.pi / counts if counts > 0 else 0.0
     h = dt / substeps
     E = np.empty((n, N))
     U = np.empty((n, N))
     on_bound = np.zeros(N)
+    samples_bound = 0
     faults = np.zeros(N, int)
     alive = np.ones(N, bool)
     a_half, a_full = (math.exp(-0.5 * h / lag), math.exp(-h / lag)) if lag > 0 else (0.0, 0.0)
     u = np.zeros(N)
+    noise_all = noise * rng.standard_normal((n, N)) if noise > 0 else np.zeros((n, N))
     for k in range(n):
         E[k] = x[0] - yd[k, 0]
-        a = x[0] + noise * rng.standard_normal(N)
+        a = x[0] + noise_all[k]
         if q > 0:
             a = np.floor(a / q + 0.5) * q
-        line = np.roll(line, 1, axis=0)
-        line[0] = a
-        y = line[delay] if k >= delay else line[k]
-        ref = yd[k, :order + 1]
-        for i, c in enumerate(ctrls):
-            if alive[i]:
-                u[i] = c.step(float(y[i]), *ref)
-                if c.status != 0:
-                    faults[i] += 1
-                th = c.theta_hat
-                if np.any((th <= lo + tol) | (th >= hi - tol)):
+        ring[k % (delay + 1)] = a
+        y = ring[(k - delay) % (delay + 1)] if k >= delay else ring[0]
+        ref = [float(v) for v in yd[k, :order + 1]] + [0.0] * (4 - order)
+        ys = y.tolist()
+        count_bound = k % 10 == 0
+        if count_bound:
+            samples_bound += 1
+        for i in range(N):
+            if not alive[i]:
+                continue
+            inp, out, cargs = calls[i]
+            inp.y = ys[i]
+            inp.y_ref[:] = ref
+            st = step(*cargs)
+            if st < 0:
+                faults[i] += 1
+                continue
+            u[i] = out.u
+            if out.status != 0:
+                faults[i] += 1
+            if count_bound:
+                th = out.theta_hat[:4]
+                if any(th[j] <= lo[j] + tol[j] or th[j] >= hi[j] - tol[j] for j in range(4)):
                     on_bound[i] += 1
         for _ in range(substeps):
             if lag > 0:
@@ -164,22 +223,25 @@ def run_check(config: dict, nominal: dict, *, uncertainty: float, frictions=(), 
             x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
             tau = t1
         U[k] = u
-        bad = ~np.isfinite(x).all(axis=0) | (np.abs(E[k]) > 10.0)
-        if bad.any():
-            alive &= ~bad
-            x[:, bad] = 0.0
+        if k % 50 == 0:
+            bad = ~np.isfinite(x).all(axis=0) | (np.abs(x[0] - yd[k, 0]) > 10.0)
+            if bad.any():
+                alive &= ~bad
+                x[:, bad] = 0.0
+                u[bad] = math.nan
     for c in ctrls:
         c.close()
     i_sat = int(0.5 / dt)
+    runs = []
     for i, (label, p, fr) in enumerate(cases):
         e, uu = E[:, i], U[:, i]
         finite = bool(alive[i] and np.all(np.isfinite(e)) and np.all(np.isfinite(uu)))
-        res.runs.append(RunFigures(
+        runs.append(RunFigures(
             label=label, plant=p, friction=fr,
             max_e_move=float(np.max(np.abs(e[moving]))) if finite else math.inf,
             residual=float(np.max(np.abs(e[i_res:]))) if finite else math.inf,
             u_hf=_uhf(uu, dt, i_res) if finite else math.inf,
             saturated=int(np.sum(np.abs(uu[i_sat:]) >= limit * (1 - 1e-9))),
-            on_bound=float(on_bound[i] / n), faults=int(faults[i]), finite=finite,
+            on_bound=float(on_bound[i] / max(samples_bound, 1)), faults=int(faults[i]), finite=finite,
             lost=(not finite) or bool(np.max(np.abs(e)) > LOST_LINK)))
-    return res
+    return runs
