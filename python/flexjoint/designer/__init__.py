@@ -42,13 +42,14 @@ class Design:
     reasons: list = field(default_factory=list)
     figures: object = None
     unmet: list = field(default_factory=list)
+    source: dict = field(default_factory=dict, repr=False)   # the keys design set (what the TOML holds)
 
     @property
     def ok(self) -> bool:
         return not self.unmet
 
     def to_toml(self) -> str:
-        return _toml(self.config.data, self)
+        return _toml(self.source, self)
 
     def save(self, path) -> Path:
         from .._io import atomic_write
@@ -170,7 +171,7 @@ def design(I, J, K, Mgl, *, uncertainty=0.3, encoder_counts_per_rev=65536, measu
     except ConfigError as exc:   # a rule produced a key out of its range: a plant the rules cannot serve
         pre_unmet.append(f"the rules give an invalid configuration for this plant ({exc})")
         cfg = None
-    d = Design(config=cfg, kind=chosen, scales=scales, reasons=reasons, unmet=list(pre_unmet))
+    d = Design(config=cfg, kind=chosen, scales=scales, reasons=reasons, unmet=list(pre_unmet), source=data)
     if check and cfg is not None and not pre_unmet:
         from .check import run_check
         d.figures = run_check(cfg.data, dict(I=I, J=J, K=K, Mgl=Mgl), uncertainty=u, frictions=frictions,
@@ -329,7 +330,7 @@ def _fmt(v) -> str:
     if isinstance(v, int):
         return str(v)
     if isinstance(v, float):
-        return repr(float(f"{v:.10g}")) if math.isfinite(v) else ("inf" if v > 0 else "-inf" if v < 0 else "nan")
+        return repr(float(v)) if math.isfinite(v) else ("inf" if v > 0 else "-inf" if v < 0 else "nan")
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):

@@ -28,7 +28,7 @@ DOB_DAMPING_MIN = 0.03              # the noise rule lowers the damping no furth
 NOISE_SHARE = 0.7                   # the rule's nominal u noise band <= 0.7 x the target (corners are louder)
 NYQUIST_SHARE = 0.25                # no rate of the rules above pi / (4 dt)
 NOISE_GAIN = 0.5                    # u HF ~ NOISE_GAIN (I + J) w_c^2 sigma_eff (the aof's rough scale)
-AUTO_RATIO = 2.0                    # dob iff 0.4 w_rmin >= AUTO_RATIO w_move (docs/design.md)
+AUTO_RATIO = 2.0                    # dob iff w_rmin >= AUTO_RATIO w_move (docs/design.md)
 UHF_TARGET = 0.005                  # the issue's u HF RMS target: 0.5 % of the torque limit
 
 
@@ -105,4 +105,7 @@ def noise_bandwidth(M: float, sigma: float, limit: float) -> float:
 
 
 def choose_kind(w_rmin: float, w_move: float) -> str:
-    return "dob" if DOB_FEEDBACK_RATIO * w_rmin >= AUTO_RATIO * w_move else "aof"
+    """dob where the lowest resonance over the box is at least AUTO_RATIO x the move's frequency 2 pi / T_move
+    (docs/design.md: the paper plant, 0.83x, has no robust dob; K = 400, 4000 and the horizontal joint, 2.5-12x,
+    are where the aof needs an observer at 1.7-2.2x the resonance and its noise band is prohibitive)."""
+    return "dob" if w_rmin >= AUTO_RATIO * w_move else "aof"

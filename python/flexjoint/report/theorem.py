@@ -173,8 +173,7 @@ def check_gains(config) -> dict:
         say(f"Sampled loop linearized at the origin (nominal plant, every supervisor rung): spectral radius "
             f"{worst:.6g}, i.e. max Re = {m:.4g} 1/s: {verdict}. The design assumes the nominal model: a plant "
             "off nominal moves these poles (simulate the uncertainty you expect).")
-        if ranges:
-            _lqg_corners(cfg.data, d, out, say)
+        _lqg_corners(cfg.data, d, out, say)
     elif kind == "dob":
         _check_dob(cfg.data, out, say)
     elif kind == "aof":
@@ -204,11 +203,16 @@ def _lqg_corners(data: dict, d, out: dict, say) -> None:
     from . import dob_analysis as da
     g = dict(phi=d.phi, gu=d.gu, gg=d.gg, F=d.feedback[0], L=d.kalman, sensor=0, dt=d.dt)
     model = (d.I, d.J, d.K, d.Mgl)
-    worst, where = da.robust_margin(g, model, _box(data["controller"]["parameter_ranges"]), lag=0.0,
+    ranges = data["controller"].get("parameter_ranges")
+    what = "controller.parameter_ranges"
+    if not ranges:   # the lqg needs none; the corners of +-20 % show how far its nominal model carries
+        ranges = {k: [0.8 * v, 1.2 * v] for k, v in zip(("I", "J", "K", "Mgl"), model)}
+        what = "+-20 % of the nominal I, J, K, Mgl (no parameter_ranges given)"
+    worst, where = da.robust_margin(g, model, _box(ranges), lag=0.0,
                                     delay=int(data["plant"].get("measurement_delay", 0)), angles=(0.0,))
     out["corners_max_real_eigenvalue"] = worst
     p, _ = where
-    say(f"Over the 16 corners of controller.parameter_ranges (the lqg keeps its nominal model): worst max Re = "
+    say(f"Over the 16 corners of {what} (the lqg keeps its nominal model): worst max Re = "
         f"{worst:.4g} 1/s at I = {p['I']:.4g}, J = {p['J']:.4g}, K = {p['K']:.4g}, Mgl = {p['Mgl']:.4g}: "
         + ("stable at every corner." if worst < 0 else "UNSTABLE at that corner: the known-model design does not "
            "hold over this box (use aof or dob, flexjoint design)."))
@@ -216,7 +220,7 @@ def _lqg_corners(data: dict, d, out: dict, say) -> None:
 
 def _check_dob(data: dict, out: dict, say) -> None:
     """Robust stability of the dob's sampled loop over the box corners (docs/dob.md's analysis): 1 ms torque
-    lag, the configured delay (at least 1), gravity stiffness at 0 and 1 rad; the nominal noise band of u."""
+    lag, the configured delay (at least 2, the issue's scenario), gravity stiffness at 0 and 1 rad; the nominal noise band of u."""
     import math
 
     from ..config import theta_bounds_from_ranges
@@ -236,7 +240,7 @@ def _check_dob(data: dict, out: dict, say) -> None:
     say(f"dob: feedback Butterworth-2 of radius w_c = {g['wc']:.4g} rad/s, observer Butterworth-3 of radius "
         f"w_o = {g['wo']:.4g} rad/s (elastic pairs at max(w_r, 1.5 w), damping {g['zc']:.3g} / {g['zo']:.3g}); "
         f"resonance {g['wr']:.4g} rad/s, the lowest over the box {g['wrmin']:.4g} rad/s")
-    delay = max(1, int(plant.get("measurement_delay", 0)))
+    delay = max(2, int(plant.get("measurement_delay", 0)))   # issue 21: 2 samples of delay, 1 ms lag
     plants = _box(ranges) if ranges else [dict(zip(("I", "J", "K", "Mgl"), model))]
     worst, (p, q0) = da.robust_margin(g, model, plants, lag=1e-3, delay=delay, angles=(0.0, 1.0))
     out["max_real_eigenvalue"] = worst
