@@ -80,7 +80,7 @@ def _uhf(u: np.ndarray, dt: float, i0: int, wc: float = 20.0) -> float:
 
 def run_check(config: dict, nominal: dict, *, uncertainty: float, frictions=(), n_random: int = 8,
               idle: float = 3.0, dwell: float = 2.5, lag: float = 1e-3, delay: int = 2, seed: int = 1,
-              workers: int = 2) -> CheckResult:
+              workers: int = 1) -> CheckResult:
     """Simulate the designed configuration `config` (a resolved mapping) on the scenario above; the runs
     are split over `workers` processes (1: in this one)."""
     dt = float(config["simulation"]["dt"])
@@ -160,13 +160,13 @@ def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
     order = ctrls[0].reference_order
     # the controller component's C call directly (Controller.step checks each argument; these are ours)
     step = _lib.fj_ctrl_step
-    calls = []
-    for c in ctrls:
-        inp, out = _lib.CtrlInput(), _lib.CtrlOutput()
-        calls.append((inp, out, (c.handle, ctypes.byref(inp), ctypes.sizeof(inp), ctypes.byref(out),
-                                 ctypes.sizeof(out))))
+    inp = _lib.CtrlInput()      # one input for every controller: the reference is the same, y is set per run
+    pin, isz = ctypes.byref(inp), ctypes.sizeof(inp)
+    outs = [_lib.CtrlOutput() for _ in ctrls]
+    cargs = [(c.handle, pin, isz, ctypes.byref(o), ctypes.sizeof(o)) for c, o in zip(ctrls, outs)]
     lo, hi = (np.array(v) for v in zip(*theta_bounds_from_ranges(config["controller"]["parameter_ranges"])))
     tol = 1e-9 * np.maximum(np.abs(hi), 1e-12)
+    lo_t, hi_t = (lo + tol).tolist(), (hi - tol).tolist()
     rng = np.random.default_rng(seed)
     x = np.zeros((4, N))
     tau = np.zeros(N)
@@ -175,42 +175,41 @@ def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
     h = dt / substeps
     E = np.empty((n, N))
     U = np.empty((n, N))
-    on_bound = np.zeros(N)
+    on_bound = [0] * N
     samples_bound = 0
-    faults = np.zeros(N, int)
-    alive = np.ones(N, bool)
+    faults = [0] * N
+    live = list(range(N))
     a_half, a_full = (math.exp(-0.5 * h / lag), math.exp(-h / lag)) if lag > 0 else (0.0, 0.0)
+    ul = [0.0] * N
     u = np.zeros(N)
     noise_all = noise * rng.standard_normal((n, N)) if noise > 0 else np.zeros((n, N))
+    refs = np.zeros((n, 5))
+    refs[:, :order + 1] = yd[:, :order + 1]
+    refs = refs.tolist()
     for k in range(n):
         E[k] = x[0] - yd[k, 0]
         a = x[0] + noise_all[k]
         if q > 0:
             a = np.floor(a / q + 0.5) * q
         ring[k % (delay + 1)] = a
-        y = ring[(k - delay) % (delay + 1)] if k >= delay else ring[0]
-        ref = [float(v) for v in yd[k, :order + 1]] + [0.0] * (4 - order)
-        ys = y.tolist()
+        ys = (ring[(k - delay) % (delay + 1)] if k >= delay else ring[0]).tolist()
+        inp.y_ref[:] = refs[k]
         count_bound = k % 10 == 0
-        if count_bound:
-            samples_bound += 1
-        for i in range(N):
-            if not alive[i]:
-                continue
-            inp, out, cargs = calls[i]
+        samples_bound += count_bound
+        for i in live:
             inp.y = ys[i]
-            inp.y_ref[:] = ref
-            st = step(*cargs)
-            if st < 0:
+            if step(*cargs[i]) < 0:
                 faults[i] += 1
                 continue
-            u[i] = out.u
-            if out.status != 0:
+            o = outs[i]
+            ul[i] = o.u
+            if o.status:
                 faults[i] += 1
             if count_bound:
-                th = out.theta_hat[:4]
-                if any(th[j] <= lo[j] + tol[j] or th[j] >= hi[j] - tol[j] for j in range(4)):
+                th = o.theta_hat
+                if any(th[j] <= lo_t[j] or th[j] >= hi_t[j] for j in range(4)):
                     on_bound[i] += 1
+        u = np.array(ul)
         for _ in range(substeps):
             if lag > 0:
                 t0, tm, t1 = tau, u + (tau - u) * a_half, u + (tau - u) * a_full
@@ -226,16 +225,19 @@ def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
         if k % 50 == 0:
             bad = ~np.isfinite(x).all(axis=0) | (np.abs(x[0] - yd[k, 0]) > 10.0)
             if bad.any():
-                alive &= ~bad
+                dead = set(np.flatnonzero(bad).tolist())
+                live = [i for i in live if i not in dead]
                 x[:, bad] = 0.0
-                u[bad] = math.nan
+                for i in dead:
+                    ul[i] = math.nan
     for c in ctrls:
         c.close()
     i_sat = int(0.5 / dt)
+    live_set = set(live)
     runs = []
     for i, (label, p, fr) in enumerate(cases):
         e, uu = E[:, i], U[:, i]
-        finite = bool(alive[i] and np.all(np.isfinite(e)) and np.all(np.isfinite(uu)))
+        finite = bool(i in live_set and np.all(np.isfinite(e)) and np.all(np.isfinite(uu)))
         runs.append(RunFigures(
             label=label, plant=p, friction=fr,
             max_e_move=float(np.max(np.abs(e[moving]))) if finite else math.inf,
