@@ -43,21 +43,24 @@ def test_auto_kind_follows_the_resonance_rule(plant, kind):
 
 
 def test_dob_gains_scale_with_the_plant_and_keep_the_noise_band():
-    """The rule's radii are the box's lowest resonance times the ratios, lowered together only where the
-    nominal noise band of u would pass the target (linear analysis)."""
+    """The rule's radii are the box's lowest resonance times the ratios; the elastic pairs' damping is
+    lowered only where the nominal noise band of u would pass the target (linear analysis)."""
     from flexjoint.report import dob_analysis as da
     for I, J, K, Mgl, limit in (K4000, HORIZONTAL, (0.8, 0.4, 400.0, 8.0, 20.0)):
         d = flexjoint.design(I, J, K, Mgl, torque_limit=limit, check=False)
         g = d.config.data["controller"]["dob"]
         w_rmin = d.scales["resonance_min"]
-        assert g["bandwidth"] <= 0.4 * w_rmin * (1 + 1e-12)
+        assert g["bandwidth"] == pytest.approx(0.4 * w_rmin)
         assert g["observer_bandwidth"] / g["bandwidth"] == pytest.approx(rules.DOB_OBSERVER_RATIO / rules.DOB_FEEDBACK_RATIO)
         assert d.scales["dob_noise"] <= rules.UHF_TARGET * limit
         assert d.scales["dob_margin"] < 0   # stable at every corner (lag 1 ms, delay 2)
-    # doubling the noise lowers the radii at K = 4000 (where the rule is noise-bound), not at K = 400
-    a = flexjoint.design(*K4000[:4], check=False).config.data["controller"]["dob"]["bandwidth"]
-    b = flexjoint.design(*K4000[:4], measurement_noise_std=4e-4, check=False).config.data["controller"]["dob"]["bandwidth"]
-    assert b < 0.8 * a
+    # 4x the noise lowers the damping at K = 4000 (where the rule's 0.2 is noise-bound), not at K = 400
+    def damping(K, noise):
+        return flexjoint.design(0.8, 0.4, K, 8.0, measurement_noise_std=noise, check=False).config.data[
+            "controller"]["dob"]["damping"]
+    assert damping(4000.0, 1e-4) < rules.DOB_DAMPING
+    assert damping(4000.0, 4e-4) < 0.8 * damping(4000.0, 1e-4)
+    assert damping(400.0, 1e-4) == rules.DOB_DAMPING
 
 
 def test_package_analysis_matches_the_tests_reference():
