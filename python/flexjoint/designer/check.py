@@ -6,7 +6,8 @@ controller component, one sample at a time) against a plant of its own, vectoriz
     T tau' = u - tau          (first-order torque lag, exact over each RK4 sub-step; T = 0: tau = u)
 
 classic RK4 with 4 sub-steps per sample, u held over the sample; the reading q1 plus Gaussian noise,
-quantized to the encoder's counts, delayed by a whole number of samples. v_c = 1e-3 rad/s.
+quantized to the encoder's counts, delayed by a whole number of samples. v_c = 1e-2 rad/s (the dob's
+coulomb_velocity default; 1e-3 needs 8 RK4 sub-steps per sample on a 0.3 kg m^2 motor and 4x the time).
 
 Scenario of each run (issue 21): at rest at 0 for `idle` s, then the fastest degree-9 move 0 -> 1 rad for
 50 % of the torque limit on the nominal plant, then `dwell` s at rest. Runs: the 16 corners of the
@@ -135,7 +136,7 @@ def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
     b2 = np.array([c[2].get("motor_viscous_friction", 0.0) for c in cases])
     Fc = np.array([c[2].get("motor_coulomb_friction", 0.0) for c in cases])
     D = np.array([c[2].get("transmission_damping", 0.0) for c in cases])
-    vc = 1e-3
+    vc = 1e-2   # the Coulomb tanh regularization [rad/s] (the dob's coulomb_velocity default)
     iI, iJ, Kp, Mp = 1.0 / P["I"], 1.0 / P["J"], P["K"], P["Mgl"]
     has_fc = bool(np.any(Fc))
     # RK4 sub-steps: the fastest mode (the resonance at the stiffest point, the Coulomb slope Fc / (v_c J))
