@@ -270,7 +270,7 @@ def _check_aof(data: dict, out: dict, say) -> None:
     res = [math.sqrt(k * (1 / i + 1 / j)) for i in ranges["I"] for j in ranges["J"] for k in ranges["K"]]
     b0 = [k / (i * j) for i in ranges["I"] for j in ranges["J"] for k in ranges["K"]]
     th4 = [i * j / k for i in ranges["I"] for j in ranges["J"] for k in ranges["K"]]
-    b0c = 1.0 / (0.5 * (min(th4) + max(th4)))
+    b0c = 1.0 / math.sqrt(min(th4) * max(th4))   # theta_c starts at the box's geometric centre (aof.hpp 5.)
     lo, hi = min(b0) / b0c, max(b0) / b0c
     out["b0_ratio"] = [lo, hi]
     say(f"aof: resonance sqrt(K (1/I + 1/J)) over the box {min(res):.4g}-{max(res):.4g} rad/s; observer radii "
