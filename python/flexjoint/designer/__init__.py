@@ -294,18 +294,23 @@ def _unmet(d: Design) -> list[str]:
         out.append(f"residual from 0.5 s after arrival {r:.3g} rad > {TARGETS['residual']:g} rad: the "
                    f"disturbance observer of {_observer_radius(d):.3g} rad/s settles the move's model error too "
                    f"slowly (lowest resonance {sc['resonance_min']:.3g} rad/s)")
-    uh = f.worst("u_hf")
+    uh, uhf = f.worst("u_hf", False), f.worst("u_hf", True)
     if uh > TARGETS["u_hf"] * limit:
         out.append(f"u HF RMS {uh:.3g} N m > {TARGETS['u_hf'] * limit:.3g} N m ({100 * TARGETS['u_hf']:g} % of the "
-                   f"limit): the noise {sc['noise_sigma']:.3g} rad through a loop of {w_c:.3g} rad/s")
+                   f"limit) without friction: the noise {sc['noise_sigma']:.3g} rad through the loop's damping of "
+                   f"the elastic mode (nominal {sc.get('dob_noise', math.nan):.3g} N m in the linear analysis; "
+                   f"the worst point of the box is louder)")
+    elif uhf > TARGETS["u_hf"] * limit:
+        out.append(f"u HF RMS {uhf:.3g} N m > {TARGETS['u_hf'] * limit:.3g} N m with friction (without: {uh:.3g}): "
+                   f"the motor's Coulomb friction at rest makes the observer's disturbance switch with the noise")
     sat = max(r.saturated for r in f.runs)
     if sat > TARGETS["saturated"]:
         out.append(f"{sat} samples at the torque limit after 0.5 s (worst run): the move or the friction needs "
                    f"more than the limit {limit:g} N m at some point of the box")
-    ob = f.worst("on_bound", False)
+    ob = f.worst("on_bound", None, interior=True)
     if ob > TARGETS["on_bound"]:
         out.append(f"theta_hat on a bound {100 * ob:.0f} % of the time > {100 * TARGETS['on_bound']:g} % (worst "
-                   f"run; at the corners the truth itself is on the box)")
+                   f"run with the truth inside the box: the nominal plant and the random points)")
     return out
 
 
@@ -378,11 +383,12 @@ def _table(d: Design) -> str:
             ("residual from 0.5 s after arrival [rad]", "residual", TARGETS["residual"]),
             ("u HF RMS [N m]", "u_hf", TARGETS["u_hf"] * lim),
             ("saturated samples after 0.5 s", "saturated", 0),
-            ("theta_hat on a bound [share]", "on_bound", TARGETS["on_bound"])]
+            ("theta_hat on a bound [share, inside]", "on_bound", TARGETS["on_bound"])]
     has_fr = any(r.friction for r in f.runs)
     for name, attr, target in rows:
-        w = f.worst(attr, False)
-        wf = f.worst(attr, True) if has_fr else math.nan
+        inner = attr == "on_bound"   # the target holds where the truth is inside the box
+        w = f.worst(attr, False, inner)
+        wf = f.worst(attr, True, inner) if has_fr else math.nan
         out.append(f"  {name:<38} {w:>10.3g} {(f'{wf:.3g}' if has_fr else '-'):>17} {target:>10.3g}  "
                    f"{'yes' if w <= target else 'NO'}")
     lost = sum(r.lost for r in f.runs)

@@ -51,8 +51,11 @@ class CheckResult:
     move_time: float = math.nan
     targets: dict = field(default_factory=dict)
 
-    def worst(self, attr: str, friction: bool | None = None) -> float:
-        vals = [getattr(r, attr) for r in self.runs if friction is None or bool(r.friction) == friction]
+    def worst(self, attr: str, friction: bool | None = None, interior: bool = False) -> float:
+        """The worst figure over the runs (friction None: all; True / False: with / without; interior:
+        the nominal and the random points only, where the truth lies inside the box)."""
+        vals = [getattr(r, attr) for r in self.runs if (friction is None or bool(r.friction) == friction)
+                and not (interior and r.label.startswith("corner"))]
         vals = [v for v in vals if v is not None and not (isinstance(v, float) and math.isnan(v))]
         return max(vals) if vals else math.nan
 

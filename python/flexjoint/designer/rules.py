@@ -25,7 +25,8 @@ DOB_OBSERVER_RATIO = 1.0 / 3.0      # w_o = w_rmin / 3           (docs/dob.md's 
 DOB_FEEDBACK_RATIO = 0.4            # w_c <= 0.4 w_rmin          (docs/dob.md's rule)
 DOB_DAMPING = 0.2                   # zeta_c = zeta_o            (docs/dob.md's rule)
 DOB_DAMPING_MIN = 0.03              # the noise rule lowers the damping no further
-NOISE_SHARE = 0.7                   # the rule's nominal u noise band <= 0.7 x the target (corners are louder)
+NOISE_SHARE = 0.55                  # the nominal u noise band <= 0.55 x the target: the check's worst point of
+                                    # the box at K = 4000 was 1.68x the nominal (0.119 vs 0.071 N m at 0.7)
 NYQUIST_SHARE = 0.25                # no rate of the rules above pi / (4 dt)
 NOISE_GAIN = 0.5                    # u HF ~ NOISE_GAIN (I + J) w_c^2 sigma_eff (the aof's rough scale)
 AUTO_RATIO = 2.0                    # dob iff w_rmin >= AUTO_RATIO w_move (docs/design.md)
