@@ -1,9 +1,10 @@
 """`flexjoint.design`: from a joint's I, J, K, Mgl (with the uncertainty, the sensor, the torque limit,
 the sample period and the friction) to a complete, checked controller configuration.
 
+>>> import flexjoint
 >>> d = flexjoint.design(0.8, 0.4, 4000.0, 8.0, check=False)
 >>> d.kind, d.config.data["controller"]["dob"]["bandwidth"]      # doctest: +SKIP
-('dob', 26.4)
+('dob', 26.379...)
 >>> d.save("my_joint.toml")                                        # doctest: +SKIP
 
 The rules (which kind, which gains, from which scale) are in `rules.py` and docs/design.md; the check
