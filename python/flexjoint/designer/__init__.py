@@ -286,21 +286,31 @@ def _unmet(d: Design) -> list[str]:
     w_c = _feedback_radius(d)
     e = f.worst("max_e_move", False)
     if e > TARGETS["max_e_move"]:
-        out.append(f"max |e| during the move {e:.3g} rad > {TARGETS['max_e_move']:g} rad (worst without friction): "
-                   f"the {100 * _u(d):.0f} % model error of the move's feedforward is rejected by a feedback of "
-                   f"{w_c:.3g} rad/s (the lowest resonance {sc['resonance_min']:.3g} rad/s over the box bounds it); "
-                   f"needs a faster loop or a narrower box")
+        if d.kind == "dob":
+            out.append(f"max |e| during the move {e:.3g} rad > {TARGETS['max_e_move']:g} rad (worst without "
+                       f"friction): the {100 * _u(d):.0f} % model error of the move's feedforward is rejected by a "
+                       f"feedback of {w_c:.3g} rad/s (0.4 x the lowest resonance {sc['resonance_min']:.3g} rad/s "
+                       f"over the box); needs a stiffer joint, a narrower box or a slower move")
+        else:
+            out.append(f"max |e| during the move {e:.3g} rad > {TARGETS['max_e_move']:g} rad (worst without "
+                       f"friction): the aof's gains (the paper plant's, chosen on the sine class, docs/hardware.md) "
+                       f"on a move after an idle start; the lowest resonance {sc['resonance_min']:.3g} rad/s lies "
+                       f"inside the move's band ({sc['move_bandwidth']:.3g} rad/s)")
     r = f.worst("residual", False)
     if r > TARGETS["residual"]:
         out.append(f"residual from 0.5 s after arrival {r:.3g} rad > {TARGETS['residual']:g} rad: the "
-                   f"disturbance observer of {_observer_radius(d):.3g} rad/s settles the move's model error too "
-                   f"slowly (lowest resonance {sc['resonance_min']:.3g} rad/s)")
+                   + (f"disturbance observer of {_observer_radius(d):.3g} rad/s (w_rmin / 3) settles the move's "
+                      f"model error too slowly" if d.kind == "dob" else
+                      f"aof's estimate and feedback model are still off after the move (observer "
+                      f"{_observer_radius(d):.3g} rad/s)"))
     uh, uhf = f.worst("u_hf", False), f.worst("u_hf", True)
     if uh > TARGETS["u_hf"] * limit:
         out.append(f"u HF RMS {uh:.3g} N m > {TARGETS['u_hf'] * limit:.3g} N m ({100 * TARGETS['u_hf']:g} % of the "
-                   f"limit) without friction: the noise {sc['noise_sigma']:.3g} rad through the loop's damping of "
-                   f"the elastic mode (nominal {sc.get('dob_noise', math.nan):.3g} N m in the linear analysis; "
-                   f"the worst point of the box is louder)")
+                   f"limit) without friction: the noise {sc['noise_sigma']:.3g} rad "
+                   + (f"through the loop's damping of the elastic mode (nominal {sc.get('dob_noise', math.nan):.3g} "
+                      f"N m in the linear analysis; the worst point of the box is louder)" if d.kind == "dob" else
+                      "through the aof's observer chain (it estimates the third derivative of y) and its "
+                      "rejecting gains after the move"))
     elif uhf > TARGETS["u_hf"] * limit:
         out.append(f"u HF RMS {uhf:.3g} N m > {TARGETS['u_hf'] * limit:.3g} N m with friction (without: {uh:.3g}): "
                    f"the motor's Coulomb friction at rest makes the observer's disturbance switch with the noise")
