@@ -210,7 +210,7 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
     angles: "link" (q1), "motor" (q2) or "both"; default: what the log has.
     fit: the friction terms to estimate (subset of D, b1, b2, Fc; default all that the sensors give);
     holdout: the trailing fraction of the log kept for validation (0 < holdout < 0.9).
-    bandwidth: the filter bandwidth in Hz (default min(25 Hz, sample rate / 20))."""
+    bandwidth: the filter bandwidth in Hz (default: twice the torque's 99.5 % power frequency, at most fs / 20)."""
     import time
     t0 = time.perf_counter()
     if not 0.0 < float(holdout) < 0.9:
@@ -229,7 +229,7 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
         lg.q2 = None
     notes = list(lg.notes)
     fs = 1.0 / lg.dt
-    fc = float(bandwidth) if bandwidth is not None else min(25.0, fs / 20.0)
+    fc = float(bandwidth) if bandwidth is not None else _bandwidth(lg)
     # no excitation: say which
     uu = lg.u[np.isfinite(lg.u)]
     if uu.size == 0 or float(np.ptp(uu)) <= 1e-12 * max(1.0, float(np.max(np.abs(uu)))):
@@ -259,14 +259,14 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
     n_fit = int(round((1.0 - holdout) * lg.n))
     rows_fit = F.usable & (idx < n_fit)
     rows_hold = F.usable & (idx >= n_fit)
-    if rows_fit.sum() < 20 * F.edge:
+    if rows_fit.sum() < 10 * F.edge:
         raise LogError(f"log {lg.source!r}: too few usable samples for the fit ({int(rows_fit.sum())} after drop-outs, "
-                       f"clipping and the filter's edges; need {20 * F.edge}); a longer log or fewer drop-outs")
+                       f"clipping and the filter's edges; need {10 * F.edge}); a longer log or fewer drop-outs")
     res = _solve(F, lg, sensors, rows_fit, fit, offsets, notes)
     p, se, cov, free, Jr, r, P = res
     ident = Identification(params=p, se=se, cov=cov, free=free, sensors=sensors, dt=lg.dt, bandwidth=fc, notes=notes)
     # identifiability: singular values of the relative sensitivity
-    scale = np.array([max(abs(p[k]), 1e-12) for k in free])
+    scale = np.array([1e-3 if k in ("c1", "c2") else max(abs(p[k]), 1e-12) for k in free])
     sv_u, sv, vt = np.linalg.svd(Jr * scale, full_matrices=False)
     ident.singular_values = sv
     v = vt[-1]
@@ -355,7 +355,7 @@ def _solve(F, lg, sensors, rows, fit, offsets, notes):
         # the sign of the motor velocity from the model, then solve again (twice is enough)
         for _ in range(2):
             p = P.params(x)
-            P.SG = _link_sign(F, lg, p, rows)
+            P.SG = _link_sign(F, lg, p, rows, P.vc)
             x, _ = P.solve(x)
     p = P.params(x)
     if sensors == "both" and "c1" in free and abs(p["Mgl"]) > 0:
@@ -377,12 +377,25 @@ def _solve(F, lg, sensors, rows, fit, offsets, notes):
     return p, se, cov, free, Jr, r, P
 
 
-def _link_sign(F, lg, p, rows):
+def _bandwidth(lg) -> float:
+    """The default filter bandwidth: twice the frequency below which 99.5 % of the torque's variance lies
+    (the angles carry only noise above the excitation; the noise of the differentiated angles grows as
+    the bandwidth^(k + 1/2), and noise in the regressors biases the estimates towards 0), at most fs / 20."""
+    u = lg.u[np.isfinite(lg.u)]
+    u = u - u.mean()
+    spec = np.abs(np.fft.rfft(u)) ** 2
+    f = np.fft.rfftfreq(len(u), lg.dt)
+    c = np.cumsum(spec[1:]) / max(spec[1:].sum(), 1e-300)
+    f995 = float(f[1:][min(np.searchsorted(c, 0.995), len(c) - 1)])
+    return float(min(max(2.0 * f995, 20.0 / (len(u) * lg.dt)), 0.05 / lg.dt))
+
+
+def _link_sign(F, lg, p, rows, vc):
     q1f = F.lp(lg.q1)
     sf, cf = F.lp(np.sin(lg.q1)), F.lp(np.cos(lg.q1))
     G1 = p["Mgl"] * (math.cos(p["c1"]) * F.d(sf, 1) - math.sin(p["c1"]) * F.d(cf, 1))
     v = F.d(q1f, 1) + (p["I"] * F.d(q1f, 3) + G1 + p["b1"] * F.d(q1f, 2)) / p["K"]
-    return F.lp(np.sign(np.nan_to_num(v)))[rows]
+    return F.lp(np.tanh(np.nan_to_num(v) / vc))[rows]
 
 
 def _validate(ident, F, lg, P, sensors, rows_hold, n_fit):
@@ -404,7 +417,7 @@ def _validate(ident, F, lg, P, sensors, rows_hold, n_fit):
     for a, b in F.segs:
         a = max(a, n_fit) + F.edge
         b = b - F.edge
-        if b - a < 10 * F.edge:
+        if b - a < 2 * F.edge:
             continue
         x0 = [q1f[a], v1[a], q2f[a], v2[a]]
         xs = _sim.simulate(p, lg.u[a:b], lg.dt, x0)
@@ -417,11 +430,11 @@ def _validate(ident, F, lg, P, sensors, rows_hold, n_fit):
         ident.nrmse = float(np.linalg.norm(m - s) / max(np.linalg.norm(m - m.mean()), 1e-300))
         if not math.isfinite(ident.nrmse):
             ident.nrmse = math.inf
-    if rows_hold.sum() > 50 * F.edge:
+    if rows_hold.sum() > 4 * F.edge:
         Ph = _fit.Problem(F, lg, sensors, rows_hold, P.free, P.fixed, 1e-3)
         Ph.scale_link, Ph.scale_motor = P.scale_link, P.scale_motor
         if sensors == "link" and "Fc" in P.free:
-            Ph.SG = _link_sign(F, lg, p, rows_hold)
+            Ph.SG = _link_sign(F, lg, p, rows_hold, P.vc)
         x = np.array([p[k] for k in P.free])
         r = Ph.residual(x)
         if sensors == "both":

@@ -4,9 +4,10 @@ Every term of the model is passed through the same zero-phase low-pass L (Butter
 backward), and the derivatives are central differences of the filtered angles, so the filtered equations
 
     L[I q1'' + Mgl sin(q1 - c1) + K (q1 - q2 - (c1 - c2)) + D (q1' - q2') + b1 q1'] = 0
-    L[J q2'' - K (q1 - q2 - (c1 - c2)) - D (q1' - q2') + b2 q2' + Fc sgn(q2')]     = L[u]
+    L[J q2'' - K (q1 - q2 - (c1 - c2)) - D (q1' - q2') + b2 q2' + Fc tanh(q2'/vc)] = L[u]
 
-hold exactly for the true parameters up to the measurement noise. With both angles they are linear in
+(vc = 1e-3 rad/s: the Coulomb term regularized as the simulators do it, so the stick phases follow
+the same law) hold exactly for the true parameters up to the measurement noise. With both angles they are linear in
 [I, J, K, Mgl cos c1, Mgl sin c1, K (c1 - c2), D, b1, b2, Fc]; with the link angle only, q2 is eliminated
 (D = 0): q2 = q1 + (I q1'' + G + b1 q1') / K with G = Mgl sin(q1 - c1), and the motor equation becomes a
 4th-order equation in q1, nonlinear in the physical parameters, solved by Gauss-Newton
@@ -44,7 +45,7 @@ class Filtered:
         if not 0 < fc < 0.45 * fs:
             raise ValueError(f"filter bandwidth {fc} Hz: need 0 < bandwidth < 0.45 x the sample rate ({0.45 * fs:.4g} Hz)")
         self.fc = fc
-        self.edge = int(math.ceil(2.0 * fs / fc)) + derivs + 2
+        self.edge = int(math.ceil(5.0 * fs / fc)) + derivs + 2
         self.sos = signal.butter(4, fc, fs=fs, output="sos")
         finite = np.isfinite(log.u)
         for q in (log.q1, log.q2):
@@ -63,7 +64,7 @@ class Filtered:
     def lp(self, x):
         out = np.full(self.n, np.nan)
         for a, b in self.segs:
-            out[a:b] = signal.sosfiltfilt(self.sos, x[a:b])
+            out[a:b] = signal.sosfiltfilt(self.sos, x[a:b], padlen=min(b - a - 1, 2 * self.edge))
         return out
 
     def d(self, xf, k):
@@ -110,6 +111,7 @@ class Problem:
     def __init__(self, F: Filtered, log, sensors: str, rows: np.ndarray, free: list[str], fixed: dict,
                  vc_sign: float):
         self.F, self.sensors, self.rows, self.free, self.fixed = F, sensors, rows, list(free), dict(fixed)
+        self.vc = vc_sign
         lp, d = F.lp, F.d
         U = lp(held_u(np.nan_to_num(log.u)))[rows]
         self.U = U
@@ -120,7 +122,7 @@ class Problem:
             self.V1, self.V2 = V1f[rows], V2f[rows]
             self.DQ = (q1f - q2f)[rows]
             self.S, self.C = lp(np.sin(log.q1))[rows], lp(np.cos(log.q1))[rows]
-            self.SG = lp(np.sign(np.nan_to_num(V2f)))[rows]
+            self.SG = lp(np.tanh(np.nan_to_num(V2f) / vc_sign))[rows]
         else:
             q1f = lp(log.q1)
             self.q1f = q1f
@@ -129,7 +131,7 @@ class Problem:
             self.S = [sf[rows]] + [d(sf, k)[rows] for k in (1, 2)]
             self.C = [cf[rows]] + [d(cf, k)[rows] for k in (1, 2)]
             self._V = d(q1f, 1)[rows]
-            self.SG = lp(np.sign(np.nan_to_num(d(q1f, 1))))[rows]
+            self.SG = lp(np.tanh(np.nan_to_num(d(q1f, 1)) / vc_sign))[rows]
         self.scale_link = self.scale_motor = 1.0
 
     def params(self, x):
