@@ -56,6 +56,8 @@ def _parser() -> argparse.ArgumentParser:
                    add_help=False)
     sub.add_parser("sweep-plot", help="pictures of a sweep directory (see flexjoint sweep-plot --help)",
                    add_help=False)
+    sub.add_parser("identify", help="the joint's parameters, friction and intervals from a log "
+                                    "(see flexjoint identify --help)", add_help=False)
     sub.add_parser("keys", help="the configuration keys: type, default, unit, range, meaning "
                                 "(see flexjoint keys --help)", add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
@@ -158,7 +160,7 @@ def _plot(run, path) -> None:
 
 SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint._bench", "check-gains": "flexjoint.report.theorem",
                "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
-               "sweep-plot": "flexjoint.sweep.plots", "keys": "flexjoint.keys"}
+               "sweep-plot": "flexjoint.sweep.plots", "keys": "flexjoint.keys", "identify": "flexjoint.identify.cli"}
 
 
 class _QuietStdout:

@@ -170,7 +170,8 @@ def _whiteness(e: np.ndarray, u: np.ndarray, lags: int = WHITE_LAGS) -> dict:
     e = e - e.mean()
     u = u - u.mean()
     n = len(e)
-    if n < 4 * lags or not np.any(e) or not np.any(u):
+    lags = max(5, min(lags, n // 8))
+    if n < 40 or not np.any(e) or not np.any(u):
         return {}
 
     def xc(a, b, k):
