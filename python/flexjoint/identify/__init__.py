@@ -23,6 +23,7 @@ PLANT_KEYS = {"I": "I", "J": "J", "K": "K", "Mgl": "Mgl", "b1": "link_viscous_fr
               "b2": "motor_viscous_friction", "Fc": "motor_coulomb_friction", "D": "transmission_damping"}
 FRICTION = ("D", "b1", "b2", "Fc")
 WHITE_LAGS = 25
+WHITE_DECIMATION = 1.0   # one residual sample per 1 / bandwidth
 Z95 = 1.959963984540054
 
 
@@ -170,8 +171,8 @@ def _whiteness(e: np.ndarray, u: np.ndarray, lags: int = WHITE_LAGS) -> dict:
     e = e - e.mean()
     u = u - u.mean()
     n = len(e)
-    lags = max(5, min(lags, n // 8))
-    if n < 40 or not np.any(e) or not np.any(u):
+    lags = max(3, min(lags, n // 8))
+    if n < 24 or not np.any(e) or not np.any(u):
         return {}
 
     def xc(a, b, k):
@@ -438,12 +439,22 @@ def _validate(ident, F, lg, P, sensors, rows_hold, n_fit):
             Ph.SG = _link_sign(F, lg, p, rows_hold, P.vc)
         x = np.array([p[k] for k in P.free])
         r = Ph.residual(x)
-        if sensors == "both":
-            r = r[len(r) // 2:]     # the motor equation: the one the torque drives
-        # the filter's correlation removed by taking one sample per filter memory (fs / (2 fc))
-        m = max(int(round(1.0 / (2.0 * F.fc * lg.dt))), 1)
+        # the filter's correlation removed by taking one sample per filter memory (fs / fc)
+        m = max(int(round(WHITE_DECIMATION / (F.fc * lg.dt))), 1)
         u = Ph.U
-        # decimate only within contiguous stretches of the held-out rows
         keep = np.flatnonzero(rows_hold)
         take = (keep - keep[0]) % m == 0
-        ident.whiteness = _whiteness(r[take], u[take])
+        tests = {}
+        if sensors == "both":   # each equation: the link one sees what acts on the link (a second mode)
+            nh = len(r) // 2
+            tests["link"], tests["motor"] = _whiteness(r[:nh][take], u[take]), _whiteness(r[nh:][take], u[take])
+        else:
+            tests["motor"] = _whiteness(r[take], u[take])
+        tests = {k: v for k, v in tests.items() if v}
+        if tests:
+            worst = max(tests, key=lambda k: tests[k]["auto_chi2"] / tests[k]["auto_limit"])
+            w = dict(tests[worst])
+            w["equation"] = worst
+            w["white"] = all(v["white"] for v in tests.values())
+            w["by_equation"] = {k: (v["auto_chi2"], v["auto_limit"], v["cross_max"], v["cross_limit"]) for k, v in tests.items()}
+            ident.whiteness = w

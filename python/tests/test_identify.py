@@ -1,0 +1,147 @@
+"""flexjoint.identify / flexjoint identify (issue 22, item 2 and the core of item 3): recovery of the
+joint's parameters from a log of a plant simulated independently (verification/ident_logs.py), the
+intervals, the held-out validation, the whiteness flag on an unmodelled resonance, the bad-data refusals
+and the command end to end."""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexjoint
+from flexjoint.identify import LogError, identify
+from verification import ident_logs as L
+
+TRUE = L.PAPER
+
+
+@pytest.fixture(scope="module")
+def paper_log():
+    return L.make_log(TRUE, duration=20.0, seed=1)
+
+
+@pytest.fixture(scope="module")
+def paper_ident(paper_log):
+    return identify(paper_log)
+
+
+def test_recovers_the_paper_plant_from_both_angles(paper_ident):
+    r = paper_ident
+    for k in ("I", "J", "K", "Mgl"):
+        assert abs(r.params[k] / TRUE[k] - 1) < 0.03, (k, r.params[k])
+    for k in ("D", "b1", "b2"):
+        assert abs(r.params[k] / TRUE[k] - 1) < 0.10, (k, r.params[k])
+    assert abs(r.params["Fc"] - TRUE["Fc"]) < max(0.2 * TRUE["Fc"], 0.02)
+    assert r.nrmse <= 0.02
+
+
+def test_intervals_contain_the_truth(paper_ident):
+    for k in ("I", "J", "K", "Mgl", "D", "b1", "b2", "Fc"):
+        lo, hi = paper_ident.interval(k)
+        assert lo <= TRUE[k] <= hi, (k, lo, hi)
+        assert hi - lo < 0.2 * TRUE[k]      # and they say something
+
+
+def test_encoder_offsets_are_estimated(paper_log):
+    log = L.make_log(TRUE, duration=20.0, seed=2, offsets=(0.05, -0.03))
+    r = identify(log)
+    assert abs(r.params["c1"] - 0.05) < 2e-3 and abs(r.params["c2"] + 0.03) < 2e-3
+    for k in ("I", "J", "K", "Mgl"):
+        assert abs(r.params[k] / TRUE[k] - 1) < 0.03, (k, r.params[k])
+    off = identify(log, offsets=False)     # without the offsets the same log gives a wrong plant
+    assert max(abs(off.params[k] / TRUE[k] - 1) for k in ("I", "K", "Mgl")) > 0.03
+
+
+def test_drop_outs_are_cut_out_and_stated(paper_log):
+    log = {k: np.array(v, float) for k, v in paper_log.items() if k != "x"}
+    log["q1"][5000:5040] = np.nan
+    log["u"][9000:9003] = np.nan
+    r = identify(log)
+    assert any("drop-outs" in n for n in r.notes)
+    for k in ("I", "J", "K", "Mgl"):
+        assert abs(r.params[k] / TRUE[k] - 1) < 0.03
+    log["q2"][: len(log["q2"]) * 6 // 10] = np.nan
+    with pytest.raises(LogError, match="NaN or inf"):
+        identify(log)
+
+
+def test_uneven_time_base_refused_or_resampled(paper_log):
+    log = {k: paper_log[k] for k in ("t", "u", "q1", "q2")}
+    t = log["t"] + 3e-4 * np.sin(np.arange(len(log["t"])))
+    bad = dict(log, t=t)
+    with pytest.raises(LogError, match="uneven time base"):
+        identify(bad)
+    r = identify(bad, resample=True)
+    assert any("resampled" in n for n in r.notes)
+    missing = {k: np.delete(v, np.arange(7000, 7010)) for k, v in log.items()}   # missing samples: drop-outs
+    r = identify(missing)
+    assert any("missing samples" in n for n in r.notes)
+
+
+def test_no_excitation_says_which(paper_log):
+    log = {k: paper_log[k] for k in ("t", "u", "q1", "q2")}
+    with pytest.raises(LogError, match="no excitation: the torque u is constant"):
+        identify(dict(log, u=np.full_like(log["u"], 0.3)))
+    with pytest.raises(LogError, match="no excitation: the measured angle moves"):
+        identify(dict(log, q1=np.zeros_like(log["q1"]), q2=np.zeros_like(log["q1"])))
+
+
+def test_clipping_is_excluded_or_refused(paper_log):
+    log = {k: paper_log[k] for k in ("t", "u", "q1", "q2")}
+    lim = np.quantile(np.abs(log["u"]), 0.99)
+    r = identify(dict(log, u=np.clip(log["u"], -lim, lim)))
+    assert any("clipped" in n for n in r.notes)
+    lim = np.quantile(np.abs(log["u"]), 0.5)
+    with pytest.raises(LogError, match="clipped"):
+        identify(dict(log, u=np.clip(log["u"], -lim, lim)))
+
+
+def test_refusals_name_the_problem(paper_log, tmp_path):
+    log = {k: paper_log[k] for k in ("t", "u", "q1", "q2")}
+    with pytest.raises(LogError, match="not increasing"):
+        identify(dict(log, t=log["t"][::-1].copy()))
+    with pytest.raises(LogError, match="motor angle alone is not implemented"):
+        identify({k: log[k] for k in ("t", "u", "q2")})
+    with pytest.raises(LogError, match="no column 'u'"):
+        identify({k: log[k] for k in ("t", "q1")})
+    with pytest.raises(LogError, match="holdout"):
+        identify(log, holdout=0.95)
+    assert issubclass(LogError, flexjoint.ConfigError)
+
+
+def test_unmodelled_resonance_is_flagged(paper_ident):
+    # a second mass (0.1 kg m^2 on 24.7 N m/rad: 2.5 Hz) on the link, not in the model
+    log = L.make_log(TRUE, duration=20.0, seed=3, extra=(0.1, 24.7, 0.02))
+    r = identify(log)
+    assert not r.white
+    chi = r.whiteness["by_equation"]["link"][0]
+    assert chi > 2 * paper_ident.whiteness["by_equation"]["link"][0]
+
+
+def _run(args, cwd):
+    env = dict(os.environ)
+    return subprocess.run([sys.executable, "-m", "flexjoint", "identify", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_command_end_to_end(paper_log, tmp_path):
+    L.write_csv(tmp_path / "log.csv", paper_log)
+    p = _run(["log.csv", "--out", "plant.toml", "--plot", "fit.png"], tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "held-out NRMSE" in p.stdout and (tmp_path / "fit.png").stat().st_size > 0
+    cfg = flexjoint.Config.load(str(tmp_path / "plant.toml"), [])
+    assert abs(cfg.data["plant"]["K"] / TRUE["K"] - 1) < 0.03
+    assert cfg.data["controller"]["parameter_ranges"]["K"][0] <= TRUE["K"]
+    # a bad log: exit 2, one line, nothing written
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,u,q1\n0,1,0\n0.001,1,0\n", encoding="utf-8")
+    p = _run(["bad.csv", "--out", "bad.toml"], tmp_path)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+    assert not (tmp_path / "bad.toml").exists()
+    p = _run(["nope.csv"], tmp_path)
+    assert p.returncode == 2 and "no such file" in p.stderr
