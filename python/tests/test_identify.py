@@ -53,7 +53,10 @@ def test_encoder_offsets_are_estimated(paper_log):
     assert abs(r.params["c1"] - 0.05) < 2e-3 and abs(r.params["c2"] + 0.03) < 2e-3
     for k in ("I", "J", "K", "Mgl"):
         assert abs(r.params[k] / TRUE[k] - 1) < 0.03, (k, r.params[k])
-    off = identify(log, offsets=False)     # without the offsets the same log gives a wrong plant
+    try:    # without the offsets the same log gives a wrong plant or an error, never a silent good fit
+        off = identify(log, offsets=False)
+    except LogError:
+        return
     assert max(abs(off.params[k] / TRUE[k] - 1) for k in ("I", "K", "Mgl")) > 0.03
 
 

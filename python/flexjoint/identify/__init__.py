@@ -105,7 +105,11 @@ class Identification:
                 later.append(f"# {key} = {value!r}   (not a key of this flexjoint's plant yet)")
         lines += later
         rng = self.parameter_ranges()
-        lines += ["", "[controller]", "parameter_ranges = { " + ", ".join(f"{k} = [{v[0]!r}, {v[1]!r}]"
+        q = self.params
+        theta = [q["I"] + q["J"], max(q["Mgl"], 0.0) * q["J"] / q["K"], max(q["Mgl"], 0.0), q["I"] * q["J"] / q["K"]]
+        lines += ["", "[controller]", "# the adaptive controllers' initial estimate theta = [I + J, Mgl J / K, Mgl, I J / K]",
+                  "theta0 = [" + ", ".join(repr(float(v)) for v in theta) + "]",
+                  "parameter_ranges = { " + ", ".join(f"{k} = [{v[0]!r}, {v[1]!r}]"
                                                                      for k, v in rng.items()) + " }"]
         return "\n".join(lines) + "\n"
 

@@ -222,7 +222,7 @@ def prepare(cols: dict, *, source: str = "", resample: bool = False, min_samples
     uf = u[np.isfinite(u)]
     umax = float(np.max(np.abs(uf))) if len(uf) else 0.0
     clipped = np.zeros(len(t), bool)
-    if umax > 0:
+    if umax > 0 and float(np.ptp(uf)) > 1e-12 * umax:
         at = np.isfinite(u) & (np.abs(np.abs(u) - umax) <= 1e-9 * umax)
         if at.mean() >= 0.005:
             if at.mean() > 0.2:
