@@ -147,6 +147,24 @@ def directory(tmp: Path, name: str) -> None:
     (tmp / name).mkdir()
 
 
+def ident_log(tmp: Path, name: str, kind: str = "good") -> None:
+    """A small identification log (CSV t,u,q1,q2) of a made-up signal: good (varied), uneven (jittered
+    time base), constant (no torque excitation), nan (mostly drop-outs)."""
+    import numpy as np
+    n = 2000
+    t = np.arange(n) * 1e-3
+    u = np.sin(2 * np.pi * 1.3 * t) + 0.5 * np.sin(2 * np.pi * 3.1 * t)
+    q1, q2 = 0.1 * np.sin(2 * np.pi * 1.3 * t - 0.3), 0.12 * np.sin(2 * np.pi * 1.3 * t - 0.2)
+    if kind == "uneven":
+        t = t + 3e-4 * np.sin(np.arange(n))
+    elif kind == "constant":
+        u = np.full(n, 0.2)
+    elif kind == "nan":
+        q1[: n * 3 // 4] = np.nan
+    rows = "\n".join(",".join(f"{v:.9g}" for v in r) for r in zip(t, u, q1, q2))
+    (tmp / name).write_text("t,u,q1,q2\n" + rows + "\n")
+
+
 def package_with_library(tmp: Path) -> None:
     """A copy of the package at tmp/pkg/flexjoint with the library beside it, as `pip install .` lays it out: an
     unusable FLEXJOINT_LIBRARY must not fall back to it silently."""
@@ -169,7 +187,7 @@ def fake_library(tmp: Path, name: str, abi: str) -> None:
     subprocess.run(["cc", "-shared", "-fPIC", "-o", str(tmp / name), str(src)], check=True)
 
 
-SETUPS = {f.__name__: f for f in (spec_file, sweep_dir, damage, fifo, text_file, directory, package_with_library,
+SETUPS = {f.__name__: f for f in (spec_file, sweep_dir, damage, fifo, text_file, directory, package_with_library, ident_log,
                                   fake_library)}
 
 

@@ -96,8 +96,10 @@ def surfaces() -> dict[str, set[str]]:
     import flexjoint
     from flexjoint import cli
     from flexjoint.integrations import fmi
+    from flexjoint.identify import cli as identify_cli
     from flexjoint.sweep import cli as sweep_cli, plots, results, spec
     out = {
+        "identify": _options(identify_cli.parser()),
         "sweep": _options(sweep_cli.parser()),
         "sweep-plot": _options(plots.parser()) | {f"--kind={k}" for k in plots.KINDS},
         "export-fmu": _options(fmi.parser()) | {f"--what={k}" for k in fmi.MODELS},
