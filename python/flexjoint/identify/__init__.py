@@ -153,7 +153,7 @@ class Identification:
             ax2.plot(v["t"], v["measured"] - v["simulated"], lw=0.6)
             ax2.set_ylabel("residual [rad]")
             ax2.set_xlabel("t [s]")
-        names = [k for k in self.free if self.params[k] != 0]
+        names = [k for k in self.free if self.params[k] != 0 and k not in ("c1", "c2")]   # offsets: absolute, in the summary
         rel = [self.params[k] for k in names]
         err = [Z95 * self.se[k] for k in names]
         ax3.errorbar(range(len(names)), np.ones(len(names)), yerr=np.abs(np.divide(err, rel)), fmt="o")
