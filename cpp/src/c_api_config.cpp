@@ -256,16 +256,17 @@ constexpr Sizes kSizes[] = {
     only_own(sizeof(fj_ctrl_run_buffers)),
     only_own(sizeof(fj_key_info)),
     only_own(sizeof(fj_output_info)),
+    only_own(sizeof(fj_traj_spec)),  // new in 8.1: fj_traj_* (no 8.0 caller has it)
 };
 constexpr const char* kStructNames[] = {"fj_config",       "fj_sample",           "fj_run_buffers",
                                         "fj_ctrl_input",   "fj_ctrl_output",      "fj_ctrl_run_buffers",
-                                        "fj_key_info",     "fj_output_info"};
+                                        "fj_key_info",     "fj_output_info",      "fj_traj_spec"};
 constexpr std::size_t kOwnSizes[] = {sizeof(fj_config),      sizeof(fj_sample),           sizeof(fj_run_buffers),
                                      sizeof(fj_ctrl_input),  sizeof(fj_ctrl_output),      sizeof(fj_ctrl_run_buffers),
-                                     sizeof(fj_key_info),    sizeof(fj_output_info)};
+                                     sizeof(fj_key_info),    sizeof(fj_output_info),      sizeof(fj_traj_spec)};
 constexpr int kStructCount = static_cast<int>(sizeof(kSizes) / sizeof(kSizes[0]));
 static_assert(sizeof(kStructNames) / sizeof(kStructNames[0]) == kStructCount, "a struct without a name");
-static_assert(FJ_STRUCT_OUTPUT_INFO + 1 == kStructCount, "enum fj_struct and the size table differ");
+static_assert(FJ_STRUCT_TRAJ_SPEC + 1 == kStructCount, "enum fj_struct and the size table differ");
 
 constexpr bool newest_is_own() {
   for (int i = 0; i < kStructCount; ++i)

@@ -2,6 +2,7 @@
 //   c_api_config.cpp   the key table, defaults, conversions fj_config <-> SimConfig, key access, sizes
 //   c_api_sim.cpp      fj_sim_*            c_api_ctrl.cpp   fj_ctrl_*
 //   c_api_misc.cpp     statuses, flags, versions, outputs, canonical form
+//   c_api_traj.cpp     fj_traj_*           (the trajectory generator alone)
 //   c_api_handles.cpp  the table of live heap handles
 // No C++ exception crosses the boundary: every entry point is noexcept and runs its body in guard().
 #pragma once
@@ -138,7 +139,7 @@ void copy_section(const fj_config& src, fj_config* dst, const char* prefix) noex
 // destroyed handle's tag no longer matches, so every later call is refused (FJ_ERR_BAD_HANDLE)
 // instead of reading freed memory. Lookups are lock-free (atomic loads); register and release
 // take a mutex. Slots come in chunks allocated on demand (never freed).
-enum class HandleKind : std::uint64_t { sim = 1, ctrl = 2 };
+enum class HandleKind : std::uint64_t { sim = 1, ctrl = 2, traj = 3 };
 
 struct HandleSlot {
   std::atomic<std::uint64_t> tag{0};

@@ -67,6 +67,10 @@ gtest_discover_tests(test_lqg DISCOVERY_TIMEOUT 60)
 add_executable(test_trajectory test_trajectory.cpp alloc_counter.cpp)
 target_link_libraries(test_trajectory PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_trajectory DISCOVERY_TIMEOUT 60)
+# The trajectory generator's C API (fj_traj_*), against the C++ generator; counts allocations.
+add_executable(test_traj_api test_traj_api.cpp alloc_counter.cpp)
+target_link_libraries(test_traj_api PRIVATE flexjoint flexjoint_core flexjoint_warnings GTest::gtest_main)
+gtest_discover_tests(test_traj_api DISCOVERY_TIMEOUT 60)
 
 # The dob controller (dob.hpp): the NumPy reference's runs (data/dob_reference.inc) and an
 # allocation count of its loop.
@@ -129,7 +133,7 @@ if(FLEXJOINT_TEST_PCH)
       COMMENT "Compiling the test programs' precompiled header into its object (-fpch-codegen)" VERBATIM)
     add_custom_target(flexjoint_test_pch_object DEPENDS ${_fj_pch_object})
   endif()
-  foreach(_t IN LISTS FLEXJOINT_CPP_TESTS ITEMS test_no_alloc test_c_api test_ctrl_api test_lqg test_trajectory test_dob
+  foreach(_t IN LISTS FLEXJOINT_CPP_TESTS ITEMS test_no_alloc test_c_api test_ctrl_api test_lqg test_trajectory test_traj_api test_dob
                           test_config_keys test_handles)
     target_link_libraries(${_t} PRIVATE flexjoint_core)
     target_precompile_headers(${_t} REUSE_FROM flexjoint_test_pch)

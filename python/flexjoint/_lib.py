@@ -208,7 +208,7 @@ del _code, _name, _bit
 
 # Struct ids of fj_struct_size (enum fj_struct).
 STRUCT_CONFIG, STRUCT_SAMPLE, STRUCT_RUN_BUFFERS, STRUCT_CTRL_INPUT, STRUCT_CTRL_OUTPUT, STRUCT_CTRL_RUN_BUFFERS, \
-    STRUCT_KEY_INFO, STRUCT_OUTPUT_INFO = range(8)
+    STRUCT_KEY_INFO, STRUCT_OUTPUT_INFO, STRUCT_TRAJ_SPEC = range(9)
 
 
 def struct_size(which: int, minor: int = -1) -> int:
@@ -493,6 +493,93 @@ fj_ctrl_state_size = _proto("fj_ctrl_state_size", c_int32, CtrlHandle, POINTER(c
 fj_ctrl_get_state = _proto("fj_ctrl_get_state", c_int32, CtrlHandle, _DP, c_size_t)
 fj_ctrl_set_state = _proto("fj_ctrl_set_state", c_int32, CtrlHandle, _DP, c_size_t)
 fj_ctrl_last_error = _proto("fj_ctrl_last_error", c_char_p, CtrlHandle)
+
+# ---- the trajectory generator (fj_traj_*) ------------------------------------------------------------
+TrajHandle = c_void_p
+
+
+class TrajSpec(ctypes.Structure):  # fj_traj_spec (hand-written in flexjoint.h; fj_traj_spec_default fills it)
+    _fields_ = [("abi_version", c_uint32), ("struct_size", c_uint32), ("dt", c_double), ("start", c_double),
+                ("initial_hold", c_double), ("max_velocity", c_double), ("max_acceleration", c_double),
+                ("max_jerk", c_double), ("feasibility", c_int32), ("reserved", c_int32),
+                ("torque_fraction", c_double), ("torque_limit", c_double), ("plant", c_double * 4)]
+
+
+_checked(TrajSpec, STRUCT_TRAJ_SPEC, "fj_traj_spec")
+TRAJ_FEASIBILITY = {"off": 0, "error": 1, "stretch": 2}  # enum fj_traj_feasibility
+TRAJ_BOUNDS = ("none", "duration", "velocity", "acceleration", "jerk", "torque")  # enum fj_traj_bound
+fj_traj_spec_default = _proto("fj_traj_spec_default", c_int32, POINTER(TrajSpec), c_size_t)
+fj_traj_create = _proto("fj_traj_create", c_int32, POINTER(TrajSpec), c_size_t, _DP, c_size_t, _DP, c_size_t, _DP,
+                        c_size_t, POINTER(TrajHandle), c_char_p, c_size_t)
+fj_traj_destroy = _proto("fj_traj_destroy", c_int32, TrajHandle)
+fj_traj_reset = _proto("fj_traj_reset", c_int32, TrajHandle)
+fj_traj_step = _proto("fj_traj_step", c_int32, TrajHandle, _DP, c_size_t)
+fj_traj_sample = _proto("fj_traj_sample", c_int32, TrajHandle, _DP, c_size_t, _DP, c_size_t)
+fj_traj_duration = _proto("fj_traj_duration", c_int32, TrajHandle, _DP)
+fj_traj_move_count = _proto("fj_traj_move_count", c_int32, TrajHandle, POINTER(c_size_t))
+fj_traj_move_info = _proto("fj_traj_move_info", c_int32, TrajHandle, c_size_t, _DP, _DP, _DP, _DP, _IP)
+fj_traj_last_error = _proto("fj_traj_last_error", c_char_p, TrajHandle)
+
+
+def _darr(a):
+    """A pointer to a float64 C-contiguous NumPy array's data (None: NULL)."""
+    return None if a is None or a.size == 0 else a.ctypes.data_as(_DP)
+
+
+def traj_spec_default() -> TrajSpec:
+    spec = TrajSpec()
+    check(fj_traj_spec_default(ctypes.byref(spec), ctypes.sizeof(spec)), what="fj_traj_spec_default")
+    return spec
+
+
+def traj_create(spec: TrajSpec, targets, dwell, durations):
+    """A heap fj_traj of float64 contiguous arrays (one value per move each); ConfigError-style
+    failures raise FlexjointError subclasses through the caller (flexjoint.trajectory)."""
+    from .config import ConfigError  # noqa: PLC0415  (config imports this module)
+    handle = TrajHandle()
+    err = ctypes.create_string_buffer(512)
+    n = targets.size
+    status = fj_traj_create(ctypes.byref(spec), ctypes.sizeof(spec), _darr(targets), n, _darr(dwell),
+                            dwell.size if n else 0, _darr(durations), durations.size if n else 0,
+                            ctypes.byref(handle), err, len(err))
+    if status != OK:
+        raise ConfigError(err.value.decode() or status_string(status), status)
+    return handle
+
+
+def traj_sample(handle, t):
+    import numpy as np  # noqa: PLC0415
+    out = np.empty((t.size, 5))
+    check(fj_traj_sample(handle, _darr(t), t.size, _darr(out), out.size), handle, "sample",
+          last_error=fj_traj_last_error)
+    return out
+
+
+def traj_step(handle):
+    import numpy as np  # noqa: PLC0415
+    out = np.empty(5)
+    check(fj_traj_step(handle, _darr(out), 5), handle, "step", last_error=fj_traj_last_error)
+    return out
+
+
+def traj_duration(handle) -> float:
+    d = c_double()
+    check(fj_traj_duration(handle, ctypes.byref(d)), handle, "duration", last_error=fj_traj_last_error)
+    return d.value
+
+
+def traj_moves(handle) -> list[dict]:
+    n = c_size_t()
+    check(fj_traj_move_count(handle, ctypes.byref(n)), handle, "moves", last_error=fj_traj_last_error)
+    out = []
+    for i in range(n.value):
+        v = [c_double() for _ in range(4)]
+        b = c_int32()
+        check(fj_traj_move_info(handle, i, *(ctypes.byref(x) for x in v), ctypes.byref(b)), handle, "moves",
+              last_error=fj_traj_last_error)
+        out.append({"start_time": v[0].value, "duration": v[1].value, "peak_torque": v[2].value,
+                    "peak_torque_time": v[3].value, "bound": TRAJ_BOUNDS[b.value]})
+    return out
 
 
 def status_string(status: int) -> str:

@@ -425,7 +425,8 @@ enum fj_struct {
     FJ_STRUCT_CTRL_OUTPUT = 4,
     FJ_STRUCT_CTRL_RUN_BUFFERS = 5,
     FJ_STRUCT_KEY_INFO = 6,
-    FJ_STRUCT_OUTPUT_INFO = 7
+    FJ_STRUCT_OUTPUT_INFO = 7,
+    FJ_STRUCT_TRAJ_SPEC = 8
 };
 /** sizeof struct `which` as of ABI FJ_ABI_VERSION.minor (0 <= minor <=
  *  fj_abi_minor(); -1: the library's own). The library accepts exactly these
@@ -683,6 +684,125 @@ FJ_API int32_t fj_ctrl_get_state(const fj_ctrl* ctrl, double* state, size_t len)
 FJ_API int32_t fj_ctrl_set_state(fj_ctrl* ctrl, const double* state, size_t len);
 /** Message of the handle's last failed call ("" if none). */
 FJ_API const char* fj_ctrl_last_error(const fj_ctrl* ctrl);
+
+/* ------------------------------------------------- trajectory generator -- */
+/**
+ * fj_traj: the reference generator alone (trajectory.hpp), for firmware that
+ * feeds fj_ctrl: from a start position, after an initial hold, a list of
+ * moves (waypoint targets, each followed by a dwell); every move is the
+ * rest-to-rest degree-9 profile (y_d^(0..4) continuous, at rest at both
+ * ends), as short as the velocity / acceleration / jerk limits allow, and
+ * checked against the nominal model's torque (the flatness inverse dynamics
+ * of eq. 1) with feasibility = error (refuse, naming the move, its peak
+ * torque and the duration from which it fits) or stretch (slow the move until
+ * its peak torque is torque_fraction x torque_limit).
+ *
+ *     fj_traj_spec spec;  fj_traj_spec_default(&spec, sizeof spec);
+ *     spec.max_velocity = 2.0;  spec.torque_limit = 20.0;
+ *     spec.feasibility = FJ_TRAJ_FEASIBILITY_STRETCH;  spec.torque_fraction = 0.5;
+ *     double targets[] = {1.0, 0.0}, dwell[] = {0.5, 0.5};
+ *     static _Alignas(FJ_TRAJ_STORAGE_ALIGN) unsigned char mem[FJ_TRAJ_STORAGE_BYTES];
+ *     fj_traj* tr;  char err[256];
+ *     fj_traj_init(mem, sizeof mem, &spec, sizeof spec, targets, 2, dwell, 2, NULL, 0, &tr, err, sizeof err);
+ *     for (;;) { double yd[5]; fj_traj_step(tr, yd, 5); ... fj_ctrl_step with yd ... }
+ *
+ * Memory and time: fj_traj_init places it in caller memory (fj_traj_size),
+ * fj_traj_create on the heap (the only allocating call; a handle of the
+ * handle table). init / create / configure plan the moves (milliseconds: the
+ * torque search), no heap in init / configure. fj_traj_reset, fj_traj_step,
+ * fj_traj_sample and the getters never allocate and are O(1) per sample
+ * (step: a cursor; sample: O(1) while t moves forward, else a binary search).
+ * Before the first segment y_d is the start, after the end the last target,
+ * with derivatives 0. At most FJ_TRAJ_MAX_MOVES moves (re-plan a longer
+ * program in pieces).
+ */
+typedef struct fj_traj fj_traj;
+
+#define FJ_TRAJ_MAX_MOVES 32
+/** Upper bounds of fj_traj_size for a static buffer (checked when the library is built). */
+#define FJ_TRAJ_STORAGE_BYTES 12288
+#define FJ_TRAJ_STORAGE_ALIGN 64
+
+/** fj_traj_spec.feasibility */
+enum fj_traj_feasibility {
+    FJ_TRAJ_FEASIBILITY_OFF = 0,     /**< no torque check */
+    FJ_TRAJ_FEASIBILITY_ERROR = 1,   /**< a move that needs more than the limit is refused (FJ_ERR_OUT_OF_RANGE + message) */
+    FJ_TRAJ_FEASIBILITY_STRETCH = 2  /**< such a move is slowed until it fits */
+};
+/** What set a move's duration (fj_traj_move_info). */
+enum fj_traj_bound {
+    FJ_TRAJ_BOUND_NONE = 0,          /**< no motion (target = previous position) */
+    FJ_TRAJ_BOUND_DURATION = 1,      /**< the move's own duration (a lower bound) */
+    FJ_TRAJ_BOUND_VELOCITY = 2,
+    FJ_TRAJ_BOUND_ACCELERATION = 3,
+    FJ_TRAJ_BOUND_JERK = 4,
+    FJ_TRAJ_BOUND_TORQUE = 5         /**< stretched to fit the torque limit */
+};
+
+/** Limits and the model of a trajectory (size-tolerant like fj_config: fill
+ *  it with fj_traj_spec_default, which writes the header; members are only
+ *  appended). A limit of INFINITY is no limit. */
+typedef struct fj_traj_spec {
+    uint32_t abi_version;     /**< written by fj_traj_spec_default: FJ_ABI_VERSION */
+    uint32_t struct_size;     /**< written by fj_traj_spec_default: the spec_size it was given */
+    double dt;                /**< [s] > 0: the sample period of fj_traj_step (default 0.001) */
+    double start;             /**< [rad] y_d before the first move (default 0) */
+    double initial_hold;      /**< [s] >= 0: hold at start before the first move, the idle start (default 0) */
+    double max_velocity;      /**< [rad/s] > 0, INFINITY: none (default) */
+    double max_acceleration;  /**< [rad/s^2] > 0, INFINITY: none (default) */
+    double max_jerk;          /**< [rad/s^3] > 0, INFINITY: none (default) */
+    int32_t feasibility;      /**< enum fj_traj_feasibility (default OFF) */
+    int32_t reserved;         /**< 0 */
+    double torque_fraction;   /**< (0, 1]: the share of torque_limit the moves may use (default 1) */
+    double torque_limit;      /**< [N m] > 0, INFINITY: none, no check (default) */
+    double plant[4];          /**< the nominal model [I, J, K, Mgl] of eq. (1) (default: the plant.* defaults) */
+} fj_traj_spec;
+
+/** Defaults and the header {FJ_ABI_VERSION, spec_size}. */
+FJ_API int32_t fj_traj_spec_default(fj_traj_spec* spec, size_t spec_size);
+/** Bytes and alignment fj_traj_init needs (either pointer may be NULL). */
+FJ_API int32_t fj_traj_size(size_t* bytes, size_t* align);
+/** Validate and plan, then place the trajectory at t = 0 in mem (mem_len >=
+ *  fj_traj_size, aligned). Moves: targets[n] (n = n_targets <= FJ_TRAJ_MAX_MOVES;
+ *  0: hold start), dwell[n] (>= 0; NULL with length 0: none), durations[n]
+ *  (lower bounds of each move's duration, >= 0; 0 or NULL with length 0: the
+ *  limits decide). On failure *out is NULL and err says why (the key-style
+ *  name of the bad value, e.g. "reference.moves[2].dwell"). No allocation. */
+FJ_API int32_t fj_traj_init(void* mem, size_t mem_len, const fj_traj_spec* spec, size_t spec_size,
+                            const double* targets, size_t n_targets, const double* dwell, size_t dwell_len,
+                            const double* durations, size_t durations_len, fj_traj** out, char* err,
+                            size_t err_len);
+/** As fj_traj_init in memory from the heap (the only allocating call). */
+FJ_API int32_t fj_traj_create(const fj_traj_spec* spec, size_t spec_size, const double* targets, size_t n_targets,
+                              const double* dwell, size_t dwell_len, const double* durations, size_t durations_len,
+                              fj_traj** out, char* err, size_t err_len);
+/** Frees one from fj_traj_create, invalidates one from fj_traj_init. NULL: FJ_OK. */
+FJ_API int32_t fj_traj_destroy(fj_traj* traj);
+/** Re-plan (arguments as fj_traj_init); on failure nothing changes and
+ *  fj_traj_last_error says why. Back to t = 0 on success. No allocation. */
+FJ_API int32_t fj_traj_configure(fj_traj* traj, const fj_traj_spec* spec, size_t spec_size, const double* targets,
+                                 size_t n_targets, const double* dwell, size_t dwell_len, const double* durations,
+                                 size_t durations_len);
+/** Back to sample 0 (t = 0). Real-time safe. */
+FJ_API int32_t fj_traj_reset(fj_traj* traj);
+/** yd[0..yd_len) = y_d^(0..yd_len-1) at t_k = k dt (1 <= yd_len <= 5), then k
+ *  advances: call once per sample from init / reset. Real-time safe, O(1). */
+FJ_API int32_t fj_traj_step(fj_traj* traj, double* yd, size_t yd_len);
+/** yd (n x 5, row-major: the derivatives 0..4 per time) at the times t[0..n)
+ *  (any order, finite; yd_len >= 5 n). Does not move the fj_traj_step
+ *  cursor. Real-time safe. */
+FJ_API int32_t fj_traj_sample(fj_traj* traj, const double* t, size_t n, double* yd, size_t yd_len);
+/** End of the last move's dwell [s] (0: no segment). */
+FJ_API int32_t fj_traj_duration(const fj_traj* traj, double* duration);
+/** Number of moves planned. */
+FJ_API int32_t fj_traj_move_count(const fj_traj* traj, size_t* n);
+/** Move i's plan (each output may be NULL): start time [s], duration [s],
+ *  peak |u| on the nominal model [N m] and when it occurs [s], what set its
+ *  duration (enum fj_traj_bound). */
+FJ_API int32_t fj_traj_move_info(const fj_traj* traj, size_t i, double* start_time, double* duration,
+                                 double* peak_torque, double* peak_torque_time, int32_t* bound);
+/** Message of the handle's last failed call ("" if none). */
+FJ_API const char* fj_traj_last_error(const fj_traj* traj);
 
 #ifdef __cplusplus
 } /* extern "C" */
