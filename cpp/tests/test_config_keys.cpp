@@ -375,9 +375,9 @@ TEST(ConfigKeys, KnownSizesFollowTheMinors) {
   // The size of the newest minor is sizeof, and fj_struct_size says so for every struct.
   const size_t own[] = {sizeof(fj_config),      sizeof(fj_sample),           sizeof(fj_run_buffers),
                         sizeof(fj_ctrl_input),  sizeof(fj_ctrl_output),      sizeof(fj_ctrl_run_buffers),
-                        sizeof(fj_key_info),    sizeof(fj_output_info)};
+                        sizeof(fj_key_info),    sizeof(fj_output_info),      sizeof(fj_traj_spec)};
   EXPECT_EQ(fj_abi_minor(), FJ_ABI_MINOR);
-  for (int32_t w = FJ_STRUCT_CONFIG; w <= FJ_STRUCT_OUTPUT_INFO; ++w) {
+  for (int32_t w = FJ_STRUCT_CONFIG; w <= FJ_STRUCT_TRAJ_SPEC; ++w) {
     size_t s = 0;
     ASSERT_EQ(fj_struct_size(w, -1, &s), FJ_OK);
     EXPECT_EQ(s, own[w]) << w;
@@ -390,7 +390,7 @@ TEST(ConfigKeys, KnownSizesFollowTheMinors) {
   EXPECT_EQ(s, offsetof(fj_config, controller_dob_bandwidth));
   ASSERT_EQ(fj_struct_size(FJ_STRUCT_CTRL_INPUT, 0, &s), FJ_OK);
   EXPECT_EQ(s, sizeof(fj_ctrl_input));
-  EXPECT_EQ(fj_struct_size(FJ_STRUCT_OUTPUT_INFO + 1, 0, &s), FJ_ERR_OUT_OF_RANGE);
+  EXPECT_EQ(fj_struct_size(FJ_STRUCT_TRAJ_SPEC + 1, 0, &s), FJ_ERR_OUT_OF_RANGE);
   EXPECT_EQ(fj_struct_size(FJ_STRUCT_CONFIG, FJ_ABI_MINOR + 1, &s), FJ_ERR_OUT_OF_RANGE);
   // The rule on a struct with members of minors 0, 0, 1, 2: {double a; int32_t b; | int32_t c; | double d;}
   // minor 0 ends after b (12 B -> 16), minor 1 after c (16), minor 2 after d (24).

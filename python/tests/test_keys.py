@@ -192,12 +192,12 @@ def test_output_tables_drive_the_run_arrays():
     assert flexjoint.controller.REPLAY_FIELDS == tuple(o.name for o in _lib.CTRL_OUTPUTS)
 
 
-@pytest.mark.parametrize("which", range(8))
+@pytest.mark.parametrize("which", range(9))
 def test_python_structs_have_the_library_sizes(which):
     structs = {_lib.STRUCT_SAMPLE: _lib.Sample, _lib.STRUCT_RUN_BUFFERS: _lib.RunBuffers,
                _lib.STRUCT_CTRL_INPUT: _lib.CtrlInput, _lib.STRUCT_CTRL_OUTPUT: _lib.CtrlOutput,
                _lib.STRUCT_CTRL_RUN_BUFFERS: _lib.CtrlRunBuffers, _lib.STRUCT_KEY_INFO: _lib._KeyInfo,
-               _lib.STRUCT_OUTPUT_INFO: _lib._OutputInfo}
+               _lib.STRUCT_OUTPUT_INFO: _lib._OutputInfo, _lib.STRUCT_TRAJ_SPEC: _lib.TrajSpec}
     if which == _lib.STRUCT_CONFIG:
         assert len(_lib.ConfigStruct().buffer) == _lib.struct_size(which)
     else:
