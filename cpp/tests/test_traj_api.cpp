@@ -17,7 +17,6 @@
 
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
 fj_traj_spec default_spec() {
@@ -219,7 +218,7 @@ TEST(TrajApi, PlacedInCallerMemoryWithoutAllocation) {
             FJ_ERR_BAD_LENGTH);
   EXPECT_EQ(bad, nullptr);
   EXPECT_NE(std::string(err).find("fj_traj_size"), std::string::npos) << err;
-  EXPECT_EQ(fj_traj_init(mem + 8, bytes, &s, sizeof(s), targets, 3, dwell, 3, nullptr, 0, &bad, err, sizeof(err)),
+  EXPECT_EQ(fj_traj_init(mem + 1, bytes, &s, sizeof(s), targets, 3, dwell, 3, nullptr, 0, &bad, err, sizeof(err)),
             FJ_ERR_OUT_OF_RANGE);
   // destroy invalidates it; every later call is refused.
   EXPECT_EQ(fj_traj_destroy(tr), FJ_OK);
