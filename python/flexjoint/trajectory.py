@@ -6,8 +6,8 @@ check against the nominal model (feasibility "error" refuses with the C message,
 move until its peak torque is torque_fraction x torque_limit). docs/trajectories.md has the equations.
 
 >>> tr = Trajectory([1.0, 0.0], dwell=0.5, torque_limit=20.0, torque_fraction=0.5, feasibility="stretch")
->>> round(tr.duration, 3)
-3.165
+>>> tr.moves[0]["bound"], round(tr.moves[0]["duration"], 4)   # the paper plant (the plant.* defaults)
+('torque', 1.0826)
 >>> tr.sample([0.0, 0.5]).shape
 (2, 5)
 """
@@ -48,7 +48,8 @@ def _plant(plant) -> tuple[list[float], float | None]:
     """[I, J, K, Mgl] and the torque limit of a Config (plant.*, controller.torque_limit), of a mapping
     {I, J, K, Mgl} (or {"plant": {...}} as in a configuration), or the defaults (None)."""
     if plant is None:
-        plant = Config()
+        d = Config().to_dict()["plant"]
+        return [float(d[k]) for k in _PLANT_KEYS], None
     if isinstance(plant, Config):
         d = plant.to_dict()
         return [float(d["plant"][k]) for k in _PLANT_KEYS], d["controller"].get("torque_limit")
