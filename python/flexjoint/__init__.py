@@ -29,9 +29,11 @@ try:
     from .api import Run, Simulation, canonical_params, simulate, x_to_z, z_to_x
     from .config import Config, ConfigError, defaults
     from .controller import Controller
+    from .trajectory import Trajectory
     from .paths import get_include, get_library
     from . import sweep  # noqa: E402  (callable: flexjoint.sweep(spec, out=...))
     from .designer import Design, design
+    from . import identify  # noqa: E402  (callable: flexjoint.identify(log, ...))
     if _CLI:
         from . import cli as _cli  # noqa: F401  (loaded here, inside the guard, for the flexjoint script)
 except KeyboardInterrupt:
@@ -56,5 +58,6 @@ except Exception:
     raise
 
 __version__ = "0.1.0"
-__all__ = ["Config", "ConfigError", "Controller", "Design", "FlexjointError", "Run", "Simulation", "canonical_params", "defaults",
-           "design", "get_include", "get_library", "library_version", "simulate", "sweep", "x_to_z", "z_to_x", "__version__"]
+__all__ = ["Config", "ConfigError", "Controller", "Design", "FlexjointError", "Run", "Simulation", "Trajectory",
+           "canonical_params", "defaults", "design", "get_include", "identify", "get_library", "library_version", "simulate", "sweep",
+           "x_to_z", "z_to_x", "__version__"]

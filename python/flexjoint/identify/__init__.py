@@ -8,6 +8,8 @@
 from __future__ import annotations
 
 import math
+import sys
+import types
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -462,3 +464,14 @@ def _validate(ident, F, lg, P, sensors, rows_hold, n_fit):
             w["white"] = all(v["white"] for v in tests.values())
             w["by_equation"] = {k: (v["auto_chi2"], v["auto_limit"], v["cross_max"], v["cross_limit"]) for k, v in tests.items()}
             ident.whiteness = w
+
+
+class _CallableModule(types.ModuleType):
+    """``flexjoint.identify(log, ...)`` calls :func:`identify` (the module is the function's namespace too,
+    as ``flexjoint.sweep``)."""
+
+    def __call__(self, log, **options) -> Identification:
+        return identify(log, **options)
+
+
+sys.modules[__name__].__class__ = _CallableModule
