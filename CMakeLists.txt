@@ -56,7 +56,7 @@ endif()
 # the FMU (cpp/fmi; its copy of the C API is compiled in, with the same definitions and visibility).
 # Split by handle (cpp/src/c_api_internal.hpp lists the units).
 add_library(flexjoint_capi OBJECT cpp/src/c_api_config.cpp cpp/src/c_api_sim.cpp cpp/src/c_api_ctrl.cpp
-  cpp/src/c_api_misc.cpp cpp/src/c_api_handles.cpp)
+  cpp/src/c_api_misc.cpp cpp/src/c_api_handles.cpp cpp/src/c_api_plant.cpp)
 target_link_libraries(flexjoint_capi PRIVATE flexjoint_core flexjoint_warnings)
 target_compile_definitions(flexjoint_capi PRIVATE FLEXJOINT_BUILDING_LIBRARY EIGEN_NO_DEBUG)
 set_target_properties(flexjoint_capi PROPERTIES POSITION_INDEPENDENT_CODE ON

@@ -137,6 +137,10 @@ const char* const FJ_DOB_SENSOR_LIST_names[] = {
 #define FJ_X(C, name, text, value, doc) text,
     FJ_DOB_SENSOR_LIST(FJ_X)};
 #undef FJ_X
+const char* const FJ_PLANT_SENSORS_LIST_names[] = {
+#define FJ_X(C, name, text, value, doc) text,
+    FJ_PLANT_SENSORS_LIST(FJ_X)};
+#undef FJ_X
 
 constexpr std::size_t kNone = static_cast<std::size_t>(-1);
 constexpr uint32_t kUse_sim = FJ_KEY_USE_SIM;
@@ -251,7 +255,7 @@ constexpr Sizes kSizes[] = {
     // Hand-written structs: when a member is appended in minor m, replace only_own by the list of
     // the sizes of minors 0..m (the older ones: offsetof the first new member, rounded up to the
     // alignment).
-    only_own(sizeof(fj_ctrl_input)),
+    Sizes{{offsetof(fj_ctrl_input, y_motor), sizeof(fj_ctrl_input)}},  // 8.1: y_motor
     sizes_of(kCtrlOutputExtents, alignof(fj_ctrl_output), 0),
     only_own(sizeof(fj_ctrl_run_buffers)),
     only_own(sizeof(fj_key_info)),

@@ -72,10 +72,6 @@ Status read_setup(const fj_config* cfg, size_t cfg_size, const char* fn, fj_conf
   SimConfig sc;
   if (const Status s = fjc::to_sim_config(*full, &sc, d); s != Status::ok) return s;
   *setup = setup_of(sc);
-  if (sc.controller.kind == flexjoint::ControllerKind::dob && sc.controller.dob.sensor == flexjoint::DobSensor::motor)
-    return flexjoint::fail(d, Status::bad_kind,
-                           "controller.dob.sensor = motor: fj_ctrl_input carries no motor angle yet (use link; the "
-                           "C++ Controller reads ControllerInput::y_motor)");
   return Status::ok;
 }
 
@@ -247,6 +243,7 @@ int32_t fj_ctrl_step(fj_ctrl* h, const fj_ctrl_input* in, size_t in_size, fj_ctr
   }
   flexjoint::ControllerInput ci;
   ci.y = src->y;
+  ci.y_motor = src->y_motor;
   for (int i = 0; i < 4; ++i) ci.x(i) = src->x[i];
   for (int m = 0; m < 5; ++m) ci.yd[m] = src->y_ref[m];
   flexjoint::ControllerOutput co;
@@ -274,6 +271,10 @@ int32_t fj_ctrl_run(fj_ctrl* h, size_t n, const fj_ctrl_run_buffers* buffers, si
   if (const int32_t s = resolve(h, &ctrl); s != FJ_OK) return s;
   if (n_done != nullptr) *n_done = 0;
   if (buffers == nullptr) return record(ctrl, Status::null_pointer, "fj_ctrl_run: buffers is NULL");
+  if (ctrl->controller.kind() == flexjoint::ControllerKind::dob && ctrl->controller.dob().sensor_index() != 0)
+    return record(ctrl, Status::bad_kind,
+                  "fj_ctrl_run: controller.dob.sensor = motor: fj_ctrl_run_buffers carries no motor angle yet (use "
+                  "fj_ctrl_step with fj_ctrl_input.y_motor)");
   Diagnostic d;
   if (!fjc::known_size(FJ_STRUCT_CTRL_RUN_BUFFERS, buffers_size, "fj_ctrl_run", "buffers_size", &d))
     return record(ctrl, d);

@@ -1,6 +1,7 @@
 // flexjoint C API, private part shared by its translation units:
 //   c_api_config.cpp   the key table, defaults, conversions fj_config <-> SimConfig, key access, sizes
 //   c_api_sim.cpp      fj_sim_*            c_api_ctrl.cpp   fj_ctrl_*
+//   c_api_plant.cpp    fj_plant_* (the plant and its encoders alone)
 //   c_api_misc.cpp     statuses, flags, versions, outputs, canonical form
 //   c_api_handles.cpp  the table of live heap handles
 // No C++ exception crosses the boundary: every entry point is noexcept and runs its body in guard().
@@ -138,7 +139,7 @@ void copy_section(const fj_config& src, fj_config* dst, const char* prefix) noex
 // destroyed handle's tag no longer matches, so every later call is refused (FJ_ERR_BAD_HANDLE)
 // instead of reading freed memory. Lookups are lock-free (atomic loads); register and release
 // take a mutex. Slots come in chunks allocated on demand (never freed).
-enum class HandleKind : std::uint64_t { sim = 1, ctrl = 2 };
+enum class HandleKind : std::uint64_t { sim = 1, ctrl = 2, plant = 3 };
 
 struct HandleSlot {
   std::atomic<std::uint64_t> tag{0};
@@ -191,6 +192,18 @@ struct fj_ctrl {
   std::uint32_t magic = kMagic;
   bool owned = false;  // from fj_ctrl_create: destroy frees it
   flexjoint::Controller controller;
+  flexjoint::Diagnostic last_error;
+};
+
+// The plant-only handle (fj_plant_*, c_api_plant.cpp).
+struct fj_plant {
+  flexjoint::Plant plant;
+  flexjoint::Measurement measurement;
+  flexjoint::Vec4 x0 = flexjoint::Vec4::Zero();
+  double dt = 1e-3;
+  double divergence_bound = 1e3;
+  std::int64_t k = 0;
+  bool stopped = false;
   flexjoint::Diagnostic last_error;
 };
 

@@ -33,6 +33,10 @@ FJ_KFILTER_INIT_LIST(FJ_X)
   static_assert(FJ_DOB_SENSOR_##C == static_cast<int>(flexjoint::DobSensor::name), "dob sensor " #name);
 FJ_DOB_SENSOR_LIST(FJ_X)
 #undef FJ_X
+#define FJ_X(C, name, text, value, doc)                                                                     \
+  static_assert(FJ_PLANT_SENSORS_##C == static_cast<int>(flexjoint::PlantSensors::name), "plant sensors " #name);
+FJ_PLANT_SENSORS_LIST(FJ_X)
+#undef FJ_X
 #define FJ_X(C, name, bit, doc) static_assert(FJ_FLAG_##C == flexjoint::flag::name, "flag " #name);
 FJ_FLAG_LIST(FJ_X)
 #undef FJ_X

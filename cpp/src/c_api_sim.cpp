@@ -179,7 +179,7 @@ int32_t fj_sim_set_plant_params(fj_sim* h, const double* params, size_t len) {
   if (params == nullptr) return record(sim, Status::null_pointer, "fj_sim_set_plant_params: params is NULL");
   if (len != 4)
     return record(sim, Status::bad_length, "fj_sim_set_plant_params: params must hold 4 values [I, J, K, Mgl]");
-  PlantParams p;
+  PlantParams p = sim->loop.plant().params();  // the losses (friction, lag) are kept
   p.link_inertia = params[0];
   p.motor_inertia = params[1];
   p.stiffness = params[2];

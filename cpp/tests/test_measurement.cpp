@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "flexjoint/measurement.hpp"
@@ -120,4 +121,75 @@ TEST(ReferenceTransition, StartsAtMeasuredAngleAtRestAndDerivativesAgree) {
   double late[5];
   shaped(10.0, late);
   EXPECT_NEAR(late[0], std::sin(10.0), 1e-12);
+}
+
+// ---- delay 0..16 and the motor encoder (measurement.hpp) ----------------------------------------------
+TEST(MeasurementDelay, ReadingIsTheUndelayedOneOfNSamplesBefore) {
+  for (int n : {0, 1, 2, 5, 16}) {
+    MeasurementParams p;
+    p.encoder_counts_per_rev = 4096;
+    p.noise_std = 1e-3;
+    p.noise_seed = 7;
+    MeasurementParams p0 = p;
+    p.delay_samples = n;
+    Measurement delayed, undelayed;
+    Diagnostic diag;
+    ASSERT_EQ(delayed.configure(p, &diag), Status::ok) << diag.message;
+    ASSERT_EQ(undelayed.configure(p0, &diag), Status::ok);
+    delayed.reset();
+    undelayed.reset();
+    std::vector<double> a;
+    for (int k = 0; k < 100; ++k) {
+      const double q = std::sin(0.05 * k);
+      a.push_back(undelayed.measure(q));
+      const double y = delayed.measure(q);
+      EXPECT_EQ(y, a[static_cast<std::size_t>(k < n ? 0 : k - n)]) << "delay " << n << " sample " << k;
+    }
+  }
+}
+
+TEST(MeasurementDelay, OutOfRangeIsRefused) {
+  MeasurementParams p;
+  Diagnostic diag;
+  p.delay_samples = 17;
+  EXPECT_EQ(p.validate(&diag), Status::out_of_range);
+  EXPECT_NE(std::string(diag.message).find("0..16"), std::string::npos);
+  p.delay_samples = -1;
+  EXPECT_EQ(p.validate(&diag), Status::out_of_range);
+}
+
+TEST(MotorEncoder, QuantizedWithItsOwnNoiseStream) {
+  MeasurementParams p;
+  p.encoder_counts_per_rev = 65536;
+  p.sensors = PlantSensors::both;
+  Measurement m;
+  Diagnostic diag;
+  ASSERT_EQ(m.configure(p, &diag), Status::ok);
+  m.reset();
+  const double delta = 2.0 * 3.14159265358979323846 / 65536;
+  for (int k = 0; k < 50; ++k) {
+    const double q2 = 0.3 * std::cos(0.1 * k);
+    EXPECT_EQ(m.measure_motor(q2), std::floor(q2 / delta + 0.5) * delta);
+  }
+  // noise: the streams differ, each is reproducible
+  p.encoder_counts_per_rev = 0;
+  p.noise_std = 1.0;
+  ASSERT_EQ(m.configure(p, &diag), Status::ok);
+  m.reset();
+  const double l0 = m.measure(0.0), m0 = m.measure_motor(0.0);
+  EXPECT_NE(l0, m0);
+  m.reset();
+  EXPECT_EQ(m.measure(0.0), l0);
+  EXPECT_EQ(m.measure_motor(0.0), m0);
+  // link only: the motor angle is NaN, and the link reading is the old one (the same stream)
+  p.sensors = PlantSensors::link;
+  ASSERT_EQ(m.configure(p, &diag), Status::ok);
+  m.reset();
+  EXPECT_EQ(m.measure(0.0), l0);
+  EXPECT_TRUE(std::isnan(m.measure_motor(0.0)));
+  p.sensors = PlantSensors::motor;
+  ASSERT_EQ(m.configure(p, &diag), Status::ok);
+  m.reset();
+  EXPECT_TRUE(std::isnan(m.measure(0.0)));
+  EXPECT_EQ(m.measure_motor(0.0), m0);
 }

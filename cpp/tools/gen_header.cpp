@@ -60,6 +60,10 @@ std::string block_kinds() {
   o << "/** controller.dob.sensor */\nenum fj_dob_sensor {\n";
   FJ_DOB_SENSOR_LIST(FJ_X)
   o << "};\n";
+  prefix = "FJ_PLANT_SENSORS_";
+  o << "/** plant.sensors */\nenum fj_plant_sensors {\n";
+  FJ_PLANT_SENSORS_LIST(FJ_X)
+  o << "};\n";
 #undef FJ_X
   return o.str();
 }
@@ -79,6 +83,7 @@ std::string enum_of(const char* list) {
   if (s == "FJ_DISTURBANCE_KIND_LIST") return "enum fj_disturbance_kind";
   if (s == "FJ_KFILTER_INIT_LIST") return "enum fj_kfilter_init";
   if (s == "FJ_DOB_SENSOR_LIST") return "enum fj_dob_sensor";
+  if (s == "FJ_PLANT_SENSORS_LIST") return "enum fj_plant_sensors";
   std::cerr << "gen_header: no C enum for the choices " << s << " (add it to block_kinds and enum_of)\n";
   std::exit(2);
 }

@@ -29,6 +29,7 @@ try:
     from .api import Run, Simulation, canonical_params, simulate, x_to_z, z_to_x
     from .config import Config, ConfigError, defaults
     from .controller import Controller
+    from .plant import Plant, PlantRun, simulate_plant
     from .paths import get_include, get_library
     from . import sweep  # noqa: E402  (callable: flexjoint.sweep(spec, out=...))
     if _CLI:
@@ -56,4 +57,4 @@ except Exception:
 
 __version__ = "0.1.0"
 __all__ = ["Config", "ConfigError", "Controller", "FlexjointError", "Run", "Simulation", "canonical_params", "defaults",
-           "get_include", "get_library", "library_version", "simulate", "sweep", "x_to_z", "z_to_x", "__version__"]
+           "get_include", "get_library", "library_version", "Plant", "PlantRun", "simulate", "simulate_plant", "sweep", "x_to_z", "z_to_x", "__version__"]

@@ -133,6 +133,7 @@ _IP = POINTER(c_int32)
 _BP = POINTER(ctypes.c_ubyte)  # an fj_config: bytes laid out as the library's key table says
 SimHandle = c_void_p
 CtrlHandle = c_void_p
+PlantHandle = c_void_p
 
 fj_abi_version = _proto("fj_abi_version", c_int32)
 if fj_abi_version() != ABI_VERSION:  # checked by _open already; kept beside the layout checks
@@ -452,7 +453,7 @@ CtrlOutput = _struct("CtrlOutput", [_value_field(o) for o in CTRL_OUTPUTS], STRU
 
 
 class CtrlInput(ctypes.Structure):  # fj_ctrl_input (hand-written in flexjoint.h: the controller's inputs)
-    _fields_ = [("y", c_double), ("x", c_double * 4), ("y_ref", c_double * 5)]
+    _fields_ = [("y", c_double), ("x", c_double * 4), ("y_ref", c_double * 5), ("y_motor", c_double)]
 
 
 _checked(CtrlInput, STRUCT_CTRL_INPUT, "fj_ctrl_input")
@@ -493,6 +494,14 @@ fj_ctrl_state_size = _proto("fj_ctrl_state_size", c_int32, CtrlHandle, POINTER(c
 fj_ctrl_get_state = _proto("fj_ctrl_get_state", c_int32, CtrlHandle, _DP, c_size_t)
 fj_ctrl_set_state = _proto("fj_ctrl_set_state", c_int32, CtrlHandle, _DP, c_size_t)
 fj_ctrl_last_error = _proto("fj_ctrl_last_error", c_char_p, CtrlHandle)
+
+fj_plant_create = _proto("fj_plant_create", c_int32, _BP, c_size_t, POINTER(PlantHandle), c_char_p, c_size_t)
+fj_plant_destroy = _proto("fj_plant_destroy", c_int32, PlantHandle)
+fj_plant_reset = _proto("fj_plant_reset", c_int32, PlantHandle, _DP, c_size_t)
+fj_plant_run = _proto("fj_plant_run", c_int32, PlantHandle, c_size_t, _DP, c_size_t, _DP, c_size_t, _DP, c_size_t,
+                      _DP, c_size_t)
+fj_plant_state = _proto("fj_plant_state", c_int32, PlantHandle, _DP, c_size_t, _DP)
+fj_plant_last_error = _proto("fj_plant_last_error", c_char_p, PlantHandle)
 
 
 def status_string(status: int) -> str:

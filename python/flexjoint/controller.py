@@ -17,6 +17,7 @@ flexjoint.h, "controller component", for what happens inside).
 from __future__ import annotations
 
 import ctypes
+import math
 import numbers
 import weakref
 from typing import Mapping
@@ -189,11 +190,14 @@ class Controller:
         self._out, self._next = self._next, self._out
         return self._out.u
 
-    def step(self, y: float, y_ref: float, y_ref_dot: float = 0.0, *y_ref_higher: float) -> float:
+    def step(self, y: float, y_ref: float, y_ref_dot: float = 0.0, *y_ref_higher: float,
+             y_motor: float | None = None) -> float:
         """One sample from the measured q1 = y [rad] and the reference y_d,
         y_d' at this sample (ADSC), followed by y_d'', y_d''', y_d'''' for the
         kinds that read them (lqg: `reference_order` 4); returns u [N m] to hold
-        until the next sample. A rejected reading returns the held u (see
+        until the next sample. y_motor: the measured q2 [rad] (dob with
+        controller.dob.sensor = "motor" reads it instead of y; None: NaN, a
+        rejected reading for that kind). A rejected reading returns the held u (see
         `status`); a non-finite reference raises FlexjointError."""
         if self.reads_full_state:
             raise FlexjointError(f"step: kind {self.kind} reads the full state; use step_state(x, y_ref_derivs)",
@@ -206,6 +210,7 @@ class Controller:
         d = [_real("step: y_ref", y_ref), _real("step: y_ref_dot", y_ref_dot)]
         d += [_real(f"step: y_ref derivative {m}", v) for m, v in enumerate(y_ref_higher, start=2)]
         self._in.y = yv
+        self._in.y_motor = math.nan if y_motor is None else _real("step: y_motor", y_motor)
         self._in.y_ref[:] = d + [0.0] * (5 - n)
         return self._step()
 

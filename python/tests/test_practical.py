@@ -93,7 +93,7 @@ def test_bad_practical_options_name_the_key(controller, key):
 
 def test_bad_measurement_options():
     with pytest.raises(FlexjointError, match="measurement_delay"):
-        flexjoint.simulate({"plant": {"measurement_delay": 2}})
+        flexjoint.simulate({"plant": {"measurement_delay": 17}})
     with pytest.raises(FlexjointError, match="encoder_counts_per_rev"):
         flexjoint.simulate({"plant": {"encoder_counts_per_rev": -1}})
     with pytest.raises(ConfigError, match="noise_seed"):

@@ -1,8 +1,9 @@
 // flexjoint: the sampled-data closed loop. At each sample t_k = k dt:
 //   1. apply the plant changes due (t_change <= t_k);
 //   2. read the state; stop if it is non-finite or max|x_i| > divergence_bound;
-//   3. measure y_k (measurement.hpp: noise, encoder quantization, delay; the
-//      baselines read the true full state);
+//   3. measure y_k = q1 and / or y_motor_k = q2 (measurement.hpp: noise,
+//      encoder quantization, delay 0..16, plant.sensors; the baselines read
+//      the true full state);
 //   4. the controller's reference: y_d (reference.hpp: sines, moves or
 //      samples), plus the start-up transition if configured (signals.hpp);
 //      the log keeps the user's y_d;
@@ -83,17 +84,8 @@ struct SimConfig {
   ControllerConfig controller{};
 
   Status validate(Diagnostic* diag) const noexcept {
-    if (Status s = check_positive(dt, "simulation.dt", diag); s != Status::ok) return s;
-    if (Status s = check_positive(divergence_bound, "simulation.divergence_bound", diag); s != Status::ok) return s;
-    if (Status s = plant.validate(diag); s != Status::ok) return s;
-    if (Status s = check_each(x0.data(), 4, "plant.x0", diag, check_finite); s != Status::ok) return s;
+    if (Status s = validate_plant(diag); s != Status::ok) return s;
     if (Status s = validate_reference(diag); s != Status::ok) return s;
-    if (disturbance.kind == DisturbanceKind::sine && std::isfinite(disturbance.frequency) &&
-        std::fabs(disturbance.frequency) > 3.14159265358979323846 / dt)
-      return fail(diag, Status::out_of_range,
-                  "disturbance.frequency = %g rad/s is above the Nyquist frequency pi/dt = %g rad/s of "
-                  "simulation.dt = %g s",
-                  disturbance.frequency, 3.14159265358979323846 / dt, dt);
     if (Status s = check_non_negative(reference_transition_time, "reference.transition_time", diag);
         s != Status::ok)
       return s;
@@ -101,8 +93,7 @@ struct SimConfig {
       return fail(diag, Status::out_of_range,
                   "reference.transition_time = %g s must be 0 (none) or at least simulation.dt = %g s",
                   reference_transition_time, dt);
-    if (Status s = measurement.validate(diag); s != Status::ok) return s;
-    if (Status s = disturbance.validate(diag); s != Status::ok) return s;
+    if (Status s = validate_sensors(diag); s != Status::ok) return s;
     if (n_plant_changes < 0 || n_plant_changes > kMaxPlantChanges)
       return fail(diag, Status::out_of_range, "plant_change: at most %d changes (got %d)", kMaxPlantChanges,
                   n_plant_changes);
@@ -125,6 +116,48 @@ struct SimConfig {
         return fail(diag, s, "plant_change[%d]: %s", i, inner.message);
     }
     return controller.validate(dt, diag);
+  }
+
+  /// The plant's part (what fj_plant reads): dt, divergence bound, plant
+  /// parameters and losses, x0, measurement, disturbance. (The sub-step count
+  /// is checked by Plant::configure.)
+  Status validate_plant(Diagnostic* diag) const noexcept {
+    if (Status s = check_positive(dt, "simulation.dt", diag); s != Status::ok) return s;
+    if (Status s = check_positive(divergence_bound, "simulation.divergence_bound", diag); s != Status::ok) return s;
+    if (Status s = plant.validate(diag); s != Status::ok) return s;
+    if (Status s = check_each(x0.data(), 4, "plant.x0", diag, check_finite); s != Status::ok) return s;
+    if (disturbance.kind == DisturbanceKind::sine && std::isfinite(disturbance.frequency) &&
+        std::fabs(disturbance.frequency) > 3.14159265358979323846 / dt)
+      return fail(diag, Status::out_of_range,
+                  "disturbance.frequency = %g rad/s is above the Nyquist frequency pi/dt = %g rad/s of "
+                  "simulation.dt = %g s",
+                  disturbance.frequency, 3.14159265358979323846 / dt, dt);
+    if (Status s = measurement.validate(diag); s != Status::ok) return s;
+    if (plant_substeps >= 1 && plant.torque_lag > 0.0 && plant.torque_lag < dt / plant_substeps / 2.5)
+      return fail(diag, Status::out_of_range,
+                  "plant.torque_lag = %g s is below the RK4 stability limit h / 2.5 = %g s of the sub-step h = "
+                  "simulation.dt / simulation.plant_substeps (raise plant_substeps, or 0: no lag)",
+                  plant.torque_lag, dt / plant_substeps / 2.5);
+    return disturbance.validate(diag);
+  }
+
+  /// The measured angles fit the controller: a kind that reads q1 needs the
+  /// link encoder, dob with controller.dob.sensor = motor the motor encoder.
+  Status validate_sensors(Diagnostic* diag) const noexcept {
+    const ControllerKind k = controller.kind;
+    const bool dob_motor = k == ControllerKind::dob && controller.dob.sensor == DobSensor::motor;
+    const bool reads_q1 = k == ControllerKind::adsc || k == ControllerKind::aof || k == ControllerKind::lqg ||
+                          (k == ControllerKind::dob && !dob_motor);
+    if (reads_q1 && !measurement.link())
+      return fail(diag, Status::bad_kind,
+                  "controller.kind = %s reads the link angle q1, but plant.sensors = motor measures only q2 (use "
+                  "link or both%s)",
+                  controller_kind_name(k), k == ControllerKind::dob ? ", or controller.dob.sensor = motor" : "");
+    if (dob_motor && !measurement.motor())
+      return fail(diag, Status::bad_kind,
+                  "controller.dob.sensor = motor reads the motor angle q2, but plant.sensors = link measures only "
+                  "q1 (use motor or both)");
+    return Status::ok;
   }
 
   /// The fields of the selected reference kind (the moves' torque check runs
@@ -157,7 +190,9 @@ struct Sample {
   Vec4 x = Vec4::Zero();
   double u = 0.0;          ///< torque held over [t, t + dt) [N m] (after the limit)
   double y_ref = 0.0;      ///< the user's y_d(t) [rad]
-  double y_meas = 0.0;     ///< what the controller read of q1 [rad]
+  double y_meas = 0.0;     ///< what the controller read of q1 [rad] (NaN: not measured)
+  double y_motor = 0.0;    ///< what the controller read of q2 [rad] (NaN: not measured)
+  double tau = 0.0;        ///< motor torque tau(t) [N m] (the torque lag's state; no lag: u)
   std::int32_t flags = 0;  ///< kSaturated: u clamped; kProjection: theta_hat clamped; kRejected: reading rejected (u held); kReacquired; kReducedBandwidth: lqg / aof supervisor on a lower rung
   Vec4 z_hat = Vec4::Zero();              ///< NaN where the controller has no K-filters
   Vec4 z_hat_true_params = Vec4::Zero();  ///< NaN where the controller has no K-filters
@@ -315,7 +350,8 @@ class ClosedLoop {
     double yd_user[5];
     reference_.next(t, order, yd_user);
     const double y = measurement_.measure(x(0));
-    if (first_) transition_.start(y, yd_user);
+    const double y_motor = measurement_.measure_motor(x(2));
+    if (first_) transition_.start(config_.measurement.link() ? y : y_motor, yd_user);
     double yd[5];
     for (int m = 0; m <= order; ++m) yd[m] = yd_user[m];
     transition_.apply(t, order, yd);
@@ -340,6 +376,7 @@ class ClosedLoop {
       // The baselines read the true full state, the ADSC the measured q1.
       ControllerInput in;
       in.y = y;
+      in.y_motor = y_motor;
       if (controller_.reads_full_state()) in.x = x;  // ADSC, lqg, aof read y only
       for (int m = 0; m <= order; ++m) in.yd[m] = yd[m];
       ControllerOutput co;
@@ -359,6 +396,8 @@ class ClosedLoop {
       out->u = u;
       out->y_ref = yd_user[0];
       out->y_meas = y;
+      out->y_motor = y_motor;
+      out->tau = config_.plant.torque_lag > 0.0 ? plant_.torque() : u;
       out->flags = flags;
       if (estimates) log_estimates(out);
     }
@@ -381,9 +420,6 @@ class ClosedLoop {
     switch (c.kind) {
       case ControllerKind::open_loop: return observer_.configure(c.observer, config_.dt, diag);
       default: {
-        if (c.kind == ControllerKind::dob && c.dob.sensor == DobSensor::motor)
-          return fail(diag, Status::bad_kind,
-                      "controller.dob.sensor = motor: the simulator has no motor encoder yet (use link)");
         // The baselines know the parameters the run starts with (nominal model).
         ControllerSetup setup;
         setup.dt = config_.dt;

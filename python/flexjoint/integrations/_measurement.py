@@ -53,18 +53,22 @@ class NoiseSource:
         return r * math.cos(a)
 
 
+MOTOR_SEED_XOR = 0x6D6F746F72  # "motor": the motor encoder's stream is seeded with noise_seed ^ this
+
+
 class Measurement:
     """The measured q1 of the plant section: Gaussian noise (seeded, the library's sequence), then the
-    encoder's quantization, then the optional one-sample delay (measurement.hpp, same order)."""
+    encoder's quantization, then the delay of N = 0..16 samples, y_k = a_max(k - N, 0)
+    (measurement.hpp, same order). motor=True: the motor encoder (its own noise stream)."""
 
-    def __init__(self, plant):
+    def __init__(self, plant, motor=False):
         counts = plant["encoder_counts_per_rev"]
         self.delta = 6.283185307179586 / counts if counts > 0 else 0.0
         self.inv_delta = 1.0 / self.delta if counts > 0 else 0.0
         self.std = plant["measurement_noise_std"]
         self.delay = plant["measurement_delay"]
-        self.noise = NoiseSource(plant["noise_seed"])
-        self.held = None
+        self.noise = NoiseSource(plant["noise_seed"] ^ (MOTOR_SEED_XOR if motor else 0))
+        self.history = []
 
     def measure(self, q1):
         a = q1
@@ -74,6 +78,9 @@ class Measurement:
             a = math.floor(a * self.inv_delta + 0.5) * self.delta
         if self.delay == 0:
             return a
-        out = a if self.held is None else self.held
-        self.held = a
+        self.history.append(a)
+        k = len(self.history) - 1
+        out = self.history[max(k - self.delay, 0)]
+        if k > self.delay:
+            self.history[k - self.delay - 1] = None  # no longer read (keeps index k - delay valid)
         return out

@@ -170,6 +170,45 @@ def plant_step(x, u, t, h, substeps, p, disturbance):
     return x
 
 
+LOSS_KEYS = ("link_viscous_friction", "motor_viscous_friction", "motor_coulomb_friction", "transmission_damping",
+             "torque_lag")
+
+
+def plant_step_lossy(x, tau, u, t, h, substeps, p, losses, disturbance):
+    """The plant with losses (plant.hpp): per sub-step one RK4 step of the smooth part on
+    [q1, q1', q2, q2', tau] (tau' = (u - tau)/T; T = 0: tau = u), then the exact Coulomb step
+    v <- sgn(v) max(|v| - hs Fc/J, 0) (q2 kept when stuck over the whole sub-step). Returns (x, tau)."""
+    b1, b2, fc, damping, lag = (losses[k] for k in LOSS_KEYS)
+
+    def rhs(y, d):
+        coupling = p["K"] * (y[0] - y[2]) + damping * (y[1] - y[3])
+        torque = y[4] if lag > 0 else u
+        return np.array([y[1], -(p["Mgl"] * math.sin(y[0]) + coupling + b1 * y[1]) / p["I"], y[3],
+                         (torque + coupling - b2 * y[3] - d) / p["J"], (u - y[4]) / lag if lag > 0 else 0.0])
+    hs = h / substeps
+    y = np.array([*x, tau if lag > 0 else u], dtype=float)
+    dv = hs * fc / p["J"]
+    for m in range(substeps):
+        t0 = t + m * hs
+        d0 = _disturbance(disturbance, t0)
+        dm = _disturbance(disturbance, t0 + 0.5 * hs)
+        d1 = _disturbance(disturbance, t0 + hs)
+        k1 = rhs(y, d0)
+        k2 = rhs(y + 0.5 * hs * k1, dm)
+        k3 = rhs(y + 0.5 * hs * k2, dm)
+        k4 = rhs(y + hs * k3, d1)
+        y1 = y + (hs / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        if dv > 0:
+            if abs(y1[3]) <= dv:
+                y1[3] = 0.0
+                if y[3] == 0.0:
+                    y1[2] = y[2]
+            else:
+                y1[3] -= math.copysign(dv, y1[3])
+        y = y1
+    return y[:4], y[4]
+
+
 def _plant_rhs(x, u, d, p):
     spring = p["K"] * (x[0] - x[2])
     return np.array([x[1], -(p["Mgl"] * math.sin(x[0]) + spring) / p["I"], x[3], (u + spring - d) / p["J"]])
@@ -204,6 +243,9 @@ def simulate_sampled(config=None) -> dict:
            "theta_hat": np.full((n, 4), NAN), "status": np.zeros(n, dtype=np.int32),
            "y_meas": np.full(n, NAN), "flags": np.zeros(n, dtype=np.int32)}
     meas = _Measurement(data["plant"])
+    losses = {k: data["plant"][k] for k in LOSS_KEYS}
+    lossy = any(v != 0 for v in losses.values())
+    tau = 0.0
     T_tr = data["reference"]["transition_time"]
     tr_e0 = tr_e1 = 0.0
     limit = math.inf if ctrl["torque_limit"] is None else ctrl["torque_limit"]
@@ -345,7 +387,10 @@ def simulate_sampled(config=None) -> dict:
             out["z_hat_true_params"][i] = aof.estimate(*true_c)
             out["theta_hat"][i] = th
 
-        x = plant_step(x, u, t, h, substeps, p, data["disturbance"])
+        if lossy:
+            x, tau = plant_step_lossy(x, tau, u, t, h, substeps, p, losses, data["disturbance"])
+        else:
+            x = plant_step(x, u, t, h, substeps, p, data["disturbance"])
         u_prev = u
 
     out["t"][n_valid:] = np.arange(n_valid, n) * h

@@ -199,6 +199,12 @@ enum fj_dob_sensor {
     FJ_DOB_SENSOR_LINK = 0,  /**< "link": dob reads the link angle q1 (y); the adaptive feedforward runs */
     FJ_DOB_SENSOR_MOTOR = 1,  /**< "motor": dob reads the motor angle q2 (y_motor); no adaptation */
 };
+/** plant.sensors */
+enum fj_plant_sensors {
+    FJ_PLANT_SENSORS_LINK = 0,  /**< "link": the link angle q1 is measured (y; y_motor NaN) */
+    FJ_PLANT_SENSORS_MOTOR = 1,  /**< "motor": the motor angle q2 is measured (y_motor; y NaN) */
+    FJ_PLANT_SENSORS_BOTH = 2,  /**< "both": both angles are measured (y and y_motor) */
+};
 /* >>> generated: kinds */
 
 /** A timed change of the plant: at the first sample with time >= t, the
@@ -251,7 +257,7 @@ typedef struct fj_config {
     int32_t plant_encoder_counts_per_rev;  /**< plant.encoder_counts_per_rev (>= 0): quantization of the measured q1 (0: none) */
     double plant_measurement_noise_std;  /**< plant.measurement_noise_std [rad] (>= 0): standard deviation of the Gaussian noise on the measured q1 */
     uint64_t plant_noise_seed;  /**< plant.noise_seed (0 .. 2^64 - 1): seed of the deterministic noise (xoshiro256**) */
-    int32_t plant_measurement_delay;  /**< plant.measurement_delay [samples] (0 or 1): delay of the measured q1 */
+    int32_t plant_measurement_delay;  /**< plant.measurement_delay [samples] (0..16): delay of the measured angles */
     int32_t reference_n_terms;  /**< reference.n_terms (0..8): terms of the reference sum of sines (the length of its three lists) */
     double reference_amplitudes[FJ_MAX_SINE_TERMS];  /**< reference.amplitudes [rad] (finite): y_d = sum A sin(w t + p): the amplitudes A, up to 8 terms; the first reference_n_terms used */
     double reference_frequencies[FJ_MAX_SINE_TERMS];  /**< reference.frequencies [rad/s] (finite, abs(w) <= pi/dt): y_d: the frequencies w; the first reference_n_terms used */
@@ -311,6 +317,12 @@ typedef struct fj_config {
     double controller_dob_identified_threshold;  /**< controller.dob.identified_threshold (> 0): dob: a parameter enters the feedforward once its relative posterior std (estimator.hpp 6.) is below it */
     double controller_dob_friction_bounds[4];  /**< controller.dob.friction_bounds [N m s/rad, N m] (lo <= 0 <= hi, finite): dob: [b_lo, b_hi, Fc_lo, Fc_hi], box of the estimated total viscous and motor Coulomb friction; 0, 0: off */
     double controller_dob_coulomb_velocity;  /**< controller.dob.coulomb_velocity [rad/s] (> 0): dob: v_c of the Coulomb regressor tanh(q2' / v_c) */
+    double plant_link_viscous_friction;  /**< plant.link_viscous_friction [N m s/rad] (>= 0, finite): b1: link viscous friction b1 q1' (plant.hpp) */
+    double plant_motor_viscous_friction;  /**< plant.motor_viscous_friction [N m s/rad] (>= 0, finite): b2: motor viscous friction b2 q2' */
+    double plant_motor_coulomb_friction;  /**< plant.motor_coulomb_friction [N m] (>= 0, finite): Fc: motor Coulomb friction Fc sgn(q2'), sticking while abs(net torque) < Fc */
+    double plant_transmission_damping;  /**< plant.transmission_damping [N m s/rad] (>= 0, finite): D: damping D (q1' - q2') beside the spring K */
+    double plant_torque_lag;  /**< plant.torque_lag [s] (>= 0, finite): T: first-order current-loop lag T tau' = u - tau of the applied torque (0: tau = u) */
+    int32_t plant_sensors;  /**< plant.sensors (a choice): the measured angles: link (q1), motor (q2) or both; same encoder counts and noise std; enum fj_plant_sensors */
 /* >>> generated: config */
 } fj_config;
 
@@ -479,6 +491,8 @@ typedef struct fj_sample {
     double theta_hat[4];  /**< parameter estimate (adsc, aof), else NaN */
     double y_meas;  /**< [rad] the controller's reading of q1 */
     int32_t flags;  /**< FJ_FLAG_* bits (u clamped, theta_hat projected, reading rejected, ...) */
+    double y_motor;  /**< [rad] the controller's reading of q2 (plant.sensors motor or both), else NaN */
+    double tau;  /**< [N m] motor torque tau(t) (plant.torque_lag's state; no lag: u) */
 /* >>> generated: sample */
 } fj_sample;
 
@@ -498,6 +512,8 @@ typedef struct fj_run_buffers {
     int32_t* status; size_t status_len;  /**< n values: FJ_OK, or the stop code from the stop on */
     double* y_meas; size_t y_meas_len;  /**< n values: the controller's reading of q1 */
     int32_t* flags; size_t flags_len;  /**< n values: FJ_FLAG_* bits (u clamped, theta_hat projected, reading rejected, ...) */
+    double* y_motor; size_t y_motor_len;  /**< n values: the controller's reading of q2 (plant.sensors motor or both), else NaN */
+    double* tau; size_t tau_len;  /**< n values: motor torque tau(t) (plant.torque_lag's state; no lag: u) */
 /* >>> generated: run_buffers */
 } fj_run_buffers;
 
@@ -544,6 +560,49 @@ FJ_API int32_t fj_sim_stopped_at(const fj_sim* sim, double* t);
 /** Message of the handle's last failed call ("" if none); valid until the
  *  next call on the handle. A NULL or dead handle gives a static message. */
 FJ_API const char* fj_sim_last_error(const fj_sim* sim);
+
+/* ------------------------------------------------------------ plant only -- */
+/** The plant and its encoders without a controller (identification,
+ *  experiments): the same model, integration and measurement as fj_sim
+ *  (plant.hpp, measurement.hpp), driven by the caller's torque sequence.
+ *  It reads plant.* (x0, losses, sensors, encoder, noise, delay),
+ *  simulation.dt, simulation.plant_substeps, simulation.divergence_bound and
+ *  disturbance.*; plant_change and the controller's keys are ignored.
+ *
+ *  Convention (the one of fj_sim's rows): sample k is at t_k = k dt (k counts
+ *  from the last reset; consecutive runs continue). x[k] is the true state
+ *  x(t_k) [q1, q1', q2, q2'] and y[k] / y_motor[k] the readings taken at t_k
+ *  (quantized, noisy, delayed: measurement.hpp), before u[k] acts; then u[k]
+ *  is held over [t_k, t_k + dt) (zero-order hold). An open-loop fj_sim with
+ *  the same torques gives the same x and y_meas bit for bit. An angle that
+ *  plant.sensors does not measure reads NaN. */
+typedef struct fj_plant fj_plant;
+
+/** Validate cfg (its plant part) and create a plant at t = 0 (reset with
+ *  plant.x0). On failure *out is NULL and err (if non-NULL) holds the
+ *  message. Allocates. */
+FJ_API int32_t fj_plant_create(const fj_config* cfg, size_t cfg_size, fj_plant** out, char* err, size_t err_len);
+/** Free a plant (NULL: FJ_OK; a destroyed one: FJ_ERR_BAD_HANDLE). */
+FJ_API int32_t fj_plant_destroy(fj_plant* plant);
+/** Back to t = 0: the state x0 (x0_len = 4: [q1, q1', q2, q2'], the torque
+ *  lag's state tau = 0; x0_len = 5: tau = x0[4]) or, with NULL, 0, plant.x0;
+ *  the encoders' noise and delay lines restart. x0 must be finite. Real-time
+ *  safe. */
+FJ_API int32_t fj_plant_reset(fj_plant* plant, const double* x0, size_t x0_len);
+/** n samples with the torques u[0..n) (u_len >= n, all finite: checked before
+ *  anything changes). Outputs (NULL, 0 skips one; else at least 4 n / n
+ *  values): x the true states x(t_k), row-major n x 4; y the measured link
+ *  angles; y_motor the measured motor angles. If the state becomes
+ *  non-finite or exceeds simulation.divergence_bound at sample k, rows k..n-1
+ *  are NaN, FJ_DIVERGED is returned and the plant refuses to run until
+ *  reset. Real-time safe: no allocation, O(n substeps). */
+FJ_API int32_t fj_plant_run(fj_plant* plant, size_t n, const double* u, size_t u_len, double* x, size_t x_len,
+                            double* y, size_t y_len, double* y_motor, size_t y_motor_len);
+/** The current state [q1, q1', q2, q2'] (len 4) or with tau (len 5), and the
+ *  time of the next sample (t may be NULL). */
+FJ_API int32_t fj_plant_state(const fj_plant* plant, double* x, size_t len, double* t);
+/** Message of the plant's last error ("" if none). */
+FJ_API const char* fj_plant_last_error(const fj_plant* plant);
 
 /* ------------------------------------------------- controller component -- */
 /*
@@ -592,6 +651,8 @@ typedef struct fj_ctrl_input {
     double y;          /**< measured q1 [rad] (ADSC, lqg, aof) */
     double x[4];       /**< measured [q1, q1', q2, q2'] (backstepping, DSC) */
     double y_ref[5];   /**< y_d^(m), m = 0..4, at the sample [rad/s^m] */
+    double y_motor;    /**< measured q2 [rad] (dob with controller.dob.sensor = motor); ABI 8.1: a
+                            caller's 8.0 struct (without it) reads 0 */
 } fj_ctrl_input;
 
 /** One sample's output. */
