@@ -269,3 +269,50 @@ TEST(CApi, RunDoesNotAllocate) {
   EXPECT_EQ(count, 0u);
   EXPECT_GT(n, 0u);
 }
+
+// ---- the plant alone (fj_plant_*) ---------------------------------------------------------------------
+TEST(PlantApi, HandleTableLengthsNonFiniteAndNoAllocation) {
+  fj_config cfg;
+  ASSERT_EQ(fj_config_default(&cfg, sizeof cfg), FJ_OK);
+  cfg.plant_motor_coulomb_friction = 0.2;
+  cfg.plant_torque_lag = 0.002;
+  cfg.plant_measurement_delay = 3;
+  cfg.plant_sensors = FJ_PLANT_SENSORS_BOTH;
+  fj_plant* p = nullptr;
+  char err[256] = "";
+  ASSERT_EQ(fj_plant_create(&cfg, sizeof cfg, &p, err, sizeof err), FJ_OK) << err;
+  std::vector<double> u(500, 1.0), x(4 * 500), y(500), ym(500);
+  {
+    flexjoint::testing::AllocationGuard guard;
+    ASSERT_EQ(fj_plant_run(p, 500, u.data(), u.size(), x.data(), x.size(), y.data(), y.size(), ym.data(), ym.size()),
+              FJ_OK);
+    ASSERT_EQ(fj_plant_reset(p, nullptr, 0), FJ_OK);
+    if (flexjoint::testing::allocation_counting_available()) EXPECT_EQ(guard.count(), 0u);
+  }
+  for (double v : ym) EXPECT_TRUE(std::isfinite(v));
+  // lengths: nothing written
+  std::vector<double> x_short(4 * 500 - 1, -7.0);
+  EXPECT_EQ(fj_plant_run(p, 500, u.data(), u.size(), x_short.data(), x_short.size(), nullptr, 0, nullptr, 0),
+            FJ_ERR_BAD_LENGTH);
+  EXPECT_NE(std::string(fj_plant_last_error(p)).find("x holds 1999 values"), std::string::npos);
+  EXPECT_EQ(x_short[0], -7.0);
+  EXPECT_EQ(fj_plant_run(p, 500, u.data(), 499, nullptr, 0, nullptr, 0, nullptr, 0), FJ_ERR_BAD_LENGTH);
+  EXPECT_EQ(fj_plant_run(p, 1, nullptr, 0, nullptr, 0, nullptr, 0, nullptr, 0), FJ_ERR_NULL_POINTER);
+  u[10] = std::numeric_limits<double>::infinity();
+  double before[5], after[5];
+  ASSERT_EQ(fj_plant_state(p, before, 5, nullptr), FJ_OK);
+  EXPECT_EQ(fj_plant_run(p, 500, u.data(), u.size(), x.data(), x.size(), nullptr, 0, nullptr, 0), FJ_ERR_NOT_FINITE);
+  ASSERT_EQ(fj_plant_state(p, after, 5, nullptr), FJ_OK);
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(before[i], after[i]);
+  EXPECT_EQ(fj_plant_reset(p, before, 3), FJ_ERR_BAD_LENGTH);
+  // destroy twice: the second is refused, every later call too
+  EXPECT_EQ(fj_plant_destroy(p), FJ_OK);
+  EXPECT_EQ(fj_plant_destroy(p), FJ_ERR_BAD_HANDLE);
+  EXPECT_EQ(fj_plant_reset(p, nullptr, 0), FJ_ERR_BAD_HANDLE);
+  EXPECT_EQ(fj_plant_destroy(nullptr), FJ_OK);
+  // a bad key: a message, no handle
+  cfg.plant_transmission_damping = -1.0;
+  EXPECT_EQ(fj_plant_create(&cfg, sizeof cfg, &p, err, sizeof err), FJ_ERR_NEGATIVE);
+  EXPECT_EQ(p, nullptr);
+  EXPECT_NE(std::string(err).find("plant.transmission_damping must be >= 0"), std::string::npos) << err;
+}

@@ -388,8 +388,9 @@ TEST(ConfigKeys, KnownSizesFollowTheMinors) {
   // 8.1 appended the controller.dob.* members to fj_config: an 8.0 caller's struct ends before them
   ASSERT_EQ(fj_struct_size(FJ_STRUCT_CONFIG, 0, &s), FJ_OK);
   EXPECT_EQ(s, offsetof(fj_config, controller_dob_bandwidth));
+  // 8.1 appended fj_ctrl_input.y_motor (the motor encoder)
   ASSERT_EQ(fj_struct_size(FJ_STRUCT_CTRL_INPUT, 0, &s), FJ_OK);
-  EXPECT_EQ(s, sizeof(fj_ctrl_input));
+  EXPECT_EQ(s, offsetof(fj_ctrl_input, y_motor));
   EXPECT_EQ(fj_struct_size(FJ_STRUCT_OUTPUT_INFO + 1, 0, &s), FJ_ERR_OUT_OF_RANGE);
   EXPECT_EQ(fj_struct_size(FJ_STRUCT_CONFIG, FJ_ABI_MINOR + 1, &s), FJ_ERR_OUT_OF_RANGE);
   // The rule on a struct with members of minors 0, 0, 1, 2: {double a; int32_t b; | int32_t c; | double d;}

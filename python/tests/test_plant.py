@@ -33,15 +33,16 @@ def coulomb_reference():
 
 def test_coulomb_against_event_driven_reference(coulomb_reference):
     """Max |q2 error| over 3 s of stick-slip (u = 1.5 sin 3t, Fc = 0.5): first order in h, measured
-    (docs/plant.md): about 2e-5 rad at 1 substep, halving with each doubling."""
+    (docs/plant.md): 9.7e-5 rad at 1 substep, 4.8e-5 at 2, 2.5e-5 at 4, 1.2e-5 at 8 (halving with each
+    doubling). The bounds: 1.5x the measured figure at 1 substep, and the convergence itself."""
     errors = {}
     for m in (1, 2, 4, 8):
         cfg, u, _ = coulomb_case(m)
         run = flexjoint.simulate_plant(cfg, u)
         errors[m] = float(np.max(np.abs(run.x[:, 2] - coulomb_reference[:-1, 2])))
     print("coulomb max |q2 error| by substeps:", errors)
-    assert errors[1] < 1e-4
-    assert errors[8] < errors[1] / 4  # converges (first order: ~8x)
+    assert errors[1] < 1.5e-4
+    assert errors[8] < errors[1] / 4  # converges (first order: 8x measured)
     # the stick phases are real: the reference has them, and the plant sits still in them
     cfg, u, _ = coulomb_case(1)
     run = flexjoint.simulate_plant(cfg, u)
@@ -92,18 +93,30 @@ def test_motor_encoder_is_q2_quantized():
     assert np.all(np.isnan(run.y))
 
 
+def _dob(sensor, sensors, K=4000.0):
+    return {"simulation": {"duration": 2.0},
+            "plant": {"I": 0.8, "J": 0.4, "K": K, "Mgl": 8.0, "measurement_noise_std": 1e-4,
+                      "encoder_counts_per_rev": 65536, "sensors": sensors},
+            "controller": {"kind": "dob", "torque_limit": 20.0, "dob": {"sensor": sensor},
+                           "parameter_ranges": {"I": [0.56, 1.04], "J": [0.28, 0.52], "K": [0.7 * K, 1.3 * K],
+                                                "Mgl": [5.6, 10.4]}},
+            "reference": {"amplitudes": [0.5], "frequencies": [1.0], "phases": [0.0]}}
+
+
 def test_sensor_validation_messages():
     with pytest.raises(ConfigError, match="controller.kind = aof reads the link angle q1, but plant.sensors = motor"):
         flexjoint.Config({"plant": {"sensors": "motor"}, "controller": {"kind": "aof"}})
     with pytest.raises(ConfigError, match="controller.dob.sensor = motor reads the motor angle q2, but plant.sensors"):
-        flexjoint.Config({"controller": {"kind": "dob", "dob": {"sensor": "motor"}}})
-    flexjoint.Config({"plant": {"sensors": "both"}, "controller": {"kind": "dob", "dob": {"sensor": "motor"}}})
+        flexjoint.Config(_dob("motor", "link"))
+    with pytest.raises(ConfigError, match="controller.kind = dob reads the link angle q1, but plant.sensors = motor"):
+        flexjoint.Config(_dob("link", "motor"))
+    flexjoint.Config(_dob("motor", "both"))
+    flexjoint.Config(_dob("link", "both"))
 
 
 def test_dob_motor_sensor_closed_loop_runs():
-    run = flexjoint.simulate({"plant": {"sensors": "motor", "encoder_counts_per_rev": 65536},
-                              "controller": {"kind": "dob", "dob": {"sensor": "motor"}},
-                              "simulation": {"duration": 2.0}})
+    run = flexjoint.simulate(_dob("motor", "motor"))
+    assert np.all(np.asarray(run.status) == 0)
     assert np.all(np.isfinite(run.u)) and np.all(np.isfinite(run.y_motor)) and np.all(np.isnan(run.y_meas))
 
 
@@ -196,7 +209,7 @@ def test_hardware_config_with_friction_closed_loop_smoke():
 
 def test_sweep_over_coulomb_friction():
     spec = {"base": "recommended", "set": {"simulation.duration": 0.5},
-            "grid": {"plant.motor_coulomb_friction": [0.0, 0.2]}, "metrics": {"max_abs_error": {}}}
+            "grid": {"plant.motor_coulomb_friction": [0.0, 0.2]}, "metrics": {"max_abs_error": {"after": 0.3}}}
     res = flexjoint.sweep(spec, quiet=True, workers=1)
     errors = [row["max_abs_error"] for row in res.to_pylist()]
     assert len(errors) == 2 and all(math.isfinite(e) for e in errors) and errors[0] != errors[1]
