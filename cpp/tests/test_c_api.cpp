@@ -41,7 +41,8 @@ struct RunBuffers {
     b = fj_run_buffers{t.data(),      t.size(),      x.data(),      x.size(),      u.data(),
                        u.size(),      y_ref.data(),  y_ref.size(),  z_hat.data(),  z_hat.size(),
                        z_true.data(), z_true.size(), theta.data(),  theta.size(),  status.data(),
-                       status.size(), y_meas.data(), y_meas.size(), flags.data(),  flags.size()};
+                       status.size(), y_meas.data(), y_meas.size(), flags.data(),  flags.size(),
+                       nullptr,       0,             nullptr,       0};  // 8.1: y_motor, tau
   }
 };
 
@@ -287,7 +288,9 @@ TEST(PlantApi, HandleTableLengthsNonFiniteAndNoAllocation) {
     ASSERT_EQ(fj_plant_run(p, 500, u.data(), u.size(), x.data(), x.size(), y.data(), y.size(), ym.data(), ym.size()),
               FJ_OK);
     ASSERT_EQ(fj_plant_reset(p, nullptr, 0), FJ_OK);
-    if (flexjoint::testing::allocation_counting_available()) EXPECT_EQ(guard.count(), 0u);
+    if (flexjoint::testing::allocation_counting_available()) {
+      EXPECT_EQ(guard.count(), 0u);
+    }
   }
   for (double v : ym) EXPECT_TRUE(std::isfinite(v));
   // lengths: nothing written

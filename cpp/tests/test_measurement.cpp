@@ -87,7 +87,7 @@ TEST(Measurement, RejectsBadParameters) {
   p.noise_std = std::nan("");
   EXPECT_EQ(m.configure(p, &diag), Status::not_finite);
   p = MeasurementParams{};
-  p.delay_samples = 2;
+  p.delay_samples = 17;  // 0..16
   EXPECT_EQ(m.configure(p, &diag), Status::out_of_range);
   EXPECT_NE(std::string(diag.message).find("measurement_delay"), std::string::npos);
 }

@@ -165,10 +165,11 @@ TEST(PlantLosses, SmoothTermsMatchAFineRk4Reference) {
       reference_step(p, ref, u, dt, 64);
       for (int i = 0; i < 4; ++i) worst = std::max(worst, std::fabs(plant.state()(i) - ref[i]));
     }
-    // RK4 at h = 1e-3 on a plant whose fastest mode is sqrt(K (1/I + 1/J)) = 8.9 rad/s (and 1/T <= 500/s):
-    // local error ~ (h w)^5 / 120, a few 1e-10 over 2000 steps; 1e-8 leaves margin and fails on any
-    // wrong sign or missing term (those are 1e-4 and larger).
-    EXPECT_LT(worst, 1e-8) << "b1 " << p.link_viscous_friction << " b2 " << p.motor_viscous_friction << " D "
+    // RK4 at h = 1e-3 against the same scheme at h/64 (its own error ~1e-15): the plant's modes are
+    // slow (sqrt(K (1/I + 1/J)) = 8.9 rad/s) but the lag's 1/T = 500/s gives h/T = 0.5. Measured worst:
+    // 3.5e-8 rad (the combined case, T = 2 ms), below 1e-9 for the others. 1e-7 leaves margin and fails
+    // on any wrong sign or missing term (those are 1e-4 and larger over these 2 s).
+    EXPECT_LT(worst, 1e-7) << "b1 " << p.link_viscous_friction << " b2 " << p.motor_viscous_friction << " D "
                            << p.transmission_damping << " T " << p.torque_lag;
   }
 }

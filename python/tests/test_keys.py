@@ -86,7 +86,18 @@ def test_schema_is_the_library_table_and_its_defaults_are_fj_config_default():
                 flat[prefix + k] = v
     walk(SCHEMA)
     table = [k.path for k in _lib.KEYS if not k.internal and k.type != _lib.KEY_CHANGES]
-    assert list(flat) == table  # every key, in the table's order, nothing else
+    # every key, nothing else; within a section in the table's order (a key appended to the table later
+    # joins its section: plant.* rows of ABI 8.1 sit at the table's end, in the schema's plant section)
+    assert sorted(flat) == sorted(table) and len(flat) == len(table)
+
+    def prefixes(path):
+        parts = path.split(".")
+        return [".".join(parts[:i]) for i in range(1, len(parts) + 1)]
+    first = {}
+    for i, path in enumerate(table):
+        for pre in prefixes(path):
+            first.setdefault(pre, i)
+    assert list(flat) == sorted(table, key=lambda p: [first[pre] for pre in prefixes(p)])
     d = _lib.ConfigStruct()
     defaults = flexjoint.config.defaults()
     for key in _lib.KEYS:
