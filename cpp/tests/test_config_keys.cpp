@@ -67,7 +67,11 @@ void perturb(const fj_key_info& k, fj_config* c) {
     }
     case FJ_KEY_UINT64: ASSERT_EQ(fj_config_set_uint64(c, sz, k.path, UINT64_MAX - 3), FJ_OK) << p; return;
     case FJ_KEY_ENUM:
-      ASSERT_EQ(fj_config_set_string(c, sz, k.path, p == "controller.kind" ? "dsc" : k.choices[1]), FJ_OK) << p;
+      // (plant.sensors: "both", which every controller kind accepts; "motor" only some)
+      ASSERT_EQ(fj_config_set_string(c, sz, k.path,
+                                     p == "controller.kind" ? "dsc" : p == "plant.sensors" ? "both" : k.choices[1]),
+                FJ_OK)
+          << p;
       return;
     case FJ_KEY_COUNT: return;  // set with its lists
     case FJ_KEY_LIST: {
@@ -107,8 +111,13 @@ TEST(ConfigKeys, TableIsWellFormed) {
     EXPECT_TRUE(paths.insert(k.path).second) << "duplicate key " << k.path;
     EXPECT_NE(std::strlen(k.doc), 0u) << k.path;
     EXPECT_NE(std::strlen(k.range), 0u) << k.path;
-    // 8.0: every key but the dob's; 8.1 appended controller.dob.* (rows only ever appended)
-    EXPECT_EQ(k.abi_minor, std::strncmp(k.path, "controller.dob.", 15) == 0 ? 1 : 0) << k.path;
+    // 8.0: every key but these; 8.1 appended controller.dob.* and the plant's losses and sensors (rows
+    // only ever appended)
+    const std::string path = k.path;
+    const bool minor1 = path.rfind("controller.dob.", 0) == 0 || path == "plant.link_viscous_friction" ||
+                        path == "plant.motor_viscous_friction" || path == "plant.motor_coulomb_friction" ||
+                        path == "plant.transmission_damping" || path == "plant.torque_lag" || path == "plant.sensors";
+    EXPECT_EQ(k.abi_minor, minor1 ? 1 : 0) << k.path;
     size_t index = SIZE_MAX;
     EXPECT_EQ(fj_key_find(k.path, &index), FJ_OK);
     EXPECT_EQ(&all[index], &k) << k.path;
@@ -419,7 +428,8 @@ TEST(ConfigKeys, KnownSizesFollowTheMinors) {
 TEST(ConfigKeys, OutputTablesDescribeTheStructs) {
   size_t n = 0;
   ASSERT_EQ(fj_output_count(FJ_OUTPUTS_SIM, &n), FJ_OK);
-  const char* expect[] = {"t", "x", "u", "y_ref", "z_hat", "z_hat_true_params", "theta_hat", "status", "y_meas", "flags"};
+  const char* expect[] = {"t",         "x",      "u",      "y_ref", "z_hat",   "z_hat_true_params",
+                          "theta_hat", "status", "y_meas", "flags", "y_motor", "tau"};
   ASSERT_EQ(n, sizeof expect / sizeof expect[0]);
   for (size_t i = 0; i < n; ++i) {
     fj_output_info o;
