@@ -56,7 +56,7 @@ std::uintptr_t register_handle(void* obj, HandleKind kind) noexcept {
     HandleSlot* s = slot_at(i);
     if (s == nullptr) return 0;  // not reached: the chunk was allocated above
     s->object.store(obj, std::memory_order_relaxed);
-    s->tag.store((s->generation << 2) | static_cast<std::uint64_t>(kind), std::memory_order_release);
+    s->tag.store((s->generation << kKindBits) | static_cast<std::uint64_t>(kind), std::memory_order_release);
     return (static_cast<std::uintptr_t>(s->generation) << (kSlotBits + 1)) | (static_cast<std::uintptr_t>(i) << 1) | 1u;
   } catch (...) {  // std::mutex::lock may throw std::system_error
     return 0;
@@ -71,7 +71,7 @@ void* release_handle(std::uintptr_t token, HandleKind kind) noexcept {
   try {
     std::lock_guard<std::mutex> lock(t.mutex);
     HandleSlot* s = slot_at(i);
-    if (s == nullptr || s->tag.load(std::memory_order_relaxed) != ((generation << 2) | static_cast<std::uint64_t>(kind)))
+    if (s == nullptr || s->tag.load(std::memory_order_relaxed) != ((generation << kKindBits) | static_cast<std::uint64_t>(kind)))
       return nullptr;
     void* obj = s->object.load(std::memory_order_relaxed);
     s->tag.store(0, std::memory_order_release);

@@ -1,6 +1,7 @@
 // flexjoint C API, private part shared by its translation units:
 //   c_api_config.cpp   the key table, defaults, conversions fj_config <-> SimConfig, key access, sizes
 //   c_api_sim.cpp      fj_sim_*            c_api_ctrl.cpp   fj_ctrl_*
+//   c_api_plant.cpp    fj_plant_* (the plant and its encoders alone)
 //   c_api_misc.cpp     statuses, flags, versions, outputs, canonical form
 //   c_api_traj.cpp     fj_traj_*           (the trajectory generator alone)
 //   c_api_handles.cpp  the table of live heap handles
@@ -135,11 +136,13 @@ void copy_section(const fj_config& src, fj_config* dst, const char* prefix) noex
 
 // ---- the table of live heap handles (c_api_handles.cpp) -----------------------------------------
 // A heap handle is a token, not a pointer: bit 0 set, the slot index in bits 1..20 and the slot's
-// generation above. A slot holds its object and a tag (generation << 2 | kind; 0 = free); a
+// generation above. A slot holds its object and a tag (generation << kKindBits | kind; 0 = free); a
 // destroyed handle's tag no longer matches, so every later call is refused (FJ_ERR_BAD_HANDLE)
 // instead of reading freed memory. Lookups are lock-free (atomic loads); register and release
 // take a mutex. Slots come in chunks allocated on demand (never freed).
-enum class HandleKind : std::uint64_t { sim = 1, ctrl = 2, traj = 3 };
+enum class HandleKind : std::uint64_t { sim = 1, ctrl = 2, traj = 3, plant = 4 };
+inline constexpr unsigned kKindBits = 3;  // the kind in a slot's tag: up to 7 kinds
+static_assert(static_cast<std::uint64_t>(HandleKind::plant) < (1u << kKindBits), "a HandleKind does not fit the tag");
 
 struct HandleSlot {
   std::atomic<std::uint64_t> tag{0};
@@ -173,7 +176,7 @@ inline void* lookup_handle(std::uintptr_t token, HandleKind kind) noexcept {
   HandleSlot* chunk = g_handle_chunks[slot >> kChunkBits].load(std::memory_order_acquire);
   if (chunk == nullptr) return nullptr;
   HandleSlot& s = chunk[slot & (kChunkSlots - 1)];
-  if (s.tag.load(std::memory_order_acquire) != ((generation << 2) | static_cast<std::uint64_t>(kind))) return nullptr;
+  if (s.tag.load(std::memory_order_acquire) != ((generation << kKindBits) | static_cast<std::uint64_t>(kind))) return nullptr;
   return s.object.load(std::memory_order_relaxed);
 }
 
@@ -192,6 +195,18 @@ struct fj_ctrl {
   std::uint32_t magic = kMagic;
   bool owned = false;  // from fj_ctrl_create: destroy frees it
   flexjoint::Controller controller;
+  flexjoint::Diagnostic last_error;
+};
+
+// The plant-only handle (fj_plant_*, c_api_plant.cpp).
+struct fj_plant {
+  flexjoint::Plant plant;
+  flexjoint::Measurement measurement;
+  flexjoint::Vec4 x0 = flexjoint::Vec4::Zero();
+  double dt = 1e-3;
+  double divergence_bound = 1e3;
+  std::int64_t k = 0;
+  bool stopped = false;
   flexjoint::Diagnostic last_error;
 };
 

@@ -30,6 +30,7 @@ try:
     from .config import Config, ConfigError, defaults
     from .controller import Controller
     from .trajectory import Trajectory
+    from .plant import Plant, PlantRun, simulate_plant
     from .paths import get_include, get_library
     from . import sweep  # noqa: E402  (callable: flexjoint.sweep(spec, out=...))
     from .designer import Design, design
@@ -58,6 +59,6 @@ except Exception:
     raise
 
 __version__ = "0.1.0"
-__all__ = ["Config", "ConfigError", "Controller", "Design", "FlexjointError", "Run", "Simulation", "Trajectory",
-           "canonical_params", "defaults", "design", "get_include", "identify", "get_library", "library_version", "simulate", "sweep",
-           "x_to_z", "z_to_x", "__version__"]
+__all__ = ["Config", "ConfigError", "Controller", "Design", "FlexjointError", "Plant", "PlantRun", "Run", "Simulation",
+           "Trajectory", "canonical_params", "defaults", "design", "get_include", "get_library", "identify",
+           "library_version", "simulate", "simulate_plant", "sweep", "x_to_z", "z_to_x", "__version__"]
