@@ -244,7 +244,7 @@ TEST(PlantLosses, NegativeOrNonFiniteLossesAreRefused) {
   Diagnostic diag;
   EXPECT_EQ(lossy(-0.1, 0, 0, 0, 0).validate(&diag), Status::negative);
   EXPECT_NE(std::string(diag.message).find("plant.link_viscous_friction"), std::string::npos);
-  EXPECT_EQ(lossy(0, 0, 0, 0, NAN).validate(&diag), Status::not_finite);
+  EXPECT_EQ(lossy(0, 0, 0, 0, std::numeric_limits<double>::quiet_NaN()).validate(&diag), Status::not_finite);
   EXPECT_NE(std::string(diag.message).find("plant.torque_lag"), std::string::npos);
   EXPECT_EQ(lossy(0, 0, -1, 0, 0).validate(&diag), Status::negative);
   EXPECT_EQ(lossy(0, 0, 0, -1, 0).validate(&diag), Status::negative);
