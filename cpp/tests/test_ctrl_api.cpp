@@ -223,7 +223,11 @@ TEST(CtrlApi, StepBadInputsAndStatuses) {
   fj_ctrl_output out;
   EXPECT_EQ(fj_ctrl_step(c.h, nullptr, sizeof(in), &out, sizeof(out)), FJ_ERR_NULL_POINTER);
   EXPECT_EQ(fj_ctrl_step(c.h, &in, sizeof(in), nullptr, sizeof(out)), FJ_ERR_NULL_POINTER);
-  EXPECT_EQ(fj_ctrl_step(c.h, &in, sizeof(in) - 8, &out, sizeof(out)), FJ_ERR_ABI_MISMATCH);
+  // Sizes of a known minor are accepted (8.0's input ends before y_motor); any other is refused.
+  EXPECT_EQ(fj_ctrl_step(c.h, &in, offsetof(fj_ctrl_input, y_motor), &out, sizeof(out)), FJ_OK);
+  EXPECT_EQ(fj_ctrl_step(c.h, &in, offsetof(fj_ctrl_input, y_motor) - 8, &out, sizeof(out)), FJ_ERR_ABI_MISMATCH);
+  EXPECT_EQ(fj_ctrl_step(c.h, &in, sizeof(in) + 8, &out, sizeof(out)), FJ_ERR_ABI_MISMATCH);
+  ASSERT_EQ(fj_ctrl_reset(c.h), FJ_OK);
   EXPECT_EQ(fj_ctrl_step(c.h, &in, sizeof(in), &out, sizeof(out) + 8), FJ_ERR_ABI_MISMATCH);
   EXPECT_EQ(fj_ctrl_step(nullptr, &in, sizeof(in), &out, sizeof(out)), FJ_ERR_NULL_POINTER);
   ASSERT_EQ(fj_ctrl_step(c.h, &in, sizeof(in), &out, sizeof(out)), FJ_OK);
