@@ -193,6 +193,30 @@ for _code, _name in STATUS_NAMES.items():
     globals()[("ERR_" if _code < 0 else "") + _name.upper()] = _code
 
 
+class HandleOwner:
+    """A Python object that owns one library handle (Simulation, Controller, Plant, Trajectory):
+    close() (idempotent; also run when the object is garbage collected), use as a context manager, and
+    .handle, which refuses a closed object. A subclass sets self._handle, self._finalizer =
+    weakref.finalize(self, fj_X_destroy, handle) and the class attribute _closed_message."""
+
+    _closed_message = "the object is closed"
+
+    def close(self) -> None:
+        self._finalizer()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    @property
+    def handle(self):
+        if not self._finalizer.alive:
+            raise FlexjointError(self._closed_message, ERR_NULL_POINTER)
+        return self._handle
+
+
 def _flags() -> dict[str, int]:
     out = {}
     for i in range(_count(fj_flag_count)):

@@ -75,7 +75,7 @@ def _ptr(a: np.ndarray, ctype=ctypes.c_double):
     return a.ctypes.data_as(ctypes.POINTER(ctype))
 
 
-class Simulation:
+class Simulation(_lib.HandleOwner):
     """A closed-loop simulation handle.
 
     Threads: distinct Simulations are independent and may run in different
@@ -88,6 +88,8 @@ class Simulation:
     ...     sample = sim.step()
     """
 
+    _closed_message = "simulation is closed"
+
     def __init__(self, config: Mapping | Config | None = None):
         self.config = config if isinstance(config, Config) else Config(config)
         cfg = self.config.to_c()
@@ -99,22 +101,6 @@ class Simulation:
         self._handle = handle
         self._finalizer = weakref.finalize(self, _lib.fj_sim_destroy, handle)
         self._sample = _lib.Sample()
-
-    # -- lifecycle -------------------------------------------------------------
-    def close(self) -> None:
-        self._finalizer()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    @property
-    def handle(self):
-        if not self._finalizer.alive:
-            raise FlexjointError("simulation is closed", _lib.ERR_NULL_POINTER)
-        return self._handle
 
     def reset(self) -> None:
         _lib.check(_lib.fj_sim_reset(self.handle), self.handle, "reset")

@@ -101,7 +101,7 @@ def _dp(a: np.ndarray | None, ctype=ctypes.c_double):
     return None if a is None else a.ctypes.data_as(ctypes.POINTER(ctype))
 
 
-class Controller:
+class Controller(_lib.HandleOwner):
     """One controller (kind backstepping, dsc, adsc or lqg) behind the C handle
     fj_ctrl. `step` per sample; `replay` for a whole logged run in one C call.
     Use as a context manager or call `close()`; it is also freed when garbage
@@ -113,6 +113,8 @@ class Controller:
     not call it at the same time (serialize them, e.g. own it in the control
     thread); handing it to another thread between calls is fine. Bad arguments
     raise FlexjointError (ConfigError for a configuration) and change nothing."""
+
+    _closed_message = "controller is closed"
 
     def __init__(self, config: Mapping | Config | None = None):
         self.config = config if isinstance(config, Config) else Config(config)
@@ -128,22 +130,6 @@ class Controller:
         self._out = _lib.CtrlOutput()
         self._next = _lib.CtrlOutput()
         self._refresh_kind()
-
-    # -- lifecycle -------------------------------------------------------------
-    def close(self) -> None:
-        self._finalizer()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    @property
-    def handle(self):
-        if not self._finalizer.alive:
-            raise FlexjointError("controller is closed", _lib.ERR_NULL_POINTER)
-        return self._handle
 
     def _check(self, status: int, what: str) -> int:
         return _lib.check(status, self.handle, what, last_error=_lib.fj_ctrl_last_error)

@@ -33,9 +33,11 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
-class Plant:
+class Plant(_lib.HandleOwner):
     """A plant handle (fj_plant). `run(u)` continues from the current state; `reset(x0=None)` goes back
     to t = 0 (x0: 4 values, or 5 with the torque lag's state tau; None: plant.x0)."""
+
+    _closed_message = "plant is closed"
 
     def __init__(self, config: Mapping | Config | None = None):
         # Type-checked here, validated by fj_plant_create (its plant part only: a controller the
@@ -50,21 +52,6 @@ class Plant:
         self._handle = handle
         self._finalizer = weakref.finalize(self, _lib.fj_plant_destroy, handle)
         self.dt = float(self.data["simulation"]["dt"])
-
-    def close(self) -> None:
-        self._finalizer()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    @property
-    def handle(self):
-        if not self._finalizer.alive:
-            raise FlexjointError("plant is closed", _lib.ERR_NULL_POINTER)
-        return self._handle
 
     def _check(self, status: int, what: str) -> None:
         _lib.check(status, self.handle, what, last_error=_lib.fj_plant_last_error)

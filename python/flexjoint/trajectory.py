@@ -67,7 +67,7 @@ def _plant(plant) -> tuple[list[float], float | None]:
                       _lib.ERR_BAD_KIND)
 
 
-class Trajectory:
+class Trajectory(_lib.HandleOwner):
     """A trajectory of moves: start at `start`, hold it for `initial_hold` s, then for each waypoint
     move there (the degree-9 rest-to-rest profile) and hold it for its dwell.
 
@@ -82,6 +82,8 @@ class Trajectory:
     .sample(t) -> (n, 5) array of y_d^(0..4); .step() -> (5,) at t_k = k dt; .duration [s];
     .moves: the plan of each move (start, duration, peak torque on the nominal model, what bound it).
     Bad arguments raise ConfigError with the C library's message and build nothing."""
+
+    _closed_message = "trajectory is closed"
 
     def __init__(self, waypoints: Sequence[float], dwell=0.0, *, durations=None, start: float = 0.0,
                  initial_hold: float = 0.0, max_velocity=None, max_acceleration=None, max_jerk=None,
@@ -113,21 +115,6 @@ class Trajectory:
         self.waypoints = targets.copy()
         self.dt = float(dt)
 
-    # -- lifecycle -------------------------------------------------------------
-    def close(self) -> None:
-        self._finalizer()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    @property
-    def handle(self):
-        if not self._finalizer.alive:
-            raise _lib.FlexjointError("trajectory is closed", _lib.ERR_NULL_POINTER)
-        return self._handle
 
     # -- evaluation --------------------------------------------------------------
     def sample(self, t) -> np.ndarray:

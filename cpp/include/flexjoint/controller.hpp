@@ -349,7 +349,7 @@ class Controller {
   static decltype(auto) dispatch(Self& self, ControllerKind k, F&& f) noexcept {
     return with_kind(k, [&](auto* tag) noexcept -> decltype(auto) {
       using T = std::remove_pointer_t<decltype(tag)>;
-      return f(*std::get_if<T>(&self.impl_));
+      return f(std::get<T>(self.impl_));  // checked: a broken invariant terminates, never a null access
     });
   }
 
@@ -460,7 +460,7 @@ class Controller {
       }
     }
     const bool full = reads_full_state();
-    const double reading = k == ControllerKind::dob ? std::get_if<detail::DobKind>(&impl_)->reading(in) : in.y;  // the angle the kind reads
+    const double reading = k == ControllerKind::dob ? std::get<detail::DobKind>(impl_).reading(in) : in.y;  // the angle the kind reads
     const Vec4 m = full ? in.x : Vec4(reading, 0.0, 0.0, 0.0);
     const bool finite = full ? m.allFinite() : std::isfinite(reading);
     bool plausible = true;
