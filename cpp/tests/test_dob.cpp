@@ -441,9 +441,10 @@ TEST(Dob, IdleStartsOfAnyLengthKeepTheLink) {
       const int n_idle = static_cast<int>(idle * 1000);
       const LoopResult still = run_loop(c, rig, ref, n_idle);
       // a short rest did not excite the parameters: none has entered the feedforward
-      if (idle <= 10.0)
+      if (idle <= 10.0) {
         EXPECT_LT(c.dob().gates().maxCoeff(), 0.05) << "idle " << idle << " corner " << corner << " gates "
                                                     << c.dob().gates().transpose();
+      }
       const LoopResult r = run_loop(c, rig, ref, 4100, n_idle);
       EXPECT_EQ(still.faults + r.faults, 0);
       EXPECT_LT(still.max_e, 1e-3) << "idle " << idle << " corner " << corner << ": the joint held at rest";
