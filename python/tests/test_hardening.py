@@ -141,7 +141,7 @@ def test_log_every_after_a_stop_matches_the_full_run(monkeypatch, every, chunk):
     assert kept.diverged_at == full.diverged_at
 
 
-@pytest.mark.skipif("libasan" in os.environ.get("LD_PRELOAD", ""),
+@pytest.mark.skipif("asan" in os.environ.get("LD_PRELOAD", ""),  # libasan (GCC) or libclang_rt.asan (clang)
                     reason="peak RSS is meaningless under AddressSanitizer (shadow memory, quarantine)")
 def test_long_run_with_log_every_has_bounded_peak_rss(tmp_path):
     # 2e6 samples: the full log would take 2e6 * 168 B = 336 MB; with log_every = 1000
@@ -249,7 +249,7 @@ def test_a_reference_that_overflows_is_a_controller_fault_not_a_rejection():
 
 
 # ---- issue 25: the surfaces added since (sweep, Controller, threads, interrupts) ----------------------------------
-@pytest.mark.skipif("libasan" in os.environ.get("LD_PRELOAD", ""),
+@pytest.mark.skipif("asan" in os.environ.get("LD_PRELOAD", ""),  # libasan (GCC) or libclang_rt.asan (clang)
                     reason="peak RSS is meaningless under AddressSanitizer (shadow memory, quarantine)")
 def test_sweep_honours_log_every_peak_rss(tmp_path):
     """Issue 25.7: a sweep ignored simulation.log_every (a 5e4 s run with log_every = 1000 peaked at 3.55 GB in
