@@ -89,6 +89,35 @@ def test_runtime_imports_only_itself_the_stdlib_and_declared_dependencies():
     assert not bad, "runtime modules import what the installed package does not have:\n" + "\n".join(bad)
 
 
+_BLOCK_EXTRAS = """
+import importlib.abc, sys
+class _Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("scipy", "matplotlib"):
+            raise ModuleNotFoundError(f"No module named {name!r} (blocked by the test)", name=name)
+        return None
+sys.meta_path.insert(0, _Block())
+"""
+
+
+def test_import_and_simulate_need_only_numpy():
+    """The runtime (import flexjoint, simulate, Controller, Plant, Trajectory) works with NumPy alone: the
+    wheel's interop check installs it without SciPy and matplotlib. SciPy is imported inside the functions
+    of designer / identify / report that use it, never at package import."""
+    code = _BLOCK_EXTRAS + """
+import flexjoint
+r = flexjoint.simulate({"simulation": {"duration": 0.05}})
+assert r.x.shape[0] == 51, r.x.shape
+p = flexjoint.simulate_plant({"simulation": {"duration": 0.01}}, u=[0.0] * 10)
+with flexjoint.Controller({}) as c:
+    pass
+print("ok", sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "matplotlib")))
+"""
+    r = _run(["-c", code], cwd=ROOT / "python" / "tests")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "ok []", r.stdout
+
+
 def _python_files(pkg: Path, name: str) -> list[Path]:
     """The Python sources of pkg/name (a module or a directory; a leftover __pycache__ does not count)."""
     path = pkg / name

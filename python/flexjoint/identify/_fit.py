@@ -23,7 +23,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize, signal
+
+# SciPy is imported where it is used: `import flexjoint` (runtime, NumPy only) must not need it.
+
+def _sosfiltfilt(sos, x, padlen):
+    from scipy import signal
+
+    return signal.sosfiltfilt(sos, x, padlen=padlen)
+
 
 PHYS = ("I", "J", "K", "Mgl", "c1", "D", "b1", "b2", "Fc", "c2")
 
@@ -46,6 +53,8 @@ class Filtered:
             raise ValueError(f"filter bandwidth {fc} Hz: need 0 < bandwidth < 0.45 x the sample rate ({0.45 * fs:.4g} Hz)")
         self.fc = fc
         self.edge = int(math.ceil(5.0 * fs / fc)) + derivs + 2
+        from scipy import signal
+
         self.sos = signal.butter(4, fc, fs=fs, output="sos")
         finite = np.isfinite(log.u)
         for q in (log.q1, log.q2):
@@ -64,7 +73,7 @@ class Filtered:
     def lp(self, x):
         out = np.full(self.n, np.nan)
         for a, b in self.segs:
-            out[a:b] = signal.sosfiltfilt(self.sos, x[a:b], padlen=min(b - a - 1, 2 * self.edge))
+            out[a:b] = _sosfiltfilt(self.sos, x[a:b], padlen=min(b - a - 1, 2 * self.edge))
         return out
 
     def d(self, xf, k):
@@ -163,6 +172,8 @@ class Problem:
         return r / self.scale_motor
 
     def solve(self, x0):
+        from scipy import optimize
+
         res = optimize.least_squares(self.residual, x0, method="lm", x_scale=np.maximum(np.abs(x0), 1e-6),
                                      xtol=1e-12, ftol=1e-12, max_nfev=200 * (len(x0) + 1))
         return res.x, res
