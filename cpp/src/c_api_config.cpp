@@ -46,6 +46,17 @@ void store(double (&c)[N], const double (&s)[N]) noexcept {
   for (std::size_t i = 0; i < N; ++i) c[i] = s[i];
 }
 
+template <std::size_t N>
+void load(flexjoint::MoveColumn d, const double (&s)[N]) noexcept {
+  static_assert(N == flexjoint::kMaxMoves, "a move list holds kMaxMoves values");
+  for (std::size_t i = 0; i < N; ++i) d.moves[i].*d.field = s[i];
+}
+template <std::size_t N>
+void store(double (&c)[N], flexjoint::ConstMoveColumn s) noexcept {
+  static_assert(N == flexjoint::kMaxMoves, "a move list holds kMaxMoves values");
+  for (std::size_t i = 0; i < N; ++i) c[i] = s.moves[i].*s.field;
+}
+
 // ---- fj_config -> SimConfig: one statement per row --------------------------------------------------
 #define FJ_IN_PLAIN(m, acc, aux) load(s.acc, c.m);
 #define FJ_IN_DOUBLE FJ_IN_PLAIN
@@ -136,6 +147,14 @@ const char* const FJ_KFILTER_INIT_LIST_names[] = {
 const char* const FJ_DOB_SENSOR_LIST_names[] = {
 #define FJ_X(C, name, text, value, doc) text,
     FJ_DOB_SENSOR_LIST(FJ_X)};
+#undef FJ_X
+const char* const FJ_REFERENCE_KIND_LIST_names[] = {
+#define FJ_X(C, name, text, value, doc) text,
+    FJ_REFERENCE_KIND_LIST(FJ_X)};
+#undef FJ_X
+const char* const FJ_TRAJ_FEASIBILITY_LIST_names[] = {
+#define FJ_X(C, name, text, value, doc) text,
+    FJ_TRAJ_FEASIBILITY_LIST(FJ_X)};
 #undef FJ_X
 const char* const FJ_PLANT_SENSORS_LIST_names[] = {
 #define FJ_X(C, name, text, value, doc) text,

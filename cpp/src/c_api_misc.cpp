@@ -37,6 +37,14 @@ FJ_DOB_SENSOR_LIST(FJ_X)
   static_assert(FJ_PLANT_SENSORS_##C == static_cast<int>(flexjoint::PlantSensors::name), "plant sensors " #name);
 FJ_PLANT_SENSORS_LIST(FJ_X)
 #undef FJ_X
+#define FJ_X(C, name, text, value, doc)                                                                     \
+  static_assert(FJ_REFERENCE_##C == static_cast<int>(flexjoint::ReferenceKind::name), "reference kind " #name);
+FJ_REFERENCE_KIND_LIST(FJ_X)
+#undef FJ_X
+#define FJ_X(C, name, text, value, doc)                                                                     \
+  static_assert(FJ_TRAJ_FEASIBILITY_##C == static_cast<int>(flexjoint::Feasibility::name), "feasibility " #name);
+FJ_TRAJ_FEASIBILITY_LIST(FJ_X)
+#undef FJ_X
 #define FJ_X(C, name, bit, doc) static_assert(FJ_FLAG_##C == flexjoint::flag::name, "flag " #name);
 FJ_FLAG_LIST(FJ_X)
 #undef FJ_X

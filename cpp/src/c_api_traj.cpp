@@ -118,7 +118,7 @@ Status read_moves(const fj_traj_spec* spec, size_t spec_size, const double* targ
   fjc::read_prefix(spec, spec_size, &full);
   if (targets == nullptr && n_targets > 0) return flexjoint::fail(d, Status::null_pointer, "%s: targets is NULL", fn);
   if (n_targets > static_cast<size_t>(flexjoint::kMaxMoves))
-    return flexjoint::fail(d, Status::out_of_range, "reference.moves: at most %d moves (got %zu)", flexjoint::kMaxMoves,
+    return flexjoint::fail(d, Status::out_of_range, "reference.move_targets: at most %d moves (got %zu)", flexjoint::kMaxMoves,
                            n_targets);
   if (Status s = read_list(dwell, dwell_len, n_targets, fn, "dwell", d); s != Status::ok) return s;
   if (Status s = read_list(durations, durations_len, n_targets, fn, "durations", d); s != Status::ok) return s;

@@ -237,9 +237,9 @@ void expect_refused(const fj_traj_spec& s, const std::vector<double>& targets, c
 
 TEST(TrajApi, BadInputIsRefusedWithItsName) {
   const fj_traj_spec ok = paper_spec();
-  expect_refused(ok, {0.5, kNan}, {}, {}, FJ_ERR_NOT_FINITE, "reference.moves[1].target");
-  expect_refused(ok, {0.5, 1.0}, {0.1, -0.1}, {}, FJ_ERR_NEGATIVE, "reference.moves[1].dwell");
-  expect_refused(ok, {0.5}, {0.1}, {-1.0}, FJ_ERR_NEGATIVE, "reference.moves[0].duration");
+  expect_refused(ok, {0.5, kNan}, {}, {}, FJ_ERR_NOT_FINITE, "reference.move_targets[1]");
+  expect_refused(ok, {0.5, 1.0}, {0.1, -0.1}, {}, FJ_ERR_NEGATIVE, "reference.move_dwells[1]");
+  expect_refused(ok, {0.5}, {0.1}, {-1.0}, FJ_ERR_NEGATIVE, "reference.move_durations[0]");
   expect_refused(ok, {0.5, 1.0}, {0.1}, {}, FJ_ERR_BAD_LENGTH, "dwell has 1 values, targets 2");
   expect_refused(ok, std::vector<double>(33, 0.1), {}, {}, FJ_ERR_OUT_OF_RANGE, "at most 32 moves");
   for (double bad : {0.0, -1.0}) {
@@ -391,3 +391,110 @@ TEST(TrajApi, FailedConfigureChangesNothing) {
 }
 
 }  // namespace
+
+// ---- reference.kind = moves through the key table: fj_sim's y_d is fj_traj's ----------------------
+namespace {
+
+struct SimMoves {
+  fj_config cfg;
+  SimMoves() {
+    EXPECT_EQ(fj_config_default(&cfg, sizeof cfg), FJ_OK);
+    EXPECT_EQ(fj_config_set_string(&cfg, sizeof cfg, "reference.kind", "moves"), FJ_OK);
+    EXPECT_EQ(fj_config_set_string(&cfg, sizeof cfg, "controller.kind", "lqg"), FJ_OK);
+    EXPECT_EQ(fj_config_set_double(&cfg, sizeof cfg, "controller.torque_limit", 20.0), FJ_OK);
+  }
+  void set(const char* path, std::vector<double> v) {
+    EXPECT_EQ(fj_config_set_doubles(&cfg, sizeof cfg, path, v.data(), v.size()), FJ_OK) << path;
+  }
+};
+
+}  // namespace
+
+TEST(ReferenceKeys, MovesThroughTheKeyValueApiAreTheTrajectoryGeneratorsMoves) {
+  SimMoves m;
+  m.set("reference.move_targets", {1.0, -0.5, 0.25});
+  m.set("reference.move_dwells", {0.4, 0.2, 0.3});
+  EXPECT_EQ(fj_config_set_double(&m.cfg, sizeof m.cfg, "reference.start", 0.1), FJ_OK);
+  EXPECT_EQ(fj_config_set_double(&m.cfg, sizeof m.cfg, "reference.initial_hold", 0.3), FJ_OK);
+  EXPECT_EQ(fj_config_set_double(&m.cfg, sizeof m.cfg, "reference.max_velocity", 2.0), FJ_OK);
+  EXPECT_EQ(fj_config_set_string(&m.cfg, sizeof m.cfg, "reference.feasibility", "stretch"), FJ_OK);
+  EXPECT_EQ(fj_config_set_double(&m.cfg, sizeof m.cfg, "reference.torque_fraction", 0.5), FJ_OK);
+  fj_sim* sim = nullptr;
+  char err[256] = {0};
+  ASSERT_EQ(fj_sim_create(&m.cfg, sizeof m.cfg, &sim, err, sizeof err), FJ_OK) << err;
+  const std::size_t n = 5001;
+  std::vector<double> y_ref(n), u(n);
+  fj_run_buffers b;
+  std::memset(&b, 0, sizeof b);
+  b.y_ref = y_ref.data();
+  b.y_ref_len = n;
+  b.u = u.data();
+  b.u_len = n;
+  size_t n_valid = 0;
+  ASSERT_EQ(fj_sim_run(sim, n, &b, sizeof b, &n_valid), FJ_OK) << fj_sim_last_error(sim);
+  ASSERT_EQ(n_valid, n);
+  fj_sim_destroy(sim);
+
+  fj_traj_spec s = paper_spec();
+  s.start = 0.1;
+  s.initial_hold = 0.3;
+  s.max_velocity = 2.0;
+  s.feasibility = FJ_TRAJ_FEASIBILITY_STRETCH;
+  s.torque_fraction = 0.5;
+  Traj tr(s, {1.0, -0.5, 0.25}, {0.4, 0.2, 0.3});
+  ASSERT_EQ(tr.status, FJ_OK) << tr.err;
+  double moved = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    double yd[5];
+    ASSERT_EQ(fj_traj_step(tr.h, yd, 5), FJ_OK);
+    ASSERT_EQ(y_ref[k], yd[0]) << "sample " << k;  // the same generator, bit for bit
+    moved = std::max(moved, std::abs(yd[0] - 0.1));
+    ASSERT_TRUE(std::isfinite(u[k]) && std::abs(u[k]) <= 20.0) << k;
+  }
+  EXPECT_GT(moved, 0.85);  // the run does move (0.1 -> 1.0 -> ...)
+}
+
+TEST(ReferenceKeys, MoveListsOfAnotherLengthAndSamplesAreRefusedWithTheirKeys) {
+  {
+    SimMoves m;
+    m.set("reference.move_targets", {1.0, 0.0});
+    m.set("reference.move_dwells", {0.5});
+    fj_sim* sim = nullptr;
+    char err[256] = {0};
+    EXPECT_EQ(fj_sim_create(&m.cfg, sizeof m.cfg, &sim, err, sizeof err), FJ_ERR_BAD_LENGTH);
+    EXPECT_NE(std::string(err).find("reference.move_dwells has 1 values for 2 move_targets"), std::string::npos)
+        << err;
+    EXPECT_EQ(sim, nullptr);
+  }
+  {
+    SimMoves m;
+    m.set("reference.move_targets", {1.0});
+    m.set("reference.move_durations", {0.5});
+    EXPECT_EQ(fj_config_set_string(&m.cfg, sizeof m.cfg, "reference.feasibility", "error"), FJ_OK);
+    fj_sim* sim = nullptr;
+    char err[256] = {0};
+    EXPECT_EQ(fj_sim_create(&m.cfg, sizeof m.cfg, &sim, err, sizeof err), FJ_ERR_OUT_OF_RANGE);
+    EXPECT_NE(std::string(err).find("reference.moves[0] (0 -> 1 rad in 0.5 s) needs 189.6 N m"), std::string::npos)
+        << err;
+  }
+  {
+    SimMoves m;
+    EXPECT_EQ(fj_config_set_string(&m.cfg, sizeof m.cfg, "reference.kind", "samples"), FJ_OK);
+    fj_sim* sim = nullptr;
+    char err[256] = {0};
+    EXPECT_NE(fj_sim_create(&m.cfg, sizeof m.cfg, &sim, err, sizeof err), FJ_OK);
+    EXPECT_NE(std::string(err).find("SimConfig::reference_samples"), std::string::npos) << err;
+  }
+  {  // the default stays the sum of sines: moves fields are not read (nor validated) there
+    fj_config c;
+    ASSERT_EQ(fj_config_default(&c, sizeof c), FJ_OK);
+    const char* kind = nullptr;
+    ASSERT_EQ(fj_config_get_string(&c, sizeof c, "reference.kind", &kind), FJ_OK);
+    EXPECT_STREQ(kind, "sines");
+    c.reference_torque_fraction = -1.0;
+    fj_sim* sim = nullptr;
+    char err[256] = {0};
+    EXPECT_EQ(fj_sim_create(&c, sizeof c, &sim, err, sizeof err), FJ_OK) << err;
+    fj_sim_destroy(sim);
+  }
+}

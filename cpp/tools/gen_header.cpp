@@ -64,6 +64,14 @@ std::string block_kinds() {
   o << "/** plant.sensors */\nenum fj_plant_sensors {\n";
   FJ_PLANT_SENSORS_LIST(FJ_X)
   o << "};\n";
+  prefix = "FJ_REFERENCE_";
+  o << "/** reference.kind */\nenum fj_reference_kind {\n";
+  FJ_REFERENCE_KIND_LIST(FJ_X)
+  o << "};\n";
+  prefix = "FJ_TRAJ_FEASIBILITY_";
+  o << "/** reference.feasibility and fj_traj_spec.feasibility */\nenum fj_traj_feasibility {\n";
+  FJ_TRAJ_FEASIBILITY_LIST(FJ_X)
+  o << "};\n";
 #undef FJ_X
   return o.str();
 }
@@ -84,6 +92,8 @@ std::string enum_of(const char* list) {
   if (s == "FJ_KFILTER_INIT_LIST") return "enum fj_kfilter_init";
   if (s == "FJ_DOB_SENSOR_LIST") return "enum fj_dob_sensor";
   if (s == "FJ_PLANT_SENSORS_LIST") return "enum fj_plant_sensors";
+  if (s == "FJ_REFERENCE_KIND_LIST") return "enum fj_reference_kind";
+  if (s == "FJ_TRAJ_FEASIBILITY_LIST") return "enum fj_traj_feasibility";
   std::cerr << "gen_header: no C enum for the choices " << s << " (add it to block_kinds and enum_of)\n";
   std::exit(2);
 }

@@ -75,6 +75,10 @@ struct SimConfig {
   /// reference.kind = moves: waypoints, limits, feasibility (trajectory.hpp);
   /// checked against the nominal `plant` and controller.torque_limit.
   MovesSpec reference_moves{};
+  /// How many dwell times / least durations were given (fj_config's lists):
+  /// 0 (all 0) or reference_moves.n_moves; the values are in reference_moves.
+  std::int32_t reference_n_move_dwells = 0;
+  std::int32_t reference_n_move_durations = 0;
   ReferenceSamples reference_samples{};  ///< reference.kind = samples: the caller's segments
   double reference_transition_time = 0.0;  ///< T of the start-up transition [s]; 0: none
   MeasurementParams measurement{};        ///< what the controller reads of q1
@@ -167,7 +171,18 @@ struct SimConfig {
       case ReferenceKind::sines:
         if (Status s = reference.validate("reference", diag); s != Status::ok) return s;
         return reference.validate_nyquist("reference", dt, diag);
-      case ReferenceKind::moves: return reference_moves.validate(diag);
+      case ReferenceKind::moves: {
+        const std::int32_t n = reference_moves.n_moves;
+        if (reference_n_move_dwells != 0 && reference_n_move_dwells != n)
+          return fail(diag, Status::bad_length,
+                      "reference.move_dwells has %d values for %d move_targets: give one per target, or none (0 s)",
+                      static_cast<int>(reference_n_move_dwells), static_cast<int>(n));
+        if (reference_n_move_durations != 0 && reference_n_move_durations != n)
+          return fail(diag, Status::bad_length,
+                      "reference.move_durations has %d values for %d move_targets: give one per target, or none",
+                      static_cast<int>(reference_n_move_durations), static_cast<int>(n));
+        return reference_moves.validate(diag);
+      }
       case ReferenceKind::samples: return reference_samples.validate(diag);
     }
     return fail(diag, Status::bad_kind, "reference.kind must be sines, moves or samples (got %d)",

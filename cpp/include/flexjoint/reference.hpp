@@ -17,12 +17,17 @@
 
 #include <cstdint>
 
+#include "flexjoint/kinds.def"
 #include "flexjoint/signals.hpp"
 #include "flexjoint/trajectory.hpp"
 
 namespace flexjoint {
 
-enum class ReferenceKind : std::int32_t { sines = 0, moves = 1, samples = 2 };
+enum class ReferenceKind : std::int32_t {
+#define FJ_X(C, name, text, value, doc) name = value,
+  FJ_REFERENCE_KIND_LIST(FJ_X)
+#undef FJ_X
+};
 
 inline const char* reference_kind_name(ReferenceKind k) noexcept {
   switch (k) {
@@ -45,7 +50,8 @@ struct ReferenceSamples {
   Status validate(Diagnostic* diag) const noexcept {
     if (segments == nullptr || n_segments < 1)
       return fail(diag, segments == nullptr ? Status::null_pointer : Status::bad_length,
-                  "reference.kind = samples needs its segments (got %d)", n_segments);
+                  "reference.kind = samples needs its segments (got %d): attach them through the C++ "
+                  "SimConfig::reference_samples (fj_config cannot carry them)", n_segments);
     if (!std::isfinite(continuity_tolerance) || continuity_tolerance < 0.0)
       return fail(diag, Status::out_of_range, "reference samples: continuity tolerance must be >= 0 (got %g)",
                   continuity_tolerance);

@@ -101,6 +101,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "flexjoint/kinds.def"
 #include "flexjoint/params.hpp"
 #include "flexjoint/status.hpp"
 #include "flexjoint/validation.hpp"
@@ -199,7 +200,11 @@ struct TrajectoryModel {
   double torque_limit = std::numeric_limits<double>::infinity();  ///< N m, > 0; inf: none
 };
 
-enum class Feasibility : std::int32_t { off = 0, error = 1, stretch = 2 };
+enum class Feasibility : std::int32_t {
+#define FJ_X(C, name, text, value, doc) name = value,
+  FJ_TRAJ_FEASIBILITY_LIST(FJ_X)
+#undef FJ_X
+};
 
 inline const char* feasibility_name(Feasibility f) noexcept {
   switch (f) {
@@ -217,6 +222,17 @@ struct Move {
   double duration = 0.0;  ///< lower bound of the move's duration [s], >= 0 (0: the limits decide)
 };
 
+/// One field of every move (the key table's list rows reference.move_targets,
+/// move_dwells and move_durations convert to and from it: c_api_config.cpp).
+struct MoveColumn {
+  Move* moves;
+  double Move::*field;
+};
+struct ConstMoveColumn {
+  const Move* moves;
+  double Move::*field;
+};
+
 /// reference.kind = "moves": every field is checked by validate().
 struct MovesSpec {
   double start = 0.0;         ///< rad: y_d before the first move
@@ -229,18 +245,21 @@ struct MovesSpec {
   Feasibility feasibility = Feasibility::off;
   double torque_fraction = 1.0;  ///< (0, 1]: the moves may use this share of the torque limit
 
+  MoveColumn column(double Move::*field) noexcept { return {moves, field}; }
+  ConstMoveColumn column(double Move::*field) const noexcept { return {moves, field}; }
+
   Status validate(Diagnostic* diag) const noexcept {
     if (Status s = check_finite(start, "reference.start", diag); s != Status::ok) return s;
     if (Status s = check_non_negative(initial_hold, "reference.initial_hold", diag); s != Status::ok) return s;
     if (n_moves < 0 || n_moves > kMaxMoves)
-      return fail(diag, Status::out_of_range, "reference.moves: at most %d moves (got %d)", kMaxMoves, n_moves);
+      return fail(diag, Status::out_of_range, "reference.move_targets: at most %d moves (got %d)", kMaxMoves, n_moves);
     for (int i = 0; i < n_moves; ++i) {
       char name[64];
-      std::snprintf(name, sizeof(name), "reference.moves[%d].target", i);
+      std::snprintf(name, sizeof(name), "reference.move_targets[%d]", i);
       if (Status s = check_finite(moves[i].target, name, diag); s != Status::ok) return s;
-      std::snprintf(name, sizeof(name), "reference.moves[%d].dwell", i);
+      std::snprintf(name, sizeof(name), "reference.move_dwells[%d]", i);
       if (Status s = check_non_negative(moves[i].dwell, name, diag); s != Status::ok) return s;
-      std::snprintf(name, sizeof(name), "reference.moves[%d].duration", i);
+      std::snprintf(name, sizeof(name), "reference.move_durations[%d]", i);
       if (Status s = check_non_negative(moves[i].duration, name, diag); s != Status::ok) return s;
     }
     const double limits[3] = {max_velocity, max_acceleration, max_jerk};

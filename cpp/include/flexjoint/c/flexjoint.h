@@ -169,6 +169,7 @@ FJ_API int32_t fj_flag_at(size_t i, int32_t* bit, const char** name, const char*
 
 /* --------------------------------------------------------- configuration -- */
 #define FJ_MAX_SINE_TERMS 8     /**< terms of a sum-of-sines signal */
+#define FJ_TRAJ_MAX_MOVES 32    /**< moves of a trajectory (fj_traj, reference.move_targets) */
 #define FJ_MAX_PLANT_CHANGES 16 /**< timed parameter changes in one run */
 
 /** The values of the enum-valued keys (fj_config_set_string takes their names). */
@@ -204,6 +205,18 @@ enum fj_plant_sensors {
     FJ_PLANT_SENSORS_LINK = 0,  /**< "link": the link angle q1 is measured (y; y_motor NaN) */
     FJ_PLANT_SENSORS_MOTOR = 1,  /**< "motor": the motor angle q2 is measured (y_motor; y NaN) */
     FJ_PLANT_SENSORS_BOTH = 2,  /**< "both": both angles are measured (y and y_motor) */
+};
+/** reference.kind */
+enum fj_reference_kind {
+    FJ_REFERENCE_SINES = 0,  /**< "sines": y_d = sum of sines (reference.amplitudes, frequencies, phases) */
+    FJ_REFERENCE_MOVES = 1,  /**< "moves": rest-to-rest moves through reference.move_targets with dwell times, y_d^(0..4) continuous (trajectory.hpp) */
+    FJ_REFERENCE_SAMPLES = 2,  /**< "samples": piecewise polynomials in caller storage (C++ SimConfig::reference_samples; not settable through fj_config) */
+};
+/** reference.feasibility and fj_traj_spec.feasibility */
+enum fj_traj_feasibility {
+    FJ_TRAJ_FEASIBILITY_OFF = 0,  /**< "off": no torque check */
+    FJ_TRAJ_FEASIBILITY_ERROR = 1,  /**< "error": a move that needs more than torque_fraction x the torque limit is refused (FJ_ERR_OUT_OF_RANGE + message) */
+    FJ_TRAJ_FEASIBILITY_STRETCH = 2,  /**< "stretch": such a move is slowed until it fits */
 };
 /* >>> generated: kinds */
 
@@ -323,6 +336,20 @@ typedef struct fj_config {
     double plant_transmission_damping;  /**< plant.transmission_damping [N m s/rad] (>= 0, finite): D: damping D (q1' - q2') beside the spring K */
     double plant_torque_lag;  /**< plant.torque_lag [s] (>= 0, finite): T: first-order current-loop lag T tau' = u - tau of the applied torque (0: tau = u) */
     int32_t plant_sensors;  /**< plant.sensors (a choice): the measured angles: link (q1), motor (q2) or both; same encoder counts and noise std; enum fj_plant_sensors */
+    int32_t reference_kind;  /**< reference.kind (sines or moves): which reference y_d: the sum of sines, or the moves of reference.move_targets (reference.hpp); enum fj_reference_kind */
+    double reference_start;  /**< reference.start [rad] (finite): moves: y_d before the first move */
+    double reference_initial_hold;  /**< reference.initial_hold [s] (>= 0): moves: hold at reference.start before the first move (the idle start) */
+    int32_t reference_n_moves;  /**< reference.n_moves (0..32): moves of the reference (the length of reference.move_targets) */
+    double reference_move_targets[FJ_TRAJ_MAX_MOVES];  /**< reference.move_targets [rad] (finite): moves: the waypoints, up to 32; each move rest to rest, y_d^(0..4) continuous; the first reference_n_moves used */
+    int32_t reference_n_move_dwells;  /**< reference.n_move_dwells (0..32): length of reference.move_dwells */
+    double reference_move_dwells[FJ_TRAJ_MAX_MOVES];  /**< reference.move_dwells [s] (>= 0; none or one per target): moves: the hold after arriving at each target (none: 0); the first reference_n_move_dwells used */
+    int32_t reference_n_move_durations;  /**< reference.n_move_durations (0..32): length of reference.move_durations */
+    double reference_move_durations[FJ_TRAJ_MAX_MOVES];  /**< reference.move_durations [s] (>= 0; none or one per target): moves: the least duration of each move (none, 0: as fast as the limits allow); the first reference_n_move_durations used */
+    double reference_max_velocity;  /**< reference.max_velocity [rad/s] (> 0 or none): moves: velocity limit of y_d (none: no limit); INFINITY: none */
+    double reference_max_acceleration;  /**< reference.max_acceleration [rad/s^2] (> 0 or none): moves: acceleration limit of y_d (none: no limit); INFINITY: none */
+    double reference_max_jerk;  /**< reference.max_jerk [rad/s^3] (> 0 or none): moves: jerk limit of y_d (none: no limit); INFINITY: none */
+    int32_t reference_feasibility;  /**< reference.feasibility (a choice): moves: the torque check against the plant (plant.*) and controller.torque_limit: off, error or stretch; enum fj_traj_feasibility */
+    double reference_torque_fraction;  /**< reference.torque_fraction ((0, 1]): moves: the share of the torque limit the moves' feedforward may use */
 /* >>> generated: config */
 } fj_config;
 
@@ -782,17 +809,12 @@ FJ_API const char* fj_ctrl_last_error(const fj_ctrl* ctrl);
  */
 typedef struct fj_traj fj_traj;
 
-#define FJ_TRAJ_MAX_MOVES 32
+/* FJ_TRAJ_MAX_MOVES: with FJ_MAX_SINE_TERMS above (the capacity of reference.move_targets too). */
 /** Upper bounds of fj_traj_size for a static buffer (checked when the library is built). */
 #define FJ_TRAJ_STORAGE_BYTES 12288
 #define FJ_TRAJ_STORAGE_ALIGN 64
 
-/** fj_traj_spec.feasibility */
-enum fj_traj_feasibility {
-    FJ_TRAJ_FEASIBILITY_OFF = 0,     /**< no torque check */
-    FJ_TRAJ_FEASIBILITY_ERROR = 1,   /**< a move that needs more than the limit is refused (FJ_ERR_OUT_OF_RANGE + message) */
-    FJ_TRAJ_FEASIBILITY_STRETCH = 2  /**< such a move is slowed until it fits */
-};
+/* enum fj_traj_feasibility (fj_traj_spec.feasibility, reference.feasibility): with the kinds above. */
 /** What set a move's duration (fj_traj_move_info). */
 enum fj_traj_bound {
     FJ_TRAJ_BOUND_NONE = 0,          /**< no motion (target = previous position) */
