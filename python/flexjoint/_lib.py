@@ -531,7 +531,8 @@ class TrajSpec(ctypes.Structure):  # fj_traj_spec (hand-written in flexjoint.h; 
 
 
 _checked(TrajSpec, STRUCT_TRAJ_SPEC, "fj_traj_spec")
-TRAJ_FEASIBILITY = {"off": 0, "error": 1, "stretch": 2}  # enum fj_traj_feasibility
+# enum fj_traj_feasibility: the choices of reference.feasibility in the library's key table (kinds.def)
+TRAJ_FEASIBILITY = {name: i for i, name in enumerate(KEY_BY_PATH["reference.feasibility"].choices)}
 TRAJ_BOUNDS = ("none", "duration", "velocity", "acceleration", "jerk", "torque")  # enum fj_traj_bound
 fj_traj_spec_default = _proto("fj_traj_spec_default", c_int32, POINTER(TrajSpec), c_size_t)
 fj_traj_create = _proto("fj_traj_create", c_int32, POINTER(TrajSpec), c_size_t, _DP, c_size_t, _DP, c_size_t, _DP,

@@ -168,7 +168,7 @@ def schema_variables(data: Mapping) -> list[dict]:
                 choices = kind[4:].split(",")
                 add(name, "enumeration", choices.index(value), choices)
             elif isinstance(kind, tuple) and kind[0] == "floats":
-                n = kind[1] if kind[1] is not None else _lib.MAX_SINE_TERMS
+                n = kind[1] if kind[1] is not None else _lib.KEY_BY_PATH[name].count  # a list: its capacity
                 padded = list(value) + [0.0] * (n - len(value))
                 for i, v in enumerate(padded):
                     add(f"{name}[{i + 1}]", "real", float(v))
