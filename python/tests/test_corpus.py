@@ -97,11 +97,12 @@ def surfaces() -> dict[str, set[str]]:
     from flexjoint import cli
     from flexjoint.designer import cli as design_cli
     from flexjoint.integrations import fmi
-    from flexjoint.identify import cli as identify_cli
+    from flexjoint.identify import cli as identify_cli, excite
     from flexjoint.sweep import cli as sweep_cli, plots, results, spec
     out = {
         "design": _options(design_cli._parser()),
         "identify": _options(identify_cli.parser()),
+        "excite": _options(excite.parser()),
         "sweep": _options(sweep_cli.parser()),
         "sweep-plot": _options(plots.parser()) | {f"--kind={k}" for k in plots.KINDS},
         "export-fmu": _options(fmi.parser()) | {f"--what={k}" for k in fmi.MODELS},

@@ -179,7 +179,8 @@ class Experiment:
         ax1.axhline(-self.torque_limit, color="r", ls=":", label="torque limit")
         ax1.set_ylabel("u [N m]")
         ax1.legend(loc="upper right")
-        ax1.set_title(f"flexjoint excite: {LINES}-line multisine {self.frequencies[0]:.3g}..{self.frequencies[-1]:.3g} Hz")
+        f = self.frequencies
+        ax1.set_title(f"flexjoint excite: {LINES}-line multisine {f[0]:.3g}..{f[-1]:.3g} Hz")
         nom = _simulate(self.plant, self.friction, self.u, self.dt)
         worst = next((c for c in self.corners if c["name"] == self.expected["worst_corner"]), None)
         ax2.plot(self.t, nom[:, 0], lw=0.6, label="q1 nominal")
