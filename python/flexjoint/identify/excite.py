@@ -47,7 +47,6 @@ MAX_DURATION = 3600.0
 NOT_DETERMINED = 0.1           # relative Cramer-Rao standard error above which a parameter is "not determined"
 FRICTION_KEYS = {"D": "transmission_damping", "b1": "link_viscous_friction", "b2": "motor_viscous_friction",
                  "Fc": "motor_coulomb_friction"}
-_DEBUG = False
 KINDS = ("auto", "open-loop", "closed-loop")
 SENSORS = ("link", "motor", "both")
 
@@ -466,8 +465,6 @@ def excite(I, J, K, Mgl, *, uncertainty=0.5, torque_limit=20.0, motion_range=(-0
         guess = s_hi * RANGE_MARGIN / ratio if math.isfinite(ratio) else s_hi / 8
         for _ in range(16):
             ratio, results = trial(guess)
-            if _DEBUG:
-                print("scale", guess, "ratio", ratio)
             if ratio <= RANGE_MARGIN:
                 s_ok, results_ok = guess, results
             else:
