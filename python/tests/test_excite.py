@@ -158,12 +158,15 @@ def test_end_to_end_excite_rig_identify(paper_exp, paper_runs):
 
 def test_information_names_what_the_link_angle_cannot_give():
     """A horizontal joint seen by its link angle only: q1 / u = 1 / (s^2 (IJ/K s^2 + I + J)) gives two
-    combinations of I, J, K, so no one of them is determined; with both angles all are."""
+    combinations of I, J, K, so no one of them is determined; with both angles all are. The Coulomb friction
+    given does not change that (the stick-slip's nonsmooth finite differences would credit it with separating
+    them: the information of I, J, K is taken without it)."""
     h = L.HORIZONTAL
     link = flexjoint.excite(h["I"], h["J"], h["K"], 0.0, uncertainty=0.3, torque_limit=2.0, duration=10.0,
-                            sensors="link")
+                            sensors="link", friction={"Fc": h["Fc"]})
     both = flexjoint.excite(h["I"], h["J"], h["K"], 0.0, uncertainty=0.3, torque_limit=2.0, duration=10.0,
-                            sensors="both")
+                            sensors="both", friction={"Fc": h["Fc"]})
+    assert "Fc" in link.information and "Fc" in both.information
     for k in ("I", "J", "K"):
         assert k in link.not_determined, link.information
         assert k not in both.not_determined, both.information

@@ -20,7 +20,9 @@ The signal is an open-loop multisine of EIGHT lines (controller.open_loop_input 
 
 ``Experiment.information``: the relative Cramer-Rao standard error of each parameter for the nominal
 plant, sigma^2 = noise_std^2 + q^2 / 12 (q = 2 pi / counts), from the finite-difference sensitivities of the
-simulated angles (simulate_plant): a lower bound of what any unbiased fit of this log can give.
+simulated angles (simulate_plant; I, J, K, Mgl and the viscous terms on the plant without Coulomb friction,
+whose nonsmooth stick-slip would overstate what separates them): a lower bound of what any unbiased fit of
+this log can give.
 """
 from __future__ import annotations
 
@@ -326,10 +328,9 @@ def _range_ratio(x: np.ndarray, lo: float, hi: float) -> float:
     return r
 
 
-def _information(p, friction, u, dt, sensors, sigma):
-    """Relative Cramer-Rao standard errors (absolute for a parameter whose value is 0) from central
-    finite differences of the simulated angles."""
-    names = ["I", "J", "K", "Mgl"] + [k for k in ("D", "b1", "b2", "Fc") if friction.get(k, 0.0) > 0]
+def _crb(p, friction, names, u, dt, sensors, sigma):
+    """Relative Cramer-Rao standard errors (in the parameter's own unit where its value is 0) of `names` from
+    central finite differences of the simulated angles."""
     allp = dict(p, **friction)
     cols = {"link": [0], "motor": [2], "both": [0, 2]}[sensors]
     S = []
@@ -345,15 +346,26 @@ def _information(p, friction, u, dt, sensors, sigma):
                                 {n: q[n] for n in friction}, u, dt)[:, cols])
         S.append(((xs[0] - xs[1]) / (up[k] - dn[k])).ravel())
     S = np.array(S).T / sigma
-    F = S.T @ S
     scale = np.array([abs(allp[k]) if allp[k] != 0 else 1.0 for k in names])
-    Fs = F * np.outer(scale, scale)
+    Fs = (S.T @ S) * np.outer(scale, scale)
     try:
-        C = np.linalg.inv(Fs)
-        se = np.sqrt(np.maximum(np.diag(C), 0.0))
+        se = np.sqrt(np.maximum(np.diag(np.linalg.inv(Fs)), 0.0))
     except np.linalg.LinAlgError:
         se = np.full(len(names), math.inf)
-    return {k: float(s) for k, s in zip(names, se)}
+    return {k: float(v) for k, v in zip(names, se)}
+
+
+def _information(p, friction, u, dt, sensors, sigma):
+    """The Cramer-Rao errors of I, J, K, Mgl and the viscous terms given on the plant WITHOUT its Coulomb
+    friction (the stick-slip's nonsmooth sensitivities would credit Coulomb friction with separating parameters,
+    e.g. I, J, K of a horizontal joint from its link angle alone, that a real fit cannot: conservative), and
+    Fc's own from the whole plant."""
+    smooth = {k: v for k, v in friction.items() if k != "Fc"}
+    names = ["I", "J", "K", "Mgl"] + [k for k in ("D", "b1", "b2") if smooth.get(k, 0.0) > 0]
+    out = _crb(p, smooth, names, u, dt, sensors, sigma)
+    if friction.get("Fc", 0.0) > 0:
+        out["Fc"] = _crb(p, friction, names + ["Fc"], u, dt, sensors, sigma)["Fc"]
+    return out
 
 
 # ---- the planner ----------------------------------------------------------------------------------------
