@@ -110,7 +110,8 @@ def surfaces() -> dict[str, set[str]]:
         | {"random.n", "random.seed", "random.bounds", "grid.scale", "metrics.metric"}
         | {f"options.{k}" for k in spec.OPTION_KEYS},
         "sweep-folder": set(results.FOLDER_PARTS),
-        "controller": {n for n, v in vars(flexjoint.Controller).items()
+        # the methods of Controller and its bases (close comes from _lib.HandleOwner)
+        "controller": {n for cls in flexjoint.Controller.__mro__[:-1] for n, v in vars(cls).items()
                        if not n.startswith("_") and (callable(v) or isinstance(v, property) and v.fset)}
         | {"__init__"},
         "fmu": set(FMU_CALLS),
