@@ -9,9 +9,10 @@ The signal is an open-loop multisine of EIGHT lines (controller.open_loop_input 
 - lines: log-spaced from f_lo to f_hi on the grid k / T (T the duration: whole periods), where
   f_lo = 0.5 min_box sqrt(Mgl / (I + J)) / 2 pi (the gravity mode; 0.2 x the lowest resonance for
   Mgl = 0) and f_hi = 1.2 max_box sqrt(K (1/I + 1/J)) / 2 pi (the highest resonance of the box);
-- phases: Schroeder's p_i = -pi i (i - 1) / 8 (a low crest factor), perturbed by the seed, with the
-  lowest line's phase chosen so that sum_i a_i cos(p_i) / w_i = 0: the rigid-body velocity
-  (1 / (I + J)) int_0^t u has zero mean on EVERY plant, so a horizontal joint (Mgl = 0) does not drift;
+- phases: Schroeder's p_i = -pi i (i - 1) / 8 (a low crest factor), perturbed by the seed, with one
+  line's phase (the largest a_i / w_i that can) chosen so that sum_i a_i cos(p_i) / w_i = 0: the
+  rigid-body velocity (1 / (I + J)) int_0^t u has zero mean on EVERY plant, so a horizontal joint
+  (Mgl = 0) does not drift;
 - weights a_i: flat, except lines whose worst linear response over the box corners exceeds 3 x the
   median line's (a line on a lightly damped mode of some corner) are lowered to it;
 - scale s: the largest with |u| <= torque_fraction x torque_limit and, on each of the 16 corners of
@@ -285,22 +286,28 @@ def _lines(f_lo: float, f_hi: float, T: float) -> np.ndarray:
 
 
 def _phases(a: np.ndarray, w: np.ndarray, seed: int, mgl0: bool) -> np.ndarray:
-    """Schroeder phases perturbed by the seed, the lowest line's phase solving sum a cos(p) / w = 0 (no
-    rigid-body drift); among 64 draws the lowest crest factor (and, for Mgl = 0, the smallest offset
-    sum a sin(p) / w^2 of the free joint's angle)."""
+    """Schroeder phases perturbed by the seed, one line's phase (the one with the largest a / w that can)
+    solving sum a cos(p) / w = 0 (no rigid-body drift); among 64 draws the lowest crest factor (and, for
+    Mgl = 0, the smallest offset sum a sin(p) / w^2 of the free joint's angle). With Mgl > 0 (gravity holds
+    the joint) a draw that cannot meet the constraint falls back to plain Schroeder phases."""
     rng = np.random.default_rng([int(seed), 22])
     base = -np.pi * np.arange(1, LINES + 1) * np.arange(LINES) / LINES
     tt = np.linspace(0.0, 2 * np.pi / w[0], 4000)
+    weight = a / w
+    order = np.argsort(-weight)
     best, best_cost = None, math.inf
     for draw in range(64):
-        p = base + (rng.uniform(-0.5, 0.5, LINES) if draw else 0.0)
-        rest = float(np.sum(a[1:] * np.cos(p[1:]) / w[1:]))
-        c = -rest * w[0] / a[0]
-        if abs(c) > 1:
+        p0 = base + (rng.uniform(-0.5, 0.5, LINES) if draw else 0.0)
+        total = float(np.sum(weight * np.cos(p0)))
+        for j in order:
+            c = -(total - weight[j] * math.cos(p0[j])) / weight[j]
+            if abs(c) <= 1:
+                break
+        else:
             continue
         for sign in (1, -1):
-            p = p.copy()
-            p[0] = sign * math.acos(c)
+            p = p0.copy()
+            p[j] = sign * math.acos(c)
             u = (a[None, :] * np.sin(w[None, :] * tt[:, None] + p[None, :])).sum(axis=1)
             cost = np.max(np.abs(u)) / math.sqrt(0.5 * np.sum(a * a))
             if mgl0:
@@ -308,8 +315,11 @@ def _phases(a: np.ndarray, w: np.ndarray, seed: int, mgl0: bool) -> np.ndarray:
             if cost < best_cost:
                 best, best_cost = p, cost
     if best is None:
-        raise NoSafeExperiment("no phases of the multisine give a drift-free rigid-body motion (the lowest line is "
-                               "too weak against the others); widen the band or lower the uncertainty")
+        if not mgl0:
+            return np.mod(base + np.pi, 2 * np.pi) - np.pi
+        raise NoSafeExperiment("no phases of the multisine give a drift-free rigid-body motion of the horizontal "
+                               "joint (one line would need more weight than all the others); widen the band or "
+                               "lower the uncertainty")
     return np.mod(best + np.pi, 2 * np.pi) - np.pi
 
 
