@@ -243,3 +243,9 @@ def test_command_exit_statuses(tmp_path):
     bad = _cli(["--I", "1", "--J", "1", "--K", "40", "--Mgl", "5", "--uncertainty", "0", "--out", "b.toml"], tmp_path)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
     assert "uncertainty must be in (0, 0.9]" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_no_safe_experiment_is_a_flexjoint_error():
+    with pytest.raises(flexjoint.FlexjointError) as info:
+        flexjoint.excite(0.05, 0.02, 20.0, 0.0, motion_range=(-0.5, -0.1))
+    assert isinstance(info.value, NoSafeExperiment) and info.value.status_name == "out_of_range"

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._lib import FlexjointError
+from .._lib import ERR_OUT_OF_RANGE, FlexjointError
 from ..config import ConfigError
 
 __all__ = ["excite", "Experiment", "NoSafeExperiment", "FRICTION_KEYS"]
@@ -59,7 +59,7 @@ class NoSafeExperiment(FlexjointError):
     the command line exits with status 3."""
 
     def __init__(self, message: str):
-        super().__init__(message, -1)
+        super().__init__(message, ERR_OUT_OF_RANGE)   # status_name "out_of_range": the limits cannot be kept
 
 
 @dataclass
