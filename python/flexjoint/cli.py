@@ -60,6 +60,8 @@ def _parser() -> argparse.ArgumentParser:
                    add_help=False)
     sub.add_parser("identify", help="the joint's parameters, friction and intervals from a log "
                                     "(see flexjoint identify --help)", add_help=False)
+    sub.add_parser("evaluate", help="issue 21's table: plant family x controllers x scenarios, ok / MISS per target "
+                                    "(see flexjoint evaluate --help)", add_help=False)
     sub.add_parser("keys", help="the configuration keys: type, default, unit, range, meaning "
                                 "(see flexjoint keys --help)", add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
@@ -163,7 +165,8 @@ def _plot(run, path) -> None:
 SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint._bench", "check-gains": "flexjoint.report.theorem",
                "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
                "sweep-plot": "flexjoint.sweep.plots", "keys": "flexjoint.keys",
-               "design": "flexjoint.designer.cli", "identify": "flexjoint.identify.cli"}
+               "design": "flexjoint.designer.cli", "identify": "flexjoint.identify.cli",
+               "evaluate": "flexjoint.report.evaluate"}
 
 
 class _QuietStdout:
