@@ -35,6 +35,7 @@ try:
     from . import sweep  # noqa: E402  (callable: flexjoint.sweep(spec, out=...))
     from .designer import Design, design
     from . import identify  # noqa: E402  (callable: flexjoint.identify(log, ...))
+    from .report.evaluate import evaluate
     if _CLI:
         from . import cli as _cli  # noqa: F401  (loaded here, inside the guard, for the flexjoint script)
 except KeyboardInterrupt:
@@ -60,5 +61,5 @@ except Exception:
 
 __version__ = "0.1.0"
 __all__ = ["Config", "ConfigError", "Controller", "Design", "FlexjointError", "Plant", "PlantRun", "Run", "Simulation",
-           "Trajectory", "canonical_params", "defaults", "design", "get_include", "get_library", "identify",
+           "Trajectory", "canonical_params", "defaults", "design", "evaluate", "get_include", "get_library", "identify",
            "library_version", "simulate", "simulate_plant", "sweep", "x_to_z", "z_to_x", "__version__"]

@@ -98,9 +98,11 @@ def surfaces() -> dict[str, set[str]]:
     from flexjoint.designer import cli as design_cli
     from flexjoint.integrations import fmi
     from flexjoint.identify import cli as identify_cli
+    from flexjoint.report import evaluate as evaluate_cli
     from flexjoint.sweep import cli as sweep_cli, plots, results, spec
     out = {
         "design": _options(design_cli._parser()),
+        "evaluate": _options(evaluate_cli._parser()),
         "identify": _options(identify_cli.parser()),
         "sweep": _options(sweep_cli.parser()),
         "sweep-plot": _options(plots.parser()) | {f"--kind={k}" for k in plots.KINDS},

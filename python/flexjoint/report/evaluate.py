@@ -393,7 +393,7 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
     from ..controller import Controller
     t0 = time.perf_counter()
     dt = float(ctrl_cfg.data["simulation"]["dt"])
-    limit = float(ctrl_cfg.data["controller"]["torque_limit"])
+    limit = float(ctrl_cfg.data["controller"]["torque_limit"] or plant.torque_limit)   # none: the plant's
     ref_d = scenario(sc, plant, dt)
     t, ref = ref_d["t"], ref_d["ref"]
     n = len(t)
@@ -650,7 +650,7 @@ def _load_config(item) -> tuple[str, Config]:
 def _plant_of(cfg: Config, name: str) -> Plant:
     p = cfg.data["plant"]
     params = dict(I=float(p["I"]), J=float(p["J"]), K=float(p["K"]), Mgl=float(p["Mgl"]))
-    limit = float(cfg.data["controller"]["torque_limit"])
+    limit = float(cfg.data["controller"]["torque_limit"] or 20.0)   # no limit in the file: the 20 N m
     for fam in FAMILY.values():
         if fam.params == params and fam.torque_limit == limit:
             return fam
@@ -780,6 +780,9 @@ def _parser():
                    help=f"a controller of the family's table (repeatable; default all: {', '.join(CONTROLLERS)})")
     p.add_argument("--plant", action="append", default=None, metavar="NAME",
                    help=f"a plant of the family (repeatable; default all: {', '.join(FAMILY)})")
+    p.add_argument("--scenario", action="append", default=None, metavar="NAME",
+                   help="a scenario (repeatable; default all; names: " + ", ".join(repr(k) for k in SCENARIOS)
+                        + "; with --quick: " + ", ".join(repr(k) for k in QUICK_SCENARIOS) + ")")
     p.add_argument("--quick", action="store_true", help="2 corners, idle 0 and 3 s, 10 s sine runs (~3 min)")
     p.add_argument("--no-mujoco", action="store_true", help="skip the independent MuJoCo runs")
     p.add_argument("--out", help="write the table as Markdown (.md)")
@@ -813,7 +816,7 @@ def main(argv=None) -> int:
         if n[0] % 50 == 0:
             print(f"  {n[0]} runs, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
 
-    tab = evaluate(items, plants=args.plant, quick=args.quick, mujoco=False if args.no_mujoco else None,
+    tab = evaluate(items, plants=args.plant, scenarios=args.scenario, quick=args.quick, mujoco=False if args.no_mujoco else None,
                    progress=progress)
     import datetime
     from .. import _lib
