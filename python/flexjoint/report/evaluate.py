@@ -20,8 +20,8 @@ Figures per run (e = q1 - y_d):
     saturated     samples with |u| at the limit after the start-up (t >= 0.5 s)
     max_e_move    max |e| while a move is under way (moves), over the whole run after 3 s (sine class)
     residual      max |e| from 0.5 s after each arrival to the next move (moves)
-    u_hf          RMS of u minus its zero-phase 20 rad/s Butterworth-2 low-pass (designer/check.py's `_uhf`),
-                  over the residual windows (moves) or after 3 s (sine), in % of the torque limit
+    u_hf          RMS of u minus its zero-phase 20 rad/s Butterworth-2 low-pass (designer/check.py's filter, run
+                  over the whole record), over the residual windows (moves) or after 3 s (sine), % of the limit
     on_bound      share of samples with a theta_hat component on its bound (kinds that estimate theta)
     ratio         the run's error figure / lqg-exact's on the same plant point and scenario
 """
