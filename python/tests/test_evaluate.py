@@ -69,6 +69,21 @@ def test_the_loop_is_the_core_plant_and_controller_with_two_samples_of_delay(lqg
     assert np.array_equal(np.array(u), r.u)
 
 
+def test_theta_on_a_bound_against_the_traces():
+    """The share of samples (every 10th) with a theta_hat component on its bound, recomputed from the
+    estimates; on the horizontal joint (Mgl = 0) theta2 = theta3 = 0 have a point range: fixed, never counted."""
+    plant = ev.FAMILY["horizontal"]
+    cfg, _ = ev.controller_config("aof", plant)
+    r = ev.run_one(cfg, plant, SHORT, plant.params, keep=True, controller="aof")
+    lo, hi = ev._theta_bounds(cfg)
+    assert np.sum(hi > lo) == 2
+    th = r.theta_hat[::10][:, hi > lo]
+    tol = 1e-9 * np.maximum(np.abs(hi[hi > lo]), 1e-12)
+    on = np.any((th <= lo[hi > lo] + tol) | (th >= hi[hi > lo] - tol), axis=1)
+    assert r.on_bound_pct == pytest.approx(100 * np.mean(on), abs=1e-9)
+    assert r.on_bound_pct < 100.0
+
+
 def test_lost_link_is_detected_on_a_diverging_controller():
     """The paper's printed ADSC gains (the configuration defaults) diverge (README: at t = 0.7 s on the sine)."""
     r = ev.run_one(Config(), PAPER, SHORT, PAPER.params, keep=True, controller="printed adsc")

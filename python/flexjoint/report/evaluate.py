@@ -272,6 +272,7 @@ class RunResult:
     e: np.ndarray = field(default=None, repr=False)
     u: np.ndarray = field(default=None, repr=False)
     x: np.ndarray = field(default=None, repr=False)
+    theta_hat: np.ndarray = field(default=None, repr=False)
 
     @property
     def error(self) -> float:
@@ -409,9 +410,14 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
     if bounds is not None:
         tol = 1e-9 * np.maximum(np.abs(bounds[1]), 1e-12)
         lo_t, hi_t = (bounds[0] + tol).tolist(), (bounds[1] - tol).tolist()
+        # a component whose range is a point (Mgl = 0: theta2 = theta3 = 0) is fixed, not "on a bound"
+        free = [j for j in range(4) if bounds[1][j] > bounds[0][j]]
+        if not free:
+            bounds = None
     E = np.full(n, np.nan)
     U = np.full(n, np.nan)
     X = np.full((n, 4), np.nan) if keep else None
+    TH = np.full((n, 4), np.nan) if keep else None
     refs = ref.tolist()
     yd0 = ref[:, 0]
     faults = rejected = nonfinite = on_bound = counted = 0
@@ -433,10 +439,12 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
                 u = out.u
             else:
                 nonfinite += 1
+            if keep:
+                TH[k] = out.theta_hat[:]
             if bounds is not None and k % 10 == 0:
                 counted += 1
                 th = out.theta_hat
-                if any(th[j] <= lo_t[j] or th[j] >= hi_t[j] for j in range(4)):
+                if any(th[j] <= lo_t[j] or th[j] >= hi_t[j] for j in free):
                     on_bound += 1
         r = sim.step(u)
         if r is None:
@@ -476,7 +484,7 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
                     on_bound_pct=100.0 * on_bound / counted if counted else math.nan,
                     seconds=time.perf_counter() - t0)
     if keep:
-        res.t, res.e, res.u, res.x = t, E, U, X
+        res.t, res.e, res.u, res.x, res.theta_hat = t, E, U, X, TH
     return res
 
 
@@ -611,7 +619,7 @@ class Table:
 
     def to_csv(self) -> str:
         buf = io.StringIO()
-        names = [f for f in RunResult.__dataclass_fields__ if f not in ("t", "e", "u", "x")]
+        names = [f for f in RunResult.__dataclass_fields__ if f not in ("t", "e", "u", "x", "theta_hat")]
         w = csv.writer(buf)
         w.writerow(names)
         for r in self.runs:
