@@ -112,6 +112,8 @@ def test_the_table_marks_ok_and_miss():
     assert ev._mark(math.nan, 0.01) == "-" and ev._mark(0.5, None) == "0.5"
     lines = tab.to_csv().splitlines()
     assert len(lines) == 3 and lines[0].startswith("plant,controller,scenario,point,simulator,lost")
+    again = ev.Table.from_csv(tab.to_csv()).to_markdown()      # the CSV holds the table (floats as repr)
+    assert [x for x in again.splitlines() if x.startswith("| ")] == [x for x in md.splitlines() if x.startswith("| ")]
 
 
 def test_bad_input_is_a_config_error():

@@ -566,6 +566,27 @@ class Table:
     quick: bool
     notes: list = field(default_factory=list)
 
+    @classmethod
+    def from_csv(cls, text: str, *, quick: bool = False, seconds: float = math.nan, notes=()) -> "Table":
+        """The table of the runs of a CSV written by to_csv (e.g. to merge two runs' files)."""
+        rd = csv.DictReader(io.StringIO(text))
+        runs = []
+        for d in rd:
+            kw = {}
+            for name, f in RunResult.__dataclass_fields__.items():
+                if name not in d:
+                    continue
+                v = d[name]
+                kw[name] = (v == "True") if f.type in ("bool", bool) else int(v) if f.type in ("int", int) \
+                    else float(v) if f.type in ("float", float) else v
+            runs.append(RunResult(**kw))
+        rows: dict = {}
+        for r in runs:
+            rows.setdefault((r.plant, r.controller, r.scenario, r.simulator), []).append(r)
+        sources = {r.controller: SOURCES.get(r.controller, r.controller) for r in runs}
+        return cls(rows=[Row(*k, runs=v) for k, v in rows.items()], runs=runs, sources=sources, seconds=seconds,
+                   quick=quick, notes=list(notes))
+
     def row(self, plant, controller, scenario, simulator="core") -> Row:
         for r in self.rows:
             if (r.plant, r.controller, r.scenario, r.simulator) == (plant, controller, scenario, simulator):
