@@ -36,6 +36,7 @@ try:
     from .designer import Design, design
     from . import identify  # noqa: E402  (callable: flexjoint.identify(log, ...))
     from .identify.excite import Experiment, excite
+    from .report.evaluate import evaluate
     if _CLI:
         from . import cli as _cli  # noqa: F401  (loaded here, inside the guard, for the flexjoint script)
 except KeyboardInterrupt:
@@ -61,5 +62,6 @@ except Exception:
 
 __version__ = "0.1.0"
 __all__ = ["Config", "ConfigError", "Controller", "Design", "Experiment", "FlexjointError", "Plant", "PlantRun", "Run",
-           "Simulation", "Trajectory", "canonical_params", "defaults", "design", "excite", "get_include", "get_library",
-           "identify", "library_version", "simulate", "simulate_plant", "sweep", "x_to_z", "z_to_x", "__version__"]
+           "Simulation", "Trajectory", "canonical_params", "defaults", "design", "evaluate", "excite", "get_include",
+           "get_library", "identify", "library_version", "simulate", "simulate_plant", "sweep", "x_to_z", "z_to_x",
+           "__version__"]

@@ -62,6 +62,8 @@ def _parser() -> argparse.ArgumentParser:
                                     "(see flexjoint identify --help)", add_help=False)
     sub.add_parser("excite", help="a safe identification experiment for a joint known to +-50 % "
                                   "(see flexjoint excite --help)", add_help=False)
+    sub.add_parser("evaluate", help="issue 21's table: plant family x controllers x scenarios, ok / MISS per target "
+                                    "(see flexjoint evaluate --help)", add_help=False)
     sub.add_parser("keys", help="the configuration keys: type, default, unit, range, meaning "
                                 "(see flexjoint keys --help)", add_help=False)
     s = sub.add_parser("simulate", help="run one configuration (paper defaults) and save/plot it",
@@ -166,7 +168,7 @@ SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint._b
                "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
                "sweep-plot": "flexjoint.sweep.plots", "keys": "flexjoint.keys",
                "design": "flexjoint.designer.cli", "identify": "flexjoint.identify.cli",
-               "excite": "flexjoint.identify.excite"}
+               "excite": "flexjoint.identify.excite", "evaluate": "flexjoint.report.evaluate"}
 
 
 class _QuietStdout:
