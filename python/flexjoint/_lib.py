@@ -617,6 +617,22 @@ fj_plant_state = _proto("fj_plant_state", c_int32, PlantHandle, _DP, c_size_t, _
 fj_plant_last_error = _proto("fj_plant_last_error", c_char_p, PlantHandle)
 
 
+def bind_plant_sample(handle, u, x, y, y_motor):
+    """fj_plant_run with n = 1 into float64 arrays (u: 1, x: 4, y: 1, y_motor: 1), bound once: a
+    no-argument call returning the status (the per-sample loops of report/evaluate.py)."""
+    args = (handle, 1, u.ctypes.data_as(_DP), 1, x.ctypes.data_as(_DP), 4, y.ctypes.data_as(_DP), 1,
+            y_motor.ctypes.data_as(_DP), 1)
+    run = fj_plant_run
+    return lambda: run(*args)
+
+
+def bind_ctrl_step(handle, inp: "CtrlInput", out: "CtrlOutput"):
+    """fj_ctrl_step(handle, &inp, &out), bound once: a no-argument call returning the status."""
+    args = (handle, ctypes.byref(inp), ctypes.sizeof(inp), ctypes.byref(out), ctypes.sizeof(out))
+    step = fj_ctrl_step
+    return lambda: step(*args)
+
+
 def status_string(status: int) -> str:
     return fj_status_string(status).decode()
 

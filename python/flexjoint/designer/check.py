@@ -116,8 +116,6 @@ def run_check(config: dict, nominal: dict, *, uncertainty: float, frictions=(), 
 
 
 def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
-    import ctypes
-
     from .. import _lib
     from ..config import Config, theta_bounds_from_ranges
     from ..controller import Controller
@@ -163,11 +161,9 @@ def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
     ctrls = [Controller(cfg) for _ in range(N)]
     order = ctrls[0].reference_order
     # the controller component's C call directly (Controller.step checks each argument; these are ours)
-    step = _lib.fj_ctrl_step
     inp = _lib.CtrlInput()      # one input for every controller: the reference is the same, y is set per run
-    pin, isz = ctypes.byref(inp), ctypes.sizeof(inp)
     outs = [_lib.CtrlOutput() for _ in ctrls]
-    cargs = [(c.handle, pin, isz, ctypes.byref(o), ctypes.sizeof(o)) for c, o in zip(ctrls, outs)]
+    steps = [_lib.bind_ctrl_step(c.handle, inp, o) for c, o in zip(ctrls, outs)]
     lo, hi = (np.array(v) for v in zip(*theta_bounds_from_ranges(config["controller"]["parameter_ranges"])))
     tol = 1e-9 * np.maximum(np.abs(hi), 1e-12)
     lo_t, hi_t = (lo + tol).tolist(), (hi - tol).tolist()
@@ -202,7 +198,7 @@ def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
         samples_bound += count_bound
         for i in live:
             inp.y = ys[i]
-            if step(*cargs[i]) < 0:
+            if steps[i]() < 0:
                 faults[i] += 1
                 continue
             o = outs[i]

@@ -27,7 +27,6 @@ Figures per run (e = q1 - y_d):
 """
 from __future__ import annotations
 
-import ctypes
 import csv
 import io
 import math
@@ -303,15 +302,12 @@ class _CorePlant:
         self._x = np.zeros(4)
         self._y = np.zeros(1)
         self._ym = np.zeros(1)
-        dp = ctypes.POINTER(ctypes.c_double)
-        self._args = (self._p.handle, 1, self._u.ctypes.data_as(dp), 1, self._x.ctypes.data_as(dp), 4,
-                      self._y.ctypes.data_as(dp), 1, self._ym.ctypes.data_as(dp), 1)
-        self._run = _lib.fj_plant_run
+        self._run = _lib.bind_plant_sample(self._p.handle, self._u, self._x, self._y, self._ym)
 
     def step(self, u: float):
         """(x_k, y_k) with u_k applied after; None when the plant diverged."""
         self._u[0] = u
-        if self._run(*self._args) != 0:
+        if self._run() != 0:
             return None
         return self._x, self._y[0]
 
@@ -404,8 +400,7 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
     ctrl = Controller(ctrl_cfg)
     inp, out = _lib.CtrlInput(), _lib.CtrlOutput()
     inp.y_motor = math.nan
-    step = _lib.fj_ctrl_step
-    cargs = (ctrl.handle, ctypes.byref(inp), ctypes.sizeof(inp), ctypes.byref(out), ctypes.sizeof(out))
+    step = _lib.bind_ctrl_step(ctrl.handle, inp, out)
     bounds = _theta_bounds(ctrl_cfg)
     if bounds is not None:
         tol = 1e-9 * np.maximum(np.abs(bounds[1]), 1e-12)
@@ -427,7 +422,7 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
     for k in range(n):
         inp.y = y
         inp.y_ref[:] = refs[k]
-        st = step(*cargs)
+        st = step()
         if st < 0:
             faults += 1
         else:
