@@ -148,3 +148,48 @@ def test_command_end_to_end(paper_log, tmp_path):
     assert not (tmp_path / "bad.toml").exists()
     p = _run(["nope.csv"], tmp_path)
     assert p.returncode == 2 and "no such file" in p.stderr
+
+
+# --- output error through the core's plant (issue 22 item 2: the refinement) --------------------------
+
+@pytest.fixture(scope="module")
+def k400_log():
+    # I = 0.8, J = 0.4, K = 400, Mgl = 8 with friction: the equation-error fit alone is biased here
+    # (I -57 %, K -41 % with the default bandwidth on the 60 s log, docs/identification.md)
+    return L.make_log(L.ISSUE, duration=20.0, seed=1, amp=2.0, f_hi=15.0)
+
+
+def test_output_error_recovers_the_k400_plant(k400_log):
+    r = identify(k400_log)
+    assert r.method == "output-error"
+    for k in ("I", "J", "K", "Mgl"):
+        assert abs(r.params[k] / L.ISSUE[k] - 1) < 0.03, (k, r.params[k])
+    # (held-out NRMSE 2.0 % here: the generator's tanh Coulomb law creeps where the core's sticks;
+    # on the core's own plant below, <= 2 % is asserted)
+    assert r.nrmse <= 0.03
+    assert "method: output-error" in r.summary() and 'method = output-error' in r.to_toml()
+    ee = identify(k400_log, method="equation-error")
+    assert ee.method == "equation-error" and "method: equation-error" in ee.summary()
+
+
+def _core_log(p, duration, seed):
+    """A log of the core's own plant (fj_plant: exact stick-slip Coulomb friction), encoders as the issue's."""
+    t = np.arange(int(round(duration / 1e-3))) * 1e-3
+    u = L.multisine(t, 2.0, 0.1, 15.0, seed=seed + 1000)
+    cfg = {"plant": {"I": p["I"], "J": p["J"], "K": p["K"], "Mgl": p["Mgl"], "x0": [0.0, 0.0, 0.0, 0.0],
+                     "transmission_damping": p["D"], "link_viscous_friction": p["b1"],
+                     "motor_viscous_friction": p["b2"], "motor_coulomb_friction": p["Fc"], "sensors": "both",
+                     "encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4, "noise_seed": seed},
+           "simulation": {"dt": 1e-3, "plant_substeps": 4}}
+    run = flexjoint.simulate_plant(cfg, u)
+    return {"t": t, "u": u, "q1": run.y, "q2": run.y_motor}
+
+
+def test_output_error_recovers_coulomb_friction_of_the_core_plant():
+    truth = dict(L.ISSUE, Fc=0.3)
+    r = identify(_core_log(truth, 20.0, 4))
+    assert r.method == "output-error"
+    assert abs(r.params["Fc"] / truth["Fc"] - 1) < 0.2, r.params["Fc"]
+    lo, hi = r.interval("Fc")
+    assert hi - lo < 0.4 * truth["Fc"]
+    assert r.nrmse <= 0.02

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _fit, _log, _sim
+from . import _fit, _log, _oe, _sim
 from ._log import LogError, prepare, read
 
 __all__ = ["Identification", "LogError", "identify", "load_log"]
@@ -65,6 +65,7 @@ class Identification:
     whiteness: dict = field(default_factory=dict)
     validation: dict = field(default_factory=dict)         # t, measured, simulated (held-out)
     fit_seconds: float = math.nan
+    method: str = "equation-error"                         # or "output-error" (docs/identification.md)
 
     def interval(self, name: str, level: float = 0.95) -> tuple[float, float]:
         z = Z95 if level == 0.95 else _z(level)
@@ -95,8 +96,11 @@ class Identification:
     def to_toml(self) -> str:
         from ..config import SCHEMA
         known = set(SCHEMA.get("plant", {}))
-        lines = ["# flexjoint identify: the plant identified from a log (equation error on filtered signals,",
+        how = ("output error through the core's plant" if self.method == "output-error"
+               else "equation error on filtered signals")
+        lines = [f"# flexjoint identify: the plant identified from a log ({how},",
                  f"# sensors = {self.sensors}, bandwidth {self.bandwidth:.4g} Hz); 95 % intervals from the standard errors.",
+                 f"# method = {self.method}",
                  f"# held-out NRMSE of the simulated link angle: {100 * self.nrmse:.3g} %; residuals white at 95 %: "
                  f"{'yes' if self.white else 'NO'}", "", "[plant]"]
         later = []
@@ -117,7 +121,7 @@ class Identification:
 
     def summary(self) -> str:
         rows = [f"identified from {self.sensors} angle(s), dt = {self.dt:.6g} s, filter bandwidth {self.bandwidth:.4g} Hz"
-                f" ({self.fit_seconds:.2f} s)"]
+                f" ({self.fit_seconds:.2f} s)", f"method: {self.method}"]
         for note in self.notes:
             rows.append(f"note: {note}")
         rows.append(f"{'param':>6} {'estimate':>13} {'std err':>11} {'95 % interval':>29}")
@@ -211,18 +215,25 @@ EXCITATION = {
 
 
 def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, bandwidth: float | None = None,
-             offsets: bool = True, resample: bool = False, block_seconds: float = 0.5) -> Identification:
+             offsets: bool = True, resample: bool = False, block_seconds: float = 0.5,
+             method: str = "auto") -> Identification:
     """Identify I, J, K, Mgl, the friction (D, b1, b2, Fc) and the encoder offsets from a log.
 
     log: a path (CSV with header t,u,q1[,q2]; .npz; .parquet), a mapping of arrays or a Log.
     angles: "link" (q1), "motor" (q2) or "both"; default: what the log has.
     fit: the friction terms to estimate (subset of D, b1, b2, Fc; default all that the sensors give);
     holdout: the trailing fraction of the log kept for validation (0 < holdout < 0.9).
-    bandwidth: the filter bandwidth in Hz (default: twice the torque's 99.5 % power frequency, at most fs / 20)."""
+    bandwidth: the filter bandwidth in Hz (default: twice the torque's 99.5 % power frequency, at most fs / 20).
+    method: "equation-error" (the filtered-equation fit only), "output-error" (that fit refined by output error
+    through the core's plant) or "auto" (the default: the output-error refinement, kept where it simulates the
+    held-out data better than the equation-error fit; otherwise the equation-error result, with a note)."""
     import time
     t0 = time.perf_counter()
     if not 0.0 < float(holdout) < 0.9:
         raise LogError(f"holdout {holdout!r}: need 0 < holdout < 0.9 (the fraction of the log kept for validation)")
+    if method not in ("auto", "equation-error", "output-error"):
+        raise LogError(f"method {method!r}: one of auto, equation-error, output-error")
+    fit_default = fit is None
     lg = load_log(log, columns=columns, resample=resample)
     have = "both" if lg.q1 is not None and lg.q2 is not None else ("link" if lg.q1 is not None else "motor")
     sensors = angles or have
@@ -272,10 +283,22 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
                        f"clipping and the filter's edges; need {10 * F.edge}); a longer log or fewer drop-outs")
     res = _solve(F, lg, sensors, rows_fit, fit, offsets, notes)
     p, se, cov, free, Jr, r, P = res
-    ident = Identification(params=p, se=se, cov=cov, free=free, sensors=sensors, dt=lg.dt, bandwidth=fc, notes=notes)
+    oe = None
+    if method != "equation-error":
+        oe = _output_error(F, lg, sensors, p, se, free, rows_fit, rows_hold, fit_default, notes, method)
+    if oe is not None:
+        p, se, cov, free, Jr = oe["p"], oe["se"], oe["cov"], oe["free"], oe["J"]
+    ident = Identification(params=p, se=se, cov=cov, free=free, sensors=sensors, dt=lg.dt, bandwidth=fc, notes=notes,
+                           method="output-error" if oe is not None else "equation-error")
     # identifiability: singular values of the relative sensitivity
     scale = np.array([1e-3 if k in ("c1", "c2") else max(abs(p[k]), 1e-12) for k in free])
-    sv_u, sv, vt = np.linalg.svd(Jr * scale, full_matrices=False)
+    # singular values of Jr * scale from its n x n Gram matrix (row chunks: small products only)
+    M = np.zeros((len(free), len(free)))
+    for a in range(0, len(Jr), 2000):
+        Bc = Jr[a:a + 2000] * scale
+        M += Bc.T @ Bc
+    ev, V = np.linalg.eigh(M)
+    sv, vt = np.sqrt(np.maximum(ev[::-1], 0.0)), V[:, ::-1].T
     ident.singular_values = sv
     v = vt[-1]
     big = np.argsort(-np.abs(v))[:3]
@@ -289,8 +312,14 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
             ident.not_identifiable[k] = (f"not determined by this log (estimate {p[k]:.3g} +- {Z95 * se[k]:.2g}); "
                                          "it is consistent with 0" if abs(p[k]) < Z95 * se[k] else "weakly determined")
     if sensors == "link":
-        ident.not_identifiable["c2, D"] = "with the link angle only the motor encoder offset and D do not enter"
-    _validate(ident, F, lg, P, sensors, rows_hold, n_fit)
+        if "D" in free:
+            ident.not_identifiable["c2"] = "with the link angle only the motor encoder offset does not enter"
+        else:
+            ident.not_identifiable["c2, D"] = "with the link angle only the motor encoder offset and D do not enter"
+    if oe is not None:
+        ident.validation, ident.nrmse, ident.whiteness = oe["validation"], oe["nrmse"], oe["whiteness"]
+    else:
+        _validate(ident, F, lg, P, sensors, rows_hold, n_fit)
     ident.fit_seconds = time.perf_counter() - t0
     return ident
 
@@ -383,6 +412,151 @@ def _solve(F, lg, sensors, rows, fit, offsets, notes):
         notes.append("Mgl is not distinguishable from 0 (a horizontal joint?): the link encoder's zero c1 is not "
                      "identifiable and is fixed at 0")
     return p, se, cov, free, Jr, r, P
+
+
+OE_WINDOW = 5.0       # s: the output-error windows (multiple shooting; docs/identification.md)
+OE_WINDOWS = 6        # at most this many over the fitted part (the cost and memory are bounded)
+OE_SHORT = 1.0        # s: the first pass's windows (brings a biased equation-error start close)
+OE_BLOCK = 0.25       # s: residual blocks of the sandwich covariance
+
+
+def _filtered_states(F, lg, p, sensors):
+    """[q1, q1', q2, q2'] in the plant's (true) coordinates from the filtered log, per sample."""
+    q1f = F.lp(lg.q1)
+    v1 = F.d(q1f, 1)
+    if sensors == "both":
+        q2f = F.lp(lg.q2) - p["c2"]
+        v2 = F.d(F.lp(lg.q2), 1)
+    else:
+        sf, cf = F.lp(np.sin(lg.q1)), F.lp(np.cos(lg.q1))
+        G = p["Mgl"] * (math.cos(p["c1"]) * sf - math.sin(p["c1"]) * cf)
+        G1 = p["Mgl"] * (math.cos(p["c1"]) * F.d(sf, 1) - math.sin(p["c1"]) * F.d(cf, 1))
+        q2f = q1f + (p["I"] * F.d(q1f, 2) + G + p["b1"] * v1) / p["K"] - p["c1"]
+        v2 = v1 + (p["I"] * F.d(q1f, 3) + G1 + p["b1"] * F.d(q1f, 2)) / p["K"]
+    return np.column_stack([q1f - p["c1"], v1, q2f, v2])
+
+
+def _oe_validate(F, lg, sensors, p, rows_hold):
+    """The held-out windows simulated by the core's plant with p, each from its own fitted initial state:
+    (nrmse of q1, validation dict, whiteness dict) or None."""
+    fs = 1.0 / lg.dt
+    wins = _oe.windows(rows_hold, int(round(OE_WINDOW * fs)), 4, int(round(min(1.0, OE_SHORT) * fs)))
+    if not wins:
+        return None
+    X = _filtered_states(F, lg, p, sensors)
+    model = _oe.OutputError(lg, sensors, wins, [], p)
+    m, z = _oe.fit_states(model, p, np.array([X[a] for a, _ in wins]))
+    sims = m.simulate(p, m.states(z))
+    if any(s is None for s in sims):
+        return {"nrmse": math.inf, "validation": {}, "whiteness": {}}
+    ts, meas, sim, e1, e2, us = [], [], [], [], [], []
+    for (a, b), s in zip(wins, sims):
+        n = b - a
+        ts.append(lg.t[a:b])
+        us.append(lg.u[a:b])
+        if sensors in ("both", "link"):
+            meas.append(lg.q1[a:b])
+            sim.append(s[:n])
+            e1.append(lg.q1[a:b] - s[:n])
+        if sensors == "both":
+            e2.append(lg.q2[a:b] - s[n:])
+    mm, ss = np.concatenate(meas), np.concatenate(sim)
+    nrmse = float(np.linalg.norm(mm - ss) / max(np.linalg.norm(mm - mm.mean()), 1e-300))
+    u = np.concatenate(us)
+    tests = {"link": _whiteness(np.concatenate(e1), u)}
+    if e2:
+        tests["motor"] = _whiteness(np.concatenate(e2), u)
+    tests = {k: v for k, v in tests.items() if v}
+    w = {}
+    if tests:
+        worst = max(tests, key=lambda k: tests[k]["auto_chi2"] / tests[k]["auto_limit"])
+        w = dict(tests[worst])
+        w["equation"] = worst
+        w["residual"] = "output error (measured - simulated angle)"
+        w["white"] = all(v["white"] for v in tests.values())
+        w["by_equation"] = {k: (v["auto_chi2"], v["auto_limit"], v["cross_max"], v["cross_limit"]) for k, v in tests.items()}
+    return {"nrmse": nrmse if math.isfinite(nrmse) else math.inf,
+            "validation": {"t": np.concatenate(ts), "measured": mm, "simulated": ss}, "whiteness": w}
+
+
+def _output_error(F, lg, sensors, p_ee, se_ee, free_ee, rows_fit, rows_hold, fit_default, notes, method):
+    """The output-error refinement of the equation-error estimate p_ee (docs/identification.md): a dict
+    (p, se, cov, free, J, nrmse, validation, whiteness) or None where the equation-error result is kept."""
+    fs = 1.0 / lg.dt
+    free = [k for k in _oe.GLOBAL if k in free_ee]
+    if sensors == "link" and fit_default and "D" not in free:
+        free.append("D")      # D enters the simulated link angle (not the link-only equation)
+    if "c1" in free and p_ee["Mgl"] < 3 * se_ee.get("Mgl", 0.0):
+        free.remove("c1")     # no gravity: c1 and the windows' states are not separable
+    p = dict(p_ee)
+    uscale = float(np.nanstd(lg.u)) or 1.0
+    vscale = 1e-2 * math.sqrt(abs(p["K"] * p["J"]))
+
+    def scale_of(k, v):
+        if k in ("c1", "c2"):
+            return 1e-3
+        if k in ("D", "b1", "b2"):
+            return max(abs(v), vscale)
+        if k == "Fc":
+            return max(abs(v), 1e-2 * uscale)
+        if k == "Mgl":
+            return max(abs(v), 1e-3)
+        return max(abs(v), 1e-9)
+
+    def lower_of(k, v):
+        if k in ("c1", "c2"):
+            return -np.inf
+        if k in ("I", "J", "K"):
+            return 1e-6 * abs(v)
+        return 0.0
+    if any(p[k] <= 0 for k in ("I", "J", "K")):
+        notes.append("output-error refinement not run (the equation-error start has a non-positive I, J or K)")
+        return None
+    res = model = None
+    for length, count in ((OE_SHORT, OE_WINDOWS), (OE_WINDOW, OE_WINDOWS)):
+        wins = _oe.windows(rows_fit, int(round(length * fs)), count, int(round(min(1.0, length) * fs)))
+        if not wins:
+            notes.append("output-error refinement not run (no window of the fitted part without drop-outs)")
+            return None
+        X = _filtered_states(F, lg, p, sensors)
+        fixed = {k: v for k, v in p.items() if k not in free}
+        model = _oe.OutputError(lg, sensors, wins, free, fixed)
+        g0 = np.array([p[k] for k in free])
+        gscale = np.array([scale_of(k, v) for k, v in zip(free, g0)])
+        lo = np.array([lower_of(k, v) for k, v in zip(free, g0)])
+        x0 = np.array([X[a] for a, _ in wins]).ravel()
+        if not np.all(np.isfinite(x0)):
+            return None
+        z0 = np.concatenate([np.maximum(g0, lo), x0])
+        sc = np.concatenate([gscale, np.tile([1e-2, 1e-1, 1e-2, 1e-1], len(wins))])
+        lower = np.concatenate([lo, np.full(x0.size, -np.inf)])
+        res = model.solve(z0, lower, np.full(z0.size, np.inf), sc)
+        p = model.params(res.x)
+    r, blocks = res.fun, res.jac
+    if not np.all(np.isfinite(r)) or np.any(np.abs(r) >= _oe.BIG):
+        notes.append("output-error refinement failed (the simulation left the plant's valid range); "
+                     "the equation-error result is kept")
+        return None
+    cov_full = model.covariance(res.x, blocks, r, max(int(round(OE_BLOCK * fs)), 1))
+    ng = len(free)
+    cov = cov_full[:ng, :ng]
+    se = {k: float(math.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(free)}
+    Jg = np.vstack([B[:, :ng] for B in blocks])
+    for k in p:
+        se.setdefault(k, 0.0)
+    val = _oe_validate(F, lg, sensors, p, rows_hold)
+    if val is None:
+        notes.append("output-error refinement: no held-out window to validate it on; kept (not validated)")
+        val = {"nrmse": math.nan, "validation": {}, "whiteness": {}}
+    elif method == "auto":
+        ee = _oe_validate(F, lg, sensors, p_ee, rows_hold)
+        if ee is not None and not val["nrmse"] <= ee["nrmse"]:
+            notes.append(f"output-error refinement simulates the held-out data worse (NRMSE {100 * val['nrmse']:.3g} % "
+                         f"against {100 * ee['nrmse']:.3g} %; a closed-loop log?): the equation-error result is kept")
+            return None
+    notes.append(f"output error through the core's plant on {len(wins)} window(s) of {OE_WINDOW:g} s of the fitted part "
+                 f"({res.nfev} evaluations), from the equation-error start")
+    return {"p": p, "se": se, "cov": cov, "free": free, "J": Jg, **val}
 
 
 def _bandwidth(lg) -> float:
