@@ -64,7 +64,7 @@ def test_drop_outs_are_cut_out_and_stated(paper_log):
     log = {k: np.array(v, float) for k, v in paper_log.items() if k != "x"}
     log["q1"][5000:5040] = np.nan
     log["u"][9000:9003] = np.nan
-    r = identify(log)
+    r = identify(log, method="equation-error")    # the log's preparation is the same for both methods
     assert any("drop-outs" in n for n in r.notes)
     for k in ("I", "J", "K", "Mgl"):
         assert abs(r.params[k] / TRUE[k] - 1) < 0.03
@@ -79,10 +79,10 @@ def test_uneven_time_base_refused_or_resampled(paper_log):
     bad = dict(log, t=t)
     with pytest.raises(LogError, match="uneven time base"):
         identify(bad)
-    r = identify(bad, resample=True)
+    r = identify(bad, resample=True, method="equation-error")
     assert any("resampled" in n for n in r.notes)
     missing = {k: np.delete(v, np.arange(7000, 7010)) for k, v in log.items()}   # missing samples: drop-outs
-    r = identify(missing)
+    r = identify(missing, method="equation-error")
     assert any("missing samples" in n for n in r.notes)
 
 
@@ -97,7 +97,7 @@ def test_no_excitation_says_which(paper_log):
 def test_clipping_is_excluded_or_refused(paper_log):
     log = {k: paper_log[k] for k in ("t", "u", "q1", "q2")}
     lim = np.quantile(np.abs(log["u"]), 0.99)
-    r = identify(dict(log, u=np.clip(log["u"], -lim, lim)))
+    r = identify(dict(log, u=np.clip(log["u"], -lim, lim)), method="equation-error")
     assert any("clipped" in n for n in r.notes)
     lim = np.quantile(np.abs(log["u"]), 0.5)
     with pytest.raises(LogError, match="clipped"):

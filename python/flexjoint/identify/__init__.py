@@ -418,6 +418,7 @@ OE_WINDOW = 5.0       # s: the output-error windows (multiple shooting; docs/ide
 OE_WINDOWS = 6        # at most this many over the fitted part (the cost and memory are bounded)
 OE_SHORT = 1.0        # s: the first pass's windows (brings a biased equation-error start close)
 OE_BLOCK = 0.25       # s: residual blocks of the sandwich covariance
+OE_GAIN = 0.9         # auto: output error replaces equation error where it simulates the held-out data this much better
 
 
 def _filtered_states(F, lg, p, sensors):
@@ -550,9 +551,12 @@ def _output_error(F, lg, sensors, p_ee, se_ee, free_ee, rows_fit, rows_hold, fit
         val = {"nrmse": math.nan, "validation": {}, "whiteness": {}}
     elif method == "auto":
         ee = _oe_validate(F, lg, sensors, p_ee, rows_hold)
-        if ee is not None and not val["nrmse"] <= ee["nrmse"]:
-            notes.append(f"output-error refinement simulates the held-out data worse (NRMSE {100 * val['nrmse']:.3g} % "
-                         f"against {100 * ee['nrmse']:.3g} %; a closed-loop log?): the equation-error result is kept")
+        if ee is not None and not val["nrmse"] < OE_GAIN * ee["nrmse"]:
+            worse = val["nrmse"] > ee["nrmse"]
+            notes.append(f"output-error refinement: held-out NRMSE {100 * val['nrmse']:.3g} % against {100 * ee['nrmse']:.3g} % "
+                         "of the equation-error fit " + ("(worse; a closed-loop log?)" if worse else
+                                                         f"(not {100 * (1 - OE_GAIN):.0f} % better)")
+                         + ": the equation-error result is kept")
             return None
     notes.append(f"output error through the core's plant on {len(wins)} window(s) of {OE_WINDOW:g} s of the fitted part "
                  f"({res.nfev} evaluations), from the equation-error start")

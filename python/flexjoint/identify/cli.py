@@ -30,6 +30,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--resample", action="store_true", help="resample an uneven time base (linear interpolation) "
                    "instead of refusing it")
     p.add_argument("--no-offsets", action="store_true", help="do not estimate the encoder offsets")
+    p.add_argument("--method", choices=("auto", "equation-error", "output-error"), default="auto",
+                   help="equation error on filtered signals, that fit refined by output error through the core's "
+                        "plant, or auto (default: the refinement where it simulates the held-out data better)")
     return p
 
 
@@ -56,7 +59,7 @@ def main(argv=None) -> int:
         raise CliError(f"log {args.log!r}: no such file")
     try:
         ident = identify(args.log, angles=args.sensors, columns=args.columns, holdout=args.holdout,
-                         bandwidth=args.bandwidth, offsets=not args.no_offsets, resample=args.resample)
+                         bandwidth=args.bandwidth, offsets=not args.no_offsets, resample=args.resample, method=args.method)
     except LogError as exc:
         raise CliError(str(exc)) from None
     wrote = []
