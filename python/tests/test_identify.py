@@ -16,6 +16,7 @@ import pytest
 import flexjoint
 from flexjoint.identify import LogError, identify
 from verification import ident_logs as L
+from verification.oe_table import core_log
 
 TRUE = L.PAPER
 
@@ -172,22 +173,9 @@ def test_output_error_recovers_the_k400_plant(k400_log):
     assert ee.method == "equation-error" and "method: equation-error" in ee.summary()
 
 
-def _core_log(p, duration, seed):
-    """A log of the core's own plant (fj_plant: exact stick-slip Coulomb friction), encoders as the issue's."""
-    t = np.arange(int(round(duration / 1e-3))) * 1e-3
-    u = L.multisine(t, 2.0, 0.1, 15.0, seed=seed + 1000)
-    cfg = {"plant": {"I": p["I"], "J": p["J"], "K": p["K"], "Mgl": p["Mgl"], "x0": [0.0, 0.0, 0.0, 0.0],
-                     "transmission_damping": p["D"], "link_viscous_friction": p["b1"],
-                     "motor_viscous_friction": p["b2"], "motor_coulomb_friction": p["Fc"], "sensors": "both",
-                     "encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4, "noise_seed": seed},
-           "simulation": {"dt": 1e-3, "plant_substeps": 4}}
-    run = flexjoint.simulate_plant(cfg, u)
-    return {"t": t, "u": u, "q1": run.y, "q2": run.y_motor}
-
-
 def test_output_error_recovers_coulomb_friction_of_the_core_plant():
     truth = dict(L.ISSUE, Fc=0.3)
-    r = identify(_core_log(truth, 20.0, 4))
+    r = identify(core_log(truth, 20.0, 4))
     assert r.method == "output-error"
     assert abs(r.params["Fc"] / truth["Fc"] - 1) < 0.2, r.params["Fc"]
     lo, hi = r.interval("Fc")

@@ -4,6 +4,7 @@ and the link angle only, and the 95 % interval coverage over noise seeds.
 
     cd python/tests && python -m verification.oe_table table            # the table (about 5 min on a loaded machine)
     cd python/tests && python -m verification.oe_table coverage 20      # coverage over seeds 1..20 (K400, 20 s)
+    cd python/tests && python -m verification.oe_table fc0              # the friction-law check: Fc = 0, and the core's plant
 """
 from __future__ import annotations
 
@@ -81,9 +82,38 @@ def coverage(n, case="K400", dur=20.0, sensors="both"):
           + ", ".join(f"{k} {hits[k]}/{done}" for k in KEYS))
 
 
+def core_log(p, duration, seed):
+    """A log of the core's own plant (fj_plant: exact stick-slip Coulomb friction), encoders as the issue's."""
+    import flexjoint
+    t = np.arange(int(round(duration / 1e-3))) * 1e-3
+    u = L.multisine(t, 2.0, 0.1, 15.0, seed=seed + 1000)
+    cfg = {"plant": {"I": p["I"], "J": p["J"], "K": p["K"], "Mgl": p["Mgl"], "x0": [0.0, 0.0, 0.0, 0.0],
+                     "transmission_damping": p["D"], "link_viscous_friction": p["b1"],
+                     "motor_viscous_friction": p["b2"], "motor_coulomb_friction": p["Fc"], "sensors": "both",
+                     "encoder_counts_per_rev": 65536, "measurement_noise_std": 1e-4, "noise_seed": seed},
+           "simulation": {"dt": 1e-3, "plant_substeps": 4}}
+    run = flexjoint.simulate_plant(cfg, u)
+    return {"t": t, "u": u, "q1": run.y, "q2": run.y_motor}
+
+
+def fc0():
+    """Output error where the friction law is the core's: the generator without Coulomb friction, and the
+    core's own plant with it."""
+    print("| log | angles | method | " + " | ".join(f"{k} %" for k in KEYS)
+          + " | held-out NRMSE % | whiteness chi2/limit | wall |")
+    for name in ("paper", "K400"):
+        truth, kw = CASES[name]
+        truth = dict(truth, Fc=0.0)
+        print(_row(f"{name} Fc = 0", truth, 20.0, "both", "output-error", L.make_log(truth, duration=20.0, seed=1, **kw)))
+    truth = dict(L.ISSUE, Fc=0.3)
+    print(_row("K400 core plant", truth, 20.0, "both", "auto", core_log(truth, 20.0, 4)))
+
+
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "table"
     if what == "coverage":
         coverage(int(sys.argv[2]) if len(sys.argv) > 2 else 50, *(sys.argv[3:4] or ["K400"]))
+    elif what == "fc0":
+        fc0()
     else:
         table()
