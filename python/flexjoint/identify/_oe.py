@@ -225,10 +225,6 @@ class OutputError:
             if gain < 1e-6 or small:
                 status = "converged"
                 break
-        import os
-        if os.environ.get("FJ_OE_DEBUG"):
-            print("OE solve", len(self.wins), "wins", nfev, "nfev", status, "cost", cost,
-                  "p", {k: round(float(v), 5) for k, v in zip(self.free, z)})
         return types.SimpleNamespace(x=z, cost=0.5 * cost, nfev=nfev, status=status, fun=r, jac=J)
 
 

@@ -3,7 +3,7 @@ output-error refinement on logs of plants simulated independently of the core (i
 and the link angle only, and the 95 % interval coverage over noise seeds.
 
     cd python/tests && python -m verification.oe_table table            # the table (about 5 min on a loaded machine)
-    cd python/tests && python -m verification.oe_table coverage 20      # coverage over seeds 1..20 (K400, 20 s)
+    cd python/tests && python -m verification.oe_table coverage 20      # coverage over seeds 1..20 (K400, 20 s; `coverage 20 core`: the core's plant)
     cd python/tests && python -m verification.oe_table fc0              # the friction-law check: Fc = 0, and the core's plant
 """
 from __future__ import annotations
@@ -59,11 +59,14 @@ def table(durations=(20.0, 60.0)):
 
 
 def coverage(n, case="K400", dur=20.0, sensors="both"):
-    truth, kw = CASES[case]
+    if case == "core":     # the core's own plant: the model is exactly right
+        truth = dict(L.ISSUE, Fc=0.3)
+    else:
+        truth, kw = CASES[case]
     hits = {k: 0 for k in KEYS}
     done = 0
     for seed in range(1, n + 1):
-        log = L.make_log(truth, duration=dur, seed=seed, **kw)
+        log = core_log(truth, dur, seed) if case == "core" else L.make_log(truth, duration=dur, seed=seed, **kw)
         try:
             r = identify(log, angles=sensors)
         except LogError as exc:
