@@ -139,7 +139,7 @@ class Identification:
         w = self.whiteness
         rows.append(f"held-out NRMSE (simulated vs measured q1): {100 * self.nrmse:.3g} %")
         if w:
-            rows.append(f"whiteness (held-out equation residual, {w['lags']} lags, N = {w['n']}): autocorrelation "
+            rows.append(f"whiteness (held-out {w.get('residual', 'equation residual')}, {w['lags']} lags, N = {w['n']}): autocorrelation "
                         f"chi2 = {w['auto_chi2']:.3g} (95 % limit {w['auto_limit']:.3g}), input cross-correlation "
                         f"max |r| = {w['cross_max']:.3g} (limit {w['cross_limit']:.3g}): "
                         + ("white" if w["white"] else "NOT white: the model misses an effect (unmodelled dynamics?)"))
@@ -473,7 +473,7 @@ def _oe_validate(F, lg, sensors, p, rows_hold):
         worst = max(tests, key=lambda k: tests[k]["auto_chi2"] / tests[k]["auto_limit"])
         w = dict(tests[worst])
         w["equation"] = worst
-        w["residual"] = "output error (measured - simulated angle)"
+        w["residual"] = "output error, measured - simulated angle"
         w["white"] = all(v["white"] for v in tests.values())
         w["by_equation"] = {k: (v["auto_chi2"], v["auto_limit"], v["cross_max"], v["cross_limit"]) for k, v in tests.items()}
     return {"nrmse": nrmse if math.isfinite(nrmse) else math.inf,
