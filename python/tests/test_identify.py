@@ -16,6 +16,7 @@ import pytest
 import flexjoint
 from flexjoint.identify import LogError, identify
 from verification import ident_logs as L
+from verification.oe_table import core_log
 
 TRUE = L.PAPER
 
@@ -64,7 +65,7 @@ def test_drop_outs_are_cut_out_and_stated(paper_log):
     log = {k: np.array(v, float) for k, v in paper_log.items() if k != "x"}
     log["q1"][5000:5040] = np.nan
     log["u"][9000:9003] = np.nan
-    r = identify(log)
+    r = identify(log, method="equation-error")    # the log's preparation is the same for both methods
     assert any("drop-outs" in n for n in r.notes)
     for k in ("I", "J", "K", "Mgl"):
         assert abs(r.params[k] / TRUE[k] - 1) < 0.03
@@ -79,10 +80,10 @@ def test_uneven_time_base_refused_or_resampled(paper_log):
     bad = dict(log, t=t)
     with pytest.raises(LogError, match="uneven time base"):
         identify(bad)
-    r = identify(bad, resample=True)
+    r = identify(bad, resample=True, method="equation-error")
     assert any("resampled" in n for n in r.notes)
     missing = {k: np.delete(v, np.arange(7000, 7010)) for k, v in log.items()}   # missing samples: drop-outs
-    r = identify(missing)
+    r = identify(missing, method="equation-error")
     assert any("missing samples" in n for n in r.notes)
 
 
@@ -97,7 +98,7 @@ def test_no_excitation_says_which(paper_log):
 def test_clipping_is_excluded_or_refused(paper_log):
     log = {k: paper_log[k] for k in ("t", "u", "q1", "q2")}
     lim = np.quantile(np.abs(log["u"]), 0.99)
-    r = identify(dict(log, u=np.clip(log["u"], -lim, lim)))
+    r = identify(dict(log, u=np.clip(log["u"], -lim, lim)), method="equation-error")
     assert any("clipped" in n for n in r.notes)
     lim = np.quantile(np.abs(log["u"]), 0.5)
     with pytest.raises(LogError, match="clipped"):
@@ -148,3 +149,35 @@ def test_command_end_to_end(paper_log, tmp_path):
     assert not (tmp_path / "bad.toml").exists()
     p = _run(["nope.csv"], tmp_path)
     assert p.returncode == 2 and "no such file" in p.stderr
+
+
+# --- output error through the core's plant (issue 22 item 2: the refinement) --------------------------
+
+@pytest.fixture(scope="module")
+def k400_log():
+    # I = 0.8, J = 0.4, K = 400, Mgl = 8 with friction: the equation-error fit alone is biased here
+    # (I -57 %, K -41 % with the default bandwidth on the 60 s log, docs/identification.md)
+    return L.make_log(L.ISSUE, duration=20.0, seed=1, amp=2.0, f_hi=15.0)
+
+
+def test_output_error_recovers_the_k400_plant(k400_log):
+    r = identify(k400_log)
+    assert r.method == "output-error"
+    for k in ("I", "J", "K", "Mgl"):
+        assert abs(r.params[k] / L.ISSUE[k] - 1) < 0.03, (k, r.params[k])
+    # (held-out NRMSE 2.0 % here: the generator's tanh Coulomb law creeps where the core's sticks;
+    # on the core's own plant below, <= 2 % is asserted)
+    assert r.nrmse <= 0.03
+    assert "method: output-error" in r.summary() and 'method = output-error' in r.to_toml()
+    ee = identify(k400_log, method="equation-error")
+    assert ee.method == "equation-error" and "method: equation-error" in ee.summary()
+
+
+def test_output_error_recovers_coulomb_friction_of_the_core_plant():
+    truth = dict(L.ISSUE, Fc=0.3)
+    r = identify(core_log(truth, 20.0, 4))
+    assert r.method == "output-error"
+    assert abs(r.params["Fc"] / truth["Fc"] - 1) < 0.2, r.params["Fc"]
+    lo, hi = r.interval("Fc")
+    assert hi - lo < 0.4 * truth["Fc"]
+    assert r.nrmse <= 0.02
