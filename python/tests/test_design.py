@@ -211,3 +211,15 @@ def test_check_gains_every_other_kind_says_what_it_checked(kind):
     cfg["controller"]["kind"] = kind
     out = _check_gains(cfg)
     assert out["explanations"]
+
+
+def test_check_does_not_count_a_fixed_theta_component_as_on_its_bound():
+    """A horizontal joint (Mgl = 0): theta2 = theta3 = 0 have a point as their range; they sit "on" both
+    bounds by construction and are not estimated. The check counted them as on a bound 100 % of the time
+    (docs/design.md's first table); the nominal plant's estimate is off its bounds."""
+    from flexjoint.designer.check import run_check
+    d = flexjoint.design(0.05, 0.02, 20.0, 0.0, torque_limit=2.0, check=False)
+    res = run_check(d.config.data, {"I": 0.05, "J": 0.02, "K": 20.0, "Mgl": 0.0}, uncertainty=0.3, n_random=0,
+                    idle=0.5, dwell=1.0)
+    assert len(res.runs) == 17
+    assert res.worst("on_bound", False, interior=True) < 0.05

@@ -400,8 +400,10 @@ def _table(d: Design) -> str:
         inner = attr == "on_bound"   # the target holds where the truth is inside the box
         w = f.worst(attr, False, inner)
         wf = f.worst(attr, True, inner) if has_fr else math.nan
+        # saturation and theta on a bound have their targets with friction too (issue 21); the others without
+        met = w <= target and not (attr in ("saturated", "on_bound") and has_fr and wf > target)
         out.append(f"  {name:<38} {w:>10.3g} {(f'{wf:.3g}' if has_fr else '-'):>17} {target:>10.3g}  "
-                   f"{'yes' if w <= target else 'NO'}")
+                   f"{'yes' if met else 'NO'}")
     lost = sum(r.lost for r in f.runs)
     out.append(f"  lost links {lost}, runs with faults {sum(1 for r in f.runs if r.faults)}, "
                f"non-finite {sum(1 for r in f.runs if not r.finite)}")

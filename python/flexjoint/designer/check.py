@@ -167,6 +167,8 @@ def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
     lo, hi = (np.array(v) for v in zip(*theta_bounds_from_ranges(config["controller"]["parameter_ranges"])))
     tol = 1e-9 * np.maximum(np.abs(hi), 1e-12)
     lo_t, hi_t = (lo + tol).tolist(), (hi - tol).tolist()
+    # a component whose range is a point (Mgl = 0: theta2 = theta3 = 0) is fixed, not "on a bound"
+    free = [j for j in range(4) if hi[j] > lo[j]]
     rng = np.random.default_rng(seed)
     x = np.zeros((4, N))
     tau = np.zeros(N)
@@ -207,7 +209,7 @@ def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
                 faults[i] += 1
             if count_bound:
                 th = o.theta_hat
-                if any(th[j] <= lo_t[j] or th[j] >= hi_t[j] for j in range(4)):
+                if any(th[j] <= lo_t[j] or th[j] >= hi_t[j] for j in free):
                     on_bound[i] += 1
         u = np.array(ul)
         for _ in range(substeps):
