@@ -43,12 +43,12 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
-    from ..cli import CliError, check_output_path
+def plant_from_options(args) -> tuple[dict, dict, int, float]:
+    """(plant {I, J, K, Mgl, ...}, friction keys, encoder counts, noise std) from --plant FILE and the
+    --I/--J/--K/--Mgl, --friction-*, --transmission-damping, --encoder-counts-per-rev and
+    --measurement-noise-std options (an option overrides the file); shared by design and excite."""
+    from ..cli import CliError
     from ..config import load_toml
-    from . import design
-    args = _parser().parse_args(argv)
-    out = check_output_path(args.out, "--out", {"toml"})
     plant, friction = {}, {}
     if args.plant:
         data = load_toml(args.plant)
@@ -70,12 +70,21 @@ def main(argv=None) -> int:
                      ("transmission_damping", "transmission_damping")):
         if getattr(args, opt) is not None:
             friction[key] = getattr(args, opt)
-    if args.random_points < 0 or args.random_points > 1000:
-        raise CliError(f"--random-points must be in 0..1000, got {args.random_points}")
     counts = args.encoder_counts_per_rev if args.encoder_counts_per_rev is not None \
         else plant.get("encoder_counts_per_rev", 65536)
     noise = args.measurement_noise_std if args.measurement_noise_std is not None \
         else plant.get("measurement_noise_std", 1e-4)
+    return plant, friction, counts, noise
+
+
+def main(argv=None) -> int:
+    from ..cli import CliError, check_output_path
+    from . import design
+    args = _parser().parse_args(argv)
+    out = check_output_path(args.out, "--out", {"toml"})
+    plant, friction, counts, noise = plant_from_options(args)
+    if args.random_points < 0 or args.random_points > 1000:
+        raise CliError(f"--random-points must be in 0..1000, got {args.random_points}")
     for name, v in (("--uncertainty", args.uncertainty), ("--torque-limit", args.torque_limit), ("--dt", args.dt)):
         if not math.isfinite(v):
             raise CliError(f"{name} must be finite, got {v}")

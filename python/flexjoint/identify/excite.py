@@ -585,35 +585,12 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     from ..cli import CliError, check_output_path, plot_formats
-    from ..config import load_toml
     args = parser().parse_args(argv)
     out = check_output_path(args.out, "--out", {"toml"})
     csv = check_output_path(args.csv, "--csv", {"csv"}) if args.csv else None
     plot = check_output_path(args.plot, "--plot", plot_formats()) if args.plot else None
-    plant, friction = {}, {}
-    if args.plant:
-        data = load_toml(args.plant)
-        if not isinstance(data.get("plant"), dict):
-            raise CliError(f"--plant {args.plant!r}: no [plant] section")
-        plant = dict(data["plant"])
-        for k in FRICTION_KEYS.values():
-            if k in plant:
-                friction[k] = plant[k]
-    for k in ("I", "J", "K", "Mgl"):
-        if getattr(args, k) is not None:
-            plant[k] = getattr(args, k)
-        if k not in plant:
-            raise CliError(f"--{k} is required (or a --plant file with plant.{k})")
-    for opt, key in (("friction_motor_viscous", "motor_viscous_friction"),
-                     ("friction_motor_coulomb", "motor_coulomb_friction"),
-                     ("friction_link_viscous", "link_viscous_friction"),
-                     ("transmission_damping", "transmission_damping")):
-        if getattr(args, opt) is not None:
-            friction[key] = getattr(args, opt)
-    counts = args.encoder_counts_per_rev if args.encoder_counts_per_rev is not None \
-        else plant.get("encoder_counts_per_rev", 65536)
-    noise = args.measurement_noise_std if args.measurement_noise_std is not None \
-        else plant.get("measurement_noise_std", 1e-4)
+    from ..designer.cli import plant_from_options
+    plant, friction, counts, noise = plant_from_options(args)
     try:
         exp = excite(plant["I"], plant["J"], plant["K"], plant["Mgl"], uncertainty=args.uncertainty,
                      torque_limit=args.torque_limit, torque_fraction=args.torque_fraction,
