@@ -111,12 +111,18 @@ TEST(ConfigKeys, TableIsWellFormed) {
     EXPECT_TRUE(paths.insert(k.path).second) << "duplicate key " << k.path;
     EXPECT_NE(std::strlen(k.doc), 0u) << k.path;
     EXPECT_NE(std::strlen(k.range), 0u) << k.path;
-    // 8.0: every key but these; 8.1 appended controller.dob.* and the plant's losses and sensors (rows
-    // only ever appended)
+    // 8.0: every key but these; 8.1 appended controller.dob.*, the plant's losses and sensors and the moves
+    // of reference.kind (rows only ever appended)
     const std::string path = k.path;
+    static const std::set<std::string> reference_minor1 = {
+        "reference.kind", "reference.start", "reference.initial_hold", "reference.n_moves",
+        "reference.move_targets", "reference.n_move_dwells", "reference.move_dwells", "reference.n_move_durations",
+        "reference.move_durations", "reference.max_velocity", "reference.max_acceleration", "reference.max_jerk",
+        "reference.feasibility", "reference.torque_fraction"};
     const bool minor1 = path.rfind("controller.dob.", 0) == 0 || path == "plant.link_viscous_friction" ||
                         path == "plant.motor_viscous_friction" || path == "plant.motor_coulomb_friction" ||
-                        path == "plant.transmission_damping" || path == "plant.torque_lag" || path == "plant.sensors";
+                        path == "plant.transmission_damping" || path == "plant.torque_lag" ||
+                        path == "plant.sensors" || reference_minor1.count(path) == 1;
     EXPECT_EQ(k.abi_minor, minor1 ? 1 : 0) << k.path;
     size_t index = SIZE_MAX;
     EXPECT_EQ(fj_key_find(k.path, &index), FJ_OK);
