@@ -5,7 +5,9 @@ Doxygen XML of cpp/include/flexjoint/ rendered by breathe (doxygen runs at the s
 _ext/flexjoint_docs.py); the Python API reference is autodoc of the package in python/, imported
 against a built library (FLEXJOINT_LIBRARY, as the tests do: no mock). The key, status, flag and
 output tables are generated from that library's tables (fj_key_at, fj_status_at, fj_flag_at,
-fj_output_at) while the site is built.
+fj_output_at) while the site is built. The gallery (docs/gallery/, generated, git-ignored) is
+sphinx-gallery's rendering of the scripts in examples/gallery/, each run while the site is built
+against the same library; docs/check_site.py checks that every one produced its page and a figure.
 """
 import os
 import sys
@@ -34,11 +36,32 @@ extensions = [
     "breathe",
     "sphinx.ext.autodoc",
     "flexjoint_docs",
+    "sphinx_gallery.gen_gallery",
 ]
+
+# The gallery: every examples/gallery/plot_*.py runs at each build (scripts/docs.sh removes docs/gallery
+# first, so nothing is taken from an earlier build); an example that raises fails the build. Its output
+# (rst, figures, the scripts for download) goes to docs/gallery, git-ignored: no tracked file is written.
+sphinx_gallery_conf = {
+    "examples_dirs": str(ROOT / "examples" / "gallery"),
+    "gallery_dirs": str(DOCS / "gallery"),
+    "filename_pattern": r"/plot_",
+    "ignore_pattern": r"__init__\.py",
+    "within_subsection_order": "FileNameSortKey",
+    "abort_on_example_error": True,
+    "only_warn_on_example_error": False,
+    "download_all_examples": False,
+    "write_computation_times": False,   # no sg_execution_times.rst in docs/
+    "backreferences_dir": None,
+    "show_memory": False,
+    "reset_modules": ("matplotlib",),
+    "capture_repr": (),
+}
 
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 root_doc = "index"
-exclude_patterns = ["_build", "_generated", "Doxyfile", "figures/README*"]
+exclude_patterns = ["_build", "_generated", "Doxyfile", "figures/README*", "gallery/*.ipynb", "gallery/*.py",
+                    "gallery/*.zip", "gallery/*.json"]
 myst_heading_anchors = 3
 myst_enable_extensions = ["colon_fence"]
 # The guides name their files as code (`docs/keys.md`); links between them are checked by Sphinx

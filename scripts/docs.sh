@@ -4,13 +4,15 @@
 #   bash scripts/docs.sh
 #
 # Installs what it needs (Debian: doxygen; into .venv: the "docs" extra of pyproject.toml: Sphinx,
-# breathe, furo, myst-parser; .venv itself by scripts/bootstrap.sh --deps-only when it is missing),
+# breathe, furo, myst-parser, sphinx-gallery; .venv itself by scripts/bootstrap.sh --deps-only when it is missing),
 # builds the library when FLEXJOINT_LIBRARY is not set (build/docs/cmake, the shared library only),
 # then runs Sphinx with -W (a warning is an error: a broken link between pages, a reference to a
 # declaration the site does not have, a docstring Sphinx cannot parse, a doxygen warning) and -n
 # (nitpicky; the few names no page can declare are listed in docs/conf.py), and checks the result
 # (docs/check_site.py: every FJ_API function of flexjoint.h is in the C reference, every guide in the
-# toctree, the key, status and flag tables are the library's). .ci/run runs it.
+# toctree, the key, status and flag tables are the library's, every gallery example has its page and
+# a figure or says why not). The gallery (examples/gallery/plot_*.py, sphinx-gallery) runs each example
+# against the library while the site is built; its output goes to docs/gallery (git-ignored). .ci/run runs it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 T0=$SECONDS
@@ -47,7 +49,7 @@ if [ -z "${FLEXJOINT_LIBRARY:-}" ]; then
 fi
 
 step "Sphinx: build/docs/html (-W -n; doxygen runs inside, docs/_ext/flexjoint_docs.py)"
-rm -rf build/docs/html build/docs/doctrees build/docs/doxygen
+rm -rf build/docs/html build/docs/doctrees build/docs/doxygen docs/gallery   # the gallery runs anew each time
 PYTHONPATH="$PWD/python" .venv/bin/python -m sphinx -W --keep-going -n -q -b html -d build/docs/doctrees docs build/docs/html
 
 step "check the site (docs/check_site.py)"
