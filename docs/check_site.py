@@ -7,7 +7,11 @@
 - every guide (docs/*.md) is a page of the site, reachable from the index's navigation;
 - the tables of the site are the library's: the key table of keys.html is flexjoint.keys.markdown(full=True)
   (same rows, same cells); the status table of reference/status.html holds every code of the library
-  (fj_status_at) with its C identifier and fj_status_string, and nothing else; the flag table every flag.
+  (fj_status_at) with its C identifier and fj_status_string, and nothing else; the flag table every flag;
+- the gallery (sphinx-gallery, docs/conf.py): every example examples/gallery/plot_*.py has its page
+  gallery/NAME.html, in the navigation of gallery/index.html, showing at least one figure of its own
+  (sphx_glr_NAME_001.png ..., present in _images/) or, for an example that needs an extra the site was
+  built without, the line "skipped: ..." the example printed.
 
 Exit status 0 when all hold; else 1, one line per failure.
 """
@@ -21,6 +25,7 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent
 ROOT = DOCS.parent
 HEADER = ROOT / "cpp" / "include" / "flexjoint" / "c" / "flexjoint.h"
+GALLERY = ROOT / "examples" / "gallery"
 
 
 def api_functions(header: Path = HEADER) -> list[str]:
@@ -39,6 +44,9 @@ class _Tables(html.parser.HTMLParser):
         self._cell: list[str] | None = None
         self.ids: set[str] = set()
         self.hrefs: list[str] = []
+        self.imgs: list[str] = []
+        self.output: list[str] = []     # the text of sphinx-gallery's script-output blocks
+        self._divs: list[bool] = []
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
@@ -46,6 +54,10 @@ class _Tables(html.parser.HTMLParser):
             self.ids.add(a["id"])
         if tag == "a" and a.get("href"):
             self.hrefs.append(a["href"])
+        if tag == "img" and a.get("src"):
+            self.imgs.append(a["src"])
+        if tag == "div":
+            self._divs.append("sphx-glr-script-out" in (a.get("class") or "").split())
         if tag == "table":
             self.tables.append([])
         elif tag == "tr" and self.tables:
@@ -54,6 +66,8 @@ class _Tables(html.parser.HTMLParser):
             self._cell = []
 
     def handle_endtag(self, tag):
+        if tag == "div" and self._divs:
+            self._divs.pop()
         if tag in ("td", "th") and self._cell is not None:
             self._row.append(" ".join("".join(self._cell).split()))
             self._cell = None
@@ -62,6 +76,8 @@ class _Tables(html.parser.HTMLParser):
             self._row = None
 
     def handle_data(self, data):
+        if any(self._divs):
+            self.output.append(data)
         if self._cell is not None:
             self._cell.append(data)
 
@@ -78,6 +94,38 @@ def _markdown_rows(md: str) -> list[list[str]]:
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]
         rows.append([" ".join(c.replace("\\|", "|").replace("`", "").split()) for c in cells])
     return rows
+
+
+def gallery_examples(gallery: Path = GALLERY) -> list[str]:
+    """The names of the gallery's examples (examples/gallery/plot_*.py, without .py)."""
+    return sorted(p.stem for p in gallery.glob("plot_*.py"))
+
+
+def check_gallery(site: Path, examples: list[str] | None = None) -> list[str]:
+    """The gallery's failures: an example without its page, not in the gallery's index, or with
+    neither a figure of its own nor a "skipped: ..." line."""
+    failures = []
+    examples = gallery_examples() if examples is None else examples
+    index_page = site / "gallery" / "index.html"
+    if not index_page.is_file():
+        return [f"gallery/index.html does not exist ({len(examples)} examples in examples/gallery/)"]
+    linked = {h.split("#")[0].split("/")[-1] for h in parse(index_page).hrefs}
+    for name in examples:
+        page = site / "gallery" / f"{name}.html"
+        if not page.is_file():
+            failures.append(f"gallery/{name}.html: no page for the example examples/gallery/{name}.py")
+            continue
+        if f"{name}.html" not in linked:
+            failures.append(f"gallery/index.html: no link to the example {name}")
+        p = parse(page)
+        figures = [src for src in p.imgs if re.search(rf"(^|/)sphx_glr_{re.escape(name)}_\d{{3}}\.png$", src)]
+        missing = [src for src in figures if not (page.parent / src).resolve().is_file()]
+        skipped = any(line.strip().startswith("skipped:") for line in "".join(p.output).splitlines())
+        if missing:
+            failures.append(f"gallery/{name}.html: figure {missing[0]} is not in the site")
+        elif not figures and not skipped:
+            failures.append(f"gallery/{name}.html: no figure, and the page does not say the example was skipped")
+    return failures
 
 
 def check(site: Path) -> list[str]:
@@ -115,6 +163,9 @@ def check(site: Path) -> list[str]:
     want_flags = [(str(bit), f"FJ_FLAG_{name.upper()}", name) for name, bit in _lib.FLAGS.items()]
     if [tuple(r[:3]) for r in by_header.get("bit", [])] != want_flags:
         failures.append("reference/status.html: the flag table is not the library's")
+    if "gallery/index.html" not in pages:
+        failures.append("index.html: the gallery (gallery/index) is not in the navigation")
+    failures += check_gallery(site)
     return failures
 
 
@@ -132,7 +183,7 @@ def main(argv: list[str]) -> int:
         print(f"check_site: {f}", file=sys.stderr)
     if not failures:
         print(f"check_site: {site}: {len(api_functions())} C functions, every guide, the key, status and flag "
-              "tables: ok")
+              f"tables, {len(gallery_examples())} gallery examples: ok")
     return 1 if failures else 0
 
 
