@@ -7,6 +7,12 @@ whole run. The reference is a move (``reference.kind = "moves"``, docs/trajector
 the joint at rest at 0 (``plant.x0``), after an idle start of 1 s, to 1 rad and back with the degree-9 rest-to-rest profile, each move
 limited to 2 rad/s. The shipped configurations ``recommended`` (the practical ADSC) and ``lqg`` run
 the same move on the same plant, with the measurement noise and the encoder of the configuration.
+
+What it shows (the numbers printed below are this build's): lqg, which reads y_d and its derivatives
+up to the 4th (the flatness feedforward), follows the move within a fraction of a milliradian; the
+recommended ADSC, tuned on the paper's sine references and reading only y_d and y_d', leaves about
+0.15 rad during the moves and reaches the torque limit. (``flexjoint design``, the last example,
+chooses a controller for a joint and checks it on a move.)
 """
 import matplotlib.pyplot as plt
 import numpy as np
