@@ -156,8 +156,8 @@ print(f"FIGURES {len(plt.get_fignums())}")
 """
 
 
-def _run_example(name: str, *blocked: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, MPLBACKEND="Agg")
+def _run_example(name: str, *blocked: str, **extra_env: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, MPLBACKEND="Agg", **extra_env)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "python")] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
     return subprocess.run([sys.executable, "-c", _RUN_EXAMPLE, str(check_site.GALLERY / f"{name}.py"), *blocked],
                           capture_output=True, text=True, env=env, cwd=tempfile.gettempdir(), timeout=300)
@@ -196,6 +196,15 @@ def test_gallery_example_without_its_extra_says_skipped(name):
     lines = [ln for ln in r.stdout.splitlines() if ln.startswith("skipped:")]
     assert len(lines) == 1 and _EXTRAS[name] in lines[0].lower().replace("python-control", "control"), r.stdout
     assert "FIGURES 0" in r.stdout, r.stdout
+
+
+def test_gallery_fmu_example_without_the_binary_says_skipped(tmp_path):
+    """A site built without the FMU target (scripts/docs.sh builds only the library when it builds
+    one) shows the FMU example as skipped, with the reason, not as a failed build."""
+    pytest.importorskip("fmpy")
+    r = _run_example("plot_04_fmu_fmpy", FLEXJOINT_FMU_BINARY=str(tmp_path / "absent.so"))
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-3000:]
+    assert "skipped: no FMU binary" in r.stdout and "absent.so" in r.stdout and "FIGURES 0" in r.stdout, r.stdout
 
 
 def test_gallery_is_wired_and_writes_no_tracked_file():
