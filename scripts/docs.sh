@@ -5,7 +5,7 @@
 #
 # Installs what it needs (Debian: doxygen; into .venv: the "docs" extra of pyproject.toml: Sphinx,
 # breathe, furo, myst-parser, sphinx-gallery; .venv itself by scripts/bootstrap.sh --deps-only when it is missing),
-# builds the library when FLEXJOINT_LIBRARY is not set (build/docs/cmake, the shared library only),
+# builds the library when FLEXJOINT_LIBRARY is not set (build/docs/cmake, the shared library and the FMU binary),
 # then runs Sphinx with -W (a warning is an error: a broken link between pages, a reference to a
 # declaration the site does not have, a docstring Sphinx cannot parse, a doxygen warning) and -n
 # (nitpicky; the few names no page can declare are listed in docs/conf.py), and checks the result
@@ -43,8 +43,8 @@ if [ -z "${FLEXJOINT_LIBRARY:-}" ]; then
   fi
   cmake -S . -B build/docs/cmake -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_TESTS=OFF \
     -DFLEXJOINT_BUILD_BENCH=OFF -DFLEXJOINT_BUILD_FIRMWARE_HOST=OFF -DFLEXJOINT_BUILD_RT_LOOP=OFF \
-    -DFLEXJOINT_BUILD_FMU=OFF >/dev/null
-  cmake --build build/docs/cmake --target flexjoint --parallel 2
+    -DFLEXJOINT_BUILD_FMU=ON >/dev/null
+  cmake --build build/docs/cmake --target flexjoint flexjoint_fmu --parallel 2   # the FMU: the gallery runs it
   export FLEXJOINT_LIBRARY=$PWD/build/docs/cmake/libflexjoint.so
 fi
 
