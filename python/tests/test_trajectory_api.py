@@ -101,9 +101,9 @@ def test_the_torque_limit_of_a_config():
 
 
 @pytest.mark.parametrize("kwargs,words", [
-    ({"waypoints": [0.5, float("nan")]}, r"reference.moves\[1\].target"),
-    ({"waypoints": [0.5, 1.0], "dwell": [0.1, -0.1]}, r"reference.moves\[1\].dwell"),
-    ({"waypoints": [0.5], "durations": -1.0}, r"reference.moves\[0\].duration"),
+    ({"waypoints": [0.5, float("nan")]}, r"reference.move_targets\[1\]"),
+    ({"waypoints": [0.5, 1.0], "dwell": [0.1, -0.1]}, r"reference.move_dwells\[1\]"),
+    ({"waypoints": [0.5], "durations": -1.0}, r"reference.move_durations\[0\]"),
     ({"waypoints": [0.5, 1.0], "dwell": [0.1, 0.2, 0.3]}, "dwell: 3 values for 2 waypoints"),
     ({"waypoints": [1.0], "max_velocity": 0.0}, "reference.max_velocity must be > 0"),
     ({"waypoints": [1.0], "max_acceleration": -2.0}, "reference.max_acceleration must be > 0"),
