@@ -158,7 +158,10 @@ print(f"FIGURES {len(plt.get_fignums())}")
 
 def _run_example(name: str, *blocked: str, **extra_env: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, MPLBACKEND="Agg", **extra_env)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "python")] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    # the flexjoint this session tests (the source tree, or the installed package: CI's second pytest run)
+    import flexjoint
+    pkg_parent = str(Path(flexjoint.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join([pkg_parent] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
     return subprocess.run([sys.executable, "-c", _RUN_EXAMPLE, str(check_site.GALLERY / f"{name}.py"), *blocked],
                           capture_output=True, text=True, env=env, cwd=tempfile.gettempdir(), timeout=300)
 
