@@ -104,6 +104,20 @@ def check_output_path(path: str, what: str, suffixes=None) -> Path:
     return p
 
 
+def write_outputs(outputs) -> list:
+    """Write each (option, path, write) whose path is not None; an OSError is a CliError naming the option
+    and the path. Returns the paths written (excite, identify)."""
+    wrote = []
+    for option, path, write in outputs:
+        if path is not None:
+            try:
+                write(path)
+            except OSError as exc:
+                raise CliError(f"{option} {str(path)!r}: cannot write it ({exc.strerror or exc})") from None
+            wrote.append(path)
+    return wrote
+
+
 def plot_formats() -> set[str]:
     from matplotlib.figure import Figure
     return set(Figure().canvas.get_supported_filetypes())

@@ -9,7 +9,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from ..cli import CliError, check_output_path, exit_status_help, plot_formats
+from ..cli import CliError, check_output_path, exit_status_help, plot_formats, write_outputs
 
 
 def parser() -> argparse.ArgumentParser:
@@ -62,15 +62,8 @@ def main(argv=None) -> int:
                          bandwidth=args.bandwidth, offsets=not args.no_offsets, resample=args.resample, method=args.method)
     except LogError as exc:
         raise CliError(str(exc)) from None
-    wrote = []
-    for option, path, write in (("--out", out, lambda p: _write_atomic(p, ident.to_toml())),
-                                ("--plot", plot, lambda p: ident.plot(p))):
-        if path is not None:
-            try:
-                write(path)
-            except OSError as exc:
-                raise CliError(f"{option} {str(path)!r}: cannot write it ({exc.strerror or exc})") from None
-            wrote.append(path)
+    wrote = write_outputs((("--out", out, lambda p: _write_atomic(p, ident.to_toml())),
+                           ("--plot", plot, lambda p: ident.plot(p))))
     print(ident.summary())
     for path in wrote:
         print(f"wrote {path}")

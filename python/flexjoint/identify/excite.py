@@ -584,7 +584,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from ..cli import CliError, check_output_path, plot_formats
+    from ..cli import check_output_path, plot_formats, write_outputs
     args = parser().parse_args(argv)
     out = check_output_path(args.out, "--out", {"toml"})
     csv = check_output_path(args.csv, "--csv", {"csv"}) if args.csv else None
@@ -600,14 +600,7 @@ def main(argv=None) -> int:
     except NoSafeExperiment as exc:
         print(f"flexjoint excite: no safe experiment: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_NO_EXPERIMENT
-    wrote = []
-    for option, path, write in (("--out", out, exp.save), ("--csv", csv, exp.to_csv), ("--plot", plot, exp.plot)):
-        if path is not None:
-            try:
-                write(path)
-            except OSError as exc:
-                raise CliError(f"{option} {str(path)!r}: cannot write it ({exc.strerror or exc})") from None
-            wrote.append(path)
+    wrote = write_outputs((("--out", out, exp.save), ("--csv", csv, exp.to_csv), ("--plot", plot, exp.plot)))
     print(exp.summary())
     for path in wrote:
         print(f"wrote {path}")
