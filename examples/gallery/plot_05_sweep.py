@@ -45,6 +45,8 @@ for noise in (1e-4, 1e-3):
               f"u high-frequency rms {r['u_hf_rms']:.3g} N m")
 for a, name in zip(ax, ("rms(q1 - y_ref) 4..8 s [rad]", "high-frequency rms(u) [N m]")):
     a.set_xscale("log", base=2)
+    a.set_xticks(sorted(set(s)), [f"{v:.2g}" for v in sorted(set(s))])  # the swept scales, readable
+    a.xaxis.set_minor_locator(plt.NullLocator())
     a.set_xlabel("filter time constants / recommended")
     a.set_title(name)
     a.legend()
