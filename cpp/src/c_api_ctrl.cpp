@@ -149,20 +149,23 @@ int32_t fj_ctrl_init(void* mem, size_t mem_len, const fj_config* cfg, size_t cfg
 int32_t fj_ctrl_create(const fj_config* cfg, size_t cfg_size, fj_ctrl** out, char* err, size_t err_len) {
   if (out == nullptr) return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_create: out is NULL");
   *out = nullptr;
+  if (!fjc::kHasHeap)
+    return fjc::say(err, err_len, FJ_ERR_ALLOCATION,
+                    "fj_ctrl_create: this firmware library has no heap (place the controller with fj_ctrl_size and fj_ctrl_init)");
   return fjc::guard([&]() -> int32_t {
-    void* mem = ::operator new(sizeof(fj_ctrl), std::align_val_t(alignof(fj_ctrl)), std::nothrow);
+    void* mem = fjc::heap_alloc(sizeof(fj_ctrl), alignof(fj_ctrl));
     if (mem == nullptr) return fjc::say(err, err_len, FJ_ERR_ALLOCATION, "fj_ctrl_create: out of memory");
     fj_ctrl* c = nullptr;
     const int32_t s = init_in(mem, sizeof(fj_ctrl), cfg, cfg_size, &c, err, err_len, "fj_ctrl_create");
     if (s != FJ_OK) {
-      ::operator delete(mem, std::align_val_t(alignof(fj_ctrl)));
+      fjc::heap_free(mem, alignof(fj_ctrl));
       return s;
     }
     c->owned = true;
     const std::uintptr_t token = fjc::register_handle(c, fjc::HandleKind::ctrl);
     if (token == 0) {
       end(c);
-      ::operator delete(mem, std::align_val_t(alignof(fj_ctrl)));
+      fjc::heap_free(mem, alignof(fj_ctrl));
       return fjc::say(err, err_len, FJ_ERR_ALLOCATION, "fj_ctrl_create: out of memory (handle table)");
     }
     *out = reinterpret_cast<fj_ctrl*>(token);
@@ -177,7 +180,7 @@ int32_t fj_ctrl_destroy(fj_ctrl* h) {
     if (obj == nullptr) return FJ_ERR_BAD_HANDLE;
     fj_ctrl* c = static_cast<fj_ctrl*>(obj);
     end(c);
-    ::operator delete(obj, std::align_val_t(alignof(fj_ctrl)));
+    fjc::heap_free(obj, alignof(fj_ctrl));
     return FJ_OK;
   }
   if (!live(h)) return FJ_ERR_BAD_HANDLE;

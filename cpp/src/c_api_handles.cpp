@@ -5,9 +5,17 @@
 // object) and one compare, no lock and no allocation (bench: BM_CApiStep, BM_CtrlApiStep).
 // register / release (create / destroy) take a mutex; a chunk of 4096 slots is allocated when the
 // live handles first need it and kept for the process's life.
-#include <mutex>
-
 #include "c_api_internal.hpp"
+
+#if defined(FLEXJOINT_FIRMWARE)
+// The firmware library (cmake/flexjointFirmware.cmake) has no heap and no threads: no handle is ever
+// registered (fj_*_create refuse), so every token is unknown.
+namespace fjc {
+std::uintptr_t register_handle(void*, HandleKind) noexcept { return 0; }
+void* release_handle(std::uintptr_t, HandleKind) noexcept { return nullptr; }
+}  // namespace fjc
+#else
+#include <mutex>
 
 namespace fjc {
 
@@ -87,3 +95,4 @@ void* release_handle(std::uintptr_t token, HandleKind kind) noexcept {
 }
 
 }  // namespace fjc
+#endif  // FLEXJOINT_FIRMWARE

@@ -16,6 +16,7 @@
 #include <cstring>
 #include <limits>
 #include <new>
+#include <vector>
 
 #include "flexjoint/c/flexjoint.h"
 #include "flexjoint/flexjoint.hpp"
@@ -37,8 +38,11 @@ inline int32_t say(char* err, size_t err_len, int32_t status, const char* msg) n
 
 /// Runs body(); an escaping exception (none is expected: the core is noexcept) becomes
 /// FJ_ERR_ALLOCATION / FJ_ERR_INTERNAL, recorded by on_error(status, message).
+/// Without exceptions (-fno-exceptions: the firmware library, cmake/flexjointFirmware.cmake) nothing
+/// can escape: every error of the core is already a Status, which body() returns.
 template <typename F, typename E>
 int32_t guard(F&& body, E&& on_error) noexcept {
+#if defined(__cpp_exceptions)
   try {
     return body();
   } catch (const std::bad_alloc&) {
@@ -48,7 +52,37 @@ int32_t guard(F&& body, E&& on_error) noexcept {
     on_error(Status::internal, "unexpected internal exception");
     return FJ_ERR_INTERNAL;
   }
+#else
+  (void)on_error;
+  return body();
+#endif
 }
+
+/// Memory for a heap handle's object (fj_ctrl_create, fj_traj_create); nullptr when out of memory.
+/// The firmware library (FLEXJOINT_FIRMWARE) has no heap: always nullptr, and no operator new is linked.
+inline void* heap_alloc(std::size_t bytes, std::size_t align) noexcept {
+#if defined(FLEXJOINT_FIRMWARE)
+  (void)bytes;
+  (void)align;
+  return nullptr;
+#else
+  return ::operator new(bytes, std::align_val_t(align), std::nothrow);
+#endif
+}
+inline void heap_free(void* p, std::size_t align) noexcept {
+#if defined(FLEXJOINT_FIRMWARE)
+  (void)p;
+  (void)align;
+#else
+  ::operator delete(p, std::align_val_t(align));
+#endif
+}
+/// Whether this build has a heap (the firmware library has none: fj_*_create refuse).
+#if defined(FLEXJOINT_FIRMWARE)
+inline constexpr bool kHasHeap = false;
+#else
+inline constexpr bool kHasHeap = true;
+#endif
 template <typename F>
 int32_t guard(F&& body) noexcept {
   return guard(static_cast<F&&>(body), [](Status, const char*) {});
@@ -171,6 +205,10 @@ inline bool is_token(const void* h) noexcept { return (reinterpret_cast<std::uin
 /// The object of a live token of this kind, else nullptr. Real-time safe: no lock, O(1).
 inline void* lookup_handle(std::uintptr_t token, HandleKind kind) noexcept {
   if ((token & 1u) == 0) return nullptr;
+#if defined(FLEXJOINT_FIRMWARE)
+  (void)kind;
+  return nullptr;  // no heap handles in the firmware library
+#endif
   const std::size_t slot = (token >> 1) & ((std::size_t{1} << kSlotBits) - 1);
   const std::uint64_t generation = static_cast<std::uint64_t>(token >> (kSlotBits + 1));
   HandleSlot* chunk = g_handle_chunks[slot >> kChunkBits].load(std::memory_order_acquire);
@@ -186,6 +224,10 @@ inline void* lookup_handle(std::uintptr_t token, HandleKind kind) noexcept {
 struct fj_sim {
   flexjoint::ClosedLoop loop;
   flexjoint::Diagnostic last_error;
+  // reference.kind = samples: the segments fj_sim_set_reference_samples copied (the loop points into
+  // them; replaced only by a successful call, so the loop never points at freed storage).
+  std::vector<flexjoint::TrajSegment> reference_segments;
+  double reference_tolerance = 1e-6;
 };
 
 // The controller component's object. `magic` marks a live controller (cleared by fj_ctrl_destroy),

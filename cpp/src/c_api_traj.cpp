@@ -113,7 +113,8 @@ Status read_moves(const fj_traj_spec* spec, size_t spec_size, const double* targ
     return flexjoint::fail(d, Status::abi_mismatch,
                            "%s: spec header {abi_version %u, struct_size %u} is not {%d, spec_size %zu}: fill it with "
                            "fj_traj_spec_default",
-                           fn, spec->abi_version, spec->struct_size, FJ_ABI_VERSION, spec_size);
+                           fn, static_cast<unsigned>(spec->abi_version), static_cast<unsigned>(spec->struct_size),
+                           FJ_ABI_VERSION, spec_size);  // uint32_t is unsigned long on arm-none-eabi
   fj_traj_spec full = default_spec();
   fjc::read_prefix(spec, spec_size, &full);
   if (targets == nullptr && n_targets > 0) return flexjoint::fail(d, Status::null_pointer, "%s: targets is NULL", fn);
@@ -124,7 +125,7 @@ Status read_moves(const fj_traj_spec* spec, size_t spec_size, const double* targ
   if (Status s = read_list(durations, durations_len, n_targets, fn, "durations", d); s != Status::ok) return s;
   if (full.feasibility < FJ_TRAJ_FEASIBILITY_OFF || full.feasibility > FJ_TRAJ_FEASIBILITY_STRETCH)
     return flexjoint::fail(d, Status::bad_kind, "reference.feasibility must be off (0), error (1) or stretch (2) (got %d)",
-                           full.feasibility);
+                           static_cast<int>(full.feasibility));  // int32_t is long on arm-none-eabi
   flexjoint::MovesSpec m;
   m.start = full.start;
   m.initial_hold = full.initial_hold;
@@ -219,21 +220,24 @@ int32_t fj_traj_create(const fj_traj_spec* spec, size_t spec_size, const double*
                        fj_traj** out, char* err, size_t err_len) {
   if (out == nullptr) return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_traj_create: out is NULL");
   *out = nullptr;
+  if (!fjc::kHasHeap)
+    return fjc::say(err, err_len, FJ_ERR_ALLOCATION,
+                    "fj_traj_create: this firmware library has no heap (place the trajectory with fj_traj_size and fj_traj_init)");
   return fjc::guard([&]() -> int32_t {
-    void* mem = ::operator new(sizeof(fj_traj), std::align_val_t(alignof(fj_traj)), std::nothrow);
+    void* mem = fjc::heap_alloc(sizeof(fj_traj), alignof(fj_traj));
     if (mem == nullptr) return fjc::say(err, err_len, FJ_ERR_ALLOCATION, "fj_traj_create: out of memory");
     fj_traj* c = nullptr;
     const int32_t s = init_in(mem, sizeof(fj_traj), spec, spec_size, targets, n_targets, dwell, dwell_len, durations,
                               durations_len, &c, err, err_len, "fj_traj_create");
     if (s != FJ_OK) {
-      ::operator delete(mem, std::align_val_t(alignof(fj_traj)));
+      fjc::heap_free(mem, alignof(fj_traj));
       return s;
     }
     c->owned = true;
     const std::uintptr_t token = fjc::register_handle(c, fjc::HandleKind::traj);
     if (token == 0) {
       end(c);
-      ::operator delete(mem, std::align_val_t(alignof(fj_traj)));
+      fjc::heap_free(mem, alignof(fj_traj));
       return fjc::say(err, err_len, FJ_ERR_ALLOCATION, "fj_traj_create: out of memory (handle table)");
     }
     *out = reinterpret_cast<fj_traj*>(token);
@@ -247,7 +251,7 @@ int32_t fj_traj_destroy(fj_traj* h) {
     void* obj = fjc::release_handle(reinterpret_cast<std::uintptr_t>(h), fjc::HandleKind::traj);
     if (obj == nullptr) return FJ_ERR_BAD_HANDLE;
     end(static_cast<fj_traj*>(obj));
-    ::operator delete(obj, std::align_val_t(alignof(fj_traj)));
+    fjc::heap_free(obj, alignof(fj_traj));
     return FJ_OK;
   }
   if (!live(h)) return FJ_ERR_BAD_HANDLE;

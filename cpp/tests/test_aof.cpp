@@ -1,9 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <string>
+
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "flexjoint/aof.hpp"
 #include "flexjoint/closed_loop.hpp"
@@ -276,4 +280,63 @@ TEST(Aof, DisturbanceActivitySchedulesTheRejectingGains) {
       EXPECT_LT(worst, 0.002);
     }
   }
+}
+
+// The aof's discretizations come from the heap-free expm.hpp (issue 23 item 3; before, Eigen's
+// unsupported MatrixExponential, which allocates). Both are Higham's scaling and squaring with the
+// same Pade degrees, so they agree to rounding: the matrices of configure (the observer's 15 x 15
+// for e linear between samples, the regression filter's 6 x 6) built as aof.hpp builds them, for
+// the hardware scenario's bandwidths (start-up 1.85 x 16.5, robust 16.5, identified 11.25 and
+// rejecting 21 rad/s Butterworth, lambda = 5) at dt = 1e-4, 1e-3 and 1e-2 s. Measured (GCC 12,
+// x86-64, -O3): max abs difference 0, bit-identical (the same degrees, scaling and operations); the
+// bound 1e-14 allows a few ulp of another compiler's contraction, while a wrong Pade degree or a
+// squaring too few gives >= 1e-9.
+TEST(Aof, DiscretizationMatchesEigensMatrixExponential) {
+  constexpr int kN = 5;
+  using M15 = Eigen::Matrix<double, 3 * kN, 3 * kN>;
+  using M6 = Eigen::Matrix<double, 6, 6>;
+  const double butter5[5] = {3.2360679774997897, 5.2360679774997897, 5.2360679774997897, 3.2360679774997897, 1.0};
+  struct Obs {
+    double wo;
+    bool butterworth;
+  };
+  const Obs obs[] = {{1.85 * 16.5, false}, {16.5, false}, {11.25, true}, {21.0, true}};
+  double worst = 0.0;
+  for (const double h : {1e-4, 1e-3, 1e-2}) {
+    for (const Obs& o : obs) {
+      Eigen::Matrix<double, kN, 1> l;
+      double binom = 1.0, power = 1.0;
+      for (int i = 1; i <= kN; ++i) {
+        binom = binom * (kN - i + 1) / i;
+        power *= o.wo;
+        l(i - 1) = (o.butterworth ? butter5[i - 1] : binom) * power;
+      }
+      Eigen::Matrix<double, kN, kN> a0 = Eigen::Matrix<double, kN, kN>::Zero();
+      for (int i = 0; i < kN - 1; ++i) a0(i, i + 1) = 1.0;
+      a0.col(0) = -l;
+      M15 m = M15::Zero();
+      m.block<kN, kN>(0, 0) = a0 * h;
+      m.block<kN, kN>(0, kN) = Eigen::Matrix<double, kN, kN>::Identity() * h;
+      m.block<kN, kN>(kN, 2 * kN) = Eigen::Matrix<double, kN, kN>::Identity();
+      const M15 ours = expm(m);
+      const M15 eigen = m.exp();
+      ASSERT_TRUE(ours.allFinite());
+      const double d = (ours - eigen).cwiseAbs().maxCoeff();
+      EXPECT_LE(d, 1e-14) << "observer w_o = " << o.wo << ", dt = " << h;
+      worst = std::max(worst, d);
+    }
+    const double lam = 5.0, lam4 = lam * lam * lam * lam;
+    const Vec4 fc(lam4, 4.0 * lam * lam * lam, 6.0 * lam * lam, 4.0 * lam);
+    M6 mf = M6::Zero();
+    for (int i = 0; i < 3; ++i) mf(i, i + 1) = h;
+    mf.block<1, 4>(3, 0) = -fc.transpose() * h;
+    mf(3, 4) = lam4 * h;
+    mf(4, 5) = 1.0;
+    const M6 ours = expm(mf);
+    const M6 eigen = mf.exp();
+    const double d = (ours - eigen).cwiseAbs().maxCoeff();
+    EXPECT_LE(d, 1e-14) << "regression filter, dt = " << h;
+    worst = std::max(worst, d);
+  }
+  std::printf("aof discretization: max |expm - Eigen MatrixExponential| = %.3g\n", worst);
 }

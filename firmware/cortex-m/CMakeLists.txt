@@ -52,6 +52,58 @@ if(CMAKE_CROSSCOMPILING)
   add_custom_command(TARGET fj_fw_cortex_m4f POST_BUILD
                      COMMAND ${CMAKE_SIZE} $<TARGET_FILE:fj_fw_cortex_m4f>
                      VERBATIM)
+  # ---- one image per controller kind (issue 23 item 3): the link-time heap check ----
+  # fj_fw_kind_<kind>.elf configures and steps that kind alone (fw_kind_main.cpp, double);
+  # scripts/ci/fw_link_check.sh checks its symbols and runs it. FJ_FW_LINK_KINDS: the kinds built.
+  set(FJ_FW_LINK_KINDS "backstepping;dsc;adsc;aof;lqg;dob" CACHE STRING "Controller kinds of the per-kind link-check images")
+  set(_fj_adapter_backstepping BacksteppingKind)
+  set(_fj_adapter_dsc DscKind)
+  set(_fj_adapter_adsc AdscKind)
+  set(_fj_adapter_aof AofKind)
+  set(_fj_adapter_lqg LqgKind)
+  set(_fj_adapter_dob DobKind)
+  foreach(kind IN LISTS FJ_FW_LINK_KINDS)
+    if(NOT DEFINED _fj_adapter_${kind})
+      message(FATAL_ERROR "FJ_FW_LINK_KINDS: unknown kind '${kind}' (backstepping, dsc, adsc, aof, lqg, dob)")
+    endif()
+    set(t fj_fw_kind_${kind})
+    add_executable(${t} fw_kind_main.cpp startup.cpp tiny_printf.cpp)
+    fj_fw_target(${t})
+    target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC EIGEN_DONT_VECTORIZE EIGEN_GEMM_TO_COEFFBASED_THRESHOLD=64
+                               FJ_FW_KIND=${_fj_adapter_${kind}} FJ_FW_KIND_NAME="${kind}")
+    set_target_properties(${t} PROPERTIES SUFFIX ".elf" LINK_DEPENDS ${FJ_LD})
+    target_link_options(${t} PRIVATE -nostartfiles --specs=nano.specs -T${FJ_LD}
+                        -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/${t}.map)
+    target_link_libraries(${t} PRIVATE m)
+  endforeach()
+
+  # ---- the C library for bare metal (flexjoint::firmware, cmake/flexjointFirmware.cmake) ----
+  # FLEXJOINT_FIRMWARE_KINDS: the kinds compiled into flexjoint_firmware. For the per-kind sizes and
+  # the link check, fj_fw_capi_<kind>.elf links a library with that kind alone (fw_capi_main.c, C99).
+  include(${FJ_ROOT}/cmake/flexjointFirmware.cmake)
+  set(FLEXJOINT_FIRMWARE_KINDS "${FLEXJOINT_FIRMWARE_ALL_KINDS}" CACHE STRING "Controller kinds compiled into flexjoint::firmware")
+  flexjoint_add_firmware_common(flexjoint_firmware_common ROOT ${FJ_ROOT} EIGEN ${FJ_EIGEN_INCLUDE_DIR})
+  target_compile_options(flexjoint_firmware_common PRIVATE ${FJ_FW_WARNINGS})
+  flexjoint_add_firmware_library(flexjoint_firmware ROOT ${FJ_ROOT} EIGEN ${FJ_EIGEN_INCLUDE_DIR}
+                                 KINDS ${FLEXJOINT_FIRMWARE_KINDS} COMMON flexjoint_firmware_common)
+  target_compile_options(flexjoint_firmware PRIVATE ${FJ_FW_WARNINGS})
+  add_library(flexjoint::firmware ALIAS flexjoint_firmware)
+  foreach(kind IN LISTS FJ_FW_LINK_KINDS)
+    flexjoint_add_firmware_library(flexjoint_firmware_${kind} ROOT ${FJ_ROOT} EIGEN ${FJ_EIGEN_INCLUDE_DIR}
+                                   KINDS ${kind} COMMON flexjoint_firmware_common)
+    target_compile_options(flexjoint_firmware_${kind} PRIVATE ${FJ_FW_WARNINGS})
+    set(t fj_fw_capi_${kind})
+    add_executable(${t} fw_capi_main.c startup.cpp tiny_printf.cpp)
+    target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${t} PRIVATE FJ_FW_KIND_NAME="${kind}")
+    set_target_properties(${t} PROPERTIES SUFFIX ".elf" LINK_DEPENDS ${FJ_LD} C_STANDARD 99 C_STANDARD_REQUIRED ON)
+    target_compile_options(${t} PRIVATE $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra -Wpedantic>
+                           $<$<COMPILE_LANGUAGE:CXX>:${FJ_FW_WARNINGS}>)
+    target_compile_features(${t} PRIVATE cxx_std_17)
+    target_link_options(${t} PRIVATE -nostartfiles --specs=nano.specs -T${FJ_LD}
+                        -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/${t}.map)
+    target_link_libraries(${t} PRIVATE flexjoint_firmware_${kind} m)
+  endforeach()
 else()
   # ---- the same loop on the host, double and float ----
   add_executable(fj_fw_host fw_host.cpp)

@@ -4,7 +4,10 @@
 # links no heap, and compare the target trajectory with the host build of the
 # same program in double and in float. Fails when the firmware does not track
 # within 0.01 rad (t >= 3 s) or drifts from the double trajectory.
-# Output: build/cortex-m/{qemu.txt,host_double.txt,host_float.txt,results.json}.
+# Then scripts/ci/fw_link_check.sh (in CI: the aof kind and the C library, -std=gnu++17; c++17 and every kind
+# by hand: FJ_FW_LINK_KINDS="backstepping;dsc;adsc;aof;lqg;dob" FJ_FW_DIALECTS="gnu++17 c++17").
+# Output: build/cortex-m/{qemu.txt,host_double.txt,host_float.txt,results.json},
+# build/cortex-m-link-{gnu++17,c++17}/size.txt.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 t0=$(date +%s)
@@ -24,7 +27,9 @@ out=build/cortex-m
 echo "== cortex-m: cross build (arm-none-eabi, -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard)"
 cmake -S firmware/cortex-m -B "$out" -G Ninja -DFLEXJOINT_WERROR=ON \
   -DCMAKE_TOOLCHAIN_FILE="$PWD/cmake/toolchains/arm-none-eabi-cortex-m4f.cmake" >/dev/null
-cmake --build "$out" --parallel 2 | grep -E -A1 "text|FLASH|RAM|error" || true
+# only the ADSC test program here: the project's default target also builds the per-kind link-check images and
+# the C library for every kind (heavy cross compiles; fw_link_check.sh below builds the ones CI checks)
+cmake --build "$out" --parallel 2 --target fj_fw_cortex_m4f | grep -E -A1 "text|FLASH|RAM|error" || true
 elf="$out/fj_fw_cortex_m4f.elf"
 test -f "$elf"
 
@@ -58,4 +63,10 @@ build/fw-host/fj_fw_host --scalar float > "$out/host_float.txt" || true
 python3 scripts/ci/cortex_m_compare.py --qemu-status "$rc" --target "$out/qemu.txt" \
   --host-double "$out/host_double.txt" --host-float "$out/host_float.txt" \
   --size "$out/size.txt" --stack "$out/stack_usage.txt" --json "$out/results.json"
+# Issue 23 item 3: the link-time no-heap check per kind and per dialect (gnu++17, c++17), the C
+# library flexjoint::firmware per kind with its sizes, each image run on QEMU.
+# CI checks the kinds and dialects verified so far (FJ_FW_LINK_KINDS / FJ_FW_DIALECTS override): each per-kind
+# image is a heavy cross compile (minutes), and every kind in both dialects is ~34 of them.
+FJ_FW_LINK_KINDS="${FJ_FW_LINK_KINDS:-aof}" FJ_FW_DIALECTS="${FJ_FW_DIALECTS:-gnu++17}" \
+  bash scripts/ci/fw_link_check.sh build/cortex-m-link
 echo "== cortex-m: done in $(( $(date +%s) - t0 )) s"

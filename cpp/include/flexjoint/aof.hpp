@@ -139,10 +139,9 @@
 #include <cstdint>
 #include <limits>
 
-#include <unsupported/Eigen/MatrixFunctions>
-
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"
+#include "flexjoint/expm.hpp"
 #include "flexjoint/flags.hpp"
 #include "flexjoint/types.hpp"
 
@@ -290,7 +289,7 @@ class Aof {
     mf.block<1, 4>(3, 0) = -next.fc_.transpose() * h;
     mf(3, 4) = next.lam4_ * h;
     mf(4, 5) = 1.0;
-    const Eigen::Matrix<double, 6, 6> ef = mf.exp();
+    const Eigen::Matrix<double, 6, 6> ef = expm(mf);  // expm.hpp: heap-free
     next.fphi_ = ef.block<4, 4>(0, 0);
     next.fg0_ = ef.block<4, 1>(0, 4);
     next.fg1_ = ef.block<4, 1>(0, 5);
@@ -770,7 +769,7 @@ class Aof {
     m.template block<kN, kN>(0, 0) = a0 * h;
     m.template block<kN, kN>(0, kN) = Mat5::Identity() * h;
     m.template block<kN, kN>(kN, 2 * kN) = Mat5::Identity();
-    const Eigen::Matrix<double, 3 * kN, 3 * kN> e = m.exp();
+    const Eigen::Matrix<double, 3 * kN, 3 * kN> e = expm(m);  // expm.hpp: heap-free
     const Mat5 g0 = e.template block<kN, kN>(0, kN), g1 = e.template block<kN, kN>(0, 2 * kN);
     out->phi = e.template block<kN, kN>(0, 0);
     out->g0l.noalias() = g0 * l;

@@ -82,7 +82,56 @@
 #include "flexjoint/types.hpp"
 #include "flexjoint/validation.hpp"
 
+// Kinds compiled in (issue 23 item 3): the firmware library (cmake/flexjointFirmware.cmake,
+// FLEXJOINT_FIRMWARE_KINDS) sets FJ_WITH_KIND_<KIND> = 0 for a kind it leaves out; the Controller
+// then maps that kind to UnsupportedKind (configure refuses it, no code of the kind is linked).
+// Every other build has every kind.
+#ifndef FJ_WITH_KIND_BACKSTEPPING
+#define FJ_WITH_KIND_BACKSTEPPING 1
+#endif
+#ifndef FJ_WITH_KIND_DSC
+#define FJ_WITH_KIND_DSC 1
+#endif
+#ifndef FJ_WITH_KIND_ADSC
+#define FJ_WITH_KIND_ADSC 1
+#endif
+#ifndef FJ_WITH_KIND_AOF
+#define FJ_WITH_KIND_AOF 1
+#endif
+#ifndef FJ_WITH_KIND_LQG
+#define FJ_WITH_KIND_LQG 1
+#endif
+#ifndef FJ_WITH_KIND_DOB
+#define FJ_WITH_KIND_DOB 1
+#endif
+
 namespace flexjoint {
+
+/// Whether kind k is one of the controller kinds (not open-loop, not another value).
+constexpr bool controller_kind_is_controller(ControllerKind k) noexcept {
+  switch (k) {
+    case ControllerKind::backstepping:
+    case ControllerKind::dsc:
+    case ControllerKind::adsc:
+    case ControllerKind::aof:
+    case ControllerKind::lqg:
+    case ControllerKind::dob: return true;
+    default: return false;
+  }
+}
+
+/// Whether kind k's code is in this build (FJ_WITH_KIND_*).
+constexpr bool controller_kind_compiled_in(ControllerKind k) noexcept {
+  switch (k) {
+    case ControllerKind::backstepping: return FJ_WITH_KIND_BACKSTEPPING != 0;
+    case ControllerKind::dsc: return FJ_WITH_KIND_DSC != 0;
+    case ControllerKind::adsc: return FJ_WITH_KIND_ADSC != 0;
+    case ControllerKind::aof: return FJ_WITH_KIND_AOF != 0;
+    case ControllerKind::lqg: return FJ_WITH_KIND_LQG != 0;
+    case ControllerKind::dob: return FJ_WITH_KIND_DOB != 0;
+    default: return false;
+  }
+}
 
 /// What a controller needs besides its gains: the sample period and the
 /// nominal plant model (the baselines' known parameters; ADSC ignores it).
@@ -297,6 +346,10 @@ struct UnsupportedKind {
     if (s.controller.kind == ControllerKind::open_loop)
       return fail(diag, Status::bad_kind,
                   "controller.kind open-loop is a simulation mode, not a controller (use backstepping, dsc, adsc, lqg, aof or dob)");
+    if (controller_kind_is_controller(s.controller.kind))  // a controller kind left out of this build
+      return fail(diag, Status::bad_kind,
+                  "controller.kind %s is not compiled into this library (FLEXJOINT_FIRMWARE_KINDS)",
+                  controller_kind_name(s.controller.kind));
     return fail(diag, Status::bad_kind, "controller.kind %d is not a controller kind of this library",
                 static_cast<int>(s.controller.kind));
   }
@@ -328,17 +381,29 @@ class Controller {
   using Impl = std::variant<detail::UnsupportedKind, detail::BacksteppingKind, detail::DscKind, detail::AdscKind,
                             detail::AofKind, detail::LqgKind, detail::DobKind>;
 
+  // A null pointer whose type names kind T's adapter, or UnsupportedKind's when the kind is left out
+  // of the build (defined before with_kind: a deduced return type must be known where it is used).
+  template <typename T, int Enabled>
+  static constexpr auto kind_tag() noexcept {
+    if constexpr (Enabled != 0)
+      return static_cast<T*>(nullptr);
+    else
+      return static_cast<detail::UnsupportedKind*>(nullptr);
+  }
+
   // The one place that maps a kind to its adapter. Adding a kind: an
   // alternative of Impl and one case here.
   template <typename F>
   static decltype(auto) with_kind(ControllerKind k, F&& f) noexcept {
+    // A kind left out of the build (FJ_WITH_KIND_* = 0) is UnsupportedKind: its adapter is never
+    // instantiated, so none of its code is compiled in.
     switch (k) {
-      case ControllerKind::backstepping: return f(static_cast<detail::BacksteppingKind*>(nullptr));
-      case ControllerKind::dsc: return f(static_cast<detail::DscKind*>(nullptr));
-      case ControllerKind::adsc: return f(static_cast<detail::AdscKind*>(nullptr));
-      case ControllerKind::aof: return f(static_cast<detail::AofKind*>(nullptr));
-      case ControllerKind::lqg: return f(static_cast<detail::LqgKind*>(nullptr));
-      case ControllerKind::dob: return f(static_cast<detail::DobKind*>(nullptr));
+      case ControllerKind::backstepping: return f(kind_tag<detail::BacksteppingKind, FJ_WITH_KIND_BACKSTEPPING>());
+      case ControllerKind::dsc: return f(kind_tag<detail::DscKind, FJ_WITH_KIND_DSC>());
+      case ControllerKind::adsc: return f(kind_tag<detail::AdscKind, FJ_WITH_KIND_ADSC>());
+      case ControllerKind::aof: return f(kind_tag<detail::AofKind, FJ_WITH_KIND_AOF>());
+      case ControllerKind::lqg: return f(kind_tag<detail::LqgKind, FJ_WITH_KIND_LQG>());
+      case ControllerKind::dob: return f(kind_tag<detail::DobKind, FJ_WITH_KIND_DOB>());
       default: return f(static_cast<detail::UnsupportedKind*>(nullptr));
     }
   }
@@ -349,8 +414,22 @@ class Controller {
   static decltype(auto) dispatch(Self& self, ControllerKind k, F&& f) noexcept {
     return with_kind(k, [&](auto* tag) noexcept -> decltype(auto) {
       using T = std::remove_pointer_t<decltype(tag)>;
+#if defined(__cpp_exceptions)
       return f(std::get<T>(self.impl_));  // checked: a broken invariant terminates, never a null access
+#else
+      // No exceptions (the firmware library): std::get would call abort() (and with it newlib's
+      // raise, _kill, _getpid); a broken invariant traps instead, never a null access.
+      auto* p = std::get_if<T>(&self.impl_);
+      if (p == nullptr) __builtin_trap();
+      return f(*p);
+#endif
     });
+  }
+
+  // The angle a configured dob reads (its sensor); the caller checked that the kind is dob.
+  double dob_reading(const ControllerInput& in) const noexcept {
+    const auto* p = std::get_if<detail::DobKind>(&impl_);
+    return p != nullptr ? p->reading(in) : in.y;
   }
 
   // Makes the variant hold kind k (a default-constructed adapter when it
@@ -460,7 +539,7 @@ class Controller {
       }
     }
     const bool full = reads_full_state();
-    const double reading = k == ControllerKind::dob ? std::get<detail::DobKind>(impl_).reading(in) : in.y;  // the angle the kind reads
+    const double reading = k == ControllerKind::dob ? dob_reading(in) : in.y;  // the angle the kind reads
     const Vec4 m = full ? in.x : Vec4(reading, 0.0, 0.0, 0.0);
     const bool finite = full ? m.allFinite() : std::isfinite(reading);
     bool plausible = true;
@@ -493,7 +572,7 @@ class Controller {
       write(out);
       return status_;
     }
-    std::int32_t flags = plausible && !frozen ? 0 : kFlagReacquired;
+    std::int32_t flags = plausible && !frozen ? std::int32_t{0} : std::int32_t{kFlagReacquired};  // long on arm-none-eabi
     if (have_last_ && rejections_ >= long_gap_) {
       // A long gap: the filters' held-y extrapolation is stale. Restart them
       // at rest on this reading (theta_hat kept).

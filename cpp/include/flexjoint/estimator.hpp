@@ -66,8 +66,7 @@
 #include <cmath>
 #include <cstdint>
 
-#include <unsupported/Eigen/MatrixFunctions>
-
+#include "flexjoint/expm.hpp"
 #include "flexjoint/status.hpp"
 #include "flexjoint/types.hpp"
 #include "flexjoint/validation.hpp"
@@ -177,7 +176,7 @@ class EstimatorT {
     mf.block<1, 4>(3, 0) = -fc.transpose() * h;
     mf(3, 4) = lam4 * h;
     mf(4, 5) = 1.0;
-    const Eigen::Matrix<double, 6, 6> ef = mf.exp();  // the aof's (bit-identical filters)
+    const Eigen::Matrix<double, 6, 6> ef = expm(mf);  // the aof's (bit-identical filters); expm.hpp: heap-free
     if (!ef.allFinite()) return fail(diag, Status::internal, "%s: discretization is not finite for dt = %g", prefix, dt);
     next.fphi_ = ef.block<4, 4>(0, 0).cast<S>();
     next.fg0_ = ef.block<4, 1>(0, 4).cast<S>();

@@ -168,7 +168,29 @@ Eigen::Matrix<Scalar, N, N> expm(const Eigen::Matrix<Scalar, N, N>& a) noexcept 
   detail::expm_uv(a, u, v, squarings, Scalar{});
   const Mat numer = u + v;
   const Mat denom = v - u;
+#if defined(EIGEN_NO_MALLOC)
+  // Builds that forbid the heap (the firmware: firmware/cortex-m, flexjoint::firmware): the
+  // substitutions by hand. Eigen's solve with a matrix right-hand side goes through its blocked
+  // triangular_solve_matrix when it is not inlined (the aof's 15 x 15 on arm-none-eabi -O3), and that
+  // references malloc and free for its workspace (never called for these sizes, but linked).
+  const Eigen::PartialPivLU<Mat> lu(denom);
+  Mat result = lu.permutationP() * numer;
+  const Mat& f = lu.matrixLU();
+  for (int j = 0; j < N; ++j) {
+    for (int i = 1; i < N; ++i) {  // L y = P numer, L unit lower triangular
+      Scalar acc = result(i, j);
+      for (int k = 0; k < i; ++k) acc -= f(i, k) * result(k, j);
+      result(i, j) = acc;
+    }
+    for (int i = N - 1; i >= 0; --i) {  // U x = y
+      Scalar acc = result(i, j);
+      for (int k = i + 1; k < N; ++k) acc -= f(i, k) * result(k, j);
+      result(i, j) = acc / f(i, i);
+    }
+  }
+#else
   Mat result = denom.partialPivLu().solve(numer);
+#endif
   for (int i = 0; i < squarings; ++i) {
     const Mat sq = result * result;
     result = sq;

@@ -296,7 +296,7 @@ class Lqg {
       *u = 0.0;
       return Status::controller_fault;
     }
-    flags_ = rung_ > 0 ? kFlagReducedBandwidth : 0;
+    flags_ = rung_ > 0 ? std::int32_t{kFlagReducedBandwidth} : std::int32_t{0};  // int32_t is long on arm-none-eabi
     if (out > limit_ || out < -limit_) {
       out = out > limit_ ? limit_ : -limit_;
       flags_ |= kFlagSaturated;
