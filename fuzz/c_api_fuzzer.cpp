@@ -7,7 +7,8 @@
 // multiple of 97 also gets a corrupted header, which every call must refuse),
 // then an optional tail: 4 doubles for fj_sim_set_plant_params, 4 doubles of a
 // state for fj_x_to_z / fj_z_to_x, then the bytes of the controller section of
-// an fj_config (from controller_kind on) for fj_sim_set_controller.
+// an fj_config (from controller_kind on) for fj_sim_set_controller; what is
+// left past the controller section: pieces for fj_sim_set_reference_samples.
 // Sequence: create, configure (an existing handle), 200 steps, a batch run,
 // set_plant_params, set_controller, more steps, reset; then the controller
 // alone (fj_ctrl_*) with the fuzzed dt, plant (as the model) and controller:
@@ -308,8 +309,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       fj_config cc;  // a default configuration with the tail laid over its controller section
       fj_config_default(&cc, sizeof cc);
       const size_t from = offsetof(fj_config, controller_kind);
-      std::memcpy(reinterpret_cast<unsigned char*>(&cc) + from, tail,
-                  tail_len < sizeof cc - from ? tail_len : sizeof cc - from);
+      const size_t used = tail_len < sizeof cc - from ? tail_len : sizeof cc - from;
+      std::memcpy(reinterpret_cast<unsigned char*>(&cc) + from, tail, used);
+      tail += used;
+      tail_len -= used;
       fj_sim_get_config(a, &before, sizeof before);
       const int32_t ks = fj_sim_set_controller(a, &cc, sizeof cc);
       check_status(ks);
@@ -319,6 +322,28 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         require(std::memcmp(&before, &after, sizeof before) == 0, "rejected set_controller changed the config");
       }
       if (running) running = step_both(a, b, 50);
+    }
+    if (tail_len > 1 + 2 * sizeof(double)) {
+      // reference samples from the rest: one byte for the degree (-1..10: both ends out of range too) and
+      // the tolerance's sign, then doubles: breaks first, then the coefficients (a short or long count too)
+      const int degree = static_cast<int>(tail[0] % 12) - 1;
+      const double tol = (tail[0] & 0x80) ? -1.0 : 1e-6;
+      std::vector<double> vals((tail_len - 1) / sizeof(double));
+      std::memcpy(vals.data(), tail + 1, vals.size() * sizeof(double));
+      const size_t per = degree >= 0 ? static_cast<size_t>(degree) + 1 : 1;
+      const size_t n_breaks = vals.size() / (per + 1) + 1;
+      const size_t n_coefs = vals.size() - (n_breaks < vals.size() ? n_breaks : vals.size());
+      const double* coefs = vals.data() + (n_breaks < vals.size() ? n_breaks : vals.size());
+      fj_sim_get_config(a, &before, sizeof before);
+      const int32_t ss = fj_sim_set_reference_samples(a, vals.data(), n_breaks, coefs, n_coefs, degree, tol);
+      check_status(ss);
+      require(fj_sim_set_reference_samples(b, vals.data(), n_breaks, coefs, n_coefs, degree, tol) == ss,
+              "set_reference_samples differs between twins");
+      if (ss != FJ_OK) {
+        fj_sim_get_config(a, &after, sizeof after);
+        require(std::memcmp(&before, &after, sizeof before) == 0, "rejected set_reference_samples changed the config");
+      }
+      step_both(a, b, 50);
     }
     require(fj_sim_reset(a) == FJ_OK && fj_sim_reset(b) == FJ_OK, "reset");
     step_both(a, b, 20);

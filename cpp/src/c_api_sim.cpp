@@ -147,7 +147,83 @@ int32_t fj_sim_configure(fj_sim* h, const fj_config* cfg, size_t cfg_size) {
     if (fjc::read_config(cfg, cfg_size, &full, "fj_sim_configure", &d) != FJ_OK) return record(sim, d);
     SimConfig sc;
     if (fjc::to_sim_config(full, &sc, &d) != Status::ok) return record(sim, d);
+    if (sc.reference_kind == flexjoint::ReferenceKind::samples && !sim->reference_segments.empty())
+      sc.reference_samples = {sim->reference_segments.data(), static_cast<int>(sim->reference_segments.size()),
+                              sim->reference_tolerance};  // the segments this handle holds
     if (sim->loop.configure(sc, &d) != Status::ok) return record(sim, d);
+    sim->last_error.clear();
+    return FJ_OK;
+  });
+}
+
+int32_t fj_sim_set_reference_samples(fj_sim* h, const double* breaks, size_t n_breaks, const double* coefs,
+                                     size_t coefs_len, int32_t degree, double continuity_tolerance) {
+  fj_sim* sim = nullptr;
+  if (const int32_t s = resolve(h, &sim); s != FJ_OK) return s;
+  constexpr const char* kWhat = "fj_sim_set_reference_samples";
+  if (breaks == nullptr || coefs == nullptr) {
+    Diagnostic d;
+    flexjoint::fail(&d, Status::null_pointer, "%s: %s is NULL", kWhat, breaks == nullptr ? "breaks" : "coefs");
+    return record(sim, d);
+  }
+  if (degree < 0 || degree > flexjoint::kTrajDegree) {
+    Diagnostic d;
+    flexjoint::fail(&d, Status::out_of_range, "%s: degree must be 0..%d (got %d)", kWhat, flexjoint::kTrajDegree,
+                    static_cast<int>(degree));
+    return record(sim, d);
+  }
+  // n_breaks - 1 segments; an int count for the core, and (degree + 1) coefficients each without overflow
+  constexpr size_t kMaxSegments = static_cast<size_t>(std::numeric_limits<int>::max() / (flexjoint::kTrajDegree + 1));
+  if (n_breaks < 2 || n_breaks - 1 > kMaxSegments) {
+    Diagnostic d;
+    flexjoint::fail(&d, Status::bad_length, "%s: n_breaks must be 2 .. %zu (segments + 1), got %zu", kWhat,
+                    kMaxSegments + 1, n_breaks);
+    return record(sim, d);
+  }
+  const size_t n = n_breaks - 1, per = static_cast<size_t>(degree) + 1;
+  if (coefs_len != n * per) {
+    Diagnostic d;
+    flexjoint::fail(&d, Status::bad_length,
+                    "%s: coefs holds %zu values; %zu segments of degree %d need %zu (row i: the coefficients of "
+                    "(t - breaks[i])^0 .. ^%d)", kWhat, coefs_len, n, static_cast<int>(degree), n * per,
+                    static_cast<int>(degree));
+    return record(sim, d);
+  }
+  if (!std::isfinite(continuity_tolerance) || continuity_tolerance < 0.0) {
+    Diagnostic d;
+    flexjoint::fail(&d, Status::out_of_range, "%s: continuity_tolerance must be finite and >= 0 (got %g)", kWhat,
+                    continuity_tolerance);
+    return record(sim, d);
+  }
+  return guarded(sim, [&]() -> int32_t {
+    Diagnostic d;
+    std::vector<flexjoint::TrajSegment> segments(n);
+    for (size_t i = 0; i < n; ++i) {
+      const double t0 = breaks[i], t1 = breaks[i + 1];
+      if (!std::isfinite(t0) || !std::isfinite(t1)) {
+        flexjoint::fail(&d, Status::not_finite, "%s: breaks[%zu] is not finite", kWhat,
+                        std::isfinite(t0) ? i + 1 : i);
+        return record(sim, d);
+      }
+      if (!(t1 > t0)) {
+        flexjoint::fail(&d, Status::out_of_range, "%s: the breaks must increase (breaks[%zu] = %.9g, breaks[%zu] = %.9g)",
+                        kWhat, i, t0, i + 1, t1);
+        return record(sim, d);
+      }
+      for (size_t j = 0; j < per; ++j)
+        if (!std::isfinite(coefs[i * per + j])) {
+          flexjoint::fail(&d, Status::not_finite, "%s: coefs[%zu] (segment %zu, power %zu) is not finite", kWhat,
+                          i * per + j, i, j);
+          return record(sim, d);
+        }
+      flexjoint::make_segment(t0, t1 - t0, coefs + i * per, static_cast<int>(degree), &segments[i]);
+    }
+    SimConfig sc = sim->loop.config();
+    sc.reference_kind = flexjoint::ReferenceKind::samples;
+    sc.reference_samples = {segments.data(), static_cast<int>(n), continuity_tolerance};
+    if (sim->loop.configure(sc, &d) != Status::ok) return record(sim, d);
+    sim->reference_segments.swap(segments);  // the buffer the loop points at moves with the swap
+    sim->reference_tolerance = continuity_tolerance;
     sim->last_error.clear();
     return FJ_OK;
   });

@@ -483,7 +483,7 @@ TEST(ReferenceKeys, MoveListsOfAnotherLengthAndSamplesAreRefusedWithTheirKeys) {
     fj_sim* sim = nullptr;
     char err[256] = {0};
     EXPECT_NE(fj_sim_create(&m.cfg, sizeof m.cfg, &sim, err, sizeof err), FJ_OK);
-    EXPECT_NE(std::string(err).find("SimConfig::reference_samples"), std::string::npos) << err;
+    EXPECT_NE(std::string(err).find("fj_sim_set_reference_samples"), std::string::npos) << err;
   }
   {  // the default stays the sum of sines: moves fields are not read (nor validated) there
     fj_config c;
@@ -497,4 +497,121 @@ TEST(ReferenceKeys, MoveListsOfAnotherLengthAndSamplesAreRefusedWithTheirKeys) {
     EXPECT_EQ(fj_sim_create(&c, sizeof c, &sim, err, sizeof err), FJ_OK) << err;
     fj_sim_destroy(sim);
   }
+}
+
+namespace {
+
+// y(t) = a0 + a1 t + ... + a5 t^5 (one global quintic, so pieces cut from it are C-infinity at the breaks):
+// its Taylor coefficients at t0 are the rows fj_sim_set_reference_samples takes.
+constexpr double kQuintic[6] = {0.1, 0.4, -0.3, 0.08, -0.006, 0.0002};
+
+double quintic(double t, int m) {
+  double s = 0.0;
+  for (int j = 5; j >= m; --j) {
+    double f = 1.0;
+    for (int i = 0; i < m; ++i) f *= j - i;
+    s = s * t + kQuintic[j] * f;
+  }
+  return s;
+}
+
+void taylor_rows(const std::vector<double>& breaks, std::vector<double>* coefs) {
+  coefs->clear();
+  for (std::size_t i = 0; i + 1 < breaks.size(); ++i) {
+    double fact = 1.0;
+    for (int j = 0; j <= 5; ++j) {
+      if (j > 0) fact *= j;
+      coefs->push_back(quintic(breaks[i], j) / fact);
+    }
+  }
+}
+
+fj_sim* lqg_sim() {
+  fj_config c;
+  EXPECT_EQ(fj_config_default(&c, sizeof c), FJ_OK);
+  EXPECT_EQ(fj_config_set_string(&c, sizeof c, "controller.kind", "lqg"), FJ_OK);
+  fj_sim* sim = nullptr;
+  char err[256] = {0};
+  EXPECT_EQ(fj_sim_create(&c, sizeof c, &sim, err, sizeof err), FJ_OK) << err;
+  return sim;
+}
+
+std::vector<double> run_y_ref(fj_sim* sim, std::size_t n) {
+  std::vector<double> y_ref(n);
+  fj_run_buffers b;
+  std::memset(&b, 0, sizeof b);
+  b.y_ref = y_ref.data();
+  b.y_ref_len = n;
+  size_t n_valid = 0;
+  EXPECT_EQ(fj_sim_run(sim, n, &b, sizeof b, &n_valid), FJ_OK) << fj_sim_last_error(sim);
+  EXPECT_EQ(n_valid, n);
+  return y_ref;
+}
+
+}  // namespace
+
+TEST(ReferenceSamplesApi, PiecesOfOnePolynomialGiveThatPolynomialAndHoldItsEnd) {
+  fj_sim* sim = lqg_sim();
+  ASSERT_NE(sim, nullptr);
+  const std::vector<double> breaks = {0.0, 0.37, 1.0, 1.25, 2.0};
+  std::vector<double> coefs;
+  taylor_rows(breaks, &coefs);
+  ASSERT_EQ(fj_sim_set_reference_samples(sim, breaks.data(), breaks.size(), coefs.data(), coefs.size(), 5, 1e-6),
+            FJ_OK)
+      << fj_sim_last_error(sim);
+  fj_config got;
+  ASSERT_EQ(fj_sim_get_config(sim, &got, sizeof got), FJ_OK);
+  const char* kind = nullptr;
+  ASSERT_EQ(fj_config_get_string(&got, sizeof got, "reference.kind", &kind), FJ_OK);
+  EXPECT_STREQ(kind, "samples");
+  const std::size_t n = 2501;  // 2.5 s: past the last break, the end value is held
+  std::vector<double> y = run_y_ref(sim, n);
+  double worst = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double t = 1e-3 * static_cast<double>(k);
+    const double want = t <= 2.0 ? quintic(t, 0) : quintic(2.0, 0);
+    worst = std::max(worst, std::abs(y[k] - want));
+  }
+  EXPECT_LT(worst, 1e-12);
+  // fj_sim_configure with reference.kind = samples (its own configuration back) keeps the segments
+  ASSERT_EQ(fj_sim_configure(sim, &got, sizeof got), FJ_OK) << fj_sim_last_error(sim);
+  EXPECT_EQ(run_y_ref(sim, n), y);
+  fj_sim_destroy(sim);
+}
+
+TEST(ReferenceSamplesApi, BadSamplesAreRefusedWithTheirNameAndChangeNothing) {
+  fj_sim* sim = lqg_sim();
+  ASSERT_NE(sim, nullptr);
+  const std::vector<double> before = run_y_ref(sim, 200);  // the sine reference
+  std::vector<double> breaks = {0.0, 0.5, 1.0};
+  std::vector<double> coefs;
+  taylor_rows(breaks, &coefs);
+  auto refused = [&](int32_t status, const char* words) {
+    EXPECT_NE(status, FJ_OK) << words;
+    EXPECT_NE(std::string(fj_sim_last_error(sim)).find(words), std::string::npos) << fj_sim_last_error(sim);
+    ASSERT_EQ(fj_sim_reset(sim), FJ_OK);
+    EXPECT_EQ(run_y_ref(sim, 200), before) << words;  // still the sines
+    ASSERT_EQ(fj_sim_reset(sim), FJ_OK);
+  };
+  const double* b = breaks.data();
+  const double* c = coefs.data();
+  refused(fj_sim_set_reference_samples(sim, nullptr, 3, c, 12, 5, 1e-6), "breaks is NULL");
+  refused(fj_sim_set_reference_samples(sim, b, 3, nullptr, 12, 5, 1e-6), "coefs is NULL");
+  refused(fj_sim_set_reference_samples(sim, b, 3, c, 12, 10, 1e-6), "degree must be 0..9 (got 10)");
+  refused(fj_sim_set_reference_samples(sim, b, 1, c, 12, 5, 1e-6), "n_breaks must be 2 ..");
+  refused(fj_sim_set_reference_samples(sim, b, 3, c, 11, 5, 1e-6), "coefs holds 11 values; 2 segments of degree 5 need 12");
+  refused(fj_sim_set_reference_samples(sim, b, 3, c, 12, 5, -1.0), "continuity_tolerance must be finite and >= 0");
+  std::vector<double> bad = breaks;
+  bad[2] = 0.5;
+  refused(fj_sim_set_reference_samples(sim, bad.data(), 3, c, 12, 5, 1e-6), "the breaks must increase");
+  bad[2] = std::nan("");
+  refused(fj_sim_set_reference_samples(sim, bad.data(), 3, c, 12, 5, 1e-6), "breaks[2] is not finite");
+  std::vector<double> rough = coefs;
+  rough[6 + 2] += 1e-3;  // segment 1's y'' / 2: y'' jumps at t = 0.5
+  refused(fj_sim_set_reference_samples(sim, b, 3, rough.data(), 12, 5, 1e-6), "y_d^(2) jumps");
+  rough = coefs;
+  rough[7] = std::numeric_limits<double>::infinity();
+  refused(fj_sim_set_reference_samples(sim, b, 3, rough.data(), 12, 5, 1e-6), "coefs[7] (segment 1, power 1) is not finite");
+  EXPECT_EQ(fj_sim_set_reference_samples(nullptr, b, 3, c, 12, 5, 1e-6), FJ_ERR_NULL_POINTER);
+  fj_sim_destroy(sim);
 }

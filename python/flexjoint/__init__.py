@@ -29,7 +29,7 @@ try:
     from .api import Run, Simulation, canonical_params, simulate, x_to_z, z_to_x
     from .config import Config, ConfigError, defaults
     from .controller import Controller
-    from .trajectory import Trajectory
+    from .trajectory import ReferenceSamples, Trajectory
     from .plant import Plant, PlantRun, simulate_plant
     from .paths import get_include, get_library
     from . import sweep  # noqa: E402  (callable: flexjoint.sweep(spec, out=...))
@@ -61,7 +61,7 @@ except Exception:
     raise
 
 __version__ = "0.1.0"
-__all__ = ["Config", "ConfigError", "Controller", "Design", "Experiment", "FlexjointError", "Plant", "PlantRun", "Run",
-           "Simulation", "Trajectory", "canonical_params", "defaults", "design", "evaluate", "excite", "get_include",
-           "get_library", "identify", "library_version", "simulate", "simulate_plant", "sweep", "x_to_z", "z_to_x",
-           "__version__"]
+__all__ = ["Config", "ConfigError", "Controller", "Design", "Experiment", "FlexjointError", "Plant", "PlantRun",
+           "ReferenceSamples", "Run", "Simulation", "Trajectory", "canonical_params", "defaults", "design",
+           "evaluate", "excite", "get_include", "get_library", "identify", "library_version", "simulate",
+           "simulate_plant", "sweep", "x_to_z", "z_to_x", "__version__"]

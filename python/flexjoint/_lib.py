@@ -491,6 +491,8 @@ fj_sim_create = _proto("fj_sim_create", c_int32, _BP, c_size_t, POINTER(SimHandl
 fj_sim_destroy = _proto("fj_sim_destroy", c_int32, SimHandle)
 fj_sim_configure = _proto("fj_sim_configure", c_int32, SimHandle, _BP, c_size_t)
 fj_sim_get_config = _proto("fj_sim_get_config", c_int32, SimHandle, _BP, c_size_t)
+fj_sim_set_reference_samples = _proto("fj_sim_set_reference_samples", c_int32, SimHandle, _DP, c_size_t, _DP,
+                                      c_size_t, c_int32, c_double)
 fj_sim_reset = _proto("fj_sim_reset", c_int32, SimHandle)
 fj_sim_set_plant_params = _proto("fj_sim_set_plant_params", c_int32, SimHandle, _DP, c_size_t)
 fj_sim_set_controller = _proto("fj_sim_set_controller", c_int32, SimHandle, _BP, c_size_t)

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import _lib
 from ._lib import FlexjointError
-from .config import Config, check_output_size, output_rows, resolve, to_c_struct
+from .config import Config, ConfigError, check_output_size, output_rows, resolve, to_c_struct
 
 # The arrays of a run: the library's output signals of fj_sim_run (outputs.def), in its order.
 RUN_FIELDS = tuple(o.name for o in _lib.SIM_OUTPUTS)
@@ -90,8 +90,14 @@ class Simulation(_lib.HandleOwner):
 
     _closed_message = "simulation is closed"
 
-    def __init__(self, config: Mapping | Config | None = None):
+    def __init__(self, config: Mapping | Config | None = None, *, reference_samples=None):
         self.config = config if isinstance(config, Config) else Config(config)
+        # reference.kind = samples: a Config cannot hold the samples (the library refuses the kind without
+        # them), so the configuration keeps the sine kind and the samples are installed after the create.
+        if reference_samples is not None and self.config.data["reference"]["kind"] == "moves":
+            raise ConfigError("reference_samples given with reference.kind = moves: leave the kind out (the samples "
+                              "replace the sine reference)", _lib.ERR_BAD_KIND)
+        self.reference_samples = None
         cfg = self.config.to_c()
         handle = _lib.SimHandle()
         err = ctypes.create_string_buffer(512)
@@ -101,6 +107,36 @@ class Simulation(_lib.HandleOwner):
         self._handle = handle
         self._finalizer = weakref.finalize(self, _lib.fj_sim_destroy, handle)
         self._sample = _lib.Sample()
+        if reference_samples is not None:
+            self.set_reference_samples(reference_samples)
+
+    def _config_json(self) -> str:
+        """The configuration of the run as JSON; with samples, reference.kind = samples and their shape."""
+        if self.reference_samples is None:
+            return self.config.to_json()
+        data = json.loads(self.config.to_json())
+        rs = self.reference_samples
+        data["reference"]["kind"] = "samples"
+        data["reference"]["samples"] = {"segments": int(rs.coefs.shape[0]), "degree": rs.degree,
+                                        "start": float(rs.breaks[0]), "end": rs.duration,
+                                        "continuity_tolerance": rs.continuity_tolerance}
+        return json.dumps(data)
+
+    def set_reference_samples(self, samples) -> None:
+        """reference.kind = samples with these `flexjoint.ReferenceSamples` (copied by the library);
+        the simulation is configured again and back at t = 0. Refused (nothing changes) with the
+        library's message, e.g. a break where y_d^(0..4) jumps."""
+        from .trajectory import ReferenceSamples
+        if not isinstance(samples, ReferenceSamples):
+            raise ConfigError(f"reference_samples must be a flexjoint.ReferenceSamples (got {type(samples).__name__})",
+                              _lib.ERR_BAD_KIND)
+        b, c = samples.breaks, np.ascontiguousarray(samples.coefs)
+        status = _lib.fj_sim_set_reference_samples(self.handle, _ptr(b), b.size, _ptr(c), c.size, samples.degree,
+                                                   samples.continuity_tolerance)
+        if status != _lib.OK:   # a bad reference is a configuration error, in the library's words
+            raise ConfigError((_lib.fj_sim_last_error(self.handle) or b"").decode() or _lib.status_string(status),
+                              status)
+        self.reference_samples = samples
 
     def reset(self) -> None:
         _lib.check(_lib.fj_sim_reset(self.handle), self.handle, "reset")
@@ -180,7 +216,7 @@ class Simulation(_lib.HandleOwner):
         run["n_valid"] = n_valid
         run["diverged_at"] = float(self.stopped_at)
         run["stop_message"] = (_lib.fj_sim_last_error(self.handle) or b"").decode() if status else ""
-        run["config"] = self.config.to_json()
+        run["config"] = self._config_json()
         return run
 
     def _batch(self, out: dict, n: int, b=None) -> tuple[int, int]:
@@ -314,9 +350,13 @@ def z_to_x(z, I: float, J: float, K: float, Mgl: float) -> np.ndarray:
     return _map_states(_lib.fj_z_to_x, "z_to_x", z, I, J, K, Mgl)
 
 
-def simulate(config: Mapping | Config | None = None) -> Run:
+def simulate(config: Mapping | Config | None = None, *, reference_samples=None) -> Run:
     """Run one configuration (a nested mapping as in the TOML, or a Config)
-    from t = 0 to simulation.duration in one batch call; returns the Run."""
+    from t = 0 to simulation.duration in one batch call; returns the Run.
+    reference_samples: a `flexjoint.ReferenceSamples` (reference.kind = samples); a run past their
+    last break needs them to end at rest (ReferenceSamples.check_end)."""
     cfg = config if isinstance(config, Config) else Config(config)
-    with Simulation(cfg) as sim:
+    if reference_samples is not None and hasattr(reference_samples, "check_end"):
+        reference_samples.check_end(cfg.data["simulation"]["duration"])
+    with Simulation(cfg, reference_samples=reference_samples) as sim:
         return sim.run(cfg.n_samples)

@@ -77,6 +77,12 @@ def _parser() -> argparse.ArgumentParser:
                                     + ", ".join(shipped_names()))
     s.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override one key; the value is parsed as TOML (bare words are strings); repeatable")
+    s.add_argument("--reference-file", metavar="FILE",
+                   help="reference.kind = samples: y_d(t) from a CSV (header row) or .npz with columns t [s] and "
+                        "y_d [rad], interpolated by a quintic spline (flexjoint.ReferenceSamples.from_file); it must "
+                        "end at rest if simulation.duration goes past its last time")
+    s.add_argument("--reference-columns", metavar="T,Y", default="t,y_d",
+                   help="the two column names of --reference-file (default t,y_d)")
     s.add_argument("--out", help="write the run as .npz (atomically: a temporary file, then a rename)")
     s.add_argument("--plot", help="write a figure of the run (.png, .pdf, .svg, ...: any matplotlib format)")
     s.add_argument("--print-config", action="store_true", help="print the resolved configuration (JSON)")
@@ -153,9 +159,19 @@ def cmd_simulate(args) -> int:
     if args.plot:
         check_output_path(args.plot, "--plot", plot_formats())
     check_output_size(cfg.data, cfg.n_samples)
+    samples = None
+    if args.reference_file is not None:
+        from .trajectory import ReferenceSamples
+        names = [c.strip() for c in args.reference_columns.split(",")]
+        if len(names) != 2 or not all(names):
+            raise CliError(f"--reference-columns {args.reference_columns!r}: expected two names T,Y (e.g. t,y_d)")
+        samples = ReferenceSamples.from_file(args.reference_file, t=names[0], y=names[1])
+        samples.check_end(cfg.data["simulation"]["duration"])
+    elif args.reference_columns != "t,y_d":
+        raise CliError("--reference-columns needs --reference-file")
     if args.print_config:
         print(json.dumps(cfg.data, indent=2))
-    run = simulate(cfg)
+    run = simulate(cfg, reference_samples=samples)
     # Files first: a closed stdout or an interrupt during the printing cannot lose them.
     wrote = []
     for option, path, write in (("--out", args.out, lambda p: run.save(p)),

@@ -50,7 +50,8 @@ struct ReferenceSamples {
   Status validate(Diagnostic* diag) const noexcept {
     if (segments == nullptr || n_segments < 1)
       return fail(diag, segments == nullptr ? Status::null_pointer : Status::bad_length,
-                  "reference.kind = samples needs its segments (got %d): attach them through the C++ "
+                  "reference.kind = samples needs its segments (got %d): attach them with "
+                  "fj_sim_set_reference_samples (C; Python: simulate(..., reference_samples=)) or the C++ "
                   "SimConfig::reference_samples (fj_config cannot carry them)", n_segments);
     if (!std::isfinite(continuity_tolerance) || continuity_tolerance < 0.0)
       return fail(diag, Status::out_of_range, "reference samples: continuity tolerance must be >= 0 (got %g)",

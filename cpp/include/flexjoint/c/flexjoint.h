@@ -556,6 +556,22 @@ FJ_API int32_t fj_sim_destroy(fj_sim* sim);
 /** Replace the whole configuration (validated first; on failure nothing
  *  changes) and reset. No allocation. */
 FJ_API int32_t fj_sim_configure(fj_sim* sim, const fj_config* cfg, size_t cfg_size);
+/** reference.kind = "samples": a piecewise polynomial y_d(t), copied into
+ *  storage the handle owns (allocates; not real-time), then the whole
+ *  configuration with reference.kind = samples is installed and reset, as by
+ *  fj_sim_configure (on failure nothing changes). Segment i covers
+ *  [breaks[i], breaks[i + 1]); row i of coefs (degree + 1 values, degree
+ *  0..9) holds the coefficients of (t - breaks[i])^0 .. ^degree (scipy
+ *  PPoly's c[::-1, i]); n_breaks = segments + 1, coefs_len = segments x
+ *  (degree + 1). Refused, naming the first offender: non-finite values,
+ *  breaks that do not increase, a jump of y_d^(0..4) at a break above
+ *  continuity_tolerance (default choice 1e-6) x the peak of |y_d^(m)|. The
+ *  reference holds its last value after the last break. A later
+ *  fj_sim_configure with reference.kind = samples keeps these segments;
+ *  fj_sim_create cannot take them (create with another kind, then call this). */
+FJ_API int32_t fj_sim_set_reference_samples(fj_sim* sim, const double* breaks, size_t n_breaks,
+                                            const double* coefs, size_t coefs_len, int32_t degree,
+                                            double continuity_tolerance);
 /** Copy the active configuration into *cfg (cfg_size bytes, the header
  *  included); controller.parameter_ranges comes back as none, with the theta
  *  box it maps to in controller.theta_bounds (an equivalent configuration). */
