@@ -26,8 +26,16 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/flexjointConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/flexjointConfigVersion.cmake
         DESTINATION ${FLEXJOINT_INSTALL_CMAKEDIR})
 
-# pkg-config: paths relative to ${prefix} when they are relative, so a
-# relocated prefix keeps working (pkg-config --define-prefix).
+# pkg-config: prefix is found from the .pc file's own place (${pcfiledir}, pkg-config and pkgconf both
+# define it), and the paths are relative to ${prefix} when they are relative: an install with
+# `cmake --install B --prefix P` (another prefix than the configured one) or a moved prefix keeps working.
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+  set(FLEXJOINT_PC_PREFIX "${CMAKE_INSTALL_PREFIX}")
+else()
+  file(RELATIVE_PATH _flexjoint_pc_up "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
+  string(REGEX REPLACE "/$" "" _flexjoint_pc_up "${_flexjoint_pc_up}")
+  set(FLEXJOINT_PC_PREFIX "\${pcfiledir}/${_flexjoint_pc_up}")
+endif()
 foreach(_dir LIBDIR INCLUDEDIR)
   if(IS_ABSOLUTE "${CMAKE_INSTALL_${_dir}}")
     set(FLEXJOINT_PC_${_dir} "${CMAKE_INSTALL_${_dir}}")

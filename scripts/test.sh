@@ -79,12 +79,12 @@ bash scripts/ci/cortex_m.sh  # Cortex-M4F float firmware on QEMU vs the host bui
 step "integrations"
 bash scripts/ci/integ.sh   # python-control and MuJoCo extras, MuJoCo example (integ)
 step "interop"
-bash scripts/ci/interop.sh
+FLEXJOINT_INSTALL_FROM=build/ci bash scripts/ci/interop.sh
 
 step "pytest against the installed package"
 # Run from a neutral directory so the installed package (not the source tree) is tested.
 (cd python/tests && env -u FLEXJOINT_LIBRARY ../../.venv/bin/python -m pytest -q -p no:cacheprovider --rootdir=. \
-   -n 2 --dist loadfile .)
+   -n 2 --dist loadfile --durations=15 .)
 
 step "hardening"
 bash scripts/ci/harden.sh  # issue 10: sanitizers, valgrind, TSan, fuzzers

@@ -16,11 +16,20 @@ trap 'rm -rf "$WORK"' EXIT
 t0=$SECONDS
 lap() { echo "   ($((SECONDS - t0)) s)"; }
 
-echo "== interop: CMake install into a temporary prefix"
-cmake -S . -B "$WORK/build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON \
-  -DFLEXJOINT_BUILD_TESTS=OFF -DCMAKE_INSTALL_PREFIX="$WORK/prefix" >/dev/null
-cmake --build "$WORK/build" --parallel 2 --target flexjoint
-cmake --install "$WORK/build" >/dev/null
+# FLEXJOINT_INSTALL_FROM: a Release build tree of this source that has built the library (test.sh --full
+# passes build/ci: installing from it saves compiling the library a second time, 4-13 min of CI). Without
+# it, a build of the library alone.
+if [ -n "${FLEXJOINT_INSTALL_FROM:-}" ]; then
+  echo "== interop: CMake install of $FLEXJOINT_INSTALL_FROM into a temporary prefix"
+  cmake --build "$FLEXJOINT_INSTALL_FROM" --parallel 2 --target flexjoint >/dev/null
+  cmake --install "$FLEXJOINT_INSTALL_FROM" --prefix "$WORK/prefix" >/dev/null
+else
+  echo "== interop: CMake install into a temporary prefix"
+  cmake -S . -B "$WORK/build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON \
+    -DFLEXJOINT_BUILD_TESTS=OFF -DCMAKE_INSTALL_PREFIX="$WORK/prefix" >/dev/null
+  cmake --build "$WORK/build" --parallel 2 --target flexjoint
+  cmake --install "$WORK/build" >/dev/null
+fi
 lib=$(ls "$WORK"/prefix/lib*/libflexjoint.so.*.*.*)
 soname=$(objdump -p "$lib" | awk '/SONAME/ {print $2}')
 abi=$(sed -n 's/^#define FJ_ABI_VERSION \([0-9]*\).*/\1/p' cpp/include/flexjoint/c/flexjoint.h)
