@@ -43,24 +43,36 @@ def test_auto_kind_follows_the_resonance_rule(plant, kind):
 
 
 def test_dob_gains_scale_with_the_plant_and_keep_the_noise_band():
-    """The rule's radii are the box's lowest resonance times the ratios; the elastic pairs' damping is
-    lowered only where the nominal noise band of u would pass the target (linear analysis)."""
-    from flexjoint.report import dob_analysis as da
+    """The rule's radii are the box's lowest resonance times the ratios: w_o = w_rmin / 3, w_c the largest of
+    DOB_FEEDBACK_RATIOS x w_rmin whose nominal noise band of u (linear analysis) stays within the share of the
+    target and whose loop is robustly stable over the corners; the elastic pairs' damping is lowered only where
+    the nominal noise band would pass the target."""
+    designs = {}
     for I, J, K, Mgl, limit in (K4000, HORIZONTAL, (0.8, 0.4, 400.0, 8.0, 20.0)):
-        d = flexjoint.design(I, J, K, Mgl, torque_limit=limit, check=False)
+        d = designs[K] = flexjoint.design(I, J, K, Mgl, torque_limit=limit, check=False)
         g = d.config.data["controller"]["dob"]
         w_rmin = d.scales["resonance_min"]
-        assert g["bandwidth"] == pytest.approx(0.4 * w_rmin)
-        assert g["observer_bandwidth"] / g["bandwidth"] == pytest.approx(rules.DOB_OBSERVER_RATIO / rules.DOB_FEEDBACK_RATIO)
-        assert d.scales["dob_noise"] <= rules.UHF_TARGET * limit
-        assert d.scales["dob_margin"] < 0   # stable at every corner (lag 1 ms, delay 2)
-    # 4x the noise lowers the damping at K = 4000 (where the rule's 0.2 is noise-bound), not at K = 400
-    def damping(K, noise):
-        return flexjoint.design(0.8, 0.4, K, 8.0, measurement_noise_std=noise, check=False).config.data[
-            "controller"]["dob"]["damping"]
-    assert damping(4000.0, 1e-4) < rules.DOB_DAMPING
-    assert damping(4000.0, 4e-4) < 0.8 * damping(4000.0, 1e-4)
-    assert damping(400.0, 1e-4) == rules.DOB_DAMPING
+        ratio = d.scales["dob_feedback_ratio"]
+        assert ratio in rules.DOB_FEEDBACK_RATIOS
+        assert g["bandwidth"] == pytest.approx(ratio * w_rmin)
+        assert g["observer_bandwidth"] == pytest.approx(rules.DOB_OBSERVER_RATIO * w_rmin)
+        assert d.scales["dob_noise"] <= rules.NOISE_SHARE * rules.UHF_TARGET * limit * (1 + 1e-9)
+        assert d.scales["dob_margin"] < rules.DOB_MARGIN   # robustly stable at every corner (lag 1 ms, delay 2)
+    # where the noise allows (K = 400, horizontal) the fastest ratio; at K = 4000 the noise band stops it below
+    # (0.7: 0.8 would need a damping under DOB_DAMPING_MIN)
+    assert designs[400.0].scales["dob_feedback_ratio"] == rules.DOB_FEEDBACK_RATIOS[0]
+    assert designs[20.0].scales["dob_feedback_ratio"] == rules.DOB_FEEDBACK_RATIOS[0]
+    assert designs[4000.0].scales["dob_feedback_ratio"] < rules.DOB_FEEDBACK_RATIOS[0]
+
+    def damping(d):
+        return d.config.data["controller"]["dob"]["damping"]
+    # the rule's 0.2 is noise-bound at K = 4000, not at K = 400
+    assert damping(designs[4000.0]) < rules.DOB_DAMPING
+    assert damping(designs[400.0]) == rules.DOB_DAMPING
+    # 4x the noise at K = 4000: a slower feedback or a lower damping, never faster
+    loud = flexjoint.design(0.8, 0.4, 4000.0, 8.0, measurement_noise_std=4e-4, check=False)
+    assert loud.scales["dob_feedback_ratio"] <= designs[4000.0].scales["dob_feedback_ratio"]
+    assert damping(loud) < 0.8 * damping(designs[4000.0])
 
 
 def test_package_analysis_matches_the_tests_reference():
@@ -223,3 +235,26 @@ def test_check_does_not_count_a_fixed_theta_component_as_on_its_bound():
                     idle=0.5, dwell=1.0)
     assert len(res.runs) == 17
     assert res.worst("on_bound", False, interior=True) < 0.05
+
+
+K400 = (0.8, 0.4, 400.0, 8.0, 20.0)
+
+
+@pytest.mark.parametrize("plant, bound", [(K400, 0.118), (HORIZONTAL, 0.170)])
+def test_dob_rule_first_move_at_the_corners_and_its_rigid_floor(plant, bound):
+    """The first 1 rad move after the 3 s idle start, worst of the nominal and the 16 corners without friction
+    (the check with 0 random points): design's rule (w_c up to 0.9 w_rmin) measured 0.109 rad on K = 400 and
+    0.148 on the horizontal joint; docs/dob.md's 0.4 w_rmin gave 0.127 and 0.189 (docs/design.md). The error
+    is that of the same loop on a rigid joint with the box's inertia error (rules.rigid_floor, measured 1.0-1.8x
+    over the gain search), and that floor alone is above the 0.01 rad target: the target is out of reach for
+    this structure, not for want of tuning."""
+    I, J, K, Mgl, limit = plant
+    d = flexjoint.design(I, J, K, Mgl, torque_limit=limit, n_random=0)
+    e = d.figures.worst("max_e_move", False)
+    assert e < bound, (e, d.scales["dob_feedback_ratio"])
+    floor = d.scales["dob_rigid_floor"]
+    assert floor <= e <= 2.0 * floor, (e, floor)
+    assert floor > 0.01
+    assert not any(r.lost or r.faults or not r.finite for r in d.figures.runs)
+    assert max(r.saturated for r in d.figures.runs) == 0
+    assert d.figures.worst("u_hf", False) <= rules.UHF_TARGET * limit

@@ -89,19 +89,73 @@ def _frictions(friction) -> list[dict]:
     return out
 
 
-def design(I, J, K, Mgl, *, uncertainty=0.3, encoder_counts_per_rev=65536, measurement_noise_std=1e-4,
-           torque_limit=20.0, dt=0.001, kind="auto", friction=None, check=True, n_random=8,
-           progress=None) -> Design:
+RANGE_KEYS = ("I", "J", "K", "Mgl")
+DEFAULT_UNCERTAINTY = 0.3
+
+
+def _ranges(ranges, nominal: dict) -> dict:
+    """parameter_ranges {I: [lo, hi], J, K, Mgl} checked against the nominal plant: each a pair of finite
+    numbers with lo <= nominal <= hi, lo > 0 for I, J, K and lo >= 0 for Mgl (the library's rule)."""
+    if not isinstance(ranges, Mapping):
+        raise ConfigError(f"design: parameter_ranges must be a mapping {{I: [lo, hi], J, K, Mgl}}, got {ranges!r}")
+    unknown = [k for k in ranges if k not in RANGE_KEYS]
+    if unknown:
+        raise ConfigError(f"design: parameter_ranges: unknown parameter {unknown[0]!r} "
+                          f"(known: {', '.join(RANGE_KEYS)})")
+    missing = [k for k in RANGE_KEYS if k not in ranges]
+    if missing:
+        raise ConfigError(f"design: parameter_ranges: {missing[0]} is missing (need [lo, hi] for each of "
+                          f"{', '.join(RANGE_KEYS)})")
+    out = {}
+    for k in RANGE_KEYS:
+        r = ranges[k]
+        if isinstance(r, (str, bytes, Mapping)) or not hasattr(r, "__len__") or len(r) != 2 \
+                or any(isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) for v in r):
+            raise ConfigError(f"design: parameter_ranges.{k} must be [lo, hi] (two finite numbers), got {r!r}")
+        lo, hi = float(r[0]), float(r[1])
+        if k == "Mgl" and lo < 0 or k != "Mgl" and lo <= 0:
+            raise ConfigError(f"design: parameter_ranges.{k}: lo must be {'>= 0' if k == 'Mgl' else '> 0'}, "
+                              f"got [{lo!r}, {hi!r}]")
+        if not lo <= nominal[k] <= hi:
+            raise ConfigError(f"design: parameter_ranges.{k} = [{lo!r}, {hi!r}] must hold the nominal "
+                              f"{k} = {nominal[k]!r} (lo <= nominal <= hi)")
+        out[k] = [lo, hi]
+    return out
+
+
+def _box_words(b: dict, nominal: dict) -> str:
+    """'I -2.1/+2.0 %, J ..., ...' (relative to the nominal; 'abs' where the nominal is 0)."""
+    parts = []
+    for k in RANGE_KEYS:
+        lo, hi = b[k]
+        v = nominal[k]
+        parts.append(f"{k} {100 * (lo / v - 1):+.3g}/{100 * (hi / v - 1):+.3g} %" if v > 0
+                     else f"{k} [{lo:.3g}, {hi:.3g}]")
+    return ", ".join(parts)
+
+
+def design(I, J, K, Mgl, *, uncertainty=None, parameter_ranges=None, encoder_counts_per_rev=65536,
+           measurement_noise_std=1e-4, torque_limit=20.0, dt=0.001, kind="auto", friction=None, check=True,
+           n_random=8, progress=None) -> Design:
     """A complete configuration for the joint (I, J, K, Mgl) and its check (docs/design.md).
 
-    uncertainty: relative half-width of `controller.parameter_ranges` (0 <= u < 1); friction: a mapping
+    uncertainty: relative half-width of `controller.parameter_ranges` (0 <= u < 1; default 0.3);
+    parameter_ranges: instead, a per-parameter box {I: [lo, hi], J, K, Mgl} holding the nominal (the
+    format `flexjoint identify` writes from its 95 % intervals); not both. friction: a mapping
     (or a list of mappings, one friction level each) of FRICTION_KEYS; kind: "auto" (the rule of
     docs/design.md), "aof" or "dob". Bad input raises ConfigError (nothing is simulated)."""
     I, J, K = (_number(n, v) for n, v in (("I", I), ("J", J), ("K", K)))
     Mgl = _number("Mgl", Mgl, allow_zero=True)
-    u = _number("uncertainty", uncertainty, allow_zero=True)
-    if u >= 1.0:
-        raise ConfigError(f"design: uncertainty must be < 1 (a relative half-width), got {u!r}")
+    if parameter_ranges is not None and uncertainty is not None:
+        raise ConfigError("design: give either uncertainty or parameter_ranges, not both")
+    if parameter_ranges is None:
+        u = _number("uncertainty", DEFAULT_UNCERTAINTY if uncertainty is None else uncertainty, allow_zero=True)
+        if u >= 1.0:
+            raise ConfigError(f"design: uncertainty must be < 1 (a relative half-width), got {u!r}")
+        ranges = None
+    else:
+        ranges = _ranges(parameter_ranges, dict(I=I, J=J, K=K, Mgl=Mgl))
+        u = None
     limit = _number("torque_limit", torque_limit)
     dt = _number("dt", dt)
     noise = _number("measurement_noise_std", measurement_noise_std, allow_zero=True)
@@ -114,14 +168,18 @@ def design(I, J, K, Mgl, *, uncertainty=0.3, encoder_counts_per_rev=65536, measu
         raise ConfigError(f"design: kind must be one of {', '.join(KINDS)}, got {kind!r}")
     frictions = _frictions(friction)
 
-    w_r, w_rmin, w_rmax = rules.resonances(I, J, K, Mgl, u)
+    bx = rules.box(I, J, K, Mgl, u) if ranges is None else ranges
+    w_r, w_rmin, w_rmax = rules.resonances(I, J, K, Mgl, u) if ranges is None else \
+        rules.resonances_of_box(I, J, K, Mgl, ranges)
     T_move = rules.fastest_move(I, J, K, Mgl, 0.5 * limit)
     w_move = 2 * math.pi / T_move if math.isfinite(T_move) else math.nan
     sigma = rules.noise_sigma(counts, noise)
     w_nyq = math.pi / dt
     scales = dict(resonance=w_r, resonance_min=w_rmin, resonance_max=w_rmax, move_time=T_move,
                   move_bandwidth=w_move, noise_sigma=sigma, nyquist=w_nyq, gravity=Mgl, torque_limit=limit)
-    reasons = [f"resonance sqrt(K (1/I + 1/J)) = {w_r:.4g} rad/s, over the +-{100 * u:.0f} % box "
+    box_name = f"+-{100 * u:.0f} % box" if ranges is None else \
+        f"box of parameter_ranges ({_box_words(ranges, dict(I=I, J=J, K=K, Mgl=Mgl))})"
+    reasons = [f"resonance sqrt(K (1/I + 1/J)) = {w_r:.4g} rad/s, over the {box_name} "
                f"{w_rmin:.4g}-{w_rmax:.4g} rad/s; fastest 1 rad move for 50 % of the limit {T_move:.4g} s "
                f"(w_move = 2 pi / T = {w_move:.4g} rad/s); noise {sigma:.3g} rad; pi/dt = {w_nyq:.4g} rad/s"]
     pre_unmet = []
@@ -150,7 +208,7 @@ def design(I, J, K, Mgl, *, uncertainty=0.3, encoder_counts_per_rev=65536, measu
         # the sine class of the control issue (y_d = sin t); simulate --config runs it
         "reference": {"amplitudes": [1.0], "frequencies": [1.0], "phases": [0.0], "transition_time": 0.3},
         "controller": {"kind": chosen, "torque_limit": limit, "theta0": rules.theta_of(I, J, K, Mgl),
-                       "parameter_ranges": rules.box(I, J, K, Mgl, u)},
+                       "parameter_ranges": bx},
     }
     # measurement_step_bound: the fastest motion the torque limit allows (the 1 rad move at 100 % of
     # the limit) over one sample, plus 6 sigma of the noise and one count, x 4
@@ -164,7 +222,7 @@ def design(I, J, K, Mgl, *, uncertainty=0.3, encoder_counts_per_rev=65536, measu
                        f"fastest move x dt + 6 sigma + one count)")
     if chosen == "dob":
         data["controller"]["dob"] = _dob_gains(I, J, K, Mgl, u, sigma, limit, w_rmin, w_nyq, frictions, reasons,
-                                               dt, scales)
+                                               dt, scales, ranges)
     else:
         data["controller"]["aof"] = _aof_gains(I, J, K, Mgl, limit, w_nyq, reasons)
     try:
@@ -176,48 +234,72 @@ def design(I, J, K, Mgl, *, uncertainty=0.3, encoder_counts_per_rev=65536, measu
     if check and cfg is not None and not pre_unmet:
         from .check import run_check
         d.figures = run_check(cfg.data, dict(I=I, J=J, K=K, Mgl=Mgl), uncertainty=u, frictions=frictions,
-                              n_random=n_random)
+                              n_random=n_random, ranges=ranges)
         d.unmet = _unmet(d)
     return d
 
 
-def _dob_gains(I, J, K, Mgl, u, sigma, limit, w_rmin, w_nyq, frictions, reasons, dt, scales) -> dict:
-    """docs/dob.md's rule (w_o = w_rmin / 3, w_c = 0.4 w_rmin, damping 0.2), the damping lowered where the
-    noise band of u on the nominal plant (linear analysis with the check's 1 ms lag and 2 samples of
-    delay, noise sigma) would pass NOISE_SHARE x the target."""
+def _dob_gains(I, J, K, Mgl, u, sigma, limit, w_rmin, w_nyq, frictions, reasons, dt, scales, ranges=None) -> dict:
+    """design's dob rule (docs/design.md "Gains"): w_o = w_rmin / 3; w_c the largest of DOB_FEEDBACK_RATIOS x
+    w_rmin for which the damping of the elastic pairs (the rule's 0.2, lowered where the noise band of u on the
+    nominal plant, linear analysis with the check's 1 ms lag and 2 samples of delay, would pass NOISE_SHARE x
+    the target) keeps the band within NOISE_SHARE x the target and the sampled loop is robustly stable over the
+    16 corners (worst max Re(s) < DOB_MARGIN); the last ratio (docs/dob.md's 0.4) where none is. ranges: a per-parameter box instead of +-u."""
     from ..report import dob_analysis as da
     model = (I, J, K, Mgl)
-    tmin, tmax = _theta_box(I, J, K, Mgl, u)
+    tmin, tmax = _theta_box(I, J, K, Mgl, u, ranges)
     truth = dict(I=I, J=J, K=K, Mgl=Mgl)
     target = rules.UHF_TARGET * limit
-
-    w_c = min(rules.DOB_FEEDBACK_RATIO * w_rmin, rules.NYQUIST_SHARE * w_nyq)
+    share = rules.NOISE_SHARE * target
     w_o = min(rules.DOB_OBSERVER_RATIO * w_rmin, rules.NYQUIST_SHARE * w_nyq)
+    box_corners = list(da.corners(I, J, K, Mgl, u) if ranges is None else da.box_corners(ranges))
 
-    def noise(z):
+    def noise(w_c, z):
         d = da.gains(model, dt, w_c, w_o, z, z, theta_min=tmin, theta_max=tmax)
         return da.u_noise_rms(d, model, truth, sigma, lag=1e-3, delay=2, nfreq=600), d
 
-    # the noise band of u comes from the damping the loop adds to the elastic mode (measured with the
-    # linear analysis: at K = 4000 w_c 0.4 -> 1 x the rule moves it by 1 %, the damping 0.05 -> 0.2 by 2.5x):
-    # the rule's damping, lowered where the nominal band would pass NOISE_SHARE x the target
-    z = rules.DOB_DAMPING
-    n_z, d = noise(z)
-    if n_z > rules.NOISE_SHARE * target:
-        lo, hi = rules.DOB_DAMPING_MIN, z
-        if noise(lo)[0] > rules.NOISE_SHARE * target:
-            z = lo
-        else:
-            for _ in range(10):
-                mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if noise(mid)[0] <= rules.NOISE_SHARE * target else (lo, mid)
-            z = lo
-        n_z, d = noise(z)
-    margin, where = da.robust_margin(d, model, da.corners(I, J, K, Mgl, u), lag=1e-3, delay=2)
-    reasons.append(f"dob: w_o = w_rmin / 3 = {w_o:.4g} rad/s, w_c = 0.4 w_rmin = {w_c:.4g} rad/s; damping of the "
-                   f"elastic pairs {z:.3g} (the rule's {rules.DOB_DAMPING:g}, lowered until the nominal noise band "
-                   f"of u, {n_z:.3g} N m, is within {rules.NOISE_SHARE:g} x the target {target:.3g} N m); worst "
-                   f"max Re(s) over the 16 corners (lag 1 ms, delay 2, 0 and 1 rad) {margin:.3g} 1/s")
+    def damping(w_c):
+        """The rule's damping, lowered (bisection, not below DOB_DAMPING_MIN) until the nominal noise band is
+        within the share; (damping, band, gains)."""
+        z = rules.DOB_DAMPING
+        n_z, d = noise(w_c, z)
+        if n_z > share:
+            lo, hi = rules.DOB_DAMPING_MIN, z
+            if noise(w_c, lo)[0] > share:
+                z = lo
+            else:
+                for _ in range(10):
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (mid, hi) if noise(w_c, mid)[0] <= share else (lo, mid)
+                z = lo
+            n_z, d = noise(w_c, z)
+        return z, n_z, d
+
+    # the noise band of u comes mostly from the damping the loop adds to the elastic mode (at K = 4000 w_c
+    # 0.4 -> 1 x the rule moves it by 1 %, the damping 0.05 -> 0.2 by 2.5x); the first move's error from w_c
+    # (docs/design.md "Why 0.01 rad is out of reach"): the fastest feedback the noise and the margin allow
+    tried = []
+    for ratio in rules.DOB_FEEDBACK_RATIOS:
+        w_c = min(ratio * w_rmin, rules.NYQUIST_SHARE * w_nyq)
+        z, n_z, d = damping(w_c)
+        margin, where = da.robust_margin(d, model, box_corners, lag=1e-3, delay=2)
+        tried.append(f"{ratio:g}")
+        if n_z <= share * (1 + 1e-9) and margin < rules.DOB_MARGIN:
+            break
+    reasons.append(f"dob: w_o = w_rmin / 3 = {w_o:.4g} rad/s, w_c = {ratio:g} w_rmin = {w_c:.4g} rad/s (the largest of "
+                   f"{', '.join(f'{r:g}' for r in rules.DOB_FEEDBACK_RATIOS)} x w_rmin with the noise band within "
+                   f"{rules.NOISE_SHARE:g} x the target and the worst max Re(s) over the corners below "
+                   f"{rules.DOB_MARGIN:g} 1/s; tried {', '.join(tried)}); damping of the elastic pairs {z:.3g} (the rule's {rules.DOB_DAMPING:g}, "
+                   f"lowered until the nominal noise band of u, {n_z:.3g} N m, is within {rules.NOISE_SHARE:g} x the "
+                   f"target {target:.3g} N m); worst max Re(s) over the 16 corners (lag 1 ms, delay 2, 0 and 1 rad) "
+                   f"{margin:.3g} 1/s")
+    scales["dob_feedback_ratio"] = ratio
+    T_move = scales.get("move_time", math.inf)
+    if math.isfinite(T_move):
+        # the same structure on a rigid joint whose inertia is off by the box's half-width (docs/design.md)
+        box = rules.box(I, J, K, Mgl, u) if ranges is None else ranges   # the inertia's extremes over the box
+        ratios = tuple((box["I"][i] + box["J"][i]) / (I + J) for i in (1, 0))
+        scales["dob_rigid_floor"] = max(rules.rigid_floor(I + J, T_move, w_c, w_o, r)[0] for r in ratios)
     scales["dob_margin"] = margin
     scales["dob_noise"] = n_z
     g = {"bandwidth": w_c, "observer_bandwidth": w_o, "damping": z, "observer_damping": z, "sensor": "link", "adaptation": 1}
@@ -235,11 +317,11 @@ _AOF_RATES = ("bandwidth", "observer_bandwidth", "regressor_bandwidth", "identif
               "identified_observer_bandwidth", "rejection_observer_bandwidth")
 
 
-def _theta_box(I, J, K, Mgl, u):
+def _theta_box(I, J, K, Mgl, u, ranges=None):
     import numpy as np
 
     from ..config import theta_bounds_from_ranges
-    lo, hi = zip(*theta_bounds_from_ranges(rules.box(I, J, K, Mgl, u)))
+    lo, hi = zip(*theta_bounds_from_ranges(rules.box(I, J, K, Mgl, u) if ranges is None else ranges))
     return np.array(lo), np.array(hi)
 
 
@@ -288,9 +370,11 @@ def _unmet(d: Design) -> list[str]:
     if e > TARGETS["max_e_move"]:
         if d.kind == "dob":
             out.append(f"max |e| during the move {e:.3g} rad > {TARGETS['max_e_move']:g} rad (worst without "
-                       f"friction): the {100 * _u(d):.0f} % model error of the move's feedforward is rejected by a "
-                       f"feedback of {w_c:.3g} rad/s (0.4 x the lowest resonance {sc['resonance_min']:.3g} rad/s "
-                       f"over the box); needs a stiffer joint, a narrower box or a slower move")
+                       f"friction): the {_u(d)} model error of the move's feedforward is rejected by a "
+                       f"feedback of {w_c:.3g} rad/s ({sc.get('dob_feedback_ratio', 0.4):g} x the lowest resonance "
+                       f"{sc['resonance_min']:.3g} rad/s over the box) and an observer of w_rmin / 3; the same loop on a "
+                       f"rigid joint already gives {sc.get('dob_rigid_floor', math.nan):.3g} rad (docs/design.md); "
+                       f"needs a stiffer joint, a narrower box or a slower move")
         else:
             out.append(f"max |e| during the move {e:.3g} rad > {TARGETS['max_e_move']:g} rad (worst without "
                        f"friction): the aof's gains (the paper plant's, chosen on the sine class, docs/hardware.md) "
@@ -325,9 +409,16 @@ def _unmet(d: Design) -> list[str]:
     return out
 
 
-def _u(d: Design) -> float:
-    r = d.config.data["controller"]["parameter_ranges"]["I"]
-    return (r[1] - r[0]) / (r[1] + r[0])
+def _u(d: Design) -> str:
+    """'30 %' (a symmetric box), or 'up to X %' (the largest relative deviation of a per-parameter box)."""
+    rng = d.config.data["controller"]["parameter_ranges"]
+    p = d.config.data["plant"]
+    r = rng["I"]
+    u = (r[1] - r[0]) / (r[1] + r[0])
+    dev = [max(p[k] - rng[k][0], rng[k][1] - p[k]) / p[k] for k in RANGE_KEYS if p[k] > 0]
+    if all(abs(x - u) <= 1e-9 * max(u, 1e-300) for x in dev):
+        return f"{100 * u:.0f} %"
+    return f"up to {100 * max(dev):.3g} %"
 
 
 def _feedback_radius(d: Design) -> float:

@@ -11,8 +11,8 @@ coulomb_velocity default; 1e-3 needs 8 RK4 sub-steps per sample on a 0.3 kg m^2 
 
 Scenario of each run (issue 21): at rest at 0 for `idle` s, then the fastest degree-9 move 0 -> 1 rad for
 50 % of the torque limit on the nominal plant, then `dwell` s at rest. Runs: the 16 corners of the
-uncertainty box, `n_random` points inside it (seeded) and the nominal plant, each without friction and
-with every friction level given. Figures per run: max |e| during the move, the residual max |e| from
+uncertainty box (or of the per-parameter ranges given), `n_random` points inside it (seeded) and the
+nominal plant, each without friction and with every friction level given. Figures per run: max |e| during the move, the residual max |e| from
 0.5 s after arrival to the end, u HF RMS over the same window (`report.metrics.u_hf_rms`'s filter), the
 samples at the torque limit after 0.5 s, the share of samples with theta_hat on a bound, faults, a
 non-finite value, a lost link (|e| > 0.5 rad).
@@ -60,7 +60,9 @@ class CheckResult:
         return max(vals) if vals else math.nan
 
 
-def _points(I, J, K, Mgl, u, n_random, seed):
+def _points(I, J, K, Mgl, u, n_random, seed, ranges=None):
+    if ranges is not None:
+        return _points_of_box(I, J, K, Mgl, ranges, n_random, seed)
     pts = [("nominal", dict(I=I, J=J, K=K, Mgl=Mgl))]
     for signs in itertools.product((-1, 1), repeat=4):
         p = dict(I=I * (1 + signs[0] * u), J=J * (1 + signs[1] * u), K=K * (1 + signs[2] * u),
@@ -73,6 +75,23 @@ def _points(I, J, K, Mgl, u, n_random, seed):
     return pts
 
 
+def _points_of_box(I, J, K, Mgl, ranges, n_random, seed):
+    """The nominal, the 16 corners of a per-parameter box {I: [lo, hi], ...} (labels as _points': - for lo,
+    + for hi) and n_random points uniform in it (seeded)."""
+    names = ("I", "J", "K", "Mgl")
+    pts = [("nominal", dict(I=I, J=J, K=K, Mgl=Mgl))]
+    for signs in itertools.product((-1, 1), repeat=4):
+        p = {k: ranges[k][0] if s < 0 else ranges[k][1] for k, s in zip(names, signs)}
+        pts.append(("corner " + "".join("+" if s > 0 else "-" for s in signs), p))
+    rng = np.random.default_rng(seed)
+    lo = np.array([ranges[k][0] for k in names])
+    hi = np.array([ranges[k][1] for k in names])
+    for k in range(n_random):
+        f = rng.uniform(0, 1, 4)
+        pts.append((f"random {k}", dict(zip(names, (lo + f * (hi - lo)).tolist()))))
+    return pts
+
+
 def _uhf(u: np.ndarray, dt: float, i0: int, wc: float = 20.0) -> float:
     from scipy import signal
     if not np.all(np.isfinite(u)) or i0 >= len(u) - 16:
@@ -82,11 +101,12 @@ def _uhf(u: np.ndarray, dt: float, i0: int, wc: float = 20.0) -> float:
     return float(np.sqrt(np.mean(hf[i0:] ** 2)))
 
 
-def run_check(config: dict, nominal: dict, *, uncertainty: float, frictions=(), n_random: int = 8,
+def run_check(config: dict, nominal: dict, *, uncertainty: float | None, frictions=(), n_random: int = 8,
               idle: float = 3.0, dwell: float = 2.5, lag: float = 1e-3, delay: int = 2, seed: int = 1,
-              workers: int = 1) -> CheckResult:
+              workers: int = 1, ranges: dict | None = None) -> CheckResult:
     """Simulate the designed configuration `config` (a resolved mapping) on the scenario above; the runs
-    are split over `workers` processes (1: in this one)."""
+    are split over `workers` processes (1: in this one). The box: +-uncertainty around the nominal, or
+    `ranges` ({I: [lo, hi], J, K, Mgl}, e.g. the identified intervals) when given."""
     dt = float(config["simulation"]["dt"])
     limit = float(config["controller"]["torque_limit"])
     I0, J0, K0, M0 = (nominal[k] for k in ("I", "J", "K", "Mgl"))
@@ -96,7 +116,7 @@ def run_check(config: dict, nominal: dict, *, uncertainty: float, frictions=(), 
         return res
     cases = []
     for fr in [{}] + [dict(f) for f in frictions if f]:
-        for label, p in _points(I0, J0, K0, M0, uncertainty, n_random, seed):
+        for label, p in _points(I0, J0, K0, M0, uncertainty, n_random, seed, ranges):
             cases.append((label, p, fr))
     args = dict(idle=idle, dwell=dwell, lag=lag, delay=delay, T=T)
     if workers > 1 and len(cases) > 4:

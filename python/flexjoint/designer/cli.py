@@ -23,12 +23,15 @@ def _parser() -> argparse.ArgumentParser:
         epilog=exit_status_help(),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--plant", help="a TOML file whose [plant] section gives I, J, K, Mgl (and the sensor, and "
-                                   "the friction keys); the options below override it")
+                                   "the friction keys); the options below override it. Its [controller] "
+                                   "parameter_ranges (what flexjoint identify writes: the 95 %% intervals), when "
+                                   "present, is the box instead of +-uncertainty")
     for k, what in (("I", "link inertia [kg m^2]"), ("J", "motor inertia [kg m^2]"),
                     ("K", "joint stiffness [N m/rad]"), ("Mgl", "gravity torque [N m]")):
         p.add_argument(f"--{k}", dest=k, type=float, help=what)
-    p.add_argument("--uncertainty", type=float, default=0.3,
-                   help="relative half-width of controller.parameter_ranges (default 0.3)")
+    p.add_argument("--uncertainty", type=float, default=None,
+                   help="relative half-width of controller.parameter_ranges (default 0.3; given explicitly, it "
+                        "overrides the --plant file's parameter_ranges)")
     p.add_argument("--encoder-counts-per-rev", type=int, default=None, help="default 65536")
     p.add_argument("--measurement-noise-std", type=float, default=None, help="rad; default 1e-4")
     p.add_argument("--torque-limit", type=float, default=20.0, help="N m; default 20")
@@ -77,6 +80,20 @@ def plant_from_options(args) -> tuple[dict, dict, int, float]:
     return plant, friction, counts, noise
 
 
+def ranges_from_plant_file(args):
+    """The --plant file's [controller] parameter_ranges (None: no file or no such key)."""
+    from ..cli import CliError
+    from ..config import load_toml
+    if not args.plant:
+        return None
+    ctrl = load_toml(args.plant).get("controller")
+    if ctrl is None:
+        return None
+    if not isinstance(ctrl, dict):
+        raise CliError(f"--plant {args.plant!r}: controller is not a table")
+    return ctrl.get("parameter_ranges")
+
+
 def main(argv=None) -> int:
     from ..cli import CliError, check_output_path
     from . import design
@@ -86,12 +103,21 @@ def main(argv=None) -> int:
     if args.random_points < 0 or args.random_points > 1000:
         raise CliError(f"--random-points must be in 0..1000, got {args.random_points}")
     for name, v in (("--uncertainty", args.uncertainty), ("--torque-limit", args.torque_limit), ("--dt", args.dt)):
-        if not math.isfinite(v):
+        if v is not None and not math.isfinite(v):
             raise CliError(f"{name} must be finite, got {v}")
+    file_ranges = ranges_from_plant_file(args)
+    ranges = file_ranges if args.uncertainty is None else None   # --uncertainty given: it overrides the file
     t0 = time.monotonic()
     d = design(plant["I"], plant["J"], plant["K"], plant["Mgl"], uncertainty=args.uncertainty,
+               parameter_ranges=ranges,
                encoder_counts_per_rev=counts, measurement_noise_std=noise, torque_limit=args.torque_limit,
                dt=args.dt, kind=args.kind, friction=friction or None, check=True, n_random=args.random_points)
+    if ranges is not None:
+        d.reasons.insert(0, f"box: {args.plant}'s [controller] parameter_ranges (e.g. flexjoint identify's 95 % "
+                            f"intervals), not +-uncertainty; --uncertainty overrides it")
+    elif file_ranges is not None:
+        d.reasons.insert(0, f"box: +-{args.uncertainty:g} as --uncertainty asks (it overrides "
+                            f"{args.plant}'s [controller] parameter_ranges)")
     if d.config is None:   # the rules cannot serve this plant: nothing to write
         for line in d.unmet:
             print(f"flexjoint design: not met: {line}", file=sys.stderr)

@@ -2,7 +2,8 @@
 gains. Every number here is a scale of the plant, the sensor, the torque limit or the sample rate, or a
 ratio stated (with the measurement behind it) in docs/design.md; nothing is a table of tuned cases.
 
-Scales (nominal plant I, J, K, Mgl; relative half-width u of the box):
+Scales (nominal plant I, J, K, Mgl; the box: relative half-width u, or per-parameter ranges
+[lo, hi] of I, J, K, Mgl, e.g. the identified intervals):
 
     theta            = [I + J, Mgl J/K, Mgl, I J/K]
     w_r              = sqrt(K (1/I + 1/J))                        nominal resonance
@@ -22,7 +23,11 @@ PAPER = dict(I=1.0, J=1.0, K=40.0, Mgl=5.0, torque_limit=20.0)   # the plant the
 
 # Ratios of the rules (docs/design.md says where each comes from)
 DOB_OBSERVER_RATIO = 1.0 / 3.0      # w_o = w_rmin / 3           (docs/dob.md's rule)
-DOB_FEEDBACK_RATIO = 0.4            # w_c <= 0.4 w_rmin          (docs/dob.md's rule)
+DOB_FEEDBACK_RATIO = 0.4            # w_c = 0.4 w_rmin           (docs/dob.md's rule, the core's key 0)
+DOB_FEEDBACK_RATIOS = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4)  # design's w_c / w_rmin: the first (largest) that the
+                                    # noise band and the margin allow (docs/design.md "Gains"); 0.9, not 1:
+                                    # at 1 the horizontal joint with K = 50 and friction passes the u HF target
+DOB_MARGIN = -0.5                   # worst max Re(s) [1/s] over the 16 corners (test_dob.py's bound)
 DOB_DAMPING = 0.2                   # zeta_c = zeta_o            (docs/dob.md's rule)
 DOB_DAMPING_MIN = 0.03              # the noise rule lowers the damping no further
 NOISE_SHARE = 0.55                  # the nominal u noise band <= 0.55 x the target: the check's worst point of
@@ -44,7 +49,12 @@ def box(I, J, K, Mgl, u) -> dict:
 
 def resonances(I, J, K, Mgl, u) -> tuple[float, float, float]:
     """(w_r nominal, w_rmin, w_rmax) with the theta box of parameter_ranges (what the dob computes)."""
-    b = box(I, J, K, Mgl, u)
+    return resonances_of_box(I, J, K, Mgl, box(I, J, K, Mgl, u))
+
+
+def resonances_of_box(I, J, K, Mgl, b: dict) -> tuple[float, float, float]:
+    """(w_r nominal, w_rmin, w_rmax) over a per-parameter box b = {I: [lo, hi], J, K, Mgl}
+    (parameter_ranges, e.g. the 95 % intervals `flexjoint identify` writes)."""
     th1 = (b["I"][0] + b["J"][0], b["I"][1] + b["J"][1])
     th4 = (b["I"][0] * b["J"][0] / b["K"][1], b["I"][1] * b["J"][1] / b["K"][0])
     return math.sqrt(K * (1 / I + 1 / J)), math.sqrt(th1[0] / th4[1]), math.sqrt(th1[1] / th4[0])
@@ -110,3 +120,46 @@ def choose_kind(w_rmin: float, w_move: float) -> str:
     (docs/design.md: the paper plant, 0.83x, has no robust dob; K = 400, 4000 and the horizontal joint, 2.5-12x,
     are where the aof needs an observer at 1.7-2.2x the resonance and its noise band is prohibitive)."""
     return "dob" if w_rmin >= AUTO_RATIO * w_move else "aof"
+
+
+def rigid_floor(M: float, T: float, w_c: float, w_o: float, ratio: float, distance: float = 1.0,
+                dwell: float = 2.0, dt: float = 1e-3) -> tuple[float, float]:
+    """The dob's first move on a RIGID joint (no resonance, no lag, no delay, no noise): the bound of
+    docs/design.md "Why 0.01 rad is out of reach". The structure of dob.hpp on q'' = (u - d) / M: an
+    extended-state observer of [q, q', d] with its poles on the Butterworth-3 pattern of radius w_o,
+    u = M y_d'' + d_hat - M w_c^2 (q_hat - y_d) - sqrt(2) M w_c (q_hat' - y_d') (Butterworth-2 of radius
+    w_c); the true inertia is ratio x M (the feedforward's model error is (ratio - 1) M y_d''). Returns
+    (max |e| during the degree-9 move of `distance` in T, max |e| from 0.5 s after arrival). Linear in
+    distance and, in time units of T, a function of (w_c T, w_o T, ratio) only."""
+    from scipy import signal
+    Mt = ratio * M
+    l1, l2, l3 = 2.0 * w_o, 2.0 * w_o ** 2, M * w_o ** 3      # s^3 + l1 s^2 + l2 s + l3 / M = Butterworth-3
+    k1, k2 = M * w_c ** 2, math.sqrt(2.0) * M * w_c
+    # x = [q, q', q_hat, q_hat', d_hat]; inputs r = [y_d, y_d', y_d'']
+    # u = M yd'' + d_hat - k1 (q_hat - yd) - k2 (q_hat' - yd')
+    cu = np.array([0.0, 0.0, -k1, -k2, 1.0])
+    du = np.array([k1, k2, M])
+    A = np.zeros((5, 5))
+    B = np.zeros((5, 3))
+    A[0, 1] = 1.0
+    A[1] = cu / Mt
+    B[1] = du / Mt
+    # observer: q_hat' = q_hat_dot + l1 (q - q_hat); q_hat_dot' = (u - d_hat) / M + l2 (q - q_hat);
+    # d_hat' = -l3 (q - q_hat)   (d enters the model as -d / M)
+    A[2, 3] = 1.0
+    A[2, 0] += l1
+    A[2, 2] -= l1
+    A[3] = cu / M
+    A[3, 4] -= 1.0 / M
+    A[3, 0] += l2
+    A[3, 2] -= l2
+    B[3] = du / M
+    A[4, 0] -= l3
+    A[4, 2] += l3
+    t = np.arange(0.0, T + dwell, dt)
+    r = poly9(0.0, distance, T, t)[:, :3]
+    C = np.array([[1.0, 0, 0, 0, 0]])
+    _, y, _ = signal.lsim((A, B, C, np.zeros((1, 3))), r, t)
+    e = np.abs(np.asarray(y).ravel() - r[:, 0])
+    moving = t < T
+    return float(np.max(e[moving])), float(np.max(e[t >= T + 0.5]))
