@@ -3,7 +3,7 @@
 # that are missing (apt-get), then a virtual environment .venv. Safe to run again.
 #
 #   bash scripts/bootstrap.sh              .venv with the package built from this checkout
-#                                          (pip install ".[test,bench,fmi]" builds the C++ core
+#                                          (pip install ".[test,bench,fmi,ident]" builds the C++ core
 #                                          through scikit-build-core and CMake): scripts/reproduce.sh,
 #                                          scripts/test.sh --full
 #   bash scripts/bootstrap.sh --deps-only  .venv with the Python dependencies and the extras of the
@@ -52,7 +52,7 @@ if [ $deps_only -eq 1 ]; then
 import tomllib
 project = tomllib.load(open("pyproject.toml", "rb"))["project"]
 reqs = list(project["dependencies"])
-for name in ("test", "bench", "fmi", "control", "mujoco", "sweep", "dask"):
+for name in ("test", "bench", "fmi", "control", "mujoco", "sweep", "dask", "ident"):
     reqs += project["optional-dependencies"][name]
 print("\n".join(dict.fromkeys(reqs)))
 PYEOF
@@ -61,6 +61,6 @@ PYEOF
   .venv/bin/python -m pip install -q "${reqs[@]}"
   exit 0
 fi
-echo "bootstrap: pip install .[test,bench,fmi]: builds the C++ core (CMake + Ninja, about 1-2 min on 2 cores;" \
+echo "bootstrap: pip install .[test,bench,fmi,ident]: builds the C++ core (CMake + Ninja, about 1-2 min on 2 cores;" \
      "pip prints nothing until it is done)"
-.venv/bin/python -m pip install -q ".[test,bench,fmi]"
+.venv/bin/python -m pip install -q ".[test,bench,fmi,ident]"

@@ -4,23 +4,13 @@ true plant with friction, noise 1e-4 rad and 65536 counts/rev, and flexjoint.ide
 
     PYTHONPATH=python:python/tests python tools/excite_e2e.py paper|issue|horizontal [GUESS_SCALE [DURATION]]
 """
-import sys, time, math, numpy as np
+import sys, time, numpy as np
 sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1] / "python" / "tests"))
 from verification import ident_logs as L
 from flexjoint.identify import excite as E, identify
 
 def rig_log(truth, exp, seed=1, noise=1e-4, counts=65536):
-    u = np.ascontiguousarray(exp.u)
-    n = len(u)
-    X = np.empty((n, 4))
-    P = np.array([truth["I"], truth["J"], truth["K"], truth["Mgl"], truth.get("D", 0.0), truth.get("b1", 0.0),
-                  truth.get("b2", 0.0), truth.get("Fc", 0.0), 1e-3])
-    L._run_fast(u, P, exp.dt, 4, X)
-    rng = np.random.default_rng(seed)
-    Y = X[:, [0, 2]] + noise * rng.standard_normal((n, 2))
-    d = 2 * math.pi / counts
-    Y = np.floor(Y / d + 0.5) * d
-    return {"t": exp.t, "u": u, "q1": Y[:, 0], "q2": Y[:, 1]}, X
+    return L.play(truth, exp.u, exp.t, exp.dt, seed=seed, noise=noise, counts=counts)
 
 which = sys.argv[1]
 truth = {"paper": L.PAPER, "issue": L.ISSUE, "horizontal": L.HORIZONTAL}[which]

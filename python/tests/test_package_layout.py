@@ -20,7 +20,7 @@ _DIST_TO_IMPORT = {"numpy": "numpy", "matplotlib": "matplotlib", "scipy": "scipy
                    "mujoco": "mujoco", "fmpy": "fmpy", "pyarrow": "pyarrow", "tqdm": "tqdm",
                    "dask[distributed]": ("dask", "distributed"), "pytest": "pytest", "pytest-xdist": "xdist", "hypothesis": "hypothesis",
                    "atheris": "atheris", "sphinx": "sphinx", "breathe": "breathe", "furo": "furo",
-                   "myst-parser": "myst_parser", "sphinx-gallery": "sphinx_gallery"}
+                   "myst-parser": "myst_parser", "sphinx-gallery": "sphinx_gallery", "nfoursid": "nfoursid"}
 
 
 def _declared_imports() -> set[str]:

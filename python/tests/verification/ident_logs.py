@@ -130,3 +130,20 @@ def _run_fast(u, P, dt, nsub, out):
                 ks[st, 2] = s[3]
                 ks[st, 3] = (u[k] + spring - b2 * s[3] - Fc * math.tanh(s[3] / vc)) / J
             x = x + h / 6.0 * (ks[0] + 2 * ks[1] + 2 * ks[2] + ks[3])
+
+
+def play(truth: dict, u, t, dt: float, seed: int = 1, noise: float = 1e-4, counts: int = 65536):
+    """A torque sequence u (at times t, period dt) played on the truth by the compiled rig (4 RK4 sub-steps,
+    tanh Coulomb with v_c = 1e-3), both angles measured with Gaussian noise and the encoder's quantizer:
+    (log {t, u, q1, q2}, the rig's states X). truth: I, J, K, Mgl and optionally D, b1, b2, Fc."""
+    u = np.ascontiguousarray(u, dtype=float)
+    n = len(u)
+    X = np.empty((n, 4))
+    P = np.array([truth["I"], truth["J"], truth["K"], truth["Mgl"], truth.get("D", 0.0), truth.get("b1", 0.0),
+                  truth.get("b2", 0.0), truth.get("Fc", 0.0), 1e-3])
+    _run_fast(u, P, dt, 4, X)
+    rng = np.random.default_rng(seed)
+    Y = X[:, [0, 2]] + noise * rng.standard_normal((n, 2))
+    d = 2 * math.pi / counts
+    Y = np.floor(Y / d + 0.5) * d
+    return {"t": np.asarray(t, float), "u": u, "q1": Y[:, 0], "q2": Y[:, 1]}, X
