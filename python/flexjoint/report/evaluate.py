@@ -24,6 +24,16 @@ Figures per run (e = q1 - y_d):
                   over the whole record), over the residual windows (moves) or after 3 s (sine), % of the limit
     on_bound      share of samples with a theta_hat component on its bound (kinds that estimate theta)
     ratio         the run's error figure / lqg-exact's on the same plant point and scenario
+    engaged       samples with a supervisor on a reduced rung (flag reduced_bandwidth: the aof's limit-cycle
+                  supervisor, the lqg's saturation supervisor); engaged_end: still on at the last sample
+
+The infeasible-command scenario (issue 21: "no saturation after the start-up except under an infeasible command,
+and after one the error back within 0.01 rad within 3 s"): one 0 -> 1 rad move whose duration is the generator's
+fastest profile for INFEASIBLE x the torque limit (the nominal model needs that much torque; the loop has 1x),
+built with feasibility "off", then a hold of 20 s (the aof's supervisor climbs back one rung per 5 s calm). Its figures:
+    recovery      time from the move's end until |e| stays within RECOVERY_TOL (recovery_time(); inf: never)
+    sat_outside   saturated samples after the start-up outside [move start, move end + RECOVERY_TIME)
+    lost          non-finite, or |e| > 0.5 rad outside that window (during the move the error is the command's)
 """
 from __future__ import annotations
 
@@ -50,9 +60,14 @@ TARGET_SINE_FR = 0.005   # rad: max |e| after 3 s on the sine class with frictio
 TARGET_RATIO = 2.0       # x lqg with the exact model (friction runs)
 TARGET_BOUND = 5.0       # % of the time with theta_hat on a bound (truth inside the box)
 STARTUP = 0.5            # s: saturation counts from here
-LAG = 1e-3               # s: torque lag of every run
-DELAY = 2                # samples of measurement delay of every run
+LAG = 1e-3               # s: torque lag of every run (the scenarios "... lag / delay ..." set their own)
+DELAY = 2                # samples of measurement delay of every run (the loop's least is 1: see the docstring)
 UNCERTAINTY = 0.3
+INFEASIBLE = 7.5         # x the torque limit the infeasible move needs on the nominal model (issue: 5-10x)
+RECOVERY_TOL = 0.01      # rad: |e| back within this after an infeasible command ...
+RECOVERY_TIME = 3.0      # s: ... within this time from the move's end
+INFEASIBLE_HOLD = 20.0   # s at rest after the infeasible move (the aof's supervisor climbs one rung per 5 s calm:
+                         # 3 rungs back in 15 s; a supervisor still on after 20 s of calm has latched)
 
 
 @dataclass(frozen=True)
@@ -107,6 +122,16 @@ class Scenario:
     dwell: float = 2.5           # s after each move
     duration: float = 10.0       # sine class only
     few_points: bool = False     # the nominal and the 2 quick corners only (the long idle starts)
+    infeasible: float = 0.0      # > 0: every move as fast as INFEASIBLE x the limit allows, feasibility "off"
+    lag: float | None = None     # torque lag [s] (None: LAG)
+    delay: int | None = None     # samples of measurement delay (None: DELAY; the loop's least is 1)
+    nominal_only: bool = False   # the nominal plant only
+
+
+# the scenarios that separate the torque lag from the measurement delay: (suffix, lag [s], delay [samples])
+# (the last: both, as every other run, on the nominal plant only: the same runs as "sine" / "move idle 3 s" there)
+LAG_DELAY = (("lag 1 ms only", LAG, 1), ("delay 2 only", 0.0, DELAY), ("no lag, delay 1", 0.0, 1),
+             ("lag 1 ms, delay 2", LAG, DELAY))
 
 
 def _waypoints(seed: int, n: int = 4) -> tuple:
@@ -124,12 +149,17 @@ def _scenarios(quick: bool) -> dict:
     if not quick:
         out.append(Scenario("waypoints seed 1 +fr", "moves", friction=True, idle=1.0, waypoints=_waypoints(1),
                             dwell=1.0))
+    out.append(Scenario("infeasible", "moves", idle=3.0, dwell=INFEASIBLE_HOLD, infeasible=INFEASIBLE))
+    for suffix, lag, delay in LAG_DELAY:
+        out.append(Scenario(f"sine {suffix}", "sine", lag=lag, delay=delay, nominal_only=True))
+        out.append(Scenario(f"move idle 3 s {suffix}", "moves", idle=3.0, lag=lag, delay=delay, nominal_only=True))
     return {s.name: s for s in out}
 
 
 # the scenarios the MuJoCo model runs too (nominal plant of MUJOCO_PLANTS): the friction-free move, its friction
 # twin, the sine class with friction, a waypoint sequence
-MUJOCO_SCENARIOS = ("sine+fr", "move idle 3 s", "move idle 3 s +fr", "waypoints seed 1")
+MUJOCO_SCENARIOS = ("sine+fr", "move idle 3 s", "move idle 3 s +fr", "waypoints seed 1", "infeasible",
+                    *(f"sine {s}" for s, _, _ in LAG_DELAY), *(f"move idle 3 s {s}" for s, _, _ in LAG_DELAY))
 MUJOCO_PLANTS = ("paper", "K400")
 
 
@@ -228,9 +258,13 @@ def scenario(sc: Scenario, plant: Plant, dt: float = 0.001) -> dict:
         ref = np.stack([np.sin(t), np.cos(t), -np.sin(t), -np.cos(t), np.sin(t)], axis=1)
         after = t >= 3.0
         return dict(t=t, ref=ref, moving=np.zeros(n, bool), residual=np.zeros(n, bool), after3=after,
-                    hf=after, moves=[])
-    with Trajectory(list(sc.waypoints), dwell=sc.dwell, initial_hold=sc.idle, torque_limit=plant.torque_limit,
-                    torque_fraction=0.5, plant=plant.params, feasibility="stretch", dt=dt) as tr:
+                    hf=after, moves=[], window=np.zeros(n, bool))
+    if sc.infeasible > 0:
+        T_inf = infeasible_duration(plant, sc.infeasible, sc.waypoints)
+        kw = dict(durations=T_inf, torque_limit=plant.torque_limit, feasibility="off")
+    else:
+        kw = dict(torque_limit=plant.torque_limit, torque_fraction=0.5, feasibility="stretch")
+    with Trajectory(list(sc.waypoints), dwell=sc.dwell, initial_hold=sc.idle, plant=plant.params, dt=dt, **kw) as tr:
         T = tr.duration
         moves = tr.moves
         n = int(round(T / dt)) + 1
@@ -244,7 +278,40 @@ def scenario(sc: Scenario, plant: Plant, dt: float = 0.001) -> dict:
         nxt = moves[i + 1]["start_time"] if i + 1 < len(moves) else t[-1] + dt
         residual |= (t >= b + 0.5) & (t < nxt)
     hf = residual.copy()   # u HF over the residual windows (at rest), not over the moves' feedforward
-    return dict(t=t, ref=ref, moving=moving, residual=residual, after3=np.zeros(n, bool), hf=hf, moves=moves)
+    window = np.zeros(n, bool)   # infeasible: the move and its recovery time, where saturation and error are allowed
+    if sc.infeasible > 0:
+        for m in moves:
+            a, b = m["start_time"], m["start_time"] + m["duration"]
+            window |= (t >= a) & (t < b + RECOVERY_TIME)
+    return dict(t=t, ref=ref, moving=moving, residual=residual, after3=np.zeros(n, bool), hf=hf, moves=moves,
+                window=window)
+
+
+def infeasible_duration(plant: Plant, factor: float = INFEASIBLE, waypoints: Sequence[float] = (1.0,),
+                        start: float = 0.0) -> list[float]:
+    """Per move, the duration of the generator's fastest profile for `factor` x the plant's torque limit (its
+    torque check on the nominal model, feasibility "stretch"): a move that needs `factor` x the limit."""
+    from ..trajectory import Trajectory
+    with Trajectory(list(waypoints), start=start, torque_limit=factor * plant.torque_limit, torque_fraction=1.0,
+                    plant=plant.params, feasibility="stretch") as tr:
+        return [float(m["duration"]) for m in tr.moves]
+
+
+def recovery_time(t: np.ndarray, e: np.ndarray, t_end: float, tol: float = RECOVERY_TOL) -> float:
+    """Time from t_end until |e| stays within tol to the end of the record: 0 when it is within from t_end on,
+    inf when the last sample is outside (or not finite), else t of the first sample of the final run of samples
+    within tol, minus t_end."""
+    t = np.asarray(t, float)
+    e = np.asarray(e, float)
+    sel = t >= t_end
+    tt, ae = t[sel], np.abs(e[sel])
+    bad = ~(ae <= tol)                    # NaN counts as outside
+    if not bad.any():
+        return 0.0
+    last = int(np.flatnonzero(bad)[-1])
+    if last == len(tt) - 1:
+        return math.inf
+    return float(tt[last + 1] - t_end)
 
 
 # ---- one run -------------------------------------------------------------------------------------------------
@@ -267,6 +334,11 @@ class RunResult:
     on_bound_pct: float
     seconds: float
     ratio: float = math.nan
+    engaged: int = 0                 # samples with a supervisor on a reduced rung (flag reduced_bandwidth)
+    engaged_end: bool = False        # ... still on at the last sample
+    recovery: float = math.nan       # infeasible: s from the move's end until |e| stays within RECOVERY_TOL
+    sat_outside: int = 0             # infeasible: saturated samples outside the move + RECOVERY_TIME
+    peak_torque_x: float = math.nan  # infeasible: the move's peak torque on the nominal model / the limit
     t: np.ndarray = field(default=None, repr=False)
     e: np.ndarray = field(default=None, repr=False)
     u: np.ndarray = field(default=None, repr=False)
@@ -381,11 +453,14 @@ def u_hf_rms(u: np.ndarray, dt: float, mask: np.ndarray, wc: float = 20.0) -> fl
 
 
 def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simulator: str = "core",
-            lag: float = LAG, delay: int = DELAY, seed: int = 1, controller: str = "", point: str = "nominal",
-            keep: bool = False) -> RunResult:
+            lag: float | None = None, delay: int | None = None, seed: int = 1, controller: str = "",
+            point: str = "nominal", keep: bool = False) -> RunResult:
     """One closed-loop run: `ctrl_cfg` (flexjoint.Controller, one fj_ctrl_step per sample) against the true
     plant `truth` ({I, J, K, Mgl}) of `plant`'s family member in scenario `sc`, simulated by the core's plant
-    ("core") or by MuJoCo ("mujoco"). keep: return t, e, u, x too."""
+    ("core") or by MuJoCo ("mujoco"). lag, delay: None the scenario's (sc.lag, sc.delay), else LAG, DELAY.
+    keep: return t, e, u, x too."""
+    lag = (sc.lag if sc.lag is not None else LAG) if lag is None else lag
+    delay = (sc.delay if sc.delay is not None else DELAY) if delay is None else delay
     from .. import _lib
     from ..controller import Controller
     t0 = time.perf_counter()
@@ -415,7 +490,9 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
     TH = np.full((n, 4), np.nan) if keep else None
     refs = ref.tolist()
     yd0 = ref[:, 0]
-    faults = rejected = nonfinite = on_bound = counted = 0
+    faults = rejected = nonfinite = on_bound = counted = engaged = 0
+    reduced = _lib.FLAG_REDUCED_BANDWIDTH
+    fl = 0
     y = 0.0    # the sensor at power-on: the quantized x0 = 0
     u = 0.0
     lost = False
@@ -434,6 +511,9 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
                 u = out.u
             else:
                 nonfinite += 1
+            fl = out.flags
+            if fl & reduced:
+                engaged += 1
             if keep:
                 TH[k] = out.theta_hat[:]
             if bounds is not None and k % 10 == 0:
@@ -458,7 +538,12 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
     sim.close()
     fin = np.isfinite(E)
     ae = np.abs(E)
-    lost = lost or not fin.all() or bool(np.nanmax(ae) > LOST_LINK)
+    window = ref_d["window"]
+    if sc.infeasible > 0:   # the command's own error during the move and its recovery time is not a lost link
+        outside = ae[~window]
+        lost = lost or not fin.all() or bool(outside.size and np.nanmax(outside) > LOST_LINK)
+    else:
+        lost = lost or not fin.all() or bool(np.nanmax(ae) > LOST_LINK)
 
     def wmax(mask):
         if not mask.any():
@@ -471,16 +556,32 @@ def run_one(ctrl_cfg: Config, plant: Plant, sc: Scenario, truth: dict, *, simula
     if hf.any():
         uhf = math.inf if not np.all(np.isfinite(U)) else 100.0 * u_hf_rms(U, dt, hf) / limit
     i_sat = int(round(STARTUP / dt))
+    sat = np.abs(U) >= limit * (1 - 1e-9)
+    extra = {}
+    if sc.infeasible > 0:
+        ms = ref_d["moves"]
+        after = t >= STARTUP
+        extra = dict(recovery=max(recovery_time(t, E, m["start_time"] + m["duration"]) if i + 1 == len(ms) else
+                                  _recovery_until(t, E, m["start_time"] + m["duration"], ms[i + 1]["start_time"])
+                                  for i, m in enumerate(ms)),
+                     sat_outside=int(np.sum(sat & after & ~window)),
+                     peak_torque_x=max(m["peak_torque"] for m in ms) / plant.torque_limit)
     res = RunResult(plant=plant.name, controller=controller, scenario=sc.name, point=point, simulator=simulator,
                     lost=bool(lost), faults=faults, nonfinite=nonfinite, rejected=rejected,
-                    saturated=int(np.sum(np.abs(U[i_sat:]) >= limit * (1 - 1e-9))),
+                    saturated=int(np.sum(sat[i_sat:])),
                     max_e_move=wmax(ref_d["moving"]), residual=wmax(ref_d["residual"]), u_hf_pct=uhf,
                     max_e_after3=wmax(ref_d["after3"]),
                     on_bound_pct=100.0 * on_bound / counted if counted else math.nan,
-                    seconds=time.perf_counter() - t0)
+                    seconds=time.perf_counter() - t0, engaged=engaged, engaged_end=bool(fl & reduced), **extra)
     if keep:
         res.t, res.e, res.u, res.x, res.theta_hat = t, E, U, X, TH
     return res
+
+
+def _recovery_until(t, e, t_end, t_next):
+    """recovery_time over [t_end, t_next) (a move followed by another)."""
+    sel = t < t_next
+    return recovery_time(t[sel], e[sel], t_end)
 
 
 # ---- the table -----------------------------------------------------------------------------------------------
@@ -525,8 +626,33 @@ class Row:
     def sine(self) -> bool:
         return self.scenario.startswith("sine")
 
+    @property
+    def infeasible(self) -> bool:
+        return self.scenario.startswith("infeasible")
+
+    def infeasible_cells(self) -> dict:
+        """The infeasible-command row (INFEASIBLE_COLUMNS): saturation allowed during the move and RECOVERY_TIME
+        after it, the error back within RECOVERY_TOL within RECOVERY_TIME, no supervisor left engaged."""
+        n = len(self.runs)
+        lost = sum(r.lost for r in self.runs)
+        bad = sum(r.faults for r in self.runs) + sum(r.nonfinite for r in self.runs)
+        eng = sum(bool(r.engaged_end) for r in self.runs)
+        return {"points": str(n),
+                "peak_torque_x": _fmt(self.worst("peak_torque_x")),
+                "lost": f"{lost}/{n} " + ("ok" if lost == 0 else "MISS"),
+                "faults": f"{bad:,} " + ("ok" if bad == 0 else "MISS"),
+                "saturated": _fmt(int(self.worst("saturated"))),
+                "sat_outside": _mark(int(self.worst("sat_outside")), 0),
+                "max_e_move": _fmt(self.worst("max_e_move")),
+                "recovery": _mark(self.worst("recovery"), RECOVERY_TIME),
+                "engaged": _fmt(int(self.worst("engaged"))),
+                "engaged_end": f"{eng}/{n} " + ("ok" if eng == 0 else "MISS"),
+                "on_bound_pct": _mark(self.worst("on_bound_pct", nominal_only=True), TARGET_BOUND)}
+
     def cells(self) -> dict:
         """Column -> text with the mark of issue 21's target where one applies to this row."""
+        if self.infeasible:
+            return self.infeasible_cells()
         fr, sine = self.friction, self.sine
         n = len(self.runs)
         lost = sum(r.lost for r in self.runs)
@@ -548,6 +674,11 @@ COLUMNS = (("points", "points"), ("lost", "lost link"), ("faults", "faults + non
            ("saturated", "saturated after 0.5 s"), ("max_e_move", "max \\|e\\| moves [rad]"),
            ("residual", "residual [rad]"), ("u_hf_pct", "u HF [% limit]"), ("max_e_after3", "max \\|e\\| after 3 s [rad]"),
            ("on_bound_pct", "theta on a bound [%] (nominal)"), ("ratio", "ratio to lqg-exact"))
+INFEASIBLE_COLUMNS = (("points", "points"), ("peak_torque_x", "torque needed [x limit]"), ("lost", "lost link"),
+                      ("faults", "faults + non-finite"), ("saturated", "saturated after 0.5 s"),
+                      ("sat_outside", "saturated outside move + 3 s"), ("max_e_move", "max \\|e\\| move [rad]"),
+                      ("recovery", "recovery to 0.01 rad [s]"), ("engaged", "supervisor engaged [samples]"),
+                      ("engaged_end", "engaged at the end"), ("on_bound_pct", "theta on a bound [%] (nominal)"))
 
 
 @dataclass
@@ -600,17 +731,21 @@ class Table:
     def to_markdown(self, header: Sequence[str] = ()) -> str:
         lines = list(header) + ([""] if header else [])
         for plant in dict.fromkeys(r.plant for r in self.rows):
-            lines.append(f"### {plant}")
-            lines.append("")
-            lines.append("| controller | scenario | sim | " + " | ".join(h for _, h in COLUMNS) + " |")
-            lines.append("|" + "---|" * (3 + len(COLUMNS)))
-            for r in self.rows:
-                if r.plant != plant:
+            for title, cols, inf in ((f"### {plant}", COLUMNS, False),
+                                     (f"### {plant}: infeasible command", INFEASIBLE_COLUMNS, True)):
+                rows = [r for r in self.rows if r.plant == plant and r.infeasible == inf]
+                if not rows:
                     continue
-                c = r.cells()
-                lines.append(f"| {r.controller} | {r.scenario} | {r.simulator} | "
-                             + " | ".join(c[k] for k, _ in COLUMNS) + " |")
-            lines.append("")
+                lines.append(title)
+                lines.append("")
+                lines.append("| controller | scenario | sim | " + " | ".join(h for _, h in cols) + " |")
+                lines.append("|" + "---|" * (3 + len(cols)))
+                for r in rows:
+                    c = r.cells()
+                    lines.append(f"| {r.controller} | {r.scenario} | {r.simulator} | "
+                                 + " | ".join(c[k] for k, _ in cols) + " |")
+                lines.append("")
+        lines += self.lag_delay_lines()
         diff = self.simulator_differences()
         if diff:
             lines.append("### core plant vs MuJoCo (nominal plant, same controller and scenario)")
@@ -632,6 +767,36 @@ class Table:
                      f"{sum(1 for r in self.rows for v in r.cells().values() if v.endswith(' ok'))} cells ok, "
                      f"{len(self.misses)} MISS.")
         return "\n".join(lines) + "\n"
+
+    def lag_delay_lines(self) -> list[str]:
+        """The lag / delay scenarios side by side (nominal plant): per plant, controller and simulator the sine
+        class's max |e| after 3 s and the move's max |e| / residual, for neither (delay 1, the loop's least),
+        lag 1 ms only, delay 2 only and both; [] when the table has none of them."""
+        variants = [s for s, _, _ in LAG_DELAY]
+        order = [variants[2], variants[0], variants[1], variants[3]]   # neither, lag, delay, both
+        runs = {(r.plant, r.controller, r.simulator, r.scenario): r for r in self.runs if r.point == "nominal"}
+        keys = list(dict.fromkeys((r.plant, r.controller, r.simulator) for r in self.runs
+                                  if any(r.scenario.endswith(v) for v in variants)))
+        if not keys:
+            return []
+        head = ["neither", "lag 1 ms", "delay 2", "both"]
+        title = ("### torque lag and measurement delay apart (nominal plant; neither = no lag, delay 1: the loop's "
+                 "least)")
+        cols = ([f"sine max \\|e\\| after 3 s, {h}" for h in head]
+                + [f"move max \\|e\\| / residual, {h}" for h in head])
+        out = [title, "", "| plant | controller | sim | " + " | ".join(cols) + " |", "|" + "---|" * (3 + len(cols))]
+        for plant, ctrl, sim in keys:
+            def get(prefix, v, attrs):
+                r = runs.get((plant, ctrl, sim, f"{prefix} {v}"))
+                if r is None:
+                    return "-"
+                tag = " (lost)" if r.lost else ""
+                return " / ".join(_fmt(getattr(r, a)) for a in attrs) + tag
+            out.append(f"| {plant} | {ctrl} | {sim} | "
+                       + " | ".join(get("sine", v, ("max_e_after3",)) for v in order) + " | "
+                       + " | ".join(get("move idle 3 s", v, ("max_e_move", "residual")) for v in order) + " |")
+        out.append("")
+        return out
 
     def to_csv(self) -> str:
         buf = io.StringIO()
@@ -688,7 +853,8 @@ def evaluate(config_or_kinds: Sequence | None = None, *, plants: Sequence[str] |
     """Issue 21's table. config_or_kinds: controller kinds of CONTROLLERS (default: all of them) and/or
     configurations (a TOML path, a shipped name, a mapping or a Config: each on its own plant section's plant,
     a family member if it matches one); plants: names of FAMILY (default all); scenarios: names of SCENARIOS
-    (QUICK_SCENARIOS with quick); quick: 2 corners, idle 0 and 3 s, 10 s sine runs; mujoco: also run the
+    (QUICK_SCENARIOS with quick); quick: 2 corners, idle 0 and 3 s, 10 s sine runs, the lag / delay scenarios
+    only when named; mujoco: also run the
     nominal plants of `mujoco_plants` in the MuJoCo model (None: when MuJoCo is installed); corners: the
     first n corners only (tests). lqg with the exact model runs on every plant (the ratio column)."""
     t_start = time.perf_counter()
@@ -707,7 +873,9 @@ def evaluate(config_or_kinds: Sequence | None = None, *, plants: Sequence[str] |
         if p not in FAMILY:
             raise ConfigError(f"evaluate: plant {p!r} is not in the family (known: {', '.join(FAMILY)})")
     table_sc = QUICK_SCENARIOS if quick else SCENARIOS
-    sc_names = list(table_sc) if scenarios is None else list(scenarios)
+    # quick leaves out the lag / delay scenarios (nominal-only already: 240 runs, 40 % of the quick table's time)
+    sc_names = [n for n in table_sc if not (quick and table_sc[n].nominal_only)] if scenarios is None \
+        else list(scenarios)
     for s in sc_names:
         if s not in table_sc:
             raise ConfigError(f"evaluate: unknown scenario {s!r} (known: {', '.join(table_sc)})")
@@ -749,6 +917,8 @@ def evaluate(config_or_kinds: Sequence | None = None, *, plants: Sequence[str] |
         for s in sc_names:
             sc = table_sc[s]
             pts = _points(plant, quick or sc.few_points, corners)
+            if sc.nominal_only:
+                pts = pts[:1]
             sims = ["core"] + (["mujoco"] if mujoco and plant.name in mujoco_plants and s in MUJOCO_SCENARIOS else [])
             for sim in sims:
                 for point, truth in (pts if sim == "core" else pts[:1]):
@@ -807,8 +977,13 @@ def _parser():
     p.add_argument("--scenario", action="append", default=None, metavar="NAME",
                    help="a scenario (repeatable; default all; names: " + ", ".join(repr(k) for k in SCENARIOS)
                         + "; with --quick: " + ", ".join(repr(k) for k in QUICK_SCENARIOS) + ")")
-    p.add_argument("--quick", action="store_true", help="2 corners, idle 0 and 3 s, 10 s sine runs (~3 min)")
+    p.add_argument("--quick", action="store_true",
+                   help="2 corners, idle 0 and 3 s, 10 s sine runs, no lag / delay scenarios unless named with "
+                        "--scenario (470 runs, ~8 min on 2 loaded cores)")
     p.add_argument("--no-mujoco", action="store_true", help="skip the independent MuJoCo runs")
+    p.add_argument("--mujoco-plant", action="append", default=None, metavar="NAME",
+                   help="a plant whose nominal point MuJoCo runs too (repeatable; default: "
+                        + ", ".join(MUJOCO_PLANTS) + ")")
     p.add_argument("--out", help="write the table as Markdown (.md)")
     p.add_argument("--csv", help="write every run's figures as CSV (.csv)")
     return p
@@ -825,10 +1000,10 @@ def main(argv=None) -> int:
         for k in args.controller:
             if k not in CONTROLLERS:
                 raise CliError(f"--controller {k!r}: unknown (known: {', '.join(CONTROLLERS)})")
-    if args.plant:
-        for k in args.plant:
+    for opt, names in (("--plant", args.plant), ("--mujoco-plant", args.mujoco_plant)):
+        for k in names or ():
             if k not in FAMILY:
-                raise CliError(f"--plant {k!r} is not in the family (known: {', '.join(FAMILY)})")
+                raise CliError(f"{opt} {k!r} is not in the family (known: {', '.join(FAMILY)})")
     for c in args.configs:
         Config.load(c)   # a config that does not load: ConfigError, one line, exit 2 (before any run)
     items = list(args.controller or ([] if args.configs else CONTROLLERS)) + [Path(c) for c in args.configs]
@@ -840,11 +1015,13 @@ def main(argv=None) -> int:
         if n[0] % 50 == 0:
             print(f"  {n[0]} runs, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
 
-    tab = evaluate(items, plants=args.plant, scenarios=args.scenario, quick=args.quick, mujoco=False if args.no_mujoco else None,
-                   progress=progress)
+    tab = evaluate(items, plants=args.plant, scenarios=args.scenario, quick=args.quick,
+                   mujoco=False if args.no_mujoco else None,
+                   mujoco_plants=tuple(args.mujoco_plant) if args.mujoco_plant else MUJOCO_PLANTS, progress=progress)
     import datetime
     from .. import _lib
-    cmd = "flexjoint evaluate " + " ".join(argv if argv is not None else sys.argv[2:])
+    import shlex
+    cmd = "flexjoint evaluate " + shlex.join(argv if argv is not None else sys.argv[2:])
     text = tab.to_markdown(header=[f"`{cmd.strip()}` ({datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} "
                                    f"UTC, library {_lib.version()}, {'quick' if args.quick else 'full'} table)"])
     print(text, end="")
