@@ -206,46 +206,64 @@ class AdscT {
     g_prev_.setZero();
   }
 
-  /// Size of the flat state of get_state / set_state.
-  static constexpr int kStateSize = 44;
-  /// Every changing quantity (not the configuration) as doubles (exact for
-  /// Scalar = float too):
-  /// [xi (20, column-major: omega, phi1, phi2, phi3, v), y_prev, theta_hat (4),
-  ///  g_prev (4), s (4), u_prev, flags, saturated, first, 3 x (filter value, filter input), restarted].
+  /// Offsets of the flat state of get_state / set_state (every changing quantity, not the
+  /// configuration, as doubles: exact for Scalar = float too).
+  enum : int {
+    kOffXi = 0,          ///< 20: the K-filters' xi, column-major (omega, phi1, phi2, phi3, v)
+    kOffYPrev = 20,      ///< the K-filters' last y
+    kOffThetaHat = 21,   ///< 4
+    kOffGPrev = 25,      ///< 4
+    kOffSurfaces = 29,   ///< 4: s1..s4
+    kOffUPrev = 33,
+    kOffFlags = 34,
+    kOffSaturated = 35,  ///< 0 / 1
+    kOffFirst = 36,      ///< 0 / 1
+    kOffFilters = 37,    ///< 3 x (filter value, filter input)
+    kOffRestarted = 43,  ///< 0 / 1
+    kStateSize = 44
+  };
   void get_state(double* v) const noexcept {
-    for (int i = 0; i < 20; ++i) v[i] = static_cast<double>(kfilters_.states()(i));
-    v[20] = static_cast<double>(kfilters_.last_y());
+    for (int i = 0; i < 20; ++i) v[kOffXi + i] = static_cast<double>(kfilters_.states()(i));
+    v[kOffYPrev] = static_cast<double>(kfilters_.last_y());
     for (int i = 0; i < 4; ++i) {
-      v[21 + i] = static_cast<double>(theta_hat_(i));
-      v[25 + i] = static_cast<double>(g_prev_(i));
-      v[29 + i] = static_cast<double>(s_(i));
+      v[kOffThetaHat + i] = static_cast<double>(theta_hat_(i));
+      v[kOffGPrev + i] = static_cast<double>(g_prev_(i));
+      v[kOffSurfaces + i] = static_cast<double>(s_(i));
     }
-    v[33] = static_cast<double>(u_prev_);
-    v[34] = static_cast<double>(flags_);
-    v[35] = saturated_ ? 1.0 : 0.0;
-    v[36] = first_ ? 1.0 : 0.0;
-    v[43] = restarted_ ? 1.0 : 0.0;
+    v[kOffUPrev] = static_cast<double>(u_prev_);
+    v[kOffFlags] = static_cast<double>(flags_);
+    v[kOffSaturated] = saturated_ ? 1.0 : 0.0;
+    v[kOffFirst] = first_ ? 1.0 : 0.0;
+    v[kOffRestarted] = restarted_ ? 1.0 : 0.0;
     for (int i = 0; i < 3; ++i) {
-      v[37 + 2 * i] = static_cast<double>(filters_[i].value());
-      v[38 + 2 * i] = static_cast<double>(filters_[i].last_input());
+      v[kOffFilters + 2 * i] = static_cast<double>(filters_[i].value());
+      v[kOffFilters + 2 * i + 1] = static_cast<double>(filters_[i].last_input());
     }
   }
-  /// Inverse of get_state (validated by the caller). Real-time safe.
+  /// Inverse of get_state (validated by the caller with state_valid). Real-time safe.
   void set_state(const double* v) noexcept {
     Mat45T<S> xi;
-    for (int i = 0; i < 20; ++i) xi(i) = static_cast<S>(v[i]);
-    kfilters_.set_state(xi, static_cast<S>(v[20]));
+    for (int i = 0; i < 20; ++i) xi(i) = static_cast<S>(v[kOffXi + i]);
+    kfilters_.set_state(xi, static_cast<S>(v[kOffYPrev]));
     for (int i = 0; i < 4; ++i) {
-      theta_hat_(i) = static_cast<S>(v[21 + i]);
-      g_prev_(i) = static_cast<S>(v[25 + i]);
-      s_(i) = static_cast<S>(v[29 + i]);
+      theta_hat_(i) = static_cast<S>(v[kOffThetaHat + i]);
+      g_prev_(i) = static_cast<S>(v[kOffGPrev + i]);
+      s_(i) = static_cast<S>(v[kOffSurfaces + i]);
     }
-    u_prev_ = static_cast<S>(v[33]);
-    flags_ = static_cast<std::int32_t>(v[34]);
-    saturated_ = v[35] != 0.0;
-    first_ = v[36] != 0.0;
-    restarted_ = v[43] != 0.0;
-    for (int i = 0; i < 3; ++i) filters_[i].set_state(static_cast<S>(v[37 + 2 * i]), static_cast<S>(v[38 + 2 * i]));
+    u_prev_ = static_cast<S>(v[kOffUPrev]);
+    flags_ = static_cast<std::int32_t>(v[kOffFlags]);
+    saturated_ = v[kOffSaturated] != 0.0;
+    first_ = v[kOffFirst] != 0.0;
+    restarted_ = v[kOffRestarted] != 0.0;
+    for (int i = 0; i < 3; ++i)
+      filters_[i].set_state(static_cast<S>(v[kOffFilters + 2 * i]), static_cast<S>(v[kOffFilters + 2 * i + 1]));
+  }
+  /// The booleans of a flat state are 0 or 1 and the flags an integer in [0, 3].
+  static bool state_valid(const double* v) noexcept {
+    auto boolean = [](double x) noexcept { return x == 0.0 || x == 1.0; };
+    const double flags = v[kOffFlags];
+    return boolean(v[kOffSaturated]) && boolean(v[kOffFirst]) && boolean(v[kOffRestarted]) && flags >= 0.0 &&
+           flags <= 3.0 && flags == std::floor(flags);
   }
 
   const Vec4T<S>& theta_hat() const noexcept { return theta_hat_; }

@@ -357,69 +357,14 @@ class Aof {
   /// y_d, O(h) times y_d^(5) in y_d^(4)). Status::controller_fault (u = 0) if u
   /// is not finite. Real-time safe: no allocation, no exception, O(1).
   Status step(double y, const double* yd, double* u) noexcept {
-    const double hh = half_dt_;
     double yd_ahead[5];
-    yd_ahead[4] = yd[4];
-    yd_ahead[3] = yd[3] + hh * yd[4];
-    yd_ahead[2] = yd[2] + hh * (yd[3] + 0.5 * hh * yd[4]);
-    yd_ahead[1] = yd[1] + hh * (yd[2] + 0.5 * hh * (yd[3] + hh / 3.0 * yd[4]));
-    yd_ahead[0] = yd[0] + hh * (yd[1] + 0.5 * hh * (yd[2] + hh / 3.0 * (yd[3] + 0.25 * hh * yd[4])));
+    shift_ahead(yd, yd_ahead);
     const double e = y - yd[0];
-    const double sy = std::sin(y);
-    if (first_) {
-      // observer: the measured error, nothing else known; regression filters at rest (u = 0)
-      eps_.setZero();
-      eps_(0) = e;
-      fx_.setZero();
-      fx_(0, 0) = y;
-      fx_(0, 1) = sy;
-    } else {
-      ObserverDisc blend;
-      const ObserverDisc& o = current_observer(&blend);
-      eps_ = (o.phi * eps_).eval() + o.g0l * e_prev_ + o.g1l * (e - e_prev_) + o.g0e4 * w_prev_;
-      const Eigen::Matrix<double, 1, 3> w(y_prev_, s_prev_, u_prev_);
-      const Eigen::Matrix<double, 1, 3> dw(y - y_prev_, sy - s_prev_, 0.0);
-      fx_ = (fphi_ * fx_).eval() + fg0_ * w + fg1_ * dw;
-    }
-    e_prev_ = e;
-    y_prev_ = y;
-    s_prev_ = sy;
-    const Vec4 phi(fx_(2, 0), fx_(2, 1), fx_(0, 1), lam4_ * y - fc_.dot(fx_.col(0)));
+    const Vec4 phi = advance_filters(y, e);
     flags_ = 0;
     if (!first_) {
       ++k_;
-      if (k_ <= k_ident_) {
-        // identification window: [theta, nu] with the filters' free response psi (4.)
-        const double lt = lam_h_ * static_cast<double>(k_);
-        const double ex = std::exp(-lt);
-        Vec8 phi8;
-        phi8 << phi, ex, ex * lt, ex * lt * lt * 0.5, ex * lt * lt * lt * (1.0 / 6.0);
-        Vec8 dx;
-        if (ls_update(fx_(0, 2) - theta_ls_.dot(phi) - nu_.dot(phi8.tail<4>()), phi8, &p_, &dx)) {
-          theta_ls_ += dx.head<4>();
-          nu_ += dx.tail<4>();
-        }
-        if (k_ == k_ident_) p4_ = p_.topLeftCorner<4, 4>();  // nu is dropped: theta's block goes on alone
-      } else {
-        Vec4 dx;
-        if (ls_update(fx_(0, 2) - theta_ls_.dot(phi), phi, &p4_, &dx)) {
-          theta_ls_ += dx;
-          const double tr = p4_.trace();
-          if (tr > p_trace_max_) p4_ *= p_trace_max_ / tr;
-        }
-      }
-      theta_hat_ = theta_ls_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
-      if (theta_hat_ != theta_ls_) flags_ |= kFlagProjection;
-      // the feedback model follows the estimate during the identification window while the data
-      // determine it (3., 9.), and is committed at the first determined sample after the window
-      if (k_ >= k_schedule_ && k_ <= k_ident_ && information_ratio(false) <= kFollowRatio)
-        theta_fb_ = theta_hat_;
-      if (k_ > k_ident_ && k_commit_ == kNotCommitted && information_ratio() <= kGateRatio) {
-        theta_fb_ = theta_hat_;
-        k_commit_ = k_;
-        rung_ = 0;  // the supervisor's cause, an undetermined feedback model, is gone
-        sat_count_ = 0;
-      }
+      update_estimate(phi);
     }
     const Vec4& tf = theta_fb_;   // the feedback's model (3.)
     const Vec4& th = theta_hat_;  // the feedforward's
@@ -435,26 +380,7 @@ class Aof {
     const double u_ff = th(0) * yd_ahead[2] + th(1) * (ca * yd_ahead[2] - sa * yd_ahead[1] * yd_ahead[1]) +
                         th(2) * sa + th(3) * yd_ahead[4];
     if (schedule_ && k_ > k_commit_) update_activity(tf(3));
-    // feedback gains: robust until the end of the identification window, then blended to the
-    // identified ones over k_blend samples (7.), those interpolated by rho toward the
-    // rejecting ones (8.); on top, the start-up ones until k_start_end, then blended to those
-    // over k_blend samples (5.)
-    Vec4 kfb = kfb_robust_;
-    if (k_ > k_commit_) {
-      const Vec4 kid = rho_ > 0.0 ? Vec4(kfb_ident_ + rho_ * (kfb_reject_ - kfb_ident_)) : kfb_ident_;
-      const double r = k_ < k_commit_ + k_blend_
-                           ? static_cast<double>(k_ - k_commit_) / static_cast<double>(k_blend_)
-                           : 1.0;
-      kfb += r * (kid - kfb_robust_);
-    }
-    double fb = kfb.dot(eps_.head<4>());
-    if (k_ < k_start_end_ + k_blend_) {
-      const double r =
-          k_ <= k_start_end_ ? 1.0 : static_cast<double>(k_start_end_ + k_blend_ - k_) / static_cast<double>(k_blend_);
-      const double mixed = (kfb + r * (kfb_start_ - kfb)).dot(eps_.head<4>());
-      // the start-up gains only where their command fits the limit (else the others)
-      if (std::abs(u_ff + model - th4 * (mixed + eps_(4))) <= config_.torque_limit) fb = mixed;
-    }
+    const double fb = feedback(u_ff, model, th4);
     const double command = u_ff + model - th4 * (fb + eps_(4));
     first_ = false;
     if (!std::isfinite(command)) {
@@ -465,23 +391,7 @@ class Aof {
     }
     const double limit = config_.torque_limit;
     const double applied = command > limit ? limit : (command < -limit ? -limit : command);
-    if (k_ > k_grace_) {  // limit-cycle supervisor (after the saturated start)
-      if (applied != command) {
-        calm_ = 0;
-        const int sign = command > 0.0 ? 1 : -1;
-        // saturated at the opposite limit: one alternation (not where the reference itself asks for more)
-        if (sign == -last_sat_sign_ && std::abs(u_ff) <= limit) ++sat_count_;
-        last_sat_sign_ = sign;
-        if (sat_count_ >= kMinAlternations) {  // a limit cycle: one rung down at once
-          if (rung_ < kRungs - 1) ++rung_;
-          sat_count_ = 0;
-        }
-      } else if (rung_ > 0 && ++calm_ >= k_calm_) {  // calm again: one rung back (no latching)
-        --rung_;
-        calm_ = 0;
-      }
-      if (k_ % k_window_ == 0) sat_count_ = 0;
-    }
+    if (k_ > k_grace_) supervise(command, applied, u_ff);
     if (rung_ > 0) flags_ |= kFlagReducedGain;
     if (applied != command) {
       flags_ |= kFlagSaturated;
@@ -535,8 +445,34 @@ class Aof {
     restart_free_response();
   }
 
-  /// Size of the flat state of get_state / set_state.
-  static constexpr int kStateSize = 114;
+  /// Offsets of the flat state of get_state / set_state.
+  enum : int {
+    kOffEps = 0,               ///< 5: the observer's eps
+    kOffFilters = 5,           ///< 12: the regression filters, column-major
+    kOffP = 17,                ///< 64: P over [theta, nu], column-major (the theta block is p4_ after the window)
+    kOffThetaHat = 81,         ///< 4
+    kOffThetaLs = 85,          ///< 4
+    kOffNu = 89,               ///< 4
+    kOffThetaFb = 93,          ///< 4: theta_c, the feedback's model (theta_c4 at kOffThetaFb + 3 > 0)
+    kOffYPrev = 97,
+    kOffSinYPrev = 98,
+    kOffUPrev = 99,
+    kOffEPrev = 100,
+    kOffWPrev = 101,
+    kOffSamples = 102,         ///< samples since reset
+    kOffFlags = 103,
+    kOffFirst = 104,           ///< 0 / 1
+    kOffStartEnd = 105,        ///< sample at which the start-up gains end
+    kOffRung = 106,            ///< supervisor rung, < kRungs
+    kOffSatCount = 107,        ///< alternations in the current window
+    kOffLastSatSign = 108,     ///< -1, 0, 1
+    kOffRho = 109,             ///< [0, 1]
+    kOffActMean = 110,         ///< activity mean m (8.)
+    kOffActVar = 111,          ///< activity variance a2 (8.), >= 0
+    kOffCommit = 112,          ///< sample of the commit, -1: not committed
+    kOffCalm = 113,
+    kStateSize = 114
+  };
   /// Every changing quantity (not the configuration) as doubles: [eps (5), filters (12,
   /// column-major), P (64, column-major, over [theta, nu]), theta_hat (4), theta_ls (4), nu (4),
   /// theta_c (4), y_prev, sin y_prev, u_prev, e_prev, w_prev, samples since reset, flags, first,
@@ -544,75 +480,77 @@ class Aof {
   /// sign of the last saturated command, rho, activity mean m, activity variance a2 (8.)]. (eta, the estimated derivatives, is recomputed from
   /// eps and y_d at every step and is not part of it.)
   void get_state(double* v) const noexcept {
-    for (int i = 0; i < 5; ++i) v[i] = eps_(i);
-    for (int i = 0; i < 12; ++i) v[5 + i] = fx_(i);
-    for (int i = 0; i < 64; ++i) v[17 + i] = p_(i);
+    for (int i = 0; i < 5; ++i) v[kOffEps + i] = eps_(i);
+    for (int i = 0; i < 12; ++i) v[kOffFilters + i] = fx_(i);
+    for (int i = 0; i < 64; ++i) v[kOffP + i] = p_(i);
     if (k_ > k_ident_)  // after the window the theta block is p4_
       for (int j = 0; j < 4; ++j)
-        for (int i = 0; i < 4; ++i) v[17 + 8 * j + i] = p4_(i, j);
+        for (int i = 0; i < 4; ++i) v[kOffP + 8 * j + i] = p4_(i, j);
     for (int i = 0; i < 4; ++i) {
-      v[81 + i] = theta_hat_(i);
-      v[85 + i] = theta_ls_(i);
-      v[89 + i] = nu_(i);
-      v[93 + i] = theta_fb_(i);
+      v[kOffThetaHat + i] = theta_hat_(i);
+      v[kOffThetaLs + i] = theta_ls_(i);
+      v[kOffNu + i] = nu_(i);
+      v[kOffThetaFb + i] = theta_fb_(i);
     }
-    v[97] = y_prev_;
-    v[98] = s_prev_;
-    v[99] = u_prev_;
-    v[100] = e_prev_;
-    v[101] = w_prev_;
-    v[102] = static_cast<double>(k_);
-    v[103] = static_cast<double>(flags_);
-    v[104] = first_ ? 1.0 : 0.0;
-    v[105] = static_cast<double>(k_start_end_);
-    v[106] = static_cast<double>(rung_);
-    v[107] = static_cast<double>(sat_count_);
-    v[108] = static_cast<double>(last_sat_sign_);
-    v[109] = rho_;
-    v[110] = act_mean_;
-    v[111] = act_var_;
-    v[112] = k_commit_ == kNotCommitted ? -1.0 : static_cast<double>(k_commit_);
-    v[113] = static_cast<double>(calm_);
+    v[kOffYPrev] = y_prev_;
+    v[kOffSinYPrev] = s_prev_;
+    v[kOffUPrev] = u_prev_;
+    v[kOffEPrev] = e_prev_;
+    v[kOffWPrev] = w_prev_;
+    v[kOffSamples] = static_cast<double>(k_);
+    v[kOffFlags] = static_cast<double>(flags_);
+    v[kOffFirst] = first_ ? 1.0 : 0.0;
+    v[kOffStartEnd] = static_cast<double>(k_start_end_);
+    v[kOffRung] = static_cast<double>(rung_);
+    v[kOffSatCount] = static_cast<double>(sat_count_);
+    v[kOffLastSatSign] = static_cast<double>(last_sat_sign_);
+    v[kOffRho] = rho_;
+    v[kOffActMean] = act_mean_;
+    v[kOffActVar] = act_var_;
+    v[kOffCommit] = k_commit_ == kNotCommitted ? -1.0 : static_cast<double>(k_commit_);
+    v[kOffCalm] = static_cast<double>(calm_);
   }
   /// Inverse of get_state (validated by the caller with state_valid). Real-time safe.
   void set_state(const double* v) noexcept {
-    for (int i = 0; i < 5; ++i) eps_(i) = v[i];
-    for (int i = 0; i < 12; ++i) fx_(i) = v[5 + i];
-    for (int i = 0; i < 64; ++i) p_(i) = v[17 + i];
+    for (int i = 0; i < 5; ++i) eps_(i) = v[kOffEps + i];
+    for (int i = 0; i < 12; ++i) fx_(i) = v[kOffFilters + i];
+    for (int i = 0; i < 64; ++i) p_(i) = v[kOffP + i];
     p4_ = p_.topLeftCorner<4, 4>();
     for (int i = 0; i < 4; ++i) {
-      theta_hat_(i) = v[81 + i];
-      theta_ls_(i) = v[85 + i];
-      nu_(i) = v[89 + i];
-      theta_fb_(i) = v[93 + i];
+      theta_hat_(i) = v[kOffThetaHat + i];
+      theta_ls_(i) = v[kOffThetaLs + i];
+      nu_(i) = v[kOffNu + i];
+      theta_fb_(i) = v[kOffThetaFb + i];
     }
-    y_prev_ = v[97];
-    s_prev_ = v[98];
-    u_prev_ = v[99];
-    e_prev_ = v[100];
-    w_prev_ = v[101];
-    k_ = static_cast<std::int64_t>(v[102]);
-    flags_ = static_cast<std::int32_t>(v[103]);
-    first_ = v[104] != 0.0;
-    k_start_end_ = static_cast<std::int64_t>(v[105]);
-    rung_ = static_cast<int>(v[106]);
-    sat_count_ = static_cast<std::int64_t>(v[107]);
-    last_sat_sign_ = static_cast<int>(v[108]);
-    rho_ = v[109];
-    act_mean_ = v[110];
-    act_var_ = v[111];
-    k_commit_ = v[112] < 0.0 ? kNotCommitted : static_cast<std::int64_t>(v[112]);
-    calm_ = static_cast<std::int64_t>(v[113]);
+    y_prev_ = v[kOffYPrev];
+    s_prev_ = v[kOffSinYPrev];
+    u_prev_ = v[kOffUPrev];
+    e_prev_ = v[kOffEPrev];
+    w_prev_ = v[kOffWPrev];
+    k_ = static_cast<std::int64_t>(v[kOffSamples]);
+    flags_ = static_cast<std::int32_t>(v[kOffFlags]);
+    first_ = v[kOffFirst] != 0.0;
+    k_start_end_ = static_cast<std::int64_t>(v[kOffStartEnd]);
+    rung_ = static_cast<int>(v[kOffRung]);
+    sat_count_ = static_cast<std::int64_t>(v[kOffSatCount]);
+    last_sat_sign_ = static_cast<int>(v[kOffLastSatSign]);
+    rho_ = v[kOffRho];
+    act_mean_ = v[kOffActMean];
+    act_var_ = v[kOffActVar];
+    k_commit_ = v[kOffCommit] < 0.0 ? kNotCommitted : static_cast<std::int64_t>(v[kOffCommit]);
+    calm_ = static_cast<std::int64_t>(v[kOffCalm]);
   }
   /// The counters and booleans of a flat state are in range, theta_c4 > 0 (the
   /// feedback divides by it), rho in [0, 1] and the activity variance >= 0.
   static bool state_valid(const double* v) noexcept {
     auto count = [](double x) noexcept { return x >= 0.0 && x == std::floor(x) && x < 9.0e15; };
-    const double f = v[103];
-    return count(v[102]) && count(f) && (f <= 3.0 || (f >= kFlagReducedGain && f <= kFlagReducedGain + 3.0)) &&
-           (v[104] == 0.0 || v[104] == 1.0) && count(v[105]) && count(v[106]) && v[106] < kRungs &&
-           count(v[107]) && (v[108] == -1.0 || v[108] == 0.0 || v[108] == 1.0) && v[96] > 0.0 &&
-           v[109] >= 0.0 && v[109] <= 1.0 && v[111] >= 0.0 && (v[112] == -1.0 || count(v[112])) && count(v[113]);
+    const double f = v[kOffFlags];
+    const double sign = v[kOffLastSatSign];
+    return count(v[kOffSamples]) && count(f) && (f <= 3.0 || (f >= kFlagReducedGain && f <= kFlagReducedGain + 3.0)) &&
+           (v[kOffFirst] == 0.0 || v[kOffFirst] == 1.0) && count(v[kOffStartEnd]) && count(v[kOffRung]) &&
+           v[kOffRung] < kRungs && count(v[kOffSatCount]) && (sign == -1.0 || sign == 0.0 || sign == 1.0) &&
+           v[kOffThetaFb + 3] > 0.0 && v[kOffRho] >= 0.0 && v[kOffRho] <= 1.0 && v[kOffActVar] >= 0.0 &&
+           (v[kOffCommit] == -1.0 || count(v[kOffCommit])) && count(v[kOffCalm]);
   }
 
   const Vec4& theta_hat() const noexcept { return theta_hat_; }
@@ -658,6 +596,125 @@ class Aof {
   const ControllerConfig& config() const noexcept { return config_; }
 
  private:
+  // The sections of step (the header's numbers).
+
+  // 1.: y_d at t_k + h/2 (the centre of the zero-order hold), the Taylor shift of y_d^(0..4) at t_k.
+  void shift_ahead(const double* yd, double* yd_ahead) const noexcept {
+    const double hh = half_dt_;
+    yd_ahead[4] = yd[4];
+    yd_ahead[3] = yd[3] + hh * yd[4];
+    yd_ahead[2] = yd[2] + hh * (yd[3] + 0.5 * hh * yd[4]);
+    yd_ahead[1] = yd[1] + hh * (yd[2] + 0.5 * hh * (yd[3] + hh / 3.0 * yd[4]));
+    yd_ahead[0] = yd[0] + hh * (yd[1] + 0.5 * hh * (yd[2] + hh / 3.0 * (yd[3] + 0.25 * hh * yd[4])));
+  }
+
+  // 2. and 4.: the observer and the regression filters advance to sample k (or start on it); returns
+  // the regressor phi of 4.
+  Vec4 advance_filters(double y, double e) noexcept {
+    const double sy = std::sin(y);
+    if (first_) {
+      // observer: the measured error, nothing else known; regression filters at rest (u = 0)
+      eps_.setZero();
+      eps_(0) = e;
+      fx_.setZero();
+      fx_(0, 0) = y;
+      fx_(0, 1) = sy;
+    } else {
+      ObserverDisc blend;
+      const ObserverDisc& o = current_observer(&blend);
+      eps_ = (o.phi * eps_).eval() + o.g0l * e_prev_ + o.g1l * (e - e_prev_) + o.g0e4 * w_prev_;
+      const Eigen::Matrix<double, 1, 3> w(y_prev_, s_prev_, u_prev_);
+      const Eigen::Matrix<double, 1, 3> dw(y - y_prev_, sy - s_prev_, 0.0);
+      fx_ = (fphi_ * fx_).eval() + fg0_ * w + fg1_ * dw;
+    }
+    e_prev_ = e;
+    y_prev_ = y;
+    s_prev_ = sy;
+    return Vec4(fx_(2, 0), fx_(2, 1), fx_(0, 1), lam4_ * y - fc_.dot(fx_.col(0)));
+  }
+
+  // 4. and 9.: the least-squares update on phi, its projection, and the feedback model theta_c
+  // (followed during the window, committed by the information gate).
+  void update_estimate(const Vec4& phi) noexcept {
+    if (k_ <= k_ident_) {
+      // identification window: [theta, nu] with the filters' free response psi (4.)
+      const double lt = lam_h_ * static_cast<double>(k_);
+      const double ex = std::exp(-lt);
+      Vec8 phi8;
+      phi8 << phi, ex, ex * lt, ex * lt * lt * 0.5, ex * lt * lt * lt * (1.0 / 6.0);
+      Vec8 dx;
+      if (ls_update(fx_(0, 2) - theta_ls_.dot(phi) - nu_.dot(phi8.tail<4>()), phi8, &p_, &dx)) {
+        theta_ls_ += dx.head<4>();
+        nu_ += dx.tail<4>();
+      }
+      if (k_ == k_ident_) p4_ = p_.topLeftCorner<4, 4>();  // nu is dropped: theta's block goes on alone
+    } else {
+      Vec4 dx;
+      if (ls_update(fx_(0, 2) - theta_ls_.dot(phi), phi, &p4_, &dx)) {
+        theta_ls_ += dx;
+        const double tr = p4_.trace();
+        if (tr > p_trace_max_) p4_ *= p_trace_max_ / tr;
+      }
+    }
+    theta_hat_ = theta_ls_.cwiseMax(config_.theta_min).cwiseMin(config_.theta_max);
+    if (theta_hat_ != theta_ls_) flags_ |= kFlagProjection;
+    // the feedback model follows the estimate during the identification window while the data
+    // determine it (3., 9.), and is committed at the first determined sample after the window
+    if (k_ >= k_schedule_ && k_ <= k_ident_ && information_ratio(false) <= kFollowRatio)
+      theta_fb_ = theta_hat_;
+    if (k_ > k_ident_ && k_commit_ == kNotCommitted && information_ratio() <= kGateRatio) {
+      theta_fb_ = theta_hat_;
+      k_commit_ = k_;
+      rung_ = 0;  // the supervisor's cause, an undetermined feedback model, is gone
+      sat_count_ = 0;
+    }
+  }
+
+  // 5., 7. and 8.: the feedback k . eps^[1..4] with the gains of this sample.
+  double feedback(double u_ff, double model, double th4) const noexcept {
+    // feedback gains: robust until the end of the identification window, then blended to the
+    // identified ones over k_blend samples (7.), those interpolated by rho toward the
+    // rejecting ones (8.); on top, the start-up ones until k_start_end, then blended to those
+    // over k_blend samples (5.)
+    Vec4 kfb = kfb_robust_;
+    if (k_ > k_commit_) {
+      const Vec4 kid = rho_ > 0.0 ? Vec4(kfb_ident_ + rho_ * (kfb_reject_ - kfb_ident_)) : kfb_ident_;
+      const double r = k_ < k_commit_ + k_blend_
+                           ? static_cast<double>(k_ - k_commit_) / static_cast<double>(k_blend_)
+                           : 1.0;
+      kfb += r * (kid - kfb_robust_);
+    }
+    double fb = kfb.dot(eps_.head<4>());
+    if (k_ < k_start_end_ + k_blend_) {
+      const double r =
+          k_ <= k_start_end_ ? 1.0 : static_cast<double>(k_start_end_ + k_blend_ - k_) / static_cast<double>(k_blend_);
+      const double mixed = (kfb + r * (kfb_start_ - kfb)).dot(eps_.head<4>());
+      // the start-up gains only where their command fits the limit (else the others)
+      if (std::abs(u_ff + model - th4 * (mixed + eps_(4))) <= config_.torque_limit) fb = mixed;
+    }
+    return fb;
+  }
+
+  // 6.: the limit-cycle supervisor (after the saturated start).
+  void supervise(double command, double applied, double u_ff) noexcept {
+    const double limit = config_.torque_limit;
+    if (applied != command) {
+      calm_ = 0;
+      const int sign = command > 0.0 ? 1 : -1;
+      // saturated at the opposite limit: one alternation (not where the reference itself asks for more)
+      if (sign == -last_sat_sign_ && std::abs(u_ff) <= limit) ++sat_count_;
+      last_sat_sign_ = sign;
+      if (sat_count_ >= kMinAlternations) {  // a limit cycle: one rung down at once
+        if (rung_ < kRungs - 1) ++rung_;
+        sat_count_ = 0;
+      }
+    } else if (rung_ > 0 && ++calm_ >= k_calm_) {  // calm again: one rung back (no latching)
+      --rung_;
+      calm_ = 0;
+    }
+    if (k_ % k_window_ == 0) sat_count_ = 0;
+  }
+
   ControllerConfig config_{};
   struct ObserverDisc {  // exact discretization of the observer (see configure)
     Mat5 phi = Mat5::Identity();

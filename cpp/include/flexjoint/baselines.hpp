@@ -162,23 +162,30 @@ class DscT {
   /// Errors [e1, e2, e3, e4] of the last step.
   const Vec4T<S>& errors() const noexcept { return e_; }
 
-  /// Size of the flat state of get_state / set_state:
-  /// [first, 3 x (filter value, filter input), e (4)].
+  /// Offsets of the flat state of get_state / set_state.
   /// (After a long measurement gap the filters restart: reset().)
-  static constexpr int kStateSize = 11;
+  enum : int {
+    kOffFirst = 0,    ///< 0 / 1
+    kOffFilters = 1,  ///< 3 x (filter value, filter input)
+    kOffErrors = 7,   ///< 4: e1..e4
+    kStateSize = 11
+  };
   void get_state(double* v) const noexcept {
-    v[0] = first_ ? 1.0 : 0.0;
+    v[kOffFirst] = first_ ? 1.0 : 0.0;
     for (int i = 0; i < 3; ++i) {
-      v[1 + 2 * i] = static_cast<double>(filters_[i].value());
-      v[2 + 2 * i] = static_cast<double>(filters_[i].last_input());
+      v[kOffFilters + 2 * i] = static_cast<double>(filters_[i].value());
+      v[kOffFilters + 2 * i + 1] = static_cast<double>(filters_[i].last_input());
     }
-    for (int i = 0; i < 4; ++i) v[7 + i] = static_cast<double>(e_(i));
+    for (int i = 0; i < 4; ++i) v[kOffErrors + i] = static_cast<double>(e_(i));
   }
   void set_state(const double* v) noexcept {
-    first_ = v[0] != 0.0;
-    for (int i = 0; i < 3; ++i) filters_[i].set_state(static_cast<S>(v[1 + 2 * i]), static_cast<S>(v[2 + 2 * i]));
-    for (int i = 0; i < 4; ++i) e_(i) = static_cast<S>(v[7 + i]);
+    first_ = v[kOffFirst] != 0.0;
+    for (int i = 0; i < 3; ++i)
+      filters_[i].set_state(static_cast<S>(v[kOffFilters + 2 * i]), static_cast<S>(v[kOffFilters + 2 * i + 1]));
+    for (int i = 0; i < 4; ++i) e_(i) = static_cast<S>(v[kOffErrors + i]);
   }
+  /// The boolean of a flat state is 0 or 1.
+  static bool state_valid(const double* v) noexcept { return v[kOffFirst] == 0.0 || v[kOffFirst] == 1.0; }
 
  private:
   Vec4T<S> gains_ = Vec4T<S>(S(10), S(9), S(6), S(4));

@@ -222,7 +222,7 @@ struct DscKind {
   }
   void get_state(double* v) const noexcept { law.get_state(v); }
   void set_state(const double* v) noexcept { law.set_state(v); }
-  static bool state_valid(const double* v) noexcept { return v[0] == 0.0 || v[0] == 1.0; }
+  static bool state_valid(const double* v) noexcept { return Dsc::state_valid(v); }
 };
 
 struct AdscKind {
@@ -247,12 +247,7 @@ struct AdscKind {
   }
   void get_state(double* v) const noexcept { law.get_state(v); }
   void set_state(const double* v) noexcept { law.set_state(v); }
-  static bool state_valid(const double* v) noexcept {
-    const double flags = v[34];
-    return (v[35] == 0.0 || v[35] == 1.0) && (v[36] == 0.0 || v[36] == 1.0) && (v[43] == 0.0 || v[43] == 1.0) &&
-           flags >= 0.0 && flags <= 3.0 &&
-           flags == std::floor(flags);
-  }
+  static bool state_valid(const double* v) noexcept { return Adsc::state_valid(v); }
 };
 
 struct AofKind {
@@ -432,6 +427,105 @@ class Controller {
     return p != nullptr ? p->reading(in) : in.y;
   }
 
+  // The sections of step (see top of file).
+
+  // The measurement guard's verdict on one reading.
+  struct Screening {
+    Vec4 m;          // the reading: the full state, or [the angle the kind reads, 0, 0, 0]
+    bool finite;     // every component the kind reads is finite
+    bool plausible;  // within the jump bound of the last accepted reading
+    bool frozen;     // a frozen-sensor run past controller.frozen_samples while y_d moved
+  };
+
+  // Every reference value the kind reads is finite.
+  bool reference_finite(const ControllerInput& in) const noexcept {
+    const int order = reference_order();
+    for (int m = 0; m <= order; ++m)
+      if (!std::isfinite(in.yd[m])) return false;
+    return true;
+  }
+
+  // Finiteness, the jump bound and the frozen-sensor detector (which counts the run here).
+  Screening screen(const ControllerInput& in) noexcept {
+    const bool full = reads_full_state();
+    const double reading = kind() == ControllerKind::dob ? dob_reading(in) : in.y;  // the angle the kind reads
+    Screening r{full ? in.x : Vec4(reading, 0.0, 0.0, 0.0), false, true, false};
+    const Vec4& m = r.m;
+    r.finite = full ? m.allFinite() : std::isfinite(reading);
+    if (r.finite && have_last_ && !(full && setup_.full_state_is_exact)) {
+      const double allowed = bound_ * (static_cast<double>(rejections_) + 1.0);
+      r.plausible = std::fabs(m(0) - last_(0)) <= allowed && (!full || std::fabs(m(2) - last_(2)) <= allowed);
+    }
+    // Frozen-sensor run: readings bit-identical to the last accepted one.
+    // (Not counted when the detector is off, so a loop at rest has a fixed point.)
+    const bool same = setup_.controller.frozen_samples > 0 && r.finite && have_last_ &&
+                      (full ? m == last_ : m(0) == last_(0));
+    if (same) {
+      if (frozen_run_ == 0) {
+        frozen_yd_ = in.yd[0];
+        frozen_u_ = u_;  // the torque applied before the run began
+      }
+      if (frozen_run_ < std::numeric_limits<std::int32_t>::max()) ++frozen_run_;
+    } else {
+      frozen_run_ = 0;
+    }
+    const std::int32_t frozen_limit = setup_.controller.frozen_samples;
+    r.frozen = same && frozen_limit > 0 && frozen_run_ > frozen_limit &&
+               std::fabs(in.yd[0] - frozen_yd_) > setup_.controller.frozen_reference_change;
+    return r;
+  }
+
+  // A rejected reading: the law holds u (a frozen run: the torque from before it).
+  Status reject(bool frozen, ControllerOutput* out) noexcept {
+    if (rejections_ < std::numeric_limits<std::int32_t>::max()) ++rejections_;
+    if (frozen) u_ = frozen_u_;
+    if (have_last_) dispatch(*this, kind(), [&](auto& impl) noexcept { impl.hold(u_); });
+    flags_ = frozen ? kFlagRejected | kFlagFrozen : kFlagRejected;
+    status_ = Status::measurement_rejected;
+    write(out);
+    return status_;
+  }
+
+  // An accepted reading: the filters restart after a long gap, the law steps, the limit applies.
+  Status accept(const ControllerInput& in, const Screening& r, ControllerOutput* out) noexcept {
+    const ControllerKind k = kind();
+    std::int32_t flags = r.plausible && !r.frozen ? std::int32_t{0} : std::int32_t{kFlagReacquired};  // long on arm-none-eabi
+    if (have_last_ && rejections_ >= long_gap_) {
+      // A long gap: the filters' held-y extrapolation is stale. Restart them
+      // at rest on this reading (theta_hat kept).
+      dispatch(*this, k, [](auto& impl) noexcept { impl.restart(); });
+      flags |= kFlagRestarted;
+    }
+    rejections_ = 0;
+    last_ = r.m;
+    have_last_ = true;
+    double u = 0.0;
+    bool clamps_itself = false;
+    Status s = dispatch(*this, k, [&](auto& impl) noexcept -> Status {
+      clamps_itself = std::remove_reference_t<decltype(impl)>::kClampsItself;
+      return impl.step(in, &u);
+    });
+    if (s == Status::ok) {
+      if (clamps_itself) {
+        flags |= dispatch(*this, k, [](auto& impl) noexcept { return impl.flags(); });
+      } else {
+        const double limit = setup_.controller.torque_limit;
+        if (u > limit || u < -limit) {
+          u = u > limit ? limit : -limit;
+          flags |= kFlagSaturated;
+        }
+      }
+    } else {
+      u = 0.0;
+    }
+    u_ = u;
+    flags_ = flags;
+    status_ = s;
+    write(out);
+    return s;
+  }
+
+
   // Makes the variant hold kind k (a default-constructed adapter when it
   // held another kind; kept as it is when it holds k).
   void select(ControllerKind k) noexcept {
@@ -462,8 +556,21 @@ class Controller {
     kFlagReducedBandwidth = flag::reduced_bandwidth  ///< lqg: the saturation supervisor runs a lower rung; aof: the limit-cycle supervisor
   };
 
-  /// Doubles of the common part of the flat state (see get_state).
-  static constexpr int kCommonStateSize = 13;
+  /// Offsets of the common part of the flat state (see get_state); the kind's own state follows at
+  /// kCommonStateSize.
+  enum : int {
+    kOffKind = 0,
+    kOffHaveLast = 1,    ///< 0 / 1
+    kOffLast = 2,        ///< 4: the last accepted measurement
+    kOffRejections = 6,  ///< consecutive rejected samples
+    kOffU = 7,
+    kOffFlags = 8,       ///< [0, 127]
+    kOffStatus = 9,      ///< ok, measurement_rejected or controller_fault
+    kOffFrozenRun = 10,  ///< frozen run length
+    kOffFrozenYd = 11,   ///< y_d at its start
+    kOffFrozenU = 12,    ///< u at its start
+    kCommonStateSize = 13
+  };
   /// A gap of at least this long (rounded up to samples) restarts the filters.
   static constexpr double kLongGap = 0.1;
   /// Largest state_size() of any kind.
@@ -526,86 +633,18 @@ class Controller {
   /// call is rejected: nothing changes, out->u = the held u). out may be null.
   /// Real-time safe: noexcept, no allocation, O(1).
   Status step(const ControllerInput& in, ControllerOutput* out) noexcept {
-    const ControllerKind k = kind();
-    const int order = reference_order();
-    for (int m = 0; m <= order; ++m) {
-      if (!std::isfinite(in.yd[m])) {
-        if (out != nullptr) {
-          out->u = u_;
-          out->flags = 0;
-          out->status = Status::not_finite;
-        }
-        return Status::not_finite;
+    if (!reference_finite(in)) {
+      if (out != nullptr) {
+        out->u = u_;
+        out->flags = 0;
+        out->status = Status::not_finite;
       }
+      return Status::not_finite;
     }
-    const bool full = reads_full_state();
-    const double reading = k == ControllerKind::dob ? dob_reading(in) : in.y;  // the angle the kind reads
-    const Vec4 m = full ? in.x : Vec4(reading, 0.0, 0.0, 0.0);
-    const bool finite = full ? m.allFinite() : std::isfinite(reading);
-    bool plausible = true;
-    if (finite && have_last_ && !(full && setup_.full_state_is_exact)) {
-      const double allowed = bound_ * (static_cast<double>(rejections_) + 1.0);
-      plausible = std::fabs(m(0) - last_(0)) <= allowed && (!full || std::fabs(m(2) - last_(2)) <= allowed);
-    }
-    // Frozen-sensor run: readings bit-identical to the last accepted one.
-    // (Not counted when the detector is off, so a loop at rest has a fixed point.)
-    const bool same = setup_.controller.frozen_samples > 0 && finite && have_last_ &&
-                      (full ? m == last_ : m(0) == last_(0));
-    if (same) {
-      if (frozen_run_ == 0) {
-        frozen_yd_ = in.yd[0];
-        frozen_u_ = u_;  // the torque applied before the run began
-      }
-      if (frozen_run_ < std::numeric_limits<std::int32_t>::max()) ++frozen_run_;
-    } else {
-      frozen_run_ = 0;
-    }
-    const std::int32_t frozen_limit = setup_.controller.frozen_samples;
-    const bool frozen = same && frozen_limit > 0 && frozen_run_ > frozen_limit &&
-                        std::fabs(in.yd[0] - frozen_yd_) > setup_.controller.frozen_reference_change;
-    if (!finite || ((!plausible || frozen) && rejections_ < setup_.controller.max_rejections)) {
-      if (rejections_ < std::numeric_limits<std::int32_t>::max()) ++rejections_;
-      if (frozen) u_ = frozen_u_;
-      if (have_last_) dispatch(*this, k, [&](auto& impl) noexcept { impl.hold(u_); });
-      flags_ = frozen ? kFlagRejected | kFlagFrozen : kFlagRejected;
-      status_ = Status::measurement_rejected;
-      write(out);
-      return status_;
-    }
-    std::int32_t flags = plausible && !frozen ? std::int32_t{0} : std::int32_t{kFlagReacquired};  // long on arm-none-eabi
-    if (have_last_ && rejections_ >= long_gap_) {
-      // A long gap: the filters' held-y extrapolation is stale. Restart them
-      // at rest on this reading (theta_hat kept).
-      dispatch(*this, k, [](auto& impl) noexcept { impl.restart(); });
-      flags |= kFlagRestarted;
-    }
-    rejections_ = 0;
-    last_ = m;
-    have_last_ = true;
-    double u = 0.0;
-    bool clamps_itself = false;
-    Status s = dispatch(*this, k, [&](auto& impl) noexcept -> Status {
-      clamps_itself = std::remove_reference_t<decltype(impl)>::kClampsItself;
-      return impl.step(in, &u);
-    });
-    if (s == Status::ok) {
-      if (clamps_itself) {
-        flags |= dispatch(*this, k, [](auto& impl) noexcept { return impl.flags(); });
-      } else {
-        const double limit = setup_.controller.torque_limit;
-        if (u > limit || u < -limit) {
-          u = u > limit ? limit : -limit;
-          flags |= kFlagSaturated;
-        }
-      }
-    } else {
-      u = 0.0;
-    }
-    u_ = u;
-    flags_ = flags;
-    status_ = s;
-    write(out);
-    return s;
+    const Screening r = screen(in);
+    if (!r.finite || ((!r.plausible || r.frozen) && rejections_ < setup_.controller.max_rejections))
+      return reject(r.frozen, out);
+    return accept(in, r, out);
   }
 
   /// theta_hat, z_hat and the surfaces of the last step into *out.
@@ -624,16 +663,16 @@ class Controller {
   /// [kind, have_last, last measurement (4), rejections, u, flags, status,
   ///  frozen run length, y_d and u at its start, the kind's state]. set_state(get_state()) continues bit-identically.
   void get_state(double* v) const noexcept {
-    v[0] = static_cast<double>(kind());
-    v[1] = have_last_ ? 1.0 : 0.0;
-    for (int i = 0; i < 4; ++i) v[2 + i] = last_(i);
-    v[6] = static_cast<double>(rejections_);
-    v[7] = u_;
-    v[8] = static_cast<double>(flags_);
-    v[9] = static_cast<double>(status_);
-    v[10] = static_cast<double>(frozen_run_);
-    v[11] = frozen_yd_;
-    v[12] = frozen_u_;
+    v[kOffKind] = static_cast<double>(kind());
+    v[kOffHaveLast] = have_last_ ? 1.0 : 0.0;
+    for (int i = 0; i < 4; ++i) v[kOffLast + i] = last_(i);
+    v[kOffRejections] = static_cast<double>(rejections_);
+    v[kOffU] = u_;
+    v[kOffFlags] = static_cast<double>(flags_);
+    v[kOffStatus] = static_cast<double>(status_);
+    v[kOffFrozenRun] = static_cast<double>(frozen_run_);
+    v[kOffFrozenYd] = frozen_yd_;
+    v[kOffFrozenU] = frozen_u_;
     dispatch(*this, kind(), [&](const auto& impl) noexcept { impl.get_state(v + kCommonStateSize); });
   }
 
@@ -648,31 +687,31 @@ class Controller {
       if (!std::isfinite(v[i]))
         return fail(diag, Status::not_finite, "controller state[%d] is not finite (got %g)", i, v[i]);
     }
-    if (v[0] != static_cast<double>(kind()))
-      return fail(diag, Status::bad_kind, "controller state: saved for kind %g, the controller is %s", v[0],
+    if (v[kOffKind] != static_cast<double>(kind()))
+      return fail(diag, Status::bad_kind, "controller state: saved for kind %g, the controller is %s", v[kOffKind],
                   controller_kind_name(kind()));
-    const bool common_ok = (v[1] == 0.0 || v[1] == 1.0) && v[6] >= 0.0 && v[6] == std::floor(v[6]) &&
-                           v[6] <= static_cast<double>(std::numeric_limits<std::int32_t>::max()) &&
-                           v[8] >= 0.0 && v[8] <= 127.0 && v[8] == std::floor(v[8]) && v[10] >= 0.0 &&
-                           v[10] == std::floor(v[10]) &&
-                           v[10] <= static_cast<double>(std::numeric_limits<std::int32_t>::max()) &&
-                           (v[9] == 0.0 || v[9] == static_cast<double>(Status::measurement_rejected) ||
-                            v[9] == static_cast<double>(Status::controller_fault));
+    constexpr double kInt32Max = static_cast<double>(std::numeric_limits<std::int32_t>::max());
+    auto count = [](double x, double top) noexcept { return x >= 0.0 && x == std::floor(x) && x <= top; };
+    const double status = v[kOffStatus];
+    const bool common_ok = (v[kOffHaveLast] == 0.0 || v[kOffHaveLast] == 1.0) && count(v[kOffRejections], kInt32Max) &&
+                           count(v[kOffFlags], 127.0) && count(v[kOffFrozenRun], kInt32Max) &&
+                           (status == 0.0 || status == static_cast<double>(Status::measurement_rejected) ||
+                            status == static_cast<double>(Status::controller_fault));
     const bool kind_ok = dispatch(*this, kind(), [&](const auto& impl) noexcept {
       return std::remove_reference_t<decltype(impl)>::state_valid(v + kCommonStateSize);
     });
     if (!common_ok || !kind_ok)
       return fail(diag, Status::out_of_range,
                   "controller state: a flag, counter or boolean entry is out of range (not from get_state?)");
-    have_last_ = v[1] != 0.0;
-    for (int i = 0; i < 4; ++i) last_(i) = v[2 + i];
-    rejections_ = static_cast<std::int32_t>(v[6]);
-    u_ = v[7];
-    flags_ = static_cast<std::int32_t>(v[8]);
-    status_ = static_cast<Status>(static_cast<std::int32_t>(v[9]));
-    frozen_run_ = static_cast<std::int32_t>(v[10]);
-    frozen_yd_ = v[11];
-    frozen_u_ = v[12];
+    have_last_ = v[kOffHaveLast] != 0.0;
+    for (int i = 0; i < 4; ++i) last_(i) = v[kOffLast + i];
+    rejections_ = static_cast<std::int32_t>(v[kOffRejections]);
+    u_ = v[kOffU];
+    flags_ = static_cast<std::int32_t>(v[kOffFlags]);
+    status_ = static_cast<Status>(static_cast<std::int32_t>(status));
+    frozen_run_ = static_cast<std::int32_t>(v[kOffFrozenRun]);
+    frozen_yd_ = v[kOffFrozenYd];
+    frozen_u_ = v[kOffFrozenU];
     dispatch(*this, kind(), [&](auto& impl) noexcept { impl.set_state(v + kCommonStateSize); });
     return Status::ok;
   }

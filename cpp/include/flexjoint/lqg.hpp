@@ -142,8 +142,17 @@ class Lqg {
   static constexpr double kPi = 3.141592653589793;
   /// Bits of flags().
   enum : std::int32_t { kFlagSaturated = flag::saturated, kFlagReducedBandwidth = flag::reduced_bandwidth };
-  /// Doubles of get_state: xi (5), u_prev, rung, calm, first, flags, e (4).
-  static constexpr int kStateSize = 14;
+  /// Offsets of the flat state of get_state / set_state.
+  enum : int {
+    kOffXi = 0,      ///< 5: [q1, q1', q2, q2', d] estimate
+    kOffUPrev = 5,
+    kOffRung = 6,    ///< supervisor rung, < kRungs
+    kOffCalm = 7,    ///< samples without saturation on this rung
+    kOffFirst = 8,   ///< 0 / 1
+    kOffFlags = 9,
+    kOffError = 10,  ///< 4: x_hat - x_d of the last step
+    kStateSize = 14
+  };
 
   /// Validates (kind is ignored), computes the discretization and every gain;
   /// on failure nothing changes. `model` = the nominal plant the controller
@@ -327,30 +336,31 @@ class Lqg {
 
   /// The changing state as kStateSize doubles (set_state(get_state()) continues bit-identically).
   void get_state(double* v) const noexcept {
-    for (int i = 0; i < 5; ++i) v[i] = xi_(i);
-    v[5] = u_prev_;
-    v[6] = rung_;
-    v[7] = calm_;
-    v[8] = first_ ? 1.0 : 0.0;
-    v[9] = flags_;
-    for (int i = 0; i < 4; ++i) v[10 + i] = err_(i);
+    for (int i = 0; i < 5; ++i) v[kOffXi + i] = xi_(i);
+    v[kOffUPrev] = u_prev_;
+    v[kOffRung] = rung_;
+    v[kOffCalm] = calm_;
+    v[kOffFirst] = first_ ? 1.0 : 0.0;
+    v[kOffFlags] = flags_;
+    for (int i = 0; i < 4; ++i) v[kOffError + i] = err_(i);
   }
   void set_state(const double* v) noexcept {
-    for (int i = 0; i < 5; ++i) xi_(i) = v[i];
-    u_prev_ = v[5];
-    rung_ = static_cast<int>(v[6]);
-    calm_ = static_cast<std::int32_t>(v[7]);
-    first_ = v[8] != 0.0;
-    flags_ = static_cast<std::int32_t>(v[9]);
-    for (int i = 0; i < 4; ++i) err_(i) = v[10 + i];
+    for (int i = 0; i < 5; ++i) xi_(i) = v[kOffXi + i];
+    u_prev_ = v[kOffUPrev];
+    rung_ = static_cast<int>(v[kOffRung]);
+    calm_ = static_cast<std::int32_t>(v[kOffCalm]);
+    first_ = v[kOffFirst] != 0.0;
+    flags_ = static_cast<std::int32_t>(v[kOffFlags]);
+    for (int i = 0; i < 4; ++i) err_(i) = v[kOffError + i];
   }
   /// The counters and booleans of a flat state are in range.
   static bool state_valid(const double* v) noexcept {
-    const bool rung_ok = v[6] >= 0.0 && v[6] < kRungs && v[6] == std::floor(v[6]);
-    const bool calm_ok = v[7] >= 0.0 && v[7] <= 2147483647.0 && v[7] == std::floor(v[7]);
-    const bool first_ok = v[8] == 0.0 || v[8] == 1.0;
-    const bool flags_ok = v[9] == 0.0 || v[9] == kFlagSaturated || v[9] == kFlagReducedBandwidth ||
-                          v[9] == (kFlagSaturated | kFlagReducedBandwidth);
+    const double rung = v[kOffRung], calm = v[kOffCalm], first = v[kOffFirst], flags = v[kOffFlags];
+    const bool rung_ok = rung >= 0.0 && rung < kRungs && rung == std::floor(rung);
+    const bool calm_ok = calm >= 0.0 && calm <= 2147483647.0 && calm == std::floor(calm);
+    const bool first_ok = first == 0.0 || first == 1.0;
+    const bool flags_ok = flags == 0.0 || flags == kFlagSaturated || flags == kFlagReducedBandwidth ||
+                          flags == (kFlagSaturated | kFlagReducedBandwidth);
     return rung_ok && calm_ok && first_ok && flags_ok;
   }
 
