@@ -1,6 +1,7 @@
 """Loader of the flexjoint shared library and every ctypes prototype.
 
-This is the only module that touches ctypes. Each C function is declared
+This is the only module that touches ctypes (the others call it through
+the helpers at its end: array_ptr, struct_args, create, call_out). Each C function is declared
 here with argtypes and restype; `check` turns every non-zero status into a
 `FlexjointError` carrying the C message.
 
@@ -633,6 +634,56 @@ def bind_ctrl_step(handle, inp: "CtrlInput", out: "CtrlOutput"):
     args = (handle, ctypes.byref(inp), ctypes.sizeof(inp), ctypes.byref(out), ctypes.sizeof(out))
     step = fj_ctrl_step
     return lambda: step(*args)
+
+
+# -- calling helpers: what the other modules use instead of ctypes (this module owns it) ------------
+_CTYPE_OF_DTYPE = {"float64": c_double, "int32": c_int32}
+
+
+def array_ptr(a, ctype=None):
+    """A pointer to a C-contiguous NumPy array's data, typed by its dtype (float64: double*, int32:
+    int32_t*) or by `ctype`; None for None (NULL)."""
+    if a is None:
+        return None
+    if ctype is None:
+        ctype = _CTYPE_OF_DTYPE.get(a.dtype.name)
+        if ctype is None:
+            raise TypeError(f"array_ptr: no C type for dtype {a.dtype.name} (float64 or int32)")
+    return a.ctypes.data_as(POINTER(ctype))
+
+
+def struct_args(struct) -> tuple:
+    """(&struct, sizeof struct): the pair every C function taking a struct with its size expects."""
+    return ctypes.byref(struct), ctypes.sizeof(struct)
+
+
+def create(fn, buffer, handle_type=c_void_p) -> tuple[int, object, str]:
+    """fn(cfg, FJ_CONFIG_SIZE, &handle, err, len) of an fj_*_create: (status, handle, the library's
+    message when status != OK, else "")."""
+    handle = handle_type()
+    err = ctypes.create_string_buffer(512)
+    status = fn(buffer, CONFIG_SIZE, ctypes.byref(handle), err, len(err))
+    message = "" if status == OK else (err.value.decode(errors="replace") or status_string(status))
+    return status, handle, message
+
+
+def call_out(fn, *args, ctype=c_double) -> tuple[int, object]:
+    """fn(*args, &out) for a function with one scalar output of type `ctype`: (status, out)."""
+    out = ctype()
+    status = fn(*args, ctypes.byref(out))
+    return status, out.value
+
+
+def fmu_describe_function(path: str):
+    """flexjoint_fmu_describe(int) -> const char* of the FMU binary at `path`, or None when the binary
+    has no such symbol. OSError when it cannot be loaded."""
+    lib = ctypes.CDLL(path)
+    if not hasattr(lib, "flexjoint_fmu_describe"):
+        return None
+    fn = lib.flexjoint_fmu_describe
+    fn.restype = c_char_p
+    fn.argtypes = [ctypes.c_int]
+    return fn
 
 
 def status_string(status: int) -> str:

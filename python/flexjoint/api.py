@@ -2,7 +2,6 @@
 batches) and `simulate(config)` (one batch call for a whole run)."""
 from __future__ import annotations
 
-import ctypes
 import json
 import math
 import numbers
@@ -71,8 +70,8 @@ class Run(dict):
         return not math.isnan(self["diverged_at"])
 
 
-def _ptr(a: np.ndarray, ctype=ctypes.c_double):
-    return a.ctypes.data_as(ctypes.POINTER(ctype))
+def _ptr(a: np.ndarray):
+    return _lib.array_ptr(a)
 
 
 class Simulation(_lib.HandleOwner):
@@ -99,11 +98,9 @@ class Simulation(_lib.HandleOwner):
                               "replace the sine reference)", _lib.ERR_BAD_KIND)
         self.reference_samples = None
         cfg = self.config.to_c()
-        handle = _lib.SimHandle()
-        err = ctypes.create_string_buffer(512)
-        status = _lib.fj_sim_create(cfg.buffer, _lib.CONFIG_SIZE, ctypes.byref(handle), err, len(err))
+        status, handle, message = _lib.create(_lib.fj_sim_create, cfg.buffer, _lib.SimHandle)
         if status != _lib.OK:
-            raise FlexjointError(err.value.decode() or _lib.status_string(status), status)
+            raise FlexjointError(message, status)
         self._handle = handle
         self._finalizer = weakref.finalize(self, _lib.fj_sim_destroy, handle)
         self._sample = _lib.Sample()
@@ -143,15 +140,15 @@ class Simulation(_lib.HandleOwner):
 
     @property
     def time(self) -> float:
-        t = ctypes.c_double()
-        _lib.check(_lib.fj_sim_time(self.handle, ctypes.byref(t)), self.handle)
-        return t.value
+        status, t = _lib.call_out(_lib.fj_sim_time, self.handle)
+        _lib.check(status, self.handle)
+        return t
 
     @property
     def stopped_at(self) -> float:
-        t = ctypes.c_double()
-        _lib.check(_lib.fj_sim_stopped_at(self.handle, ctypes.byref(t)), self.handle)
-        return t.value
+        status, t = _lib.call_out(_lib.fj_sim_stopped_at, self.handle)
+        _lib.check(status, self.handle)
+        return t
 
     # -- changes during a run -----------------------------------------------------
     def set_plant_params(self, I: float, J: float, K: float, Mgl: float) -> None:
@@ -176,7 +173,7 @@ class Simulation(_lib.HandleOwner):
         """One sample (one ctypes call). Raises FlexjointError when the run
         stops (status diverged / controller_fault) or has stopped."""
         s = self._sample
-        status = _lib.fj_sim_step(self.handle, ctypes.byref(s), ctypes.sizeof(s))
+        status = _lib.fj_sim_step(self.handle, *_lib.struct_args(s))
         _lib.check(status, self.handle, "step")
         return {o.name: (np.array(getattr(s, o.name)[:]) if o.cols > 1 else getattr(s, o.name))
                 for o in _SAMPLE_FIELDS}
@@ -184,7 +181,7 @@ class Simulation(_lib.HandleOwner):
     def step_u(self) -> float:
         """One sample, returning only u (the cheapest per-step call)."""
         s = self._sample
-        _lib.check(_lib.fj_sim_step(self.handle, ctypes.byref(s), ctypes.sizeof(s)), self.handle, "step")
+        _lib.check(_lib.fj_sim_step(self.handle, *_lib.struct_args(s)), self.handle, "step")
         return s.u
 
     def run(self, n_steps: int) -> Run:
@@ -222,11 +219,10 @@ class Simulation(_lib.HandleOwner):
     def _batch(self, out: dict, n: int, b=None) -> tuple[int, int]:
         if b is None:
             b = _run_buffers(out)
-        n_valid = ctypes.c_size_t()
-        status = _lib.fj_sim_run(self.handle, n, ctypes.byref(b), ctypes.sizeof(b), ctypes.byref(n_valid))
+        status, n_valid = _lib.call_out(_lib.fj_sim_run, self.handle, n, *_lib.struct_args(b), ctype=_lib.c_size_t)
         if status < 0:
             _lib.check(status, self.handle, "run")
-        return status, int(n_valid.value)
+        return status, int(n_valid)
 
     def _strided(self, out: dict, n: int, every: int) -> tuple[int, int]:
         """Keep samples 0, every, 2 every, ... of n, stepping CHUNK_SAMPLES at a time."""
@@ -263,7 +259,7 @@ def _run_buffers(out: dict):
     b = _lib.RunBuffers()
     for name in RUN_FIELDS:
         a = out[name]
-        setattr(b, name, _ptr(a, ctypes.c_int32 if name in _INT_FIELDS else ctypes.c_double))
+        setattr(b, name, _lib.array_ptr(a, _lib.c_int32 if name in _INT_FIELDS else _lib.c_double))
         setattr(b, name + "_len", a.size)
     return b
 

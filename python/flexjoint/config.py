@@ -10,7 +10,6 @@ are the C library's, whose messages name the same keys.
 from __future__ import annotations
 
 import copy
-import ctypes
 import json
 import math
 import numbers
@@ -457,7 +456,7 @@ def theta_bounds_from_ranges(ranges: dict) -> list[list[float]]:
     parameters), so its box follows from boxes of I, J, K, Mgl."""
     r = np.ascontiguousarray([x for n in ("I", "J", "K", "Mgl") for x in ranges[n]], dtype=np.float64)
     box = np.empty(8)
-    status = _lib.fj_theta_box(r.ctypes.data_as(_lib._DP), 8, box.ctypes.data_as(_lib._DP), 8)
+    status = _lib.fj_theta_box(_lib.array_ptr(r), 8, _lib.array_ptr(box), 8)
     if status != _lib.OK:
         raise ConfigError(f"controller.parameter_ranges: need 0 < lo <= hi for each of I, J, K (Mgl: 0 <= lo), got "
                           f"{ranges}", status)
@@ -476,11 +475,9 @@ def validate_c(data: dict) -> None:
     """The C library's validation of a resolved configuration (create a
     handle, destroy it): ConfigError with the C message and status."""
     cfg = to_c_struct(data)
-    handle = _lib.SimHandle()
-    err = ctypes.create_string_buffer(512)
-    status = _lib.fj_sim_create(cfg.buffer, _lib.CONFIG_SIZE, ctypes.byref(handle), err, len(err))
+    status, handle, message = _lib.create(_lib.fj_sim_create, cfg.buffer, _lib.SimHandle)
     if status != _lib.OK:
-        raise ConfigError(err.value.decode(errors="replace") or _lib.status_string(status), status)
+        raise ConfigError(message, status)
     _lib.fj_sim_destroy(handle)
 
 

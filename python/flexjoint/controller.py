@@ -16,7 +16,6 @@ flexjoint.h, "controller component", for what happens inside).
 """
 from __future__ import annotations
 
-import ctypes
 import math
 import numbers
 import weakref
@@ -97,8 +96,8 @@ def _check_replay_size(config: Config, n: int, input_bytes: int, what: str) -> N
                           "from its state), or raise simulation.max_output_bytes", _lib.ERR_OUT_OF_RANGE)
 
 
-def _dp(a: np.ndarray | None, ctype=ctypes.c_double):
-    return None if a is None else a.ctypes.data_as(ctypes.POINTER(ctype))
+def _dp(a: np.ndarray | None):
+    return _lib.array_ptr(a)
 
 
 class Controller(_lib.HandleOwner):
@@ -119,11 +118,9 @@ class Controller(_lib.HandleOwner):
     def __init__(self, config: Mapping | Config | None = None):
         self.config = config if isinstance(config, Config) else Config(config)
         cfg = self.config.to_c()  # the same fj_config: the controller reads dt, the nominal plant, controller.*
-        handle = _lib.CtrlHandle()
-        err = ctypes.create_string_buffer(512)
-        status = _lib.fj_ctrl_create(cfg.buffer, _lib.CONFIG_SIZE, ctypes.byref(handle), err, len(err))
+        status, handle, message = _lib.create(_lib.fj_ctrl_create, cfg.buffer, _lib.CtrlHandle)
         if status != _lib.OK:
-            raise ConfigError(err.value.decode() or _lib.status_string(status), status)
+            raise ConfigError(message, status)
         self._handle = handle
         self._finalizer = weakref.finalize(self, _lib.fj_ctrl_destroy, handle)
         self._in = _lib.CtrlInput()
@@ -135,9 +132,9 @@ class Controller(_lib.HandleOwner):
         return _lib.check(status, self.handle, what, last_error=_lib.fj_ctrl_last_error)
 
     def _refresh_kind(self) -> None:
-        order = ctypes.c_int32()
-        self._check(_lib.fj_ctrl_reference_order(self.handle, ctypes.byref(order)), "reference_order")
-        self.reference_order = order.value
+        status, order = _lib.call_out(_lib.fj_ctrl_reference_order, self.handle, ctype=_lib.c_int32)
+        self._check(status, "reference_order")
+        self.reference_order = order
         self.kind = self.config.data["controller"]["kind"]
         self.reads_full_state = self.kind in ("backstepping", "dsc")
 
@@ -169,8 +166,7 @@ class Controller(_lib.HandleOwner):
     def _step(self) -> float:
         # into a second output struct, swapped in only when the step was accepted: a refused step
         # (negative status) leaves u, status, flags and the estimates of the last step as they were
-        status = _lib.fj_ctrl_step(self.handle, ctypes.byref(self._in), ctypes.sizeof(self._in),
-                                   ctypes.byref(self._next), ctypes.sizeof(self._next))
+        status = _lib.fj_ctrl_step(self.handle, *_lib.struct_args(self._in), *_lib.struct_args(self._next))
         if status < 0:
             self._check(status, "step")
         self._out, self._next = self._next, self._out
@@ -258,9 +254,9 @@ class Controller(_lib.HandleOwner):
     # -- state -------------------------------------------------------------------
     @property
     def state_size(self) -> int:
-        n = ctypes.c_size_t()
-        self._check(_lib.fj_ctrl_state_size(self.handle, ctypes.byref(n)), "state_size")
-        return n.value
+        status, n = _lib.call_out(_lib.fj_ctrl_state_size, self.handle, ctype=_lib.c_size_t)
+        self._check(status, "state_size")
+        return n
 
     @property
     def state(self) -> np.ndarray:
@@ -330,10 +326,9 @@ class Controller(_lib.HandleOwner):
         b.x, b.x_len = _dp(x), 0 if x is None else x.size
         b.y_ref, b.y_ref_len, b.y_ref_order = _dp(ref), ref.size, ref.shape[1] - 1
         for o in _lib.CTRL_OUTPUTS:
-            setattr(b, o.name, _dp(out[o.name], o.ctype))
+            setattr(b, o.name, _lib.array_ptr(out[o.name], o.ctype))
             setattr(b, o.name + "_len", out[o.name].size)
-        done = ctypes.c_size_t()
-        status = _lib.fj_ctrl_run(self.handle, n, ctypes.byref(b), ctypes.sizeof(b), ctypes.byref(done))
+        status, _ = _lib.call_out(_lib.fj_ctrl_run, self.handle, n, *_lib.struct_args(b), ctype=_lib.c_size_t)
         if status < 0:
             self._check(status, "replay")
         if n > 0:

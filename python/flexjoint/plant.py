@@ -7,7 +7,6 @@ the readings taken at t_k (quantized, noisy, delayed), then u[k] is held over [t
 """
 from __future__ import annotations
 
-import ctypes
 import weakref
 from dataclasses import dataclass
 from typing import Mapping
@@ -30,7 +29,7 @@ class PlantRun:
 
 
 def _ptr(a: np.ndarray):
-    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+    return _lib.array_ptr(a, _lib.c_double)
 
 
 class Plant(_lib.HandleOwner):
@@ -44,11 +43,9 @@ class Plant(_lib.HandleOwner):
         # plant does not run, e.g. one that cannot read plant.sensors = motor, is no error here).
         self.data = resolve(config)
         cfg = to_c_struct(self.data)
-        handle = _lib.PlantHandle()
-        err = ctypes.create_string_buffer(512)
-        status = _lib.fj_plant_create(cfg.buffer, _lib.CONFIG_SIZE, ctypes.byref(handle), err, len(err))
+        status, handle, message = _lib.create(_lib.fj_plant_create, cfg.buffer, _lib.PlantHandle)
         if status != _lib.OK:
-            raise ConfigError(err.value.decode(errors="replace") or _lib.status_string(status), status)
+            raise ConfigError(message, status)
         self._handle = handle
         self._finalizer = weakref.finalize(self, _lib.fj_plant_destroy, handle)
         self.dt = float(self.data["simulation"]["dt"])
@@ -66,9 +63,9 @@ class Plant(_lib.HandleOwner):
     def state(self) -> tuple[np.ndarray, float]:
         """([q1, q1', q2, q2', tau], t of the next sample)."""
         x = np.empty(5)
-        t = ctypes.c_double()
-        self._check(_lib.fj_plant_state(self.handle, _ptr(x), 5, ctypes.byref(t)), "state")
-        return x, t.value
+        status, t = _lib.call_out(_lib.fj_plant_state, self.handle, _ptr(x), 5)
+        self._check(status, "state")
+        return x, t
 
     def run(self, u) -> PlantRun:
         try:

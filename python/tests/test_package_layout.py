@@ -89,6 +89,26 @@ def test_runtime_imports_only_itself_the_stdlib_and_declared_dependencies():
     assert not bad, "runtime modules import what the installed package does not have:\n" + "\n".join(bad)
 
 
+
+def test_only_lib_touches_ctypes():
+    """One module owns ctypes (style: the loader, the prototypes and the calling helpers are in
+    _lib.py): no other module of the package imports ctypes or uses NumPy's .ctypes bridge; they call
+    _lib.array_ptr / struct_args / create / call_out."""
+    src = _source_package()
+    bad = []
+    for path in sorted(src.rglob("*.py")):
+        if path.name == "_lib.py" and path.parent == src:
+            continue
+        tree = ast.parse(path.read_text(), str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import) and any(a.name.split(".")[0] == "ctypes" for a in node.names):
+                bad.append(f"{path.relative_to(ROOT)}:{node.lineno}: import ctypes")
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "ctypes":
+                bad.append(f"{path.relative_to(ROOT)}:{node.lineno}: from ctypes import")
+            elif isinstance(node, ast.Attribute) and node.attr == "ctypes":
+                bad.append(f"{path.relative_to(ROOT)}:{node.lineno}: .ctypes (NumPy's ctypes bridge)")
+    assert not bad, "ctypes outside _lib.py:\n" + "\n".join(bad)
+
 _BLOCK_EXTRAS = """
 import importlib.abc, sys
 class _Block(importlib.abc.MetaPathFinder):

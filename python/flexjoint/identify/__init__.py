@@ -247,7 +247,6 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
     if sensors == "link":
         lg.q2 = None
     notes = list(lg.notes)
-    fs = 1.0 / lg.dt
     fc = float(bandwidth) if bandwidth is not None else _bandwidth(lg)
     # no excitation: say which
     uu = lg.u[np.isfinite(lg.u)]

@@ -29,7 +29,6 @@ start values; timed ``plant_change`` entries cannot be expressed (export error).
 from __future__ import annotations
 
 import argparse
-import ctypes
 import json
 import math
 import os
@@ -115,17 +114,15 @@ def describe(what: str) -> dict:
         raise ConfigError(f"--what: expected one of {', '.join(MODELS)}, got {what!r}", _lib.ERR_BAD_KIND)
     path = binary_path()
     try:
-        lib = ctypes.CDLL(str(path))
+        describe_fn = _lib.fmu_describe_function(str(path))
     except OSError as exc:
         raise _lib.FlexjointError(f"{_binary_label(path)}: cannot be loaded ({' '.join(str(exc).split())})",
                                   _lib.ERR_ABI_MISMATCH) from None
-    if not hasattr(lib, "flexjoint_fmu_describe"):
+    if describe_fn is None:
         raise _lib.FlexjointError(f"{_binary_label(path)}: is not a flexjoint FMU binary (no flexjoint_fmu_describe); "
                                   "point FLEXJOINT_FMU_BINARY at a built flexjoint_fmu.so, or unset it",
                                   _lib.ERR_ABI_MISMATCH)
-    lib.flexjoint_fmu_describe.restype = ctypes.c_char_p
-    lib.flexjoint_fmu_describe.argtypes = [ctypes.c_int]
-    text = lib.flexjoint_fmu_describe(MODELS[what])
+    text = describe_fn(MODELS[what])
     if text is None:
         raise _lib.FlexjointError(f"the FMU binary {path} has no {what} model", _lib.ERR_BAD_KIND)
     try:

@@ -41,7 +41,7 @@ import csv
 import io
 import math
 import time
-from dataclasses import dataclass, field, asdict
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
 

@@ -33,7 +33,7 @@ from .. import __version__
 from ..api import canonical_params, simulate, x_to_z
 from .claims import TOLERANCE, build_claims
 from ..config import Config, defaults
-from .metrics import DEFINITIONS, practical_metrics, scenario_metrics, settling_time_all, u_hf_rms
+from .metrics import DEFINITIONS, practical_metrics, scenario_metrics, u_hf_rms
 from .theorem import theorem_conditions
 
 TAU_LADDER = (0.2, 0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001)

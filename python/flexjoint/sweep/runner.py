@@ -8,7 +8,6 @@ so threads run the C core in parallel.
 """
 from __future__ import annotations
 
-import ctypes
 import itertools
 import json
 import math
@@ -58,8 +57,7 @@ class _Buffers:
             shape = (n, _WIDTH[name]) if name in _WIDTH else (n,)
             a = np.zeros(shape, dtype=np.int32 if name in _INT_FIELDS else np.float64)  # zeros: prefaulted
             self.arrays[name] = a
-            ctype = ctypes.c_int32 if name in _INT_FIELDS else ctypes.c_double
-            setattr(self.struct, name, a.ctypes.data_as(ctypes.POINTER(ctype)))
+            setattr(self.struct, name, _lib.array_ptr(a, _lib.c_int32 if name in _INT_FIELDS else _lib.c_double))
             setattr(self.struct, name + "_len", a.size)
 
 
@@ -108,23 +106,18 @@ def execute(spec: SweepSpec, prepared, keep_trajectories: bool = False) -> tuple
     if data["simulation"]["log_every"] > 1:
         return _execute_strided(spec, row, data, n, keep_trajectories, t0)
     buf = _buffers(signals_for(spec, keep_trajectories), n)
-    handle = _lib.SimHandle()
-    err = ctypes.create_string_buffer(512)
-    status = _lib.fj_sim_create(c.buffer, _lib.CONFIG_SIZE, ctypes.byref(handle), err, len(err))
+    status, handle, message = _lib.create(_lib.fj_sim_create, c.buffer, _lib.SimHandle)
     if status != _lib.OK:
-        return _failed(spec, row, "config_error", err.value.decode() or _lib.status_string(status), t0), None
+        return _failed(spec, row, "config_error", message, t0), None
     try:
-        n_valid = ctypes.c_size_t()
-        status = _lib.fj_sim_run(handle, n, ctypes.byref(buf.struct), ctypes.sizeof(buf.struct),
-                                 ctypes.byref(n_valid))
-        stop = ctypes.c_double()
-        _lib.fj_sim_stopped_at(handle, ctypes.byref(stop))
+        status, n_valid = _lib.call_out(_lib.fj_sim_run, handle, n, *_lib.struct_args(buf.struct), ctype=_lib.c_size_t)
+        _, stop = _lib.call_out(_lib.fj_sim_stopped_at, handle)
         message = (_lib.fj_sim_last_error(handle) or b"").decode() if status != _lib.OK else ""
     finally:
         _lib.fj_sim_destroy(handle)
     if status < 0:
         return _failed(spec, row, "error", message or _lib.status_string(status), t0), None
-    nv = int(n_valid.value)
+    nv = int(n_valid)
     a = buf.arrays
     stopped = status != _lib.OK
     view = None
@@ -134,7 +127,7 @@ def execute(spec: SweepSpec, prepared, keep_trajectories: bool = False) -> tuple
                        theta_hat=a["theta_hat"][:nv] if "theta_hat" in a else None, config=data)
     row.update(evaluate(spec.metrics, view))
     row["status"] = STATUS_TEXT.get(status, str(status))
-    row["diverged_at"] = float(stop.value) if stopped else math.nan
+    row["diverged_at"] = float(stop) if stopped else math.nan
     row["message"] = message
     traj = None
     if keep_trajectories:
