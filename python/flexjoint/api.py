@@ -74,6 +74,14 @@ def _ptr(a: np.ndarray):
     return _lib.array_ptr(a)
 
 
+def install_reference_samples(handle, samples) -> int:
+    """fj_sim_set_reference_samples(handle, samples' breaks and coefficients): the status (the message is
+    the handle's last error). Simulation.set_reference_samples and the sweep's runs use it."""
+    b, c = samples.breaks, np.ascontiguousarray(samples.coefs)
+    return _lib.fj_sim_set_reference_samples(handle, _ptr(b), b.size, _ptr(c), c.size, samples.degree,
+                                             samples.continuity_tolerance)
+
+
 class Simulation(_lib.HandleOwner):
     """A closed-loop simulation handle.
 
@@ -127,9 +135,7 @@ class Simulation(_lib.HandleOwner):
         if not isinstance(samples, ReferenceSamples):
             raise ConfigError(f"reference_samples must be a flexjoint.ReferenceSamples (got {type(samples).__name__})",
                               _lib.ERR_BAD_KIND)
-        b, c = samples.breaks, np.ascontiguousarray(samples.coefs)
-        status = _lib.fj_sim_set_reference_samples(self.handle, _ptr(b), b.size, _ptr(c), c.size, samples.degree,
-                                                   samples.continuity_tolerance)
+        status = install_reference_samples(self.handle, samples)
         if status != _lib.OK:   # a bad reference is a configuration error, in the library's words
             raise ConfigError((_lib.fj_sim_last_error(self.handle) or b"").decode() or _lib.status_string(status),
                               status)

@@ -164,3 +164,46 @@ def test_command_line_reference_file(tmp_path):
             assert r.returncode == 0, r.stderr
             continue
         assert r.returncode == 2 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_a_sweep_runs_every_row_on_the_samples(tmp_path):
+    """[reference_samples] in a sweep spec: each row is the run simulate gives with the same samples (both
+    the batch path and the log_every > 1 path), the fingerprint holds the samples, bad tables name the key."""
+    from flexjoint.report import metrics as M
+    from flexjoint.sweep.spec import SpecError, parse_spec
+    t, y = move_data()
+    csv = tmp_path / "ref.csv"
+    np.savetxt(csv, np.c_[t, y], delimiter=",", header="t,y_d", comments="")
+    (tmp_path / "spec.toml").write_text(
+        'base = "lqg"\n[set]\n"plant.x0" = [0.0, 0.0, 0.0, 0.0]\n"simulation.duration" = 4.0\n'
+        '[grid]\n"simulation.log_every" = [1, 4]\n"plant.K" = { scale = [0.9, 1.1] }\n'
+        '[reference_samples]\nfile = "ref.csv"\n[metrics]\nmax_abs_error = {}\n')
+    spec = parse_spec(tmp_path / "spec.toml")
+    samples = ReferenceSamples.from_file(csv)
+    rows = fj.sweep(spec, quiet=True).to_pylist()
+    assert len(rows) == 4
+    for r, row in enumerate(rows):
+        assert row["status"] == "ok", row["message"]
+        run = fj.simulate(spec.config(r), reference_samples=samples)
+        assert np.allclose(run["y_ref"], samples.sample(run["t"], 0)[:, 0], rtol=0, atol=1e-12)
+        assert row["max_abs_error"] == M.max_abs_error_after(run["t"], run["x"][:, 0] - run["y_ref"], 0.0)
+    plain = parse_spec({k: v for k, v in spec.source.items() if k != "reference_samples"} | {"base": "lqg"})
+    assert plain.fingerprint() != spec.fingerprint()
+    np.savetxt(csv, np.c_[t, 0.5 * y], delimiter=",", header="t,y_d", comments="")
+    assert parse_spec(tmp_path / "spec.toml").fingerprint() != spec.fingerprint()   # a changed file: another sweep
+    base = {"base": "lqg", "metrics": {"max_abs_error": {}}}
+    for table, words in (({"file": 3}, "reference_samples.file: expected the path"),
+                         ({"file": str(csv), "col": "t"}, "unknown key reference_samples.'col'"),
+                         ({"file": str(tmp_path / "nope.csv")}, "reference_samples: .*No such file"),
+                         ({"file": str(csv), "y": "q"}, r"no column 'q'")):
+        with pytest.raises(SpecError, match=words):
+            parse_spec({**base, "reference_samples": table})
+    with pytest.raises(SpecError, match="must keep reference.kind"):
+        parse_spec({**base, "set": {"reference.max_velocity": 1.0, "reference.kind": "moves",
+                            "reference.move_targets": [1.0]},
+                    "reference_samples": {"file": str(csv)}})
+    short = tmp_path / "short.csv"   # data that stop mid-move, with a swept duration past their end
+    np.savetxt(short, np.c_[t[t <= 2.0], y[t <= 2.0]], delimiter=",", header="t,y_d", comments="")
+    with pytest.raises(SpecError, match="reference_samples: reference samples end at"):
+        parse_spec({**base, "set": {"simulation.duration": 1.5}, "grid": {"simulation.duration": [1.0, 3.0]},
+                    "reference_samples": {"file": str(short)}})

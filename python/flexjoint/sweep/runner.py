@@ -20,7 +20,7 @@ from typing import Callable, Iterable, Iterator
 import numpy as np
 
 from .. import _lib
-from ..api import RUN_FIELDS, _INT_FIELDS
+from ..api import RUN_FIELDS, _INT_FIELDS, install_reference_samples
 from ..config import ConfigError, check_output_size, sample_count, to_c_struct
 from .metrics import RunView, evaluate, needed_signals
 from .spec import SweepSpec
@@ -109,6 +109,12 @@ def execute(spec: SweepSpec, prepared, keep_trajectories: bool = False) -> tuple
     status, handle, message = _lib.create(_lib.fj_sim_create, c.buffer, _lib.SimHandle)
     if status != _lib.OK:
         return _failed(spec, row, "config_error", message, t0), None
+    if spec.reference_samples is not None:   # [reference_samples]: installed as Simulation does
+        status = install_reference_samples(handle, spec.reference_samples)
+        if status != _lib.OK:
+            message = (_lib.fj_sim_last_error(handle) or b"").decode() or _lib.status_string(status)
+            _lib.fj_sim_destroy(handle)
+            return _failed(spec, row, "config_error", message, t0), None
     try:
         status, n_valid = _lib.call_out(_lib.fj_sim_run, handle, n, *_lib.struct_args(buf.struct), ctype=_lib.c_size_t)
         _, stop = _lib.call_out(_lib.fj_sim_stopped_at, handle)
@@ -144,7 +150,7 @@ def _execute_strided(spec: SweepSpec, row: dict, data: dict, n: int, keep: bool,
     from ..api import Simulation
     from ..config import Config
     try:
-        sim = Simulation(Config(data))
+        sim = Simulation(Config(data), reference_samples=spec.reference_samples)
     except ConfigError as exc:
         return _failed(spec, row, "config_error", str(exc), t0), None
     with sim:

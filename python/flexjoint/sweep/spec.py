@@ -28,6 +28,13 @@ A spec (TOML file or mapping) has
   functions in `flexjoint.sweep.metrics.METRICS`; an entry with
   ``metric = "max_abs_error"`` is that metric under its own column name, so
   the same metric can be recorded with several arguments;
+- ``[reference_samples]`` (optional): ``file = "traj.csv"`` (CSV with a header row or .npz; a relative
+  path from the spec file's folder first), ``t = "t"``, ``y = "y_d"`` (the column names): every run's
+  reference is y_d(t) from these samples (reference.kind = samples: `flexjoint.ReferenceSamples.from_file`,
+  a quintic spline, refused where y_d^(0..4) would jump; the base keeps reference.kind = "sines", which
+  the samples replace, and cannot be "moves"); the samples must end at rest if a run's
+  simulation.duration goes past their last time (checked for the base and every swept duration). The
+  fingerprint holds the samples themselves, so --resume refuses a changed file;
 - ``[options]`` (optional): ``batch_size`` (runs per task), ``chunk_rows``
   (rows per Parquet chunk file), ``max_memory_bytes`` (the sweep-level memory budget,
   default 2 GiB: a sweep whose table, run buffers and bookkeeping would need more is
@@ -64,7 +71,7 @@ from .._io import read_text
 from .._lib import FlexjointError
 from ..config import SCHEMA, SHIPPED, Config, ConfigError, _coerce, check_output_size, load_toml
 
-SPEC_KEYS = ("base", "set", "grid", "zip", "random", "metrics", "options", "description", "name")
+SPEC_KEYS = ("base", "set", "grid", "zip", "random", "metrics", "options", "reference_samples", "description", "name")
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "integers", "choice")
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+|\*)\])?$")
 _CHANGE_RE = re.compile(r"^plant_change\[(\d+)\]\.([A-Za-z_][A-Za-z0-9_]*)$")
@@ -274,6 +281,7 @@ class SweepSpec:
     chunk_rows: int | None = None
     max_memory_bytes: int | None = None
     source: dict = field(default_factory=dict)   # the spec as given (for DIR/spec.json)
+    reference_samples: Any = None                # flexjoint.ReferenceSamples of [reference_samples], or None
 
     # -- the runs -------------------------------------------------------------------------
     @property
@@ -402,7 +410,12 @@ class SweepSpec:
     def fingerprint(self) -> str:
         """Identity of what the runs are (not of batch/chunk sizes): resume checks it."""
         src = {k: v for k, v in self.source.items() if k != "options"}
-        payload = json.dumps({"spec": src, "base": self.base_data}, sort_keys=True, default=str)
+        what = {"spec": src, "base": self.base_data}
+        if self.reference_samples is not None:   # the samples themselves, not the file's name
+            rs = self.reference_samples
+            what["reference_samples"] = hashlib.sha256(rs.breaks.tobytes() + rs.coefs.tobytes() + repr(
+                (rs.degree, rs.continuity_tolerance)).encode()).hexdigest()
+        payload = json.dumps(what, sort_keys=True, default=str)
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
@@ -602,13 +615,54 @@ def parse_spec(spec: Mapping | str | Path, spec_dir: Path | None = None) -> Swee
         if not isinstance(opts[k], int) or isinstance(opts[k], bool) or opts[k] < 1:
             raise SpecError(f"options.{k}: expected an integer >= 1, got {opts[k]!r}")
 
+    samples = _reference_samples(_table(spec, "reference_samples"), spec_dir, resolved, grid + zipped, dists)
+
     s = SweepSpec(base=base if isinstance(base, str) else None, base_data=data, grid=grid, zipped=zipped,
                   random=dists, n_samples=n_samples, seed=seed, metrics=metrics,
                   batch_size=opts.get("batch_size"), chunk_rows=opts.get("chunk_rows"),
                   max_memory_bytes=opts.get("max_memory_bytes"),
-                  source=json.loads(json.dumps(dict(spec), default=str)))
+                  source=json.loads(json.dumps(dict(spec), default=str)), reference_samples=samples)
     s._resolved_base = resolved
     return s
+
+
+def _reference_samples(table: dict, spec_dir: Path | None, resolved: Mapping, axes, dists):
+    """[reference_samples]: the ReferenceSamples of its file (None without the table)."""
+    if not table:
+        return None
+    from ..trajectory import ReferenceSamples
+    bad = [k for k in table if k not in ("file", "t", "y")]
+    if bad:
+        raise SpecError(f"unknown key reference_samples.{bad[0]!r} (known: file, t, y)")
+    path = table.get("file")
+    if not isinstance(path, str) or not path:
+        raise SpecError(f"reference_samples.file: expected the path of a CSV or .npz file, got {path!r}")
+    names = {}
+    for k, default in (("t", "t"), ("y", "y_d")):
+        v = table.get(k, default)
+        if not isinstance(v, str) or not v:
+            raise SpecError(f"reference_samples.{k}: expected a column name, got {v!r}")
+        names[k] = v
+    p = Path(path)
+    if spec_dir is not None and not p.is_absolute() and (spec_dir / p).exists():
+        p = spec_dir / p
+    kinds = {resolved["reference"]["kind"]} | {v for key, vals in axes if key.path == ("reference", "kind") for v in vals}
+    if "moves" in kinds:
+        raise SpecError("reference_samples: the base (and every swept reference.kind) must keep reference.kind = "
+                        "\"sines\", which the samples replace (got \"moves\")")
+    try:
+        samples = ReferenceSamples.from_file(p, t=names["t"], y=names["y"])
+        durations = [resolved["simulation"]["duration"]]
+        for key, vals in axes:
+            if key.path == ("simulation", "duration"):
+                durations += [v for v in vals if _is_number(v)]
+        for d in dists:
+            if d.key.path == ("simulation", "duration"):
+                durations += [v for v in d.extremes() if _is_number(v)]
+        samples.check_end(max(durations))
+    except ConfigError as exc:
+        raise SpecError(f"reference_samples: {exc}") from None
+    return samples
 
 
 def _parse_metrics(table: dict, swept: set[str]) -> list[MetricSpec]:
