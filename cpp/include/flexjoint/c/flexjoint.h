@@ -661,10 +661,11 @@ FJ_API const char* fj_plant_last_error(const fj_plant* plant);
  * simulation.dt, plant.I/J/K/Mgl (the nominal model of the baselines and lqg)
  * and the controller.* keys.
  *
- * Input: ADSC, lqg and aof read y = q1 only; backstepping and DSC read the
- * full state x = [q1, q1', q2, q2'] (they need it) and use the nominal plant
+ * Input: ADSC, lqg and aof read y = q1 only; dob reads y = q1, or y_motor =
+ * q2 with controller.dob.sensor = motor; backstepping and DSC read the full
+ * state x = [q1, q1', q2, q2'] (they need it) and use the nominal plant
  * parameters as the known ones. y_ref[m] = d^m y_d/dt^m at the sample: ADSC
- * and DSC read m <= 1, backstepping, lqg and aof m <= 4
+ * and DSC read m <= 1, backstepping, lqg, aof and dob m <= 4
  * (fj_ctrl_reference_order).
  *
  * Status of a step: FJ_OK; FJ_MEASUREMENT_REJECTED (a positive event: the
