@@ -10,19 +10,23 @@
 #                                          tests and integrations only (read from pyproject.toml),
 #                                          no package build: scripts/test.sh runs the source tree
 #                                          against its own CMake build of the library
+#   bash scripts/bootstrap.sh --with-clang as the first, and clang-14 (scripts/test.sh --full builds
+#                                          its C++ tree with it)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 deps_only=0
+with_clang=0
 case "${1:-}" in
-  --deps-only) deps_only=1 ;;
+  --deps-only) deps_only=1; with_clang=1 ;;
+  --with-clang) with_clang=1 ;;
   "") ;;
-  *) echo "usage: bash scripts/bootstrap.sh [--deps-only]" >&2; exit 2 ;;
+  *) echo "usage: bash scripts/bootstrap.sh [--deps-only | --with-clang]" >&2; exit 2 ;;
 esac
 
 pkgs=(cmake g++ make ninja-build pkg-config libeigen3-dev libgtest-dev libbenchmark-dev)
 command -v ccache >/dev/null 2>&1 || pkgs+=(ccache)
-# scripts/test.sh builds its C++ tree with clang-14 (test programs with a precompiled header)
-if [ $deps_only -eq 1 ]; then pkgs+=(clang-14); fi
+# scripts/test.sh (both variants) builds its C++ tree with clang-14 (test programs with a precompiled header)
+if [ $with_clang -eq 1 ]; then pkgs+=(clang-14); fi
 PY=${PYTHON:-python3}
 command -v "$PY" >/dev/null 2>&1 || pkgs+=(python3 python3-venv python3-dev)
 if command -v "$PY" >/dev/null 2>&1 && ! "$PY" -c "import venv, ensurepip" >/dev/null 2>&1; then
@@ -63,4 +67,7 @@ PYEOF
 fi
 echo "bootstrap: pip install .[test,bench,fmi,ident]: builds the C++ core (CMake + Ninja, about 1-2 min on 2 cores;" \
      "pip prints nothing until it is done)"
-.venv/bin/python -m pip install -q ".[test,bench,fmi,ident]"
+# FLEXJOINT_WERROR=1 (scripts/test.sh --full): the package's C++ build with warnings as errors
+werror=()
+if [ "${FLEXJOINT_WERROR:-0}" = 1 ]; then werror=(-C cmake.define.FLEXJOINT_WERROR=ON); fi
+.venv/bin/python -m pip install -q "${werror[@]}" ".[test,bench,fmi,ident]"

@@ -40,7 +40,7 @@ if [ $full -eq 0 ]; then
   # Clang-14 with the test programs at -O0 and one precompiled header that holds the template
   # instantiations of the core's headers (cpp/tests/CMakeLists.txt): the suites compile in a fifth of the
   # time GCC takes for them at any -O level (GCC instantiates the controller stack again in every suite).
-  # The library and the FMU are Release (-O3), as shipped. Without clang-14: the default compiler, as --full.
+  # The library and the FMU are Release (-O3), as shipped. Without clang-14: the default compiler.
   B=build/fast
   if command -v clang++-14 >/dev/null 2>&1; then
     compiler=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DFLEXJOINT_TEST_OPTIMIZATION=-O0
@@ -64,15 +64,28 @@ if [ $full -eq 0 ]; then
   exit 0
 fi
 
-step "bootstrap (the package installed into .venv by pip)"
-bash scripts/bootstrap.sh
+step "bootstrap (the package installed into .venv by pip; clang-14)"
+FLEXJOINT_WERROR=1 bash scripts/bootstrap.sh --with-clang
 bash scripts/ci/sweep.sh
 
-step "C++: configure, build every target (warnings are errors), ctest"
+# Every target with clang-14, the test programs at -O0 with the precompiled header as in the fast path
+# (GCC took 21-31 min for this tree on 2 cores, clang 7-14 min; the library, the FMU, the benchmarks and
+# the RT loop are Release -O3 either way). The shipped code (the library and the FMU) is built with GCC,
+# warnings as errors, by the bootstrap's pip install (FLEXJOINT_WERROR=1): both compilers' warnings gate
+# a merge.
+step "C++: configure, build every target with clang-14 (warnings are errors), ctest"
+ci_compiler=()
+if command -v clang++-14 >/dev/null 2>&1; then
+  ci_compiler=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DFLEXJOINT_TEST_OPTIMIZATION=-O0
+               -DFLEXJOINT_TEST_PCH=ON)
+else
+  echo "test: clang++-14 not found (bootstrap installs it): building every target with the default compiler, slower"
+fi
 cmake -S . -B build/ci -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_BENCH=ON \
-  -DFLEXJOINT_BUILD_FIRMWARE_HOST=ON -DFLEXJOINT_BUILD_RT_LOOP=ON >/dev/null
+  -DFLEXJOINT_BUILD_FIRMWARE_HOST=ON -DFLEXJOINT_BUILD_RT_LOOP=ON "${ci_compiler[@]}" >/dev/null
 cmake --build build/ci --parallel 2
 ctest --test-dir build/ci --output-on-failure --parallel 2
+
 step "Cortex-M4F firmware on QEMU"
 bash scripts/ci/cortex_m.sh  # Cortex-M4F float firmware on QEMU vs the host build (issue 8)
 
