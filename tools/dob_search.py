@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from flexjoint.designer import rules
+from flexjoint.designer.check import rk4_sample
 from flexjoint.report import dob_analysis as da
 
 PLANTS = {  # (I, J, K, Mgl), torque limit
@@ -104,14 +105,7 @@ def proxy(model, limit, d, u=0.3, idle=0.05, dwell=2.5, lag=1e-3, delay=2, dt=1e
         uu = np.clip(uu, -limit, limit)
         u_prev = uu
         U[k] = uu
-        for _ in range(sub):
-            t0, tm, t1 = tau, uu + (tau - uu) * a_half, uu + (tau - uu) * a_full
-            k1 = rhs(x, t0)
-            k2 = rhs(x + 0.5 * hh * k1, tm)
-            k3 = rhs(x + 0.5 * hh * k2, tm)
-            k4 = rhs(x + hh * k3, t1)
-            x = x + hh / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            tau = t1
+        x, tau = rk4_sample(rhs, x, tau, uu, hh, sub, (a_half, a_full))
     moving = (t >= idle) & (t < idle + T)
     i_res = int(math.ceil((idle + T + 0.5) / dt))
     if not np.all(np.isfinite(E)):

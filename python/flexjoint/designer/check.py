@@ -101,6 +101,27 @@ def _uhf(u: np.ndarray, dt: float, i0: int, wc: float = 20.0) -> float:
     return float(np.sqrt(np.mean(hf[i0:] ** 2)))
 
 
+def rk4_sample(rhs, x, tau, u, h: float, substeps: int, lag=None):
+    """One sample of the plant: `substeps` classic RK4 steps of length h of x' = rhs(x, tau) with u held.
+
+    lag: None (tau = u), or (exp(-h / 2T), exp(-h / T)) of the first-order torque lag T tau' = u - tau,
+    solved exactly over each sub-step (tau at its start, middle and end). Returns (x, tau) at the end of
+    the sample. Shared by run_check and tools/dob_search.py."""
+    for _ in range(substeps):
+        if lag is not None:
+            a_half, a_full = lag
+            t0, tm, t1 = tau, u + (tau - u) * a_half, u + (tau - u) * a_full
+        else:
+            t0 = tm = t1 = u
+        k1 = rhs(x, t0)
+        k2 = rhs(x + 0.5 * h * k1, tm)
+        k3 = rhs(x + 0.5 * h * k2, tm)
+        k4 = rhs(x + h * k3, t1)
+        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        tau = t1
+    return x, tau
+
+
 def run_check(config: dict, nominal: dict, *, uncertainty: float | None, frictions=(), n_random: int = 8,
               idle: float = 3.0, dwell: float = 2.5, lag: float = 1e-3, delay: int = 2, seed: int = 1,
               workers: int = 1, ranges: dict | None = None) -> CheckResult:
@@ -232,17 +253,7 @@ def _run_cases(config: dict, cases: list, args: dict, seed: int) -> list:
                 if any(th[j] <= lo_t[j] or th[j] >= hi_t[j] for j in free):
                     on_bound[i] += 1
         u = np.array(ul)
-        for _ in range(substeps):
-            if lag > 0:
-                t0, tm, t1 = tau, u + (tau - u) * a_half, u + (tau - u) * a_full
-            else:
-                t0 = tm = t1 = u
-            k1 = rhs(x, t0)
-            k2 = rhs(x + 0.5 * h * k1, tm)
-            k3 = rhs(x + 0.5 * h * k2, tm)
-            k4 = rhs(x + h * k3, t1)
-            x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            tau = t1
+        x, tau = rk4_sample(rhs, x, tau, u, h, substeps, (a_half, a_full) if lag > 0 else None)
         U[k] = u
         if k % 50 == 0:
             bad = ~np.isfinite(x).all(axis=0) | (np.abs(x[0] - yd[k, 0]) > 10.0)
