@@ -92,7 +92,8 @@ bash scripts/ci/cortex_m.sh  # Cortex-M4F float firmware on QEMU vs the host bui
 step "integrations"
 bash scripts/ci/integ.sh   # python-control and MuJoCo extras, MuJoCo example (integ)
 step "interop"
-FLEXJOINT_INSTALL_FROM=build/ci bash scripts/ci/interop.sh
+# FLEXJOINT_WERROR=1 as in the bootstrap: the wheel's build (scripts/wheel.sh) reuses that build dir
+FLEXJOINT_WERROR=1 FLEXJOINT_INSTALL_FROM=build/ci bash scripts/ci/interop.sh
 
 step "pytest against the installed package"
 # Run from a neutral directory so the installed package (not the source tree) is tested.

@@ -7,6 +7,7 @@
 # 2. auditwheel repair: checks the library's external symbols against the
 #    manylinux policies and retags the wheel (py3-none-manylinux_2_X_x86_64);
 #    it needs patchelf (PyPI patchelf, or Debian's patchelf).
+# FLEXJOINT_WERROR=1 builds with warnings as errors (below).
 # Tools come from .venv (created by scripts/bootstrap.sh) or $PYTHON.
 # Prints the path of the repaired wheel on the last line.
 set -euo pipefail
@@ -17,7 +18,11 @@ PY=${PYTHON:-.venv/bin/python}
 "$PY" -m pip install -q "auditwheel>=6" "patchelf>=0.17" 2>&1 | grep -v "^WARNING: Location" || true
 raw=$(mktemp -d "${TMPDIR:-/tmp}/flexjoint-wheel.XXXXXX")
 trap 'rm -rf "$raw"' EXIT
-"$PY" -m pip wheel -q --no-deps -w "$raw" . 2>&1 | grep -v "^WARNING: Location" || true
+# FLEXJOINT_WERROR=1: warnings as errors, as bootstrap's pip install under scripts/test.sh --full (the same
+# CMake definitions keep the shared build dir incremental: a changed one rebuilds every object, ~5 min)
+werror=()
+if [ "${FLEXJOINT_WERROR:-0}" = 1 ]; then werror=(-C cmake.define.FLEXJOINT_WERROR=ON); fi
+"$PY" -m pip wheel -q --no-deps "${werror[@]}" -w "$raw" . 2>&1 | grep -v "^WARNING: Location" || true
 whl=$(ls "$raw"/flexjoint-*.whl)
 mkdir -p "$OUT"
 rm -f "$OUT"/flexjoint-*.whl
