@@ -95,8 +95,7 @@
 #include <cstdint>
 #include <limits>
 
-#include <Eigen/Core>
-#include <Eigen/LU>
+#include "flexjoint/eigen.hpp"
 
 #include "flexjoint/controller_config.hpp"
 #include "flexjoint/estimator.hpp"

@@ -18,8 +18,7 @@
 #pragma once
 
 #include <cmath>
-#include <Eigen/Core>
-#include <Eigen/LU>
+#include "flexjoint/eigen.hpp"
 
 namespace flexjoint {
 

@@ -24,7 +24,7 @@
 #pragma once
 
 #include <cmath>
-#include <Eigen/LU>
+#include "flexjoint/eigen.hpp"
 
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/expm.hpp"

@@ -81,8 +81,7 @@
 #include <cstdint>
 #include <limits>
 
-#include <Eigen/Core>
-#include <Eigen/LU>
+#include "flexjoint/eigen.hpp"
 
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/controller_config.hpp"

@@ -2,7 +2,7 @@
 // type (Vec4T<float> in the Cortex-M float build); the plain names are double.
 #pragma once
 
-#include <Eigen/Core>
+#include "flexjoint/eigen.hpp"
 
 namespace flexjoint {
 
