@@ -2,8 +2,11 @@
 // function's bad inputs, validate-then-commit, caller memory without heap,
 // batch replay = steps, state round trip.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/time.h>
 
 #include <cmath>
+#include <csignal>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -384,4 +387,84 @@ TEST(CtrlApi, StateRoundTripAndBadStates) {
   Ctrl d(dsc);
   std::vector<double> ds = state_of(d.h);
   EXPECT_NE(fj_ctrl_set_state(b.h, ds.data(), ds.size()), FJ_OK);
+}
+
+// flexjoint.h, "Interrupts": an interrupt handler may step one handle while the code it interrupted is inside
+// a call on another. A POSIX signal (SIGALRM every 50 us) stands in for the interrupt: the handler steps lqg
+// handle B, the main code steps adsc handle A in a loop until B has made its steps; both sequences of u are
+// bit-identical to runs of the same handles without the signal, and many of B's steps landed inside a step of A.
+namespace {
+namespace isr {
+constexpr int kSteps = 2000;
+fj_ctrl* b = nullptr;
+volatile std::sig_atomic_t k = 0;        // B's steps done (written by the handler only)
+volatile std::sig_atomic_t inside_a = 0;  // the main code is inside fj_ctrl_step(A)
+volatile std::sig_atomic_t hits = 0;      // B's steps taken while inside_a
+double u[kSteps];
+int32_t status[kSteps];
+void on_alarm(int) {
+  if (k >= kSteps) return;
+  const int i = k;
+  const fj_ctrl_input in = input(i + 500);
+  fj_ctrl_output out;
+  status[i] = fj_ctrl_step(b, &in, sizeof in, &out, sizeof out);
+  u[i] = out.u;
+  if (inside_a) hits = hits + 1;
+  k = i + 1;
+}
+}  // namespace isr
+}  // namespace
+
+TEST(CtrlApi, StepInAnInterruptOnAnotherHandleIsBitIdentical) {
+  alignas(FJ_CTRL_STORAGE_ALIGN) static unsigned char mem_a[FJ_CTRL_STORAGE_BYTES], mem_b[FJ_CTRL_STORAGE_BYTES];
+  fj_config cfg_a = corrected(), cfg_b = corrected();
+  cfg_b.controller_kind = FJ_CONTROLLER_LQG;
+  char err[256] = {0};
+  fj_ctrl *a = nullptr, *b = nullptr;
+  ASSERT_EQ(fj_ctrl_init(mem_a, sizeof mem_a, &cfg_a, sizeof cfg_a, &a, err, sizeof err), FJ_OK) << err;
+  ASSERT_EQ(fj_ctrl_init(mem_b, sizeof mem_b, &cfg_b, sizeof cfg_b, &b, err, sizeof err), FJ_OK) << err;
+  isr::b = b;
+  isr::k = 0;
+  isr::hits = 0;
+  std::vector<double> ua;
+  ua.reserve(4000000);
+  struct sigaction act, old_act;
+  std::memset(&act, 0, sizeof act);
+  act.sa_handler = isr::on_alarm;
+  sigemptyset(&act.sa_mask);
+  ASSERT_EQ(sigaction(SIGALRM, &act, &old_act), 0);
+  itimerval every{{0, 50}, {0, 50}}, off{{0, 0}, {0, 0}};
+  ASSERT_EQ(setitimer(ITIMER_REAL, &every, nullptr), 0);
+  fj_ctrl_output out;
+  while (isr::k < isr::kSteps && ua.size() < ua.capacity()) {
+    fj_ctrl_input in = input(static_cast<int>(ua.size() % 100000));
+    if (ua.size() % 1000 == 7) in.y = in.x[0] = kNan;  // rejections too
+    isr::inside_a = 1;
+    const int32_t s = fj_ctrl_step(a, &in, sizeof in, &out, sizeof out);
+    isr::inside_a = 0;
+    ASSERT_TRUE(s == FJ_OK || s == FJ_MEASUREMENT_REJECTED) << s;
+    ua.push_back(out.u);
+  }
+  setitimer(ITIMER_REAL, &off, nullptr);
+  sigaction(SIGALRM, &old_act, nullptr);
+  ASSERT_EQ(isr::k, isr::kSteps) << "the timer delivered " << isr::k << " signals in " << ua.size() << " steps of A";
+  // a tenth at least (774 of 2000 measured on x86-64, the library -O3, this loop -O0: the rest landed in input())
+  EXPECT_GT(isr::hits, isr::kSteps / 10) << "B's steps that interrupted a step of A";
+
+  // The same handles' runs without the signal.
+  ASSERT_EQ(fj_ctrl_reset(a), FJ_OK);
+  ASSERT_EQ(fj_ctrl_reset(b), FJ_OK);
+  for (std::size_t j = 0; j < ua.size(); ++j) {
+    fj_ctrl_input in = input(static_cast<int>(j % 100000));
+    if (j % 1000 == 7) in.y = in.x[0] = kNan;
+    (void)fj_ctrl_step(a, &in, sizeof in, &out, sizeof out);
+    ASSERT_EQ(std::memcmp(&out.u, &ua[j], sizeof(double)), 0) << "A, step " << j;
+  }
+  for (int i = 0; i < isr::kSteps; ++i) {
+    const fj_ctrl_input in = input(i + 500);
+    EXPECT_EQ(fj_ctrl_step(b, &in, sizeof in, &out, sizeof out), isr::status[i]);
+    ASSERT_EQ(std::memcmp(&out.u, &isr::u[i], sizeof(double)), 0) << "B, step " << i;
+  }
+  EXPECT_EQ(fj_ctrl_destroy(a), FJ_OK);
+  EXPECT_EQ(fj_ctrl_destroy(b), FJ_OK);
 }

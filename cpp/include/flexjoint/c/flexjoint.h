@@ -67,6 +67,26 @@
  *      included: the library takes no lock for them, such calls race (the
  *      test's --overlap run shows ThreadSanitizer reporting it). The string a
  *      fj_*_last_error() returns is valid until the next call on that handle.
+ *  - Interrupts: fj_ctrl_step, fj_ctrl_run, fj_ctrl_reset, fj_ctrl_get_state,
+ *    fj_ctrl_set_state, fj_ctrl_state_size, fj_ctrl_reference_order,
+ *    fj_traj_step, fj_traj_sample and fj_traj_reset may be called from an
+ *    interrupt handler: they take no lock, allocate nothing, make no system
+ *    call and touch only the handle's memory and their arguments (the
+ *    bare-metal library flexjoint::firmware links no heap and no C++ runtime:
+ *    scripts/ci/fw_link_check.sh; an error formats the handle's message with
+ *    snprintf, on bare metal the application's own, which then must be
+ *    reentrant too). The rule is the threads' rule above: the
+ *    interrupted code must not be inside a call on the same handle; an
+ *    interrupt that steps one handle may preempt a call on another (ctest
+ *    CtrlApi.StepInAnInterruptOnAnotherHandleIsBitIdentical runs it with a
+ *    POSIX signal as the interrupt: both handles' u bit-identical to runs
+ *    without it). Not from an interrupt: fj_*_create and fj_*_destroy of heap
+ *    handles (the handle table's lock, the heap), fj_ctrl_init,
+ *    fj_ctrl_configure, fj_traj_init and fj_traj_configure (they may run for
+ *    milliseconds; the controller's configure cost and stack on a Cortex-M4F
+ *    are in docs/cortex-m.md). On a Cortex-M with an FPU the handler's
+ *    floating-point context must be saved (the default lazy stacking,
+ *    FPCCR.ASPEN = LSPEN = 1, does it).
  *
  * Units: SI throughout (rad, rad/s, s, N m, kg m^2, N m/rad).
  *
