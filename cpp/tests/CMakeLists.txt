@@ -77,8 +77,14 @@ gtest_discover_tests(test_traj_api DISCOVERY_TIMEOUT 60)
 add_executable(test_dob test_dob.cpp alloc_counter.cpp)
 target_link_libraries(test_dob PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_dob DISCOVERY_TIMEOUT 60)
-# The measurement harness of the dob controller (tools/eval_dob.py; not a test).
-add_executable(dob_eval dob_eval.cpp)
+# The measurement harness of the dob controller (tools/eval_dob.py; not a test). Built with the
+# benchmarks (FLEXJOINT_BUILD_BENCH: scripts/test.sh --full, so CI compiles it with warnings as errors);
+# otherwise on demand (--target dob_eval): 74 s of the fast command's cold build at -O2.
+if(FLEXJOINT_BUILD_BENCH)
+  add_executable(dob_eval dob_eval.cpp)
+else()
+  add_executable(dob_eval EXCLUDE_FROM_ALL dob_eval.cpp)
+endif()
 target_link_libraries(dob_eval PRIVATE flexjoint_core flexjoint_warnings)
 # It measures, so it is optimized whatever FLEXJOINT_TEST_OPTIMIZATION says (the last -O wins).
 target_compile_options(dob_eval PRIVATE -O2)
