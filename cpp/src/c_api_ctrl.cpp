@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "c_api_internal.hpp"
+#include "c_api_objects.hpp"
 #include "flexjoint/outputs.def"
 
 using flexjoint::Diagnostic;

@@ -5,6 +5,10 @@
 //   c_api_misc.cpp     statuses, flags, versions, outputs, canonical form
 //   c_api_traj.cpp     fj_traj_*           (the trajectory generator alone)
 //   c_api_handles.cpp  the table of live heap handles
+// This header holds what every unit needs and is light (the configurations, the plant, the trajectory
+// generator: no controller law). The objects of fj_sim and fj_ctrl, which hold the closed loop and the
+// controller, are in c_api_objects.hpp, included by the two units that use them: a controller header
+// costs about 40 s of CPU per unit that includes it (template instantiations of aof, lqg, dob, ...).
 // No C++ exception crosses the boundary: every entry point is noexcept and runs its body in guard().
 #pragma once
 
@@ -19,7 +23,14 @@
 #include <vector>
 
 #include "flexjoint/c/flexjoint.h"
-#include "flexjoint/flexjoint.hpp"
+#include "flexjoint/canonical.hpp"
+#include "flexjoint/flags.hpp"
+#include "flexjoint/measurement.hpp"
+#include "flexjoint/plant.hpp"
+#include "flexjoint/sim_config.hpp"
+#include "flexjoint/status.hpp"
+#include "flexjoint/trajectory.hpp"
+#include "flexjoint/version.hpp"
 
 namespace fjc {
 
@@ -220,27 +231,8 @@ inline void* lookup_handle(std::uintptr_t token, HandleKind kind) noexcept {
 
 }  // namespace fjc
 
-// ---- the handles' objects ------------------------------------------------------------------------
-struct fj_sim {
-  flexjoint::ClosedLoop loop;
-  flexjoint::Diagnostic last_error;
-  // reference.kind = samples: the segments fj_sim_set_reference_samples copied (the loop points into
-  // them; replaced only by a successful call, so the loop never points at freed storage).
-  std::vector<flexjoint::TrajSegment> reference_segments;
-  double reference_tolerance = 1e-6;
-};
-
-// The controller component's object. `magic` marks a live controller (cleared by fj_ctrl_destroy),
-// so a destroyed or never-initialized placed buffer is refused; a heap one is also behind a token.
-struct fj_ctrl {
-  static constexpr std::uint32_t kMagic = 0x666a6374u;  // "fjct"
-  std::uint32_t magic = kMagic;
-  bool owned = false;  // from fj_ctrl_create: destroy frees it
-  flexjoint::Controller controller;
-  flexjoint::Diagnostic last_error;
-};
-
-// The plant-only handle (fj_plant_*, c_api_plant.cpp).
+// ---- the plant-only handle's object (fj_plant_*, c_api_plant.cpp) -----------------------------------
+// (fj_sim's and fj_ctrl's: c_api_objects.hpp)
 struct fj_plant {
   flexjoint::Plant plant;
   flexjoint::Measurement measurement;
@@ -251,11 +243,3 @@ struct fj_plant {
   bool stopped = false;
   flexjoint::Diagnostic last_error;
 };
-
-namespace fjc {
-
-inline fj_sim* live_sim(const fj_sim* h) noexcept {
-  return static_cast<fj_sim*>(lookup_handle(reinterpret_cast<std::uintptr_t>(h), HandleKind::sim));
-}
-
-}  // namespace fjc

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "c_api_internal.hpp"
+#include "c_api_objects.hpp"
 #include "flexjoint/outputs.def"
 
 using flexjoint::ClosedLoop;

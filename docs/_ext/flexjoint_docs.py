@@ -177,8 +177,9 @@ def _setup_directives(app: Sphinx) -> None:
 # ---- the C++ reference: every header, its opening comment, what it declares (from the Doxygen XML) --
 CPP_ORDER = ["plant.hpp", "params.hpp", "canonical.hpp", "kfilters.hpp", "adsc.hpp", "baselines.hpp", "lowpass.hpp",
              "lqg.hpp", "aof.hpp", "dob.hpp", "estimator.hpp", "controller.hpp", "controller_config.hpp",
-             "closed_loop.hpp", "measurement.hpp", "reference.hpp", "trajectory.hpp", "signals.hpp", "status.hpp",
-             "flags.hpp", "validation.hpp", "types.hpp", "eigen.hpp", "expm.hpp", "version.hpp", "flexjoint.hpp"]
+             "closed_loop.hpp", "sim_config.hpp", "measurement.hpp", "reference.hpp", "trajectory.hpp",
+             "signals.hpp", "status.hpp", "flags.hpp", "validation.hpp", "types.hpp", "eigen.hpp", "expm.hpp",
+             "version.hpp", "flexjoint.hpp"]
 
 
 def cpp_declarations(xml_dir: Path) -> dict[str, list[tuple[str, str]]]:

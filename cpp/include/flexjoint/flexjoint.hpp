@@ -14,6 +14,7 @@
 #include "flexjoint/params.hpp"
 #include "flexjoint/plant.hpp"
 #include "flexjoint/reference.hpp"
+#include "flexjoint/sim_config.hpp"
 #include "flexjoint/signals.hpp"
 #include "flexjoint/status.hpp"
 #include "flexjoint/trajectory.hpp"
