@@ -60,7 +60,7 @@ def _parser() -> argparse.ArgumentParser:
                    add_help=False)
     sub.add_parser("identify", help="the joint's parameters, friction and intervals from a log "
                                     "(see flexjoint identify --help)", add_help=False)
-    sub.add_parser("excite", help="a safe identification experiment for a joint known to +-50 % "
+    sub.add_parser("excite", help="a safe identification experiment for a joint known to +-50 %% "
                                   "(see flexjoint excite --help)", add_help=False)
     sub.add_parser("evaluate", help="issue 21's table: plant family x controllers x scenarios, ok / MISS per target "
                                     "(see flexjoint evaluate --help)", add_help=False)

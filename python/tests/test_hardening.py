@@ -220,6 +220,26 @@ def test_first_contact():
     assert r.returncode == 0 and "override one key" in r.stdout and "exit status" in r.stdout
 
 
+def test_every_help_page_prints(capsys):
+    """flexjoint --help and every subcommand's --help exit 0 with their text (a stray "%" in a help
+    string made argparse's formatting fail: `flexjoint --help` was an internal error until 2026-12-21)."""
+    from flexjoint import cli as cli_mod
+
+    def status(args):
+        try:
+            return cli_mod.main(args)
+        except SystemExit as e:  # argparse's --help
+            return e.code
+    assert status(["--help"]) == 0
+    out = capsys.readouterr().out
+    for name in ["simulate", "check-gains", *cli_mod.SUBCOMMANDS]:
+        assert name in out, name
+    for name in ["simulate", *cli_mod.SUBCOMMANDS]:
+        assert status([name, "--help"]) == 0, name
+        captured = capsys.readouterr()
+        assert "usage:" in captured.out and "internal error" not in captured.err, (name, captured.err)
+
+
 def test_internal_errors_are_one_line(monkeypatch, capsys):
     from flexjoint import cli as cli_mod
 

@@ -956,6 +956,11 @@ def _shipped() -> list:
 
 
 # ---- command line --------------------------------------------------------------------------------------------
+def _escape(text: str) -> str:
+    """A help string for argparse, which formats it with %: the names hold "%" ("lqg-K-20%")."""
+    return text.replace("%", "%%")
+
+
 def _parser():
     import argparse
     from ..cli import exit_status_help
@@ -971,19 +976,19 @@ def _parser():
     p.add_argument("configs", nargs="*", metavar="CONFIG",
                    help="a configuration (TOML file or shipped name) evaluated on its own plant section's plant")
     p.add_argument("--controller", action="append", default=None, metavar="KIND",
-                   help=f"a controller of the family's table (repeatable; default all: {', '.join(CONTROLLERS)})")
+                   help=_escape(f"a controller of the family's table (repeatable; default all: {', '.join(CONTROLLERS)})"))
     p.add_argument("--plant", action="append", default=None, metavar="NAME",
-                   help=f"a plant of the family (repeatable; default all: {', '.join(FAMILY)})")
+                   help=_escape(f"a plant of the family (repeatable; default all: {', '.join(FAMILY)})"))
     p.add_argument("--scenario", action="append", default=None, metavar="NAME",
-                   help="a scenario (repeatable; default all; names: " + ", ".join(repr(k) for k in SCENARIOS)
-                        + "; with --quick: " + ", ".join(repr(k) for k in QUICK_SCENARIOS) + ")")
+                   help=_escape("a scenario (repeatable; default all; names: " + ", ".join(repr(k) for k in SCENARIOS)
+                                + "; with --quick: " + ", ".join(repr(k) for k in QUICK_SCENARIOS) + ")"))
     p.add_argument("--quick", action="store_true",
                    help="2 corners, idle 0 and 3 s, 10 s sine runs, no lag / delay scenarios unless named with "
                         "--scenario (470 runs, ~8 min on 2 loaded cores)")
     p.add_argument("--no-mujoco", action="store_true", help="skip the independent MuJoCo runs")
     p.add_argument("--mujoco-plant", action="append", default=None, metavar="NAME",
-                   help="a plant whose nominal point MuJoCo runs too (repeatable; default: "
-                        + ", ".join(MUJOCO_PLANTS) + ")")
+                   help=_escape("a plant whose nominal point MuJoCo runs too (repeatable; default: "
+                                + ", ".join(MUJOCO_PLANTS) + ")"))
     p.add_argument("--out", help="write the table as Markdown (.md)")
     p.add_argument("--csv", help="write every run's figures as CSV (.csv)")
     return p
