@@ -58,6 +58,11 @@ endif()
 add_library(flexjoint_capi OBJECT cpp/src/c_api_config.cpp cpp/src/c_api_sim.cpp cpp/src/c_api_ctrl.cpp
   cpp/src/c_api_misc.cpp cpp/src/c_api_handles.cpp cpp/src/c_api_traj.cpp cpp/src/c_api_plant.cpp)
 target_link_libraries(flexjoint_capi PRIVATE flexjoint_core flexjoint_warnings)
+# The two units that hold the controller (fj_sim's closed loop, fj_ctrl) are compiled as one: each
+# instantiates and optimizes the whole controller stack (about 80 s of CPU at -O3 each, 110 s together);
+# the other units include no controller (c_api_internal.hpp) and stay apart.
+set_target_properties(flexjoint_capi PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+set_source_files_properties(cpp/src/c_api_sim.cpp cpp/src/c_api_ctrl.cpp PROPERTIES UNITY_GROUP controller)
 target_compile_definitions(flexjoint_capi PRIVATE FLEXJOINT_BUILDING_LIBRARY EIGEN_NO_DEBUG)
 set_target_properties(flexjoint_capi PROPERTIES POSITION_INDEPENDENT_CODE ON
   C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)

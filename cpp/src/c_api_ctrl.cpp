@@ -75,24 +75,12 @@ Status read_setup(const fj_config* cfg, size_t cfg_size, const char* fn, fj_conf
   return Status::ok;
 }
 
-// ---- outputs ------------------------------------------------------------------------------------------
-inline void assign(double& d, double v) noexcept { d = v; }
-inline void assign(int32_t& d, int32_t v) noexcept { d = v; }
-inline void assign(int32_t& d, Status v) noexcept { d = fjc::code(v); }
-inline void assign(double (&d)[4], const flexjoint::Vec4& v) noexcept {
-  for (int i = 0; i < 4; ++i) d[i] = v(i);
-}
-inline void put(double* d, double v) noexcept { *d = v; }
-inline void put(int32_t* d, int32_t v) noexcept { *d = v; }
-inline void put(int32_t* d, Status v) noexcept { *d = fjc::code(v); }
-inline void put(double* d, const flexjoint::Vec4& v) noexcept {
-  for (int i = 0; i < 4; ++i) d[i] = v(i);
-}
+// ---- outputs (fjc::assign, fjc::put: c_api_objects.hpp) ----------------------------------------------
 
 void write_output(const flexjoint::Controller& c, const flexjoint::ControllerOutput& o, fj_ctrl_output* out) noexcept {
   flexjoint::ControllerOutput full = o;
   c.fill_diagnostics(&full);
-#define FJ_X(name, type, cols, diagnostic, unit, minor, doc) assign(out->name, full.name);
+#define FJ_X(name, type, cols, diagnostic, unit, minor, doc) fjc::assign(out->name, full.name);
   FJ_CTRL_OUTPUT_LIST(FJ_X)
 #undef FJ_X
 }
@@ -352,12 +340,14 @@ int32_t fj_ctrl_run(fj_ctrl* h, size_t n, const fj_ctrl_run_buffers* buffers, si
     rejected = rejected || s == Status::measurement_rejected;
     if (diagnostics) c.fill_diagnostics(&co);
 #define FJ_COPY_0(name, cols) \
-  if (b->name) put(b->name + (cols) * i, co.name);
+  if (b->name) fjc::put(b->name + (cols) * i, co.name);
 #define FJ_COPY_1(name, cols) \
-  if (diagnostics && b->name) put(b->name + (cols) * i, co.name);
+  if (diagnostics && b->name) fjc::put(b->name + (cols) * i, co.name);
 #define FJ_X(name, type, cols, diagnostic, unit, minor, doc) FJ_COPY_##diagnostic(name, cols)
     FJ_CTRL_OUTPUT_LIST(FJ_X)
 #undef FJ_X
+#undef FJ_COPY_0
+#undef FJ_COPY_1
   }
   if (n_done != nullptr) *n_done = n;
   if (faulted)

@@ -32,6 +32,20 @@ struct fj_ctrl {
 
 namespace fjc {
 
+// ---- one value of an output into a caller's struct (assign) or array (put) -----------------------
+inline void assign(double& d, double v) noexcept { d = v; }
+inline void assign(int32_t& d, int32_t v) noexcept { d = v; }
+inline void assign(int32_t& d, Status v) noexcept { d = code(v); }
+inline void assign(double (&d)[4], const flexjoint::Vec4& v) noexcept {
+  for (int i = 0; i < 4; ++i) d[i] = v(i);
+}
+inline void put(double* d, double v) noexcept { *d = v; }
+inline void put(int32_t* d, int32_t v) noexcept { *d = v; }
+inline void put(int32_t* d, Status v) noexcept { *d = code(v); }
+inline void put(double* d, const flexjoint::Vec4& v) noexcept {
+  for (int i = 0; i < 4; ++i) d[i] = v(i);
+}
+
 inline fj_sim* live_sim(const fj_sim* h) noexcept {
   return static_cast<fj_sim*>(lookup_handle(reinterpret_cast<std::uintptr_t>(h), HandleKind::sim));
 }

@@ -53,18 +53,9 @@ int32_t record_stop(fj_sim* sim) noexcept {
   return record(sim, d);
 }
 
-// ---- one value of a signal into a caller array --------------------------------------------------------
-inline void put(double* d, double v) noexcept { *d = v; }
-inline void put(int32_t* d, int32_t v) noexcept { *d = v; }
-inline void put(double* d, const flexjoint::Vec4& v) noexcept {
-  for (int i = 0; i < 4; ++i) d[i] = v(i);
-}
-inline void assign(double& d, double v) noexcept { d = v; }
-inline void assign(int32_t& d, int32_t v) noexcept { d = v; }
-inline void assign(double (&d)[4], const flexjoint::Vec4& v) noexcept { put(&d[0], v); }
-
+// ---- one sample into the caller's struct (fjc::assign, fjc::put: c_api_objects.hpp) --------------------
 void write_sample(const Sample& s, fj_sample* out) noexcept {
-#define FJ_SAMPLE_1(name) assign(out->name, s.name);
+#define FJ_SAMPLE_1(name) fjc::assign(out->name, s.name);
 #define FJ_SAMPLE_0(name)
 #define FJ_X(name, type, cols, fill, in_sample, estimate, unit, minor, doc) FJ_SAMPLE_##in_sample(name)
   FJ_SIM_OUTPUT_LIST(FJ_X)
@@ -356,12 +347,14 @@ int32_t fj_sim_run(fj_sim* h, size_t n_steps, const fj_run_buffers* buffers, siz
       [b](std::size_t k, const Sample& s) noexcept {
 // A signal of the sample, or the row's status (the one output that is not in Sample).
 #define FJ_COPY_1(name, cols) \
-  if (b->name) put(b->name + (cols) * k, s.name);
+  if (b->name) fjc::put(b->name + (cols) * k, s.name);
 #define FJ_COPY_0(name, cols) \
   if (b->name) b->name[k] = FJ_OK;
 #define FJ_X(name, type, cols, fill, in_sample, estimate, unit, minor, doc) FJ_COPY_##in_sample(name, cols)
         FJ_SIM_OUTPUT_LIST(FJ_X)
 #undef FJ_X
+#undef FJ_COPY_0
+#undef FJ_COPY_1
       },
       &i);
   if (st != Status::ok) {
