@@ -12,15 +12,20 @@
 #                                          against its own CMake build of the library
 #   bash scripts/bootstrap.sh --with-clang as the first, and clang-14 (scripts/test.sh --full builds
 #                                          its C++ tree with it)
+#   bash scripts/bootstrap.sh --system     the Debian packages of --deps-only only (clang-14 included),
+#                                          no .venv: scripts/test.sh builds the C++ tree while
+#                                          --deps-only installs the Python side beside it
 set -euo pipefail
 cd "$(dirname "$0")/.."
 deps_only=0
 with_clang=0
+system_only=0
 case "${1:-}" in
   --deps-only) deps_only=1; with_clang=1 ;;
+  --system) system_only=1; with_clang=1 ;;
   --with-clang) with_clang=1 ;;
   "") ;;
-  *) echo "usage: bash scripts/bootstrap.sh [--deps-only | --with-clang]" >&2; exit 2 ;;
+  *) echo "usage: bash scripts/bootstrap.sh [--deps-only | --with-clang | --system]" >&2; exit 2 ;;
 esac
 
 pkgs=(cmake g++ make ninja-build pkg-config libeigen3-dev libgtest-dev libbenchmark-dev)
@@ -43,6 +48,7 @@ if [ ${#missing[@]} -gt 0 ]; then
   $sudo flock /tmp/apt.lock apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo flock /tmp/apt.lock apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
+if [ $system_only -eq 1 ]; then exit 0; fi
 
 if [ ! -x .venv/bin/python ]; then
   echo "bootstrap: creating .venv"

@@ -34,8 +34,15 @@ if command -v ccache >/dev/null 2>&1; then
 fi
 
 if [ $full -eq 0 ]; then
-  step "bootstrap --deps-only (Debian packages, .venv with the Python dependencies and extras)"
-  bash scripts/bootstrap.sh --deps-only
+  step "bootstrap --system (the Debian packages: compilers, CMake, Eigen, GoogleTest)"
+  bash scripts/bootstrap.sh --system
+  # The Python side (.venv, pip: 1-2 min, mostly waiting on files) installs beside the C++ build, which
+  # needs no Python; pytest waits for it.
+  mkdir -p build
+  step "bootstrap --deps-only in the background (.venv with the Python dependencies and extras; log: build/bootstrap-python.log)"
+  bash scripts/bootstrap.sh --deps-only > build/bootstrap-python.log 2>&1 &
+  pip_pid=$!
+  trap 'kill $pip_pid 2>/dev/null || true' EXIT
 
   # Clang-14 with the test programs at -O0 and one precompiled header that holds the template
   # instantiations of the core's headers (cpp/tests/CMakeLists.txt): the suites compile in a fifth of the
@@ -54,8 +61,18 @@ if [ $full -eq 0 ]; then
   cmake -S . -B $B -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLEXJOINT_WERROR=ON -DFLEXJOINT_BUILD_BENCH=OFF \
     -DFLEXJOINT_BUILD_FIRMWARE_HOST=OFF -DFLEXJOINT_BUILD_RT_LOOP=OFF "${compiler[@]}" >/dev/null
   cmake --build $B --parallel 2
-  step "ctest"
-  ctest --test-dir $B --output-on-failure --parallel 2
+  # Not here (--full runs them): the GoogleTest cases of CTEST_SLOW, tens of seconds each at -O0.
+  CTEST_SLOW='^(Dob\.IdleStartsOfAnyLengthKeepTheLink)$'  # 40 s: idle starts of 0-60 s at the 16 corners
+  step "ctest (not $CTEST_SLOW)"
+  ctest --test-dir $B --output-on-failure --parallel 2 -E "$CTEST_SLOW"
+
+  step "waiting for the Python side of the bootstrap"
+  if ! wait $pip_pid; then
+    cat build/bootstrap-python.log
+    echo "test: bootstrap --deps-only failed (its log above)" >&2
+    exit 1
+  fi
+  trap - EXIT
 
   step "pytest: this source tree against $B/libflexjoint.so (and its FMU binary), two workers, not the slow ones"
   (cd python/tests && PYTHONPATH="$PWD/.." FLEXJOINT_LIBRARY="$PWD/../../$B/libflexjoint.so" \

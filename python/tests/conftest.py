@@ -52,6 +52,11 @@ SLOW = {
     "test_design.py::test_check_reports_figures_and_the_cli_writes_a_loadable_file": "design as a command, 19 s",
     "test_dob.py::test_committed_fixture_is_what_the_reference_computes": "the dob's NumPy reference, 19 s",
     "test_control.py::test_interconnect_reproduces_simulate": "python-control interconnections, 12-18 s each",
+    # the benchmarks are --full's (their build and smoke tests): measured 2026-12-21 on 2 loaded workers
+    "test_bench_smoke.py::test_bench_quick_writes_results": "bench --quick, 36 s",
+    "test_package_layout.py::test_bench_outside_a_checkout_is_one_line_and_exit_status_2": "a copy of the "
+                                                                                        "package and 3 commands, 21 s",
+    "test_package_layout.py::test_bench_runs_from_a_checkout": "bench from the checkout, 9 s",
 }
 
 
