@@ -2,7 +2,8 @@
 // (flexjoint/config_keys.def) by the preprocessor: the conversions fj_config <-> SimConfig, the
 // runtime table (fj_key_count, fj_key_at, fj_key_find), the key-value access (fj_config_set_* /
 // get_*), the defaults (fj_config_default: the table applied to a default SimConfig) and the known
-// sizes of every struct of the ABI (from the minors of the rows of the key and output tables).
+// sizes of every struct of the ABI (from the minors of the rows of the key and output tables), and the
+// presets (flexjoint/presets.def, generated from the shipped TOML files: fj_config_preset, fj_preset_*).
 // Validation is not here: it is the core's (SimConfig::validate and what it calls), except the one
 // check of the mapping that lives here, controller.parameter_ranges (to_sim_config).
 #include <array>
@@ -14,6 +15,7 @@
 #include "c_api_internal.hpp"
 #include "flexjoint/config_keys.def"
 #include "flexjoint/outputs.def"
+#include "flexjoint/presets.def"
 
 using flexjoint::SimConfig;
 
@@ -549,6 +551,120 @@ void copy_section(const fj_config& src, fj_config* dst, const char* prefix) noex
   }
 }
 
+// ---- presets (presets.def) ------------------------------------------------------------------------------
+namespace {
+
+// The value of choice `text` of an ENUM member, at compile time (-1: not one of its choices).
+constexpr bool same_text(const char* a, const char* b) noexcept {
+  while (*a != '\0' && *a == *b) {
+    ++a;
+    ++b;
+  }
+  return *a == *b;
+}
+#define FJ_CHOICE(C, name, text, value, doc) \
+  if (same_text(s, text)) return value;
+#define FJ_CHOICE_OF_ENUM(m, aux) \
+  [[maybe_unused]] constexpr int32_t choice_of_##m(const char* s) noexcept { aux(FJ_CHOICE) return -1; }
+#define FJ_CHOICE_OF_NONE(m, aux)
+#define FJ_CHOICE_OF_DOUBLE FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_OPTIONAL FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_INT32 FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_UINT64 FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_COUNT FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_LIST FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_PAIRS FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_RANGES FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_CHANGES FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_HOST_DOUBLE FJ_CHOICE_OF_NONE
+#define FJ_CHOICE_OF_HOST_INT FJ_CHOICE_OF_NONE
+#define FJ_X(type, path, m, n, acc, aux, unit, range, use, minor, doc) FJ_CHOICE_OF_##type(m, aux)
+FJ_CONFIG_KEY_LIST(FJ_X)
+#undef FJ_X
+
+// The members a row sets; a value list of the wrong length does not compile.
+[[maybe_unused]] void preset_set(double& d, const double (&v)[1]) noexcept { d = v[0]; }
+template <std::size_t N>
+void preset_set(double (&d)[N], const double (&v)[N]) noexcept {
+  for (std::size_t i = 0; i < N; ++i) d[i] = v[i];
+}
+template <std::size_t N>
+void preset_set(double (&d)[N][2], const double (&v)[2 * N]) noexcept {
+  for (std::size_t i = 0; i < N; ++i) {
+    d[i][0] = v[2 * i];
+    d[i][1] = v[2 * i + 1];
+  }
+}
+template <std::size_t N, std::size_t M>
+void preset_list(double (&d)[N], int32_t& count, const double (&v)[M]) noexcept {
+  static_assert(M <= N, "presets.def: more values than the list holds");
+  for (std::size_t i = 0; i < M; ++i) d[i] = v[i];
+  count = static_cast<int32_t>(M);
+}
+
+#define FJ_PRESET_D(m, ...)                     \
+  {                                             \
+    constexpr double v[] = {__VA_ARGS__};       \
+    preset_set(c.m, v);                         \
+  }
+#define FJ_PRESET_L(m, count, ...)              \
+  {                                             \
+    constexpr double v[] = {__VA_ARGS__};       \
+    preset_list(c.m, c.count, v);               \
+  }
+#define FJ_PRESET_Z(m, count) c.count = 0;
+#define FJ_PRESET_I(m, v)                                                            \
+  static_assert(sizeof(c.m) == sizeof(int32_t), "presets.def: " #m " is no int32_t"); \
+  c.m = (v);
+#define FJ_PRESET_U(m, v)                                                              \
+  static_assert(sizeof(c.m) == sizeof(uint64_t), "presets.def: " #m " is no uint64_t"); \
+  c.m = (v);
+#define FJ_PRESET_E(m, text)                                                     \
+  {                                                                              \
+    constexpr int32_t v = choice_of_##m(text);                                   \
+    static_assert(v >= 0, "presets.def: " #m " = " text " is not one of its choices"); \
+    c.m = v;                                                                     \
+  }
+// preset_<name>(): fj_config_default with the preset's rows applied (the library's own size).
+#define FJ_X(C, name, value, file, doc)                                                                  \
+  fj_config preset_##name() noexcept {                                                                   \
+    fj_config c = default_config();                                                                      \
+    FJ_PRESET_##C##_ROWS(FJ_PRESET_D, FJ_PRESET_L, FJ_PRESET_Z, FJ_PRESET_I, FJ_PRESET_U, FJ_PRESET_E) \
+    return c;                                                                                            \
+  }
+FJ_PRESET_LIST(FJ_X)
+#undef FJ_X
+#undef FJ_PRESET_D
+#undef FJ_PRESET_L
+#undef FJ_PRESET_Z
+#undef FJ_PRESET_I
+#undef FJ_PRESET_U
+#undef FJ_PRESET_E
+
+struct PresetRow {
+  int32_t value;
+  const char* name;
+  const char* doc;
+  fj_config (*make)() noexcept;
+};
+constexpr PresetRow kPresets[] = {
+#define FJ_X(C, name, value, file, doc) {value, #name, doc, &preset_##name},
+    FJ_PRESET_LIST(FJ_X)
+#undef FJ_X
+};
+constexpr std::size_t kPresetCount = sizeof(kPresets) / sizeof(kPresets[0]);
+constexpr bool presets_contiguous() {
+  for (std::size_t i = 0; i < kPresetCount; ++i)
+    if (kPresets[i].value != static_cast<int32_t>(i)) return false;
+  return true;
+}
+static_assert(presets_contiguous(), "presets.def: the values are not 0, 1, 2, ... in order");
+#define FJ_X(C, name, value, file, doc) static_assert(FJ_PRESET_##C == (value), "enum fj_preset and presets.def differ");
+FJ_PRESET_LIST(FJ_X)
+#undef FJ_X
+
+}  // namespace
+
 }  // namespace fjc
 
 // ---- the C functions ------------------------------------------------------------------------------------
@@ -564,6 +680,49 @@ int32_t fj_config_default(fj_config* cfg, size_t cfg_size) {
     fjc::write_config(fjc::default_config(), cfg, cfg_size);
     return FJ_OK;
   });
+}
+
+int32_t fj_config_preset(fj_config* cfg, size_t cfg_size, int32_t preset) {
+  if (cfg == nullptr) return FJ_ERR_NULL_POINTER;
+  if (!fjc::known_size(FJ_STRUCT_CONFIG, cfg_size, nullptr, nullptr, nullptr)) return FJ_ERR_ABI_MISMATCH;
+  if (preset < 0 || static_cast<std::size_t>(preset) >= fjc::kPresetCount) return FJ_ERR_BAD_KIND;
+  return fjc::guard([&]() -> int32_t {
+    const fj_config full = fjc::kPresets[preset].make();
+    // An older caller's struct holds a prefix: a preset that sets a member past it (to other than its
+    // default, which is what the library reads there) cannot be given to that caller.
+    const std::size_t own = sizeof(fj_config);
+    if (cfg_size < own && std::memcmp(reinterpret_cast<const unsigned char*>(&full) + cfg_size,
+                                      reinterpret_cast<const unsigned char*>(&fjc::default_config()) + cfg_size,
+                                      own - cfg_size) != 0)
+      return FJ_ERR_ABI_MISMATCH;
+    fjc::write_config(full, cfg, cfg_size);
+    return FJ_OK;
+  });
+}
+
+int32_t fj_preset_count(size_t* n) {
+  if (n == nullptr) return FJ_ERR_NULL_POINTER;
+  *n = fjc::kPresetCount;
+  return FJ_OK;
+}
+
+int32_t fj_preset_at(size_t i, int32_t* preset, const char** name, const char** doc) {
+  if (i >= fjc::kPresetCount) return FJ_ERR_OUT_OF_RANGE;
+  if (preset != nullptr) *preset = fjc::kPresets[i].value;
+  if (name != nullptr) *name = fjc::kPresets[i].name;
+  if (doc != nullptr) *doc = fjc::kPresets[i].doc;
+  return FJ_OK;
+}
+
+int32_t fj_preset_find(const char* name, int32_t* preset) {
+  if (name == nullptr || preset == nullptr) return FJ_ERR_NULL_POINTER;
+  for (const fjc::PresetRow& p : fjc::kPresets) {
+    if (std::strcmp(p.name, name) == 0) {
+      *preset = p.value;
+      return FJ_OK;
+    }
+  }
+  return FJ_ERR_BAD_KIND;
 }
 
 int32_t fj_struct_size(int32_t which, int32_t minor, size_t* size) {

@@ -1,5 +1,5 @@
 // Writes the generated blocks of the C header cpp/include/flexjoint/c/flexjoint.h from the lists
-// cpp/include/flexjoint/{status,kinds,flags,config_keys,outputs}.def, so that the header stays a
+// cpp/include/flexjoint/{status,kinds,flags,config_keys,outputs,presets}.def, so that the header stays a
 // readable, self-contained C99 file (the ABI test keeps a copy of it) while every enum, every
 // fj_config member and every output signal is written once, in its list.
 //
@@ -23,6 +23,7 @@
 #include "flexjoint/flags.def"
 #include "flexjoint/kinds.def"
 #include "flexjoint/outputs.def"
+#include "flexjoint/presets.def"
 #include "flexjoint/status.def"
 
 namespace {
@@ -139,6 +140,17 @@ std::string block_config() {
   return o.str();
 }
 
+std::string block_presets() {
+  std::ostringstream o;
+  o << "enum fj_preset {\n";
+#define FJ_X(C, name, value, file, doc) \
+  o << "    FJ_PRESET_" #C " = " << (value) << ",  " << comment("\"" #name "\": " doc) << "\n";
+  FJ_PRESET_LIST(FJ_X)
+#undef FJ_X
+  o << "};\n";
+  return o.str();
+}
+
 std::string ctype(const char* t) { return std::strcmp(t, "int32_t") == 0 ? "int32_t" : "double"; }
 
 std::string block_sample() {
@@ -175,8 +187,8 @@ std::string block_ctrl_output() {
 const std::vector<std::pair<std::string, std::string>>& blocks() {
   static const std::vector<std::pair<std::string, std::string>> b = {
       {"status", block_status()},       {"flags", block_flags()},           {"kinds", block_kinds()},
-      {"config", block_config()},       {"sample", block_sample()},         {"run_buffers", block_run_buffers()},
-      {"ctrl_output", block_ctrl_output()}};
+      {"config", block_config()},       {"presets", block_presets()},       {"sample", block_sample()},
+      {"run_buffers", block_run_buffers()}, {"ctrl_output", block_ctrl_output()}};
   return b;
 }
 

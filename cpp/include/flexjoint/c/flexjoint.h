@@ -49,7 +49,8 @@
  *    e.g. own the handle in the control thread), and a handle must not be
  *    destroyed while another thread uses it. The calls without a handle
  *    (fj_status_*, fj_flag_*, fj_version, fj_abi_*, fj_key_*, fj_output_*,
- *    fj_struct_size, fj_config_default, fj_config_set_* / get_* on the
+ *    fj_struct_size, fj_config_default, fj_config_preset, fj_preset_*,
+ *    fj_config_set_* / get_* on the
  *    caller's own struct, fj_ctrl_size, fj_theta_box, fj_canonical_params,
  *    fj_x_to_z, fj_z_to_x) are safe from any thread. The string of
  *    fj_sim_last_error() / fj_ctrl_last_error() belongs to the handle. Tested
@@ -91,7 +92,7 @@
  * Units: SI throughout (rad, rad/s, s, N m, kg m^2, N m/rad).
  *
  * The blocks between "<<< generated" and ">>> generated" come from the lists
- * in cpp/include/flexjoint/{status,kinds,flags,config_keys,outputs}.def
+ * in cpp/include/flexjoint/{status,kinds,flags,config_keys,outputs,presets}.def
  * (cpp/tools/gen_header.cpp writes them; ctest header_fresh fails when they
  * are stale; regenerate with `cmake --build BUILD --target fj_regenerate_header`).
  */
@@ -380,6 +381,47 @@ typedef struct fj_config {
  *  0.3)), eta = 0, theta_hat(0) = 0, Delta = 0; no torque limit, no
  *  projection, ideal measurement, no start-up transition. */
 FJ_API int32_t fj_config_default(fj_config* cfg, size_t cfg_size);
+
+/** The presets: the configuration files shipped with the Python package
+ *  (the TOML files of python/flexjoint/configs) as fj_config values, for firmware that
+ *  configures from C. Each is fj_config_default with the keys its file sets
+ *  that live in fj_config; the file's host-only keys (simulation.duration,
+ *  ...) are the Python package's (an fj_sim runs as long as it is stepped).
+ *  Generated: presets.def, written from the TOML files by
+ *  scripts/update_presets.py (pytest test_presets fails when it is stale). */
+/* <<< generated: presets */
+enum fj_preset {
+    FJ_PRESET_DEFAULT = 0,  /**< "default": fj_config_default: the paper's scenario, ADSC with the printed gains */
+    FJ_PRESET_HARDWARE = 1,  /**< "hardware": python/flexjoint/configs/hardware.toml: the shipped hardware controller, adaptive output feedback, on the issue-4 scenario; controller.kind aof; host-only, not in fj_config (flexjoint.simulate reads them): simulation.duration = 20.0 */
+    FJ_PRESET_LQG = 2,  /**< "lqg": python/flexjoint/configs/lqg.toml: the known-model baseline on the issue-4 scenario; controller.kind lqg; host-only, not in fj_config (flexjoint.simulate reads them): simulation.duration = 20.0 */
+    FJ_PRESET_RECOMMENDED = 3,  /**< "recommended": python/flexjoint/configs/recommended.toml: the recommended practical ADSC on the issue-4 scenario; controller.kind adsc; host-only, not in fj_config (flexjoint.simulate reads them): simulation.duration = 20.0 */
+};
+/* >>> generated: presets */
+
+/** Fill *cfg (cfg_size = sizeof(fj_config) as the caller compiled it) with the
+ *  header and preset `preset` (enum fj_preset): FJ_PRESET_DEFAULT is
+ *  fj_config_default; FJ_PRESET_HARDWARE the shipped hardware controller (kind
+ *  aof with its gains, |u| <= 20 N m, theta_hat(0) and the parameter ranges,
+ *  mapped to the theta box at create / configure as when set by key). Then set
+ *  members as after fj_config_default. Off the real-time path (it builds the
+ *  whole struct); no allocation. A firmware's controller:
+ *      fj_config cfg;
+ *      fj_config_preset(&cfg, sizeof cfg, FJ_PRESET_HARDWARE);
+ *      cfg.simulation_dt = 0.0005;                          (e.g. a 2 kHz loop)
+ *      fj_ctrl_init(mem, sizeof mem, &cfg, sizeof cfg, &ctrl, err, sizeof err);
+ *  Statuses: FJ_ERR_NULL_POINTER; FJ_ERR_BAD_KIND (not a preset: see
+ *  fj_preset_count); FJ_ERR_ABI_MISMATCH (a cfg_size the library does not know,
+ *  or an older struct that cannot hold a key the preset sets). On failure *cfg
+ *  is not written. */
+FJ_API int32_t fj_config_preset(fj_config* cfg, size_t cfg_size, int32_t preset);
+/** Number of presets (the enumerators of enum fj_preset, 0 .. n-1). */
+FJ_API int32_t fj_preset_count(size_t* n);
+/** The i-th preset: its value (= i), its name ("hardware", the file's stem;
+ *  "default") and doc (static strings; any pointer may be NULL);
+ *  FJ_ERR_OUT_OF_RANGE past the end. */
+FJ_API int32_t fj_preset_at(size_t i, int32_t* preset, const char** name, const char** doc);
+/** The preset named `name` ("hardware"); FJ_ERR_BAD_KIND if none. */
+FJ_API int32_t fj_preset_find(const char* name, int32_t* preset);
 
 /* ---------------------------------------------------------- the key table -- */
 /** How a key is stored (fj_key_info.type). */
