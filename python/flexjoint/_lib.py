@@ -407,6 +407,35 @@ def _change_layout():
 _CHANGE = _change_layout()
 
 
+# ---- the presets (fj_config_preset, fj_preset_at: presets.def, the shipped TOML files in C) ------------
+fj_config_preset = _proto("fj_config_preset", c_int32, _BP, c_size_t, c_int32)
+fj_preset_count = _proto("fj_preset_count", c_int32, POINTER(c_size_t))
+fj_preset_at = _proto("fj_preset_at", c_int32, c_size_t, _IP, POINTER(c_char_p), POINTER(c_char_p))
+fj_preset_find = _proto("fj_preset_find", c_int32, c_char_p, _IP)
+
+
+def _presets() -> dict[str, tuple[int, str]]:
+    out = {}
+    for i in range(_count(fj_preset_count)):
+        value, name, doc = c_int32(), c_char_p(), c_char_p()
+        fj_preset_at(i, ctypes.byref(value), ctypes.byref(name), ctypes.byref(doc))
+        out[name.value.decode()] = (value.value, doc.value.decode())
+    return out
+
+
+PRESETS = {name: value for name, (value, _) in _presets().items()}  # {"default": 0, "hardware": 1, ...}
+PRESET_DOCS = {name: doc for name, (_, doc) in _presets().items()}
+
+
+def preset_struct(name: str) -> ConfigStruct:
+    """The library's preset `name` (fj_config_preset) as a ConfigStruct."""
+    if name not in PRESETS:
+        raise FlexjointError(f"no preset {name!r} (the library's: {', '.join(PRESETS)})", ERR_BAD_KIND)
+    c = ConfigStruct()
+    check(fj_config_preset(c.buffer, CONFIG_SIZE, PRESETS[name]), what=f"fj_config_preset({name})")
+    return c
+
+
 # ---- the output signals (fj_output_at) -----------------------------------------------------------------
 class _OutputInfo(ctypes.Structure):  # fj_output_info
     _fields_ = [("name", c_char_p), ("is_int", c_int32), ("cols", c_size_t), ("sample_offset", c_size_t),

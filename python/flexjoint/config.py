@@ -394,6 +394,14 @@ class Config:
             apply_override(raw, assignment)
         return cls(raw)
 
+    @classmethod
+    def preset(cls, name: str) -> "Config":
+        """The C library's preset `name` (fj_config_preset; the names: flexjoint._lib.PRESETS): the
+        fj_config keys of the shipped file of that name as the library holds them (presets.def,
+        generated from the file), the host-only keys (simulation.duration, ...) at their defaults.
+        Equal to Config.load(name) while presets.def is fresh (pytest test_presets)."""
+        return cls(from_c_struct(_lib.preset_struct(name)))
+
     def to_dict(self) -> dict:
         return copy.deepcopy(self.data)
 
@@ -493,6 +501,27 @@ def _pack_int(c: _lib.ConfigStruct, path: str, value: int) -> None:
     if not lo <= value <= hi:  # belt and braces: resolve checked INT_RANGES already
         raise ConfigError(f"{path} = {value} does not fit its C field ({what})", _lib.ERR_OUT_OF_RANGE)
     c[path] = value
+
+
+def from_c_struct(c: _lib.ConfigStruct) -> dict:
+    """A configuration (nested mapping, schema terms) from a C fj_config: the inverse of to_c_struct for
+    every key in fj_config; the host-only keys take their defaults."""
+    out = defaults()
+    for key in _lib.KEYS:
+        if key.internal:
+            continue
+        if key.type == _lib.KEY_CHANGES:
+            out["plant_change"] = [{"t": ch[0], **{n: ch[2 + i] for i, n in enumerate(("I", "J", "K", "Mgl"))
+                                                   if ch[1] & _PARAM_BITS[n]}} for ch in c[key.path]]
+            continue
+        if key.host_only:
+            continue
+        *sections, leaf = key.path.split(".")
+        node = out
+        for name in sections:
+            node = node[name]
+        node[leaf] = _default(key, c)
+    return out
 
 
 def to_c_struct(data: dict) -> _lib.ConfigStruct:
