@@ -47,6 +47,11 @@ gtest_discover_tests(test_c_api DISCOVERY_TIMEOUT 60)
 add_executable(test_config_keys test_config_keys.cpp)
 target_link_libraries(test_config_keys PRIVATE flexjoint flexjoint_core flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_config_keys DISCOVERY_TIMEOUT 60)
+# The presets (fj_config_preset, presets.def): each configures a controller and a simulation; the
+# refusals; an older caller's struct.
+add_executable(test_presets test_presets.cpp)
+target_link_libraries(test_presets PRIVATE flexjoint flexjoint_warnings GTest::gtest_main)
+gtest_discover_tests(test_presets DISCOVERY_TIMEOUT 60)
 
 # Heap handles that survive a second destroy and use after destroy (issue 25 item 11): run under the
 # ASan build (ctest) and valgrind (scripts/ci/harden.sh).
