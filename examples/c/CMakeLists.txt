@@ -15,7 +15,12 @@ set_target_properties(fj_example_firmware PROPERTIES C_STANDARD 99 C_STANDARD_RE
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(fj_example_firmware PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${FLEXJOINT_WERROR}>:-Werror>)
 endif()
-add_test(NAME example_c_firmware COMMAND fj_example_firmware)  # exit 0 = tracks within 0.01 rad, no fault
+# exit 0 = tracks within 0.01 rad over 8..10 s, no fault, every bad reading rejected: the hardware
+# preset (aof, the default) and the recommended ADSC
+add_test(NAME example_c_firmware COMMAND fj_example_firmware)
+add_test(NAME example_c_firmware_adsc COMMAND fj_example_firmware --preset recommended)
+add_test(NAME example_c_firmware_bad_preset COMMAND fj_example_firmware --preset paper)
+set_tests_properties(example_c_firmware_bad_preset PROPERTIES WILL_FAIL ON)
 
 # Under Clang's UBSan the C++ library needs the C++ part of the sanitizer runtime
 # (__ubsan_handle_function_type_mismatch_v1), which only the C++ driver links.

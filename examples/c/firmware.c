@@ -1,6 +1,11 @@
 /* A firmware-style 1 kHz control loop with the flexjoint controller alone
  * (plain C99, no malloc anywhere):
  *
+ *   - the configuration is a preset, the shipped configuration files in C
+ *     (fj_config_preset): by default FJ_PRESET_HARDWARE, the shipped hardware
+ *     controller (kind aof, python/flexjoint/configs/hardware.toml);
+ *     `fj_example_firmware --preset recommended` runs the practical ADSC of
+ *     recommended.toml instead (any name of fj_preset_at);
  *   - the controller lives in a static buffer: fj_ctrl_size() says how much
  *     memory it needs, fj_ctrl_init() places it there;
  *   - every tick: read the encoder, fj_ctrl_step() once, apply the torque,
@@ -11,7 +16,8 @@
  *     joint's equations, standing in for the real robot.
  *
  * It exits 0 when the link tracks y_d = sin t within 0.01 rad over the last
- * 2 s and the controller never faulted; ctest runs it. */
+ * 2 s, the controller never faulted and every bad reading was rejected;
+ * ctest runs it with both presets. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -68,14 +74,15 @@ static union {
     void* align_pointer;
 } ctrl_storage;
 
-int main(void) {
+int main(int argc, char** argv) {
     fj_config cfg;
     fj_ctrl* ctrl = NULL;
     fj_ctrl_input in;
     fj_ctrl_output out;
     char err[256];
     size_t need = 0, align = 0;
-    int32_t status;
+    int32_t status, preset = FJ_PRESET_HARDWARE;
+    const char* preset_name = "hardware";
     long tick, rejected = 0, faults = 0;
     const long n_ticks = 10001; /* 10 s at 1 kHz */
     const double dt = 1e-3;
@@ -83,6 +90,16 @@ int main(void) {
     joint plant = {0.0, 0.0, 0.0, 0.0};
     int i;
 
+    if (argc == 3 && strcmp(argv[1], "--preset") == 0) {
+        preset_name = argv[2];
+        if (fj_preset_find(preset_name, &preset) != FJ_OK) {
+            fprintf(stderr, "fj_example_firmware: no preset '%s'\n", preset_name);
+            return 2;
+        }
+    } else if (argc != 1) {
+        fprintf(stderr, "usage: fj_example_firmware [--preset NAME]   (default hardware)\n");
+        return 2;
+    }
     if (fj_abi_version() != FJ_ABI_VERSION) {
         fprintf(stderr, "ABI mismatch: library %d, header %d\n", (int)fj_abi_version(), FJ_ABI_VERSION);
         return 2;
@@ -94,31 +111,19 @@ int main(void) {
         return 2;
     }
 
-    /* The practical ADSC of python/flexjoint/configs/recommended.toml. */
-    if (fj_config_default(&cfg, sizeof cfg) != FJ_OK) return 2;
-    cfg.simulation_dt = dt;
-    cfg.controller_kind = FJ_CONTROLLER_ADSC;
-    {
-        const double k[4] = {47.6115, 828.529, 6245.09, 17204.9};
-        const double l[4] = {1.79697, 23.8789, 5.56362, 3.28321};
-        const double tau[3] = {0.0111021, 0.017592, 0.0109256};
-        const double lambda[4] = {273.644, 7463.9, 166928.0, 0.0205992};
-        const double th0[4] = {1.0, 0.0625, 2.5, 0.0125};
-        const double th_max[4] = {4.0, 0.25, 10.0, 0.05};
-        memcpy(cfg.controller_observer_gains, k, sizeof k);
-        memcpy(cfg.controller_surface_gains, l, sizeof l);
-        memcpy(cfg.controller_filter_time_constants, tau, sizeof tau);
-        memcpy(cfg.controller_adaptation_gains, lambda, sizeof lambda);
-        memcpy(cfg.controller_theta0, th0, sizeof th0);
-        for (i = 0; i < 4; ++i) {
-            cfg.controller_theta_bounds[i][0] = th0[i];  /* [lo, hi] of theta_hat i */
-            cfg.controller_theta_bounds[i][1] = th_max[i];
-        }
+    /* The shipped configuration in C: kind, gains, torque limit, theta_hat(0) and its box. */
+    status = fj_config_preset(&cfg, sizeof cfg, preset);
+    if (status != FJ_OK) {
+        fprintf(stderr, "fj_config_preset: %s\n", fj_status_string(status));
+        return 2;
     }
-    cfg.controller_torque_limit = 20.0;
-    /* The same by key (off the real-time path): what a firmware that reads its gains from a
-     * parameter store by name does. */
-    if (fj_config_set_string(&cfg, sizeof cfg, "controller.kfilter_init", "rest") != FJ_OK) return 2;
+    cfg.simulation_dt = dt; /* this loop's period (the presets' is 1 ms too) */
+    {
+        const char* kind = NULL;
+        /* by key (off the real-time path), as a firmware that reads its parameters by name does */
+        if (fj_config_get_string(&cfg, sizeof cfg, "controller.kind", &kind) != FJ_OK) return 2;
+        printf("preset %s: controller kind %s, |u| <= %g N m\n", preset_name, kind, cfg.controller_torque_limit);
+    }
 
     status = fj_ctrl_init(ctrl_storage.bytes, sizeof ctrl_storage.bytes, &cfg, sizeof cfg, &ctrl, err, sizeof err);
     if (status != FJ_OK) {
@@ -133,8 +138,11 @@ int main(void) {
         const double t = (double)tick * dt;
         /* 1. sample the sensor and the reference at the tick */
         in.y = encoder_read(&plant, tick);
-        in.y_ref[0] = sin(t);
+        in.y_ref[0] = sin(t); /* y_d and its derivatives: adsc reads 0..1, aof 0..4 */
         in.y_ref[1] = cos(t);
+        in.y_ref[2] = -sin(t);
+        in.y_ref[3] = -cos(t);
+        in.y_ref[4] = sin(t);
         /* 2. one controller step */
         status = fj_ctrl_step(ctrl, &in, sizeof in, &out, sizeof out);
         switch (status) {
