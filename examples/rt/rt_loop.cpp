@@ -1,12 +1,15 @@
-// flexjoint Linux real-time loop (issue 8): the ADSC controller in a periodic
-// thread with absolute deadlines, against a plant simulated in real time in a
-// second thread.
+// flexjoint Linux real-time loop (issue 8): a preset's controller (default
+// the shipped hardware controller, kind aof; --preset recommended: the
+// practical ADSC) in a periodic thread with absolute deadlines, against a
+// plant simulated in real time in a second thread.
 //
-//   fj_rt_loop [--duration S] [--rate HZ] [--fifo] [--priority N] [--x0 RAD]
-//              [--settle S] [--out PREFIX]
+//   fj_rt_loop [--preset NAME] [--duration S] [--rate HZ] [--fifo] [--priority N]
+//              [--x0 RAD] [--settle S] [--out PREFIX]
 //
-// The controller is the library's controller-only C API (fj_ctrl_*, in a
-// static buffer: rt_controller.hpp), as a firmware would use it.
+// The controller is the library's controller-only C API (fj_config_preset,
+// fj_ctrl_* in a static buffer: rt_controller.hpp), as a firmware would use
+// it; the loop applies the preset's start-up transition to y_d = sin t and
+// passes y_d^(0..4).
 // Controller thread: wakes at t0 + k/rate + offset (clock_nanosleep,
 // CLOCK_MONOTONIC, TIMER_ABSTIME: deadlines never drift), reads the latest
 // encoder sample, steps the controller, writes the torque. Plant thread: the
@@ -44,7 +47,7 @@
 #include <thread>
 #include <vector>
 
-#include "fw_loop.hpp"  // the plant, the encoder and the recommended gains (firmware/cortex-m)
+#include "fw_loop.hpp"  // the plant and the encoder (firmware/cortex-m)
 #include "mailbox.hpp"
 #include "rt_controller.hpp"
 
@@ -55,6 +58,8 @@ constexpr double kTrackLimit = 0.01;  // rad
 constexpr std::int64_t kMaxCatchUp = 100;  // controller steps after a long stall
 
 struct Options {
+  std::string preset = "hardware";  ///< a name of fj_preset_at
+  int32_t preset_id = FJ_PRESET_HARDWARE;
   double duration = 30.0;
   double rate = 1000.0;
   bool fifo = false;
@@ -97,7 +102,7 @@ void sleep_until(std::int64_t deadline_ns) noexcept {
 
 [[noreturn]] void usage_error(const char* what) {
   std::fprintf(stderr,
-               "fj_rt_loop: %s (usage: fj_rt_loop [--duration S] [--rate HZ] [--fifo] [--priority 1..99] "
+               "fj_rt_loop: %s (usage: fj_rt_loop [--preset NAME] [--duration S] [--rate HZ] [--fifo] [--priority 1..99] "
                "[--x0 RAD] [--settle S] [--out PREFIX] [--trace FILE])\n",
                what);
   std::exit(2);
@@ -127,7 +132,14 @@ Options parse(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--duration") {
+    if (a == "--preset") {
+      o.preset = value("--preset");
+      if (fj_preset_find(o.preset.c_str(), &o.preset_id) != FJ_OK) {
+        char msg[160];
+        std::snprintf(msg, sizeof(msg), "--preset: no preset '%s' (hardware, recommended, lqg, default)", o.preset.c_str());
+        usage_error(msg);
+      }
+    } else if (a == "--duration") {
       o.duration = parse_number("--duration", value("--duration"), 0.01, 3600.0);
     } else if (a == "--rate") {
       o.rate = parse_number("--rate", value("--rate"), 10.0, 20000.0);
@@ -147,7 +159,9 @@ Options parse(int argc, char** argv) {
       if (o.trace.empty()) usage_error("--trace must not be empty");
     } else if (a == "-h" || a == "--help") {
       std::printf(
-          "fj_rt_loop: flexjoint ADSC in a real-time loop against a real-time simulated joint\n"
+          "fj_rt_loop: a flexjoint preset's controller in a real-time loop against a real-time simulated joint\n"
+          "  --preset NAME   the controller's configuration (fj_config_preset; default hardware: kind aof;\n"
+          "                  recommended: the practical ADSC)\n"
           "  --duration S    run length [s] (default 30)\n"
           "  --rate HZ       control rate (default 1000)\n"
           "  --fifo          SCHED_FIFO for both threads (falls back when not permitted)\n"
@@ -245,7 +259,7 @@ int main(int argc, char** argv) {
 
   fjrt::RtController controller;
   char message[256] = {0};
-  if (controller.configure(fjfw::recommended_controller(), dt, message, sizeof(message)) != 0) {
+  if (controller.configure(opt.preset_id, dt, message, sizeof(message)) != 0) {
     std::fprintf(stderr, "fj_rt_loop: controller configuration rejected: %s\n", message);
     return 1;
   }
@@ -292,7 +306,7 @@ int main(int argc, char** argv) {
     flexjoint::SineSum reference;
     flexjoint::ReferenceTransition transition;
     flexjoint::Diagnostic diag;
-    (void)transition.configure(fjfw::kTransitionTime, &diag);
+    (void)transition.configure(controller.transition_time(), &diag);  // the preset's reference.transition_time
     std::int64_t last_k = -1;
     double y_last = 0.0, u_last = 0.0;
     for (std::int64_t k = 0; k < n; ++k) {
@@ -331,11 +345,11 @@ int main(int argc, char** argv) {
         const double t = static_cast<double>(m) * dt;
         const double w = last_k < 0 || m == s.k ? 1.0 : static_cast<double>(m - last_k) / static_cast<double>(s.k - last_k);
         const double y = last_k < 0 ? s.y : y_last + w * (s.y - y_last);
-        double yd[2];
-        reference.derivatives(t, 1, yd);
+        double yd[5];
+        reference.derivatives(t, 4, yd);
         if (starting && m == first) transition.start(y, yd);  // the first sample the controller sees
-        transition.apply(t, 1, yd);
-        const int status = controller.step(y, yd[0], yd[1], &u);
+        transition.apply(t, 4, yd);
+        const int status = controller.step(y, yd, &u);
         if (status == FJ_MEASUREMENT_REJECTED) {
           ++rejected;  // implausible reading: the controller held u (a status, not a fault)
         } else if (status != FJ_OK) {
@@ -413,6 +427,8 @@ int main(int argc, char** argv) {
     std::fprintf(js, "]}%s\n", last ? "" : ",");
   };
   std::fprintf(js, "{\n  \"program\": \"fj_rt_loop\",\n  \"controller\": \"%s\",\n", fjrt::RtController::kName);
+  std::fprintf(js, "  \"preset\": \"%s\",\n  \"kind\": \"%s\",\n  \"transition_time_s\": %g,\n", opt.preset.c_str(),
+               controller.kind(), controller.transition_time());
   std::fprintf(js, "  \"mailbox\": \"lock-free single-slot seqlock (examples/rt/mailbox.hpp), one per direction\",\n");
   std::fprintf(js, "  \"duration_s\": %g,\n  \"rate_hz\": %g,\n  \"samples\": %lld,\n  \"scheduling\": \"%s\",\n",
                opt.duration, opt.rate, static_cast<long long>(n), policy.c_str());
@@ -435,8 +451,9 @@ int main(int argc, char** argv) {
   std::fprintf(js, "]\n}\n");
   std::fclose(js);
 
-  std::fprintf(tx, "fj_rt_loop: %g s at %g Hz (%lld samples), %s, controller %s\n", opt.duration, opt.rate,
-               static_cast<long long>(n), policy.c_str(), fjrt::RtController::kName);
+  std::fprintf(tx, "fj_rt_loop: %g s at %g Hz (%lld samples), %s, controller %s, preset %s (kind %s)\n", opt.duration,
+               opt.rate, static_cast<long long>(n), policy.c_str(), fjrt::RtController::kName, opt.preset.c_str(),
+               controller.kind());
   for (const std::string& m : notes) std::fprintf(tx, "note: %s\n", m.c_str());
   std::fprintf(tx, "%-22s %9s %9s %9s %9s %9s %9s\n", "[us]", "p50", "p90", "p99", "p99.9", "max", "mean");
   std::fprintf(tx, "%-22s %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f\n", "wake-up latency", wl.p50, wl.p90, wl.p99, wl.p999,
