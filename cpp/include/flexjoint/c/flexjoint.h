@@ -412,7 +412,7 @@ enum fj_preset {
  *  Statuses: FJ_ERR_NULL_POINTER; FJ_ERR_BAD_KIND (not a preset: see
  *  fj_preset_count); FJ_ERR_ABI_MISMATCH (a cfg_size the library does not know,
  *  or an older struct that cannot hold a key the preset sets). On failure *cfg
- *  is not written. */
+ *  is not written. New in ABI 8.1 (with fj_preset_*). */
 FJ_API int32_t fj_config_preset(fj_config* cfg, size_t cfg_size, int32_t preset);
 /** Number of presets (the enumerators of enum fj_preset, 0 .. n-1). */
 FJ_API int32_t fj_preset_count(size_t* n);
