@@ -131,6 +131,115 @@ int32_t init_in(void* mem, size_t mem_len, const fj_config* cfg, size_t cfg_size
   }, [&](Status s, const char* m) { fjc::say(err, err_len, fjc::code(s), m); });
 }
 
+// ---- export (fj_ctrl_export, fj_ctrl_init_exported; flexjoint/export.hpp) ---------------------------
+// The members of the configured kind as counted by an ExportWriter (the controller is not changed:
+// a writer only reads what it visits).
+void export_counts(const fj_ctrl* c, size_t* n_data, size_t* n_ints) noexcept {
+  flexjoint::ExportWriter w(nullptr, 0, nullptr, 0);
+  const_cast<fj_ctrl*>(c)->controller.visit_data(w);
+  *n_data = 1 + w.n_data();
+  *n_ints = flexjoint::kExportHeaderInts + w.n_ints();
+}
+
+int32_t init_exported_in(void* mem, size_t mem_len, const fj_config* cfg, size_t cfg_size, const double* data,
+                         size_t n_data, const int64_t* ints, size_t n_ints, fj_ctrl** out, char* err,
+                         size_t err_len) noexcept {
+  const char* fn = "fj_ctrl_init_exported";
+  char msg[256];
+  if (out == nullptr) return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_init_exported: out is NULL");
+  *out = nullptr;
+  if (mem == nullptr) return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_init_exported: mem is NULL");
+  if (mem_len < sizeof(fj_ctrl)) {
+    std::snprintf(msg, sizeof(msg), "%s: mem_len = %zu bytes, the controller needs %zu (fj_ctrl_size)", fn, mem_len,
+                  sizeof(fj_ctrl));
+    return fjc::say(err, err_len, FJ_ERR_BAD_LENGTH, msg);
+  }
+  if (reinterpret_cast<std::uintptr_t>(mem) % alignof(fj_ctrl) != 0) {
+    std::snprintf(msg, sizeof(msg), "%s: mem is not aligned to %zu bytes (fj_ctrl_size)", fn, alignof(fj_ctrl));
+    return fjc::say(err, err_len, FJ_ERR_OUT_OF_RANGE, msg);
+  }
+  if (data == nullptr || ints == nullptr)
+    return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_init_exported: data and ints must not be NULL");
+  return fjc::guard([&]() -> int32_t {
+    Diagnostic d;
+    fj_config full;
+    flexjoint::ControllerSetup setup;
+    if (const Status s = read_setup(cfg, cfg_size, fn, &full, &setup, &d); s != Status::ok)
+      return fjc::say(err, err_len, fjc::code(s), d.message);
+    if (const Status s = setup.validate(&d); s != Status::ok) return fjc::say(err, err_len, fjc::code(s), d.message);
+    // The format tag (export.hpp).
+    if (n_ints < static_cast<size_t>(flexjoint::kExportHeaderInts) || n_data < 1) {
+      std::snprintf(msg, sizeof(msg), "%s: n_ints = %zu, n_data = %zu: shorter than the format tag (%d ints, 1 double)",
+                    fn, n_ints, n_data, flexjoint::kExportHeaderInts);
+      return fjc::say(err, err_len, FJ_ERR_BAD_LENGTH, msg);
+    }
+    if (ints[flexjoint::kExportIntMagic] != flexjoint::kExportMagic)
+      return fjc::say(err, err_len, FJ_ERR_ABI_MISMATCH,
+                      "fj_ctrl_init_exported: ints[0] is not the export magic (not from fj_ctrl_export?)");
+    if (ints[flexjoint::kExportIntFormat] != flexjoint::kExportFormat || ints[flexjoint::kExportIntAbi] != FJ_ABI_VERSION ||
+        ints[flexjoint::kExportIntScalar] != static_cast<int64_t>(sizeof(double))) {
+      std::snprintf(msg, sizeof(msg),
+                    "%s: exported with format %lld, ABI %lld, scalar of %lld bytes; this library reads format %lld, "
+                    "ABI %d, double (export again with this version)",
+                    fn, static_cast<long long>(ints[flexjoint::kExportIntFormat]),
+                    static_cast<long long>(ints[flexjoint::kExportIntAbi]),
+                    static_cast<long long>(ints[flexjoint::kExportIntScalar]),
+                    static_cast<long long>(flexjoint::kExportFormat), FJ_ABI_VERSION);
+      return fjc::say(err, err_len, FJ_ERR_ABI_MISMATCH, msg);
+    }
+    if (ints[flexjoint::kExportIntKind] != static_cast<int64_t>(setup.controller.kind)) {
+      std::snprintf(msg, sizeof(msg), "%s: the data are of controller kind %lld, the config's is %s (%d)", fn,
+                    static_cast<long long>(ints[flexjoint::kExportIntKind]),
+                    flexjoint::controller_kind_name(setup.controller.kind), static_cast<int>(setup.controller.kind));
+      return fjc::say(err, err_len, FJ_ERR_BAD_KIND, msg);
+    }
+    if (ints[flexjoint::kExportIntNData] != static_cast<int64_t>(n_data) ||
+        ints[flexjoint::kExportIntNInts] != static_cast<int64_t>(n_ints)) {
+      std::snprintf(msg, sizeof(msg), "%s: n_data = %zu, n_ints = %zu, the format tag says %lld and %lld (truncated?)",
+                    fn, n_data, n_ints, static_cast<long long>(ints[flexjoint::kExportIntNData]),
+                    static_cast<long long>(ints[flexjoint::kExportIntNInts]));
+      return fjc::say(err, err_len, FJ_ERR_BAD_LENGTH, msg);
+    }
+    for (size_t i = 0; i < n_data; ++i) {
+      if (std::isnan(data[i])) {
+        std::snprintf(msg, sizeof(msg), "%s: data[%zu] is NaN (corrupted?)", fn, i);
+        return fjc::say(err, err_len, FJ_ERR_NOT_FINITE, msg);
+      }
+    }
+    if (data[0] != setup.dt) {
+      std::snprintf(msg, sizeof(msg), "%s: the data were exported for dt = %.17g s, the config's is %.17g s", fn,
+                    data[0], setup.dt);
+      return fjc::say(err, err_len, FJ_ERR_OUT_OF_RANGE, msg);
+    }
+    fj_ctrl* c = new (mem) fj_ctrl(flexjoint::Controller::Unconfigured{});
+    flexjoint::ExportReader r(data + 1, n_data - 1, ints + flexjoint::kExportHeaderInts,
+                              n_ints - static_cast<size_t>(flexjoint::kExportHeaderInts), setup.controller);
+    const Status loaded = c->controller.load_data(setup, r, &d);
+    size_t want_data = 0, want_ints = 0;
+    export_counts(c, &want_data, &want_ints);  // the kind's counts (load_data selected it)
+    if (loaded != Status::bad_kind && (want_data != n_data || want_ints != n_ints)) {
+      end(c);
+      std::snprintf(msg, sizeof(msg), "%s: kind %s needs n_data = %zu and n_ints = %zu (got %zu and %zu)", fn,
+                    flexjoint::controller_kind_name(setup.controller.kind), want_data, want_ints, n_data, n_ints);
+      return fjc::say(err, err_len, FJ_ERR_BAD_LENGTH, msg);
+    }
+    if (loaded != Status::ok) {
+      end(c);
+      return fjc::say(err, err_len, fjc::code(loaded), d.message);
+    }
+    if (ints[flexjoint::kExportIntStateSize] != static_cast<int64_t>(c->controller.state_size())) {
+      end(c);
+      std::snprintf(msg, sizeof(msg), "%s: the data's state size is %lld, this library's kind %s has %d", fn,
+                    static_cast<long long>(ints[flexjoint::kExportIntStateSize]),
+                    flexjoint::controller_kind_name(setup.controller.kind), c->controller.state_size());
+      return fjc::say(err, err_len, FJ_ERR_ABI_MISMATCH, msg);
+    }
+    c->owned = false;
+    *out = c;
+    return FJ_OK;
+  }, [&](Status s, const char* m) { fjc::say(err, err_len, fjc::code(s), m); });
+}
+
 }  // namespace
 
 extern "C" {
@@ -404,6 +513,51 @@ int32_t fj_ctrl_set_state(fj_ctrl* h, const double* state, size_t len) {
   Diagnostic d;
   if (ctrl->controller.set_state(state, static_cast<int>(len), &d) != Status::ok) return record(ctrl, d);
   return FJ_OK;
+}
+
+int32_t fj_ctrl_export_size(const fj_ctrl* h, size_t* n_data, size_t* n_ints) {
+  fj_ctrl* ctrl = nullptr;
+  if (const int32_t s = resolve(h, &ctrl); s != FJ_OK) return s;
+  if (n_data == nullptr || n_ints == nullptr)
+    return record(ctrl, Status::null_pointer, "fj_ctrl_export_size: n_data and n_ints must not be NULL");
+  export_counts(ctrl, n_data, n_ints);
+  return FJ_OK;
+}
+
+int32_t fj_ctrl_export(const fj_ctrl* h, double* data, size_t n_data, int64_t* ints, size_t n_ints) {
+  fj_ctrl* ctrl = nullptr;
+  if (const int32_t s = resolve(h, &ctrl); s != FJ_OK) return s;
+  if (data == nullptr || ints == nullptr)
+    return record(ctrl, Status::null_pointer, "fj_ctrl_export: data and ints must not be NULL");
+  size_t want_data = 0, want_ints = 0;
+  export_counts(ctrl, &want_data, &want_ints);
+  if (n_data != want_data || n_ints != want_ints) {
+    Diagnostic d;
+    flexjoint::fail(&d, Status::bad_length, "fj_ctrl_export: n_data = %zu, n_ints = %zu; kind %s needs %zu and %zu "
+                    "(fj_ctrl_export_size)", n_data, n_ints, flexjoint::controller_kind_name(ctrl->controller.kind()),
+                    want_data, want_ints);
+    return record(ctrl, d);
+  }
+  flexjoint::Controller& c = ctrl->controller;
+  ints[flexjoint::kExportIntMagic] = flexjoint::kExportMagic;
+  ints[flexjoint::kExportIntFormat] = flexjoint::kExportFormat;
+  ints[flexjoint::kExportIntKind] = static_cast<int64_t>(c.kind());
+  ints[flexjoint::kExportIntAbi] = FJ_ABI_VERSION;
+  ints[flexjoint::kExportIntNData] = static_cast<int64_t>(n_data);
+  ints[flexjoint::kExportIntNInts] = static_cast<int64_t>(n_ints);
+  ints[flexjoint::kExportIntScalar] = static_cast<int64_t>(sizeof(double));
+  ints[flexjoint::kExportIntStateSize] = c.state_size();
+  data[0] = c.setup().dt;
+  flexjoint::ExportWriter w(data + 1, n_data - 1, ints + flexjoint::kExportHeaderInts,
+                            n_ints - static_cast<size_t>(flexjoint::kExportHeaderInts));
+  c.visit_data(w);  // reads only
+  return FJ_OK;
+}
+
+int32_t fj_ctrl_init_exported(void* mem, size_t mem_len, const fj_config* cfg, size_t cfg_size, const double* data,
+                              size_t n_data, const int64_t* ints, size_t n_ints, fj_ctrl** out, char* err,
+                              size_t err_len) {
+  return init_exported_in(mem, mem_len, cfg, cfg_size, data, n_data, ints, n_ints, out, err, err_len);
 }
 
 const char* fj_ctrl_last_error(const fj_ctrl* h) {

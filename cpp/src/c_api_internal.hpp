@@ -236,6 +236,9 @@ struct fj_ctrl {
   static constexpr std::uint32_t kMagic = 0x666a6374u;  // "fjct"
   std::uint32_t magic = kMagic;
   bool owned = false;  // from fj_ctrl_create: destroy frees it
+  fj_ctrl() noexcept = default;
+  /// For fj_ctrl_init_exported: no default configure() (Controller::Unconfigured).
+  explicit fj_ctrl(flexjoint::Controller::Unconfigured u) noexcept : controller(u) {}
   flexjoint::Controller controller;
   flexjoint::Diagnostic last_error;
 };

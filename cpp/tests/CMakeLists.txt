@@ -58,6 +58,10 @@ gtest_discover_tests(test_handles DISCOVERY_TIMEOUT 60)
 add_executable(test_ctrl_api test_ctrl_api.cpp alloc_counter.cpp)
 target_link_libraries(test_ctrl_api PRIVATE flexjoint flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_ctrl_api DISCOVERY_TIMEOUT 60)
+# fj_ctrl_export / fj_ctrl_init_exported (export.hpp): bit-identical steps per kind, refusals, no heap.
+add_executable(test_export test_export.cpp alloc_counter.cpp)
+target_link_libraries(test_export PRIVATE flexjoint flexjoint_warnings GTest::gtest_main)
+gtest_discover_tests(test_export DISCOVERY_TIMEOUT 60)
 # The known-model baseline (lqg.hpp); counts allocations of its step.
 add_executable(test_lqg test_lqg.cpp alloc_counter.cpp)
 target_link_libraries(test_lqg PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
@@ -139,7 +143,7 @@ if(FLEXJOINT_TEST_PCH)
       COMMENT "Compiling the test programs' precompiled header into its object (-fpch-codegen)" VERBATIM)
     add_custom_target(flexjoint_test_pch_object DEPENDS ${_fj_pch_object})
   endif()
-  foreach(_t IN LISTS FLEXJOINT_CPP_TESTS ITEMS test_no_alloc test_c_api test_ctrl_api test_lqg test_trajectory test_traj_api test_dob
+  foreach(_t IN LISTS FLEXJOINT_CPP_TESTS ITEMS test_no_alloc test_c_api test_ctrl_api test_export test_lqg test_trajectory test_traj_api test_dob
                           test_config_keys test_handles)
     target_link_libraries(${_t} PRIVATE flexjoint_core)
     target_precompile_headers(${_t} REUSE_FROM flexjoint_test_pch)

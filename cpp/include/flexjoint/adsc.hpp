@@ -266,6 +266,13 @@ class AdscT {
            flags <= 3.0 && flags == std::floor(flags);
   }
 
+  /// Every member configure() sets, for export.hpp (the state is reset()'s).
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(config_), v(kfilters_), v(filters_), v(k_), v(l_), v(theta0_), v(theta_min_), v(theta_max_);
+    v(robust_term_), v(torque_limit_), v(theta_decay_), v(theta_gain_), v(bounded_);
+  }
+
   const Vec4T<S>& theta_hat() const noexcept { return theta_hat_; }
   /// kFlagSaturated | kFlagProjection of the last step.
   std::int32_t flags() const noexcept { return flags_; }

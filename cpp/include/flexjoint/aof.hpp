@@ -553,6 +553,15 @@ class Aof {
            (v[kOffCommit] == -1.0 || count(v[kOffCommit])) && count(v[kOffCalm]);
   }
 
+  /// Every member configure() sets, for export.hpp (the state is reset()'s).
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(config_), v(obs_), v(kfb_start_), v(kfb_robust_), v(kfb_ident_), v(kfb_reject_);
+    v(k_start_), v(k_blend_), v(k_grace_), v(k_window_), v(rung_scale_), v(fphi_), v(fg0_), v(fg1_), v(fc_);
+    v(p0_), v(lam4_), v(lam_h_), v(drift_), v(half_dt_), v(p_trace_max_), v(schedule_), v(act_gain_);
+    v(rho_rise_), v(rho_fall_), v(band_gain_), v(k_ident_), v(k_calm_), v(k_schedule_);
+  }
+
   const Vec4& theta_hat() const noexcept { return theta_hat_; }
   /// The unconstrained least-squares estimate (theta_hat is its projection onto the box).
   const Vec4& theta_ls() const noexcept { return theta_ls_; }
@@ -719,6 +728,10 @@ class Aof {
   struct ObserverDisc {  // exact discretization of the observer (see configure)
     Mat5 phi = Mat5::Identity();
     Vec5 g0l = Vec5::Zero(), g1l = Vec5::Zero(), g0e4 = Vec5::Zero();
+    template <class V>
+    void visit_data(V& v) noexcept {
+      v(phi), v(g0l), v(g1l), v(g0e4);
+    }
   };
   enum { kObsIdent = 0, kObsStart = 1, kObsRobust = 2, kObsReject = 3 };
   /// The observer that runs: the start-up one until k_start_end, the robust one until the

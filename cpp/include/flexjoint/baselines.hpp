@@ -46,6 +46,12 @@ class BacksteppingT {
 
   void reset() noexcept {}
 
+  /// Every member configure() sets, for export.hpp (the state is reset()'s).
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(gains_), v(model_), v(canon_);
+  }
+
   /// u from the full state x and yd[m] = d^m y_d/dt^m, m = 0..4. Real-time safe.
   Status step(const Vec4T<S>& x, const S* yd, S* u) const noexcept { return step(x, yd, u, nullptr); }
 
@@ -157,6 +163,12 @@ class DscT {
     }
     *u = out;
     return Status::ok;
+  }
+
+  /// Every member configure() sets, for export.hpp (the state is reset()'s).
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(gains_), v(model_), v(canon_), v(filters_);
   }
 
   /// Errors [e1, e2, e3, e4] of the last step.

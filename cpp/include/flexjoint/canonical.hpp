@@ -25,6 +25,12 @@ struct CanonicalParamsT {
   S a3 = S(0);
   S b0 = S(0);
 
+  /// The members, for export.hpp.
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(a1), v(a2), v(a3), v(b0);
+  }
+
   /// Computed in Scalar from the (double) physical parameters.
   static CanonicalParamsT from_plant(const PlantParams& p) noexcept {
     const S li = static_cast<S>(p.link_inertia), mi = static_cast<S>(p.motor_inertia);

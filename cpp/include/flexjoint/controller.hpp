@@ -75,6 +75,7 @@
 #include "flexjoint/baselines.hpp"
 #include "flexjoint/canonical.hpp"
 #include "flexjoint/dob.hpp"
+#include "flexjoint/export.hpp"
 #include "flexjoint/controller_config.hpp"
 #include "flexjoint/flags.hpp"
 #include "flexjoint/lqg.hpp"
@@ -181,6 +182,10 @@ struct BacksteppingKind {
   Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
     return law.configure(s.controller, s.model, diag);
   }
+  template <class V>
+  void visit_data(V& v) noexcept {
+    law.visit_data(v);
+  }
   void reset() noexcept { e.setZero(); }
   Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.x, in.yd, u, &e); }
   void hold(double) noexcept {}
@@ -210,6 +215,10 @@ struct DscKind {
   Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
     return law.configure(s.controller, s.model, s.dt, diag);
   }
+  template <class V>
+  void visit_data(V& v) noexcept {
+    law.visit_data(v);
+  }
   void reset() noexcept { law.reset(); }
   Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.x, in.yd, u); }
   void hold(double) noexcept {}
@@ -235,6 +244,10 @@ struct AdscKind {
   Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
     return law.configure(s.controller, s.dt, diag);
   }
+  template <class V>
+  void visit_data(V& v) noexcept {
+    law.visit_data(v);
+  }
   void reset() noexcept { law.reset(); }
   Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.y, in.yd[0], in.yd[1], u); }
   void hold(double u_next) noexcept { law.hold(u_next); }
@@ -259,6 +272,10 @@ struct AofKind {
 
   Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
     return law.configure(s.controller, s.dt, diag);
+  }
+  template <class V>
+  void visit_data(V& v) noexcept {
+    law.visit_data(v);
   }
   void reset() noexcept { law.reset(); }
   Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.y, in.yd, u); }
@@ -287,6 +304,10 @@ struct LqgKind {
   Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
     return law.configure(s.controller, s.model, s.dt, diag);
   }
+  template <class V>
+  void visit_data(V& v) noexcept {
+    law.visit_data(v);
+  }
   void reset() noexcept { law.reset(); }
   Status step(const ControllerInput& in, double* u) noexcept { return law.step(in.y, in.yd, u); }
   void hold(double u_next) noexcept { law.hold(u_next); }
@@ -313,6 +334,10 @@ struct DobKind {
   Dob law{};
   Status configure(const ControllerSetup& s, Diagnostic* diag) noexcept {
     return law.configure(s.controller, s.model, s.dt, diag);
+  }
+  template <class V>
+  void visit_data(V& v) noexcept {
+    law.visit_data(v);
   }
   void reset() noexcept { law.reset(); }
   /// The angle the configured sensor reads.
@@ -348,6 +373,8 @@ struct UnsupportedKind {
     return fail(diag, Status::bad_kind, "controller.kind %d is not a controller kind of this library",
                 static_cast<int>(s.controller.kind));
   }
+  template <class V>
+  void visit_data(V&) noexcept {}
   void reset() noexcept {}
   Status step(const ControllerInput&, double* u) noexcept {
     *u = 0.0;
@@ -583,6 +610,44 @@ class Controller {
   Controller() noexcept {
     Diagnostic ignored;
     (void)configure(ControllerSetup{}, &ignored);
+  }
+
+  /// A controller of no kind (UnsupportedKind): the storage fj_ctrl_init_exported fills with
+  /// load_data, without the default configure() of the default constructor (its 12x12 matrix
+  /// exponential). Anything but load_data or configure on it is refused (bad_kind / fault).
+  struct Unconfigured {};
+  explicit Controller(Unconfigured) noexcept { setup_.controller.kind = ControllerKind::open_loop; }
+
+  /// export.hpp: every member configure() computed (the jump bound, the long gap, the kind's law);
+  /// the setup itself is not visited (the exported fj_config carries it). V = ExportWriter only
+  /// reads (call it on a const controller through const_cast), ExportReader writes.
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(bound_), v(long_gap_);
+    dispatch(*this, kind(), [&](auto& impl) noexcept { impl.visit_data(v); });
+  }
+
+  /// Installs `setup` (validated: setup.validate() is ok, the caller checked) and the data an
+  /// ExportWriter produced from a controller configured with it, without configure()'s numerics,
+  /// then reset(). The reader's counts are the caller's to check (r.n_data(), r.n_ints() against
+  /// the arrays'); a value that does not fit its member returns out_of_range and leaves the
+  /// controller unusable (configure or load again). No heap; O(data).
+  Status load_data(const ControllerSetup& setup, ExportReader& r, Diagnostic* diag) noexcept {
+    if (!controller_kind_is_controller(setup.controller.kind) || !controller_kind_compiled_in(setup.controller.kind)) {
+      detail::UnsupportedKind u;
+      return u.configure(setup, diag);
+    }
+    select(setup.controller.kind);
+    setup_ = setup;
+    configured_ = false;
+    visit_data(r);
+    if (!r.ok())
+      return fail(diag, Status::out_of_range, "exported data: %s[%zu] does not fit its member (a bool not 0 / 1, an "
+                  "integer or a value out of range: not from fj_ctrl_export of this config?)",
+                  r.bad_is_int() ? "ints" : "data", r.bad_index());
+    configured_ = true;
+    reset();
+    return Status::ok;
   }
 
   /// Validates everything, then installs it. On failure nothing changes.

@@ -110,6 +110,11 @@ struct DobGains {
   double bandwidth = 0.0, observer_bandwidth = 0.0, damping = 0.0, observer_damping = 0.0;
   double resonance = 0.0;      ///< w_r nominal [rad/s]
   double resonance_min = 0.0;  ///< lowest resonance over the theta box [rad/s]
+  /// The members, for export.hpp.
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(bandwidth), v(observer_bandwidth), v(damping), v(observer_damping), v(resonance), v(resonance_min);
+  }
 };
 
 template <typename Scalar>
@@ -376,6 +381,13 @@ class DobT {
   /// Estimated motor-side disturbance torque [N m] (what the adapted model does not explain).
   S disturbance_estimate() const noexcept { return xi_(4); }
   /// x_hat - x_d of the last step.
+  /// Every member configure() sets, for export.hpp (the state is reset()'s).
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(config_), v(model_), v(gains_), v(est_), v(phi_), v(gu_), v(gg_), v(l_), v(f_), v(theta_nom_), v(limit_);
+    v(half_dt_), v(i_), v(k_), v(mgl_), v(inv_k_), v(inv_vc_), v(gate_rate_), v(threshold_), v(sensor_), v(adapt_);
+  }
+
   const Vec4S& tracking_error() const noexcept { return err_; }
   /// theta_hat of the estimator (6 entries: [I + J, Mgl J/K, Mgl, I J/K, b, Fc]).
   const Vec6S& theta_hat() const noexcept { return est_.theta_hat(); }

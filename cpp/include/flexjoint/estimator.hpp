@@ -87,6 +87,13 @@ struct EstimatorParams {
   double coulomb_velocity = 0.01;    ///< v_c [rad/s] > 0 of tanh(v / v_c) (N = 6)
   double identified_threshold = 0.1; ///< identified() when max_i r_i <= it; > 0
 
+  /// The members, for export.hpp.
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(regressor_bandwidth), v(forgetting_time), v(dead_zone), v(covariance), v(theta_min), v(theta_max);
+    v(theta0), v(coulomb_velocity), v(identified_threshold);
+  }
+
   Status validate(double dt, const char* prefix, Diagnostic* diag) const noexcept {
     char name[48];  // check_each appends "[i]" into 64 bytes
     auto key = [&](const char* k) noexcept {
@@ -275,6 +282,14 @@ class EstimatorT {
     first_ = true;
     k_ = 0;
     restart_free_response();
+  }
+
+  /// Every member configure() sets, for export.hpp (the state is reset()'s).
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(params_), v(fphi_), v(fg0_), v(fg1_), v(fc_), v(p0_), v(theta_min_), v(theta_max_), v(theta0_);
+    v(inv_half_width_), v(inv_prior_), v(lam4_), v(lam_h_), v(drift_), v(p_trace_max_), v(inv_vc_);
+    v(threshold_), v(ms_gain_), v(k_ident_);
   }
 
   const VecN& theta_hat() const noexcept { return theta_hat_; }

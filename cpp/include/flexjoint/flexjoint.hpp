@@ -7,6 +7,7 @@
 #include "flexjoint/closed_loop.hpp"
 #include "flexjoint/controller.hpp"
 #include "flexjoint/controller_config.hpp"
+#include "flexjoint/export.hpp"
 #include "flexjoint/flags.hpp"
 #include "flexjoint/kfilters.hpp"
 #include "flexjoint/lowpass.hpp"

@@ -65,6 +65,12 @@ struct KFilterParams {
     return Status::ok;
   }
 
+  /// The members, for export.hpp.
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(gains);
+  }
+
   /// A0 = A - k e1^T.
   Mat4 a0() const noexcept {
     Mat4 a = Mat4::Zero();
@@ -174,6 +180,12 @@ class KFiltersT {
     xi_ = xi;
     y_prev_ = y_prev;
     sin_prev_ = std::sin(y_prev);
+  }
+  /// Every member configure() sets, for export.hpp (the state is reset()'s).
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(params_), v(phi_), v(g0_k_), v(g1_k_), v(g0_e2_), v(g1_e2_), v(g0_e4_), v(g1_e4_);
+    v(a0_inv_k_), v(a0_inv_e2_), v(a0_inv_e4_);
   }
   /// Phi = e^{A0 h}.
   const Mat4T<S>& transition() const noexcept { return phi_; }

@@ -64,6 +64,12 @@ class FirstOrderFilterT {
     }
   }
 
+  /// Every member configure() sets, for export.hpp (the state is reset()'s).
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(a_), v(c0_), v(c1_), v(inv_tau_);
+  }
+
   S value() const noexcept { return x_; }
   /// x' = (w - x)/tau for the current input w.
   S rate() const noexcept { return (w_prev_ - x_) * inv_tau_; }

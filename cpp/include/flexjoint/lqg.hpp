@@ -364,6 +364,13 @@ class Lqg {
   }
 
   /// Tracking error x_hat - x_d of the last step.
+  /// Every member configure() sets, for export.hpp (the state is reset()'s).
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(model_), v(dt_), v(limit_), v(bandwidth_), v(observer_bandwidth_), v(phi_), v(gu_), v(gg_), v(kalman_);
+    v(feedback_), v(dwell_);
+  }
+
   const Vec4& tracking_error() const noexcept { return err_; }
   /// [q1, q1', q2, q2'] estimate after the last correction.
   Vec4 state_estimate() const noexcept { return xi_.head<4>(); }

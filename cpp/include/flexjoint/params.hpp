@@ -22,6 +22,13 @@ struct PlantParams {
   double transmission_damping = 0.0;    ///< D  [N m s/rad], >= 0
   double torque_lag = 0.0;              ///< T  [s], >= 0 (current loop's time constant)
 
+  /// The members, for export.hpp.
+  template <class V>
+  void visit_data(V& v) noexcept {
+    v(link_inertia), v(motor_inertia), v(stiffness), v(gravity_torque), v(link_viscous_friction);
+    v(motor_viscous_friction), v(motor_coulomb_friction), v(transmission_damping), v(torque_lag);
+  }
+
   /// Whether any loss term is non-zero (else the plant is eq. (1) exactly).
   bool has_losses() const noexcept {
     return link_viscous_friction != 0.0 || motor_viscous_friction != 0.0 || motor_coulomb_friction != 0.0 ||

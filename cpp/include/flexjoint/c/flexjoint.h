@@ -810,6 +810,35 @@ FJ_API int32_t fj_ctrl_get_state(const fj_ctrl* ctrl, double* state, size_t len)
  *  (validated: length, finite, flags and counters in range; on failure nothing
  *  changes). Real-time safe. */
 FJ_API int32_t fj_ctrl_set_state(fj_ctrl* ctrl, const double* state, size_t len);
+/** Export: the controller's computed configuration data (every member
+ *  configure() set: the discretizations, the Riccati and pole-placement gains,
+ *  the constants; not the state) as n_data doubles and n_ints int64s, for
+ *  fj_ctrl_init_exported in firmware that never runs configure's numerics
+ *  (`flexjoint export-c` writes them, with the fj_config, as a C header;
+ *  docs/export-c.md). Format: ints[0..7] = {magic 0x666a6578, format 1, kind,
+ *  FJ_ABI_VERSION, n_data, n_ints, 8 (double), the state size}, data[0] = dt,
+ *  then the members in a fixed order (flexjoint/export.hpp); exact (binary
+ *  doubles). Sizes for the configured kind (they depend on the kind only). */
+FJ_API int32_t fj_ctrl_export_size(const fj_ctrl* ctrl, size_t* n_data, size_t* n_ints);
+/** Write the export data (n_data, n_ints exactly those of
+ *  fj_ctrl_export_size, else FJ_ERR_BAD_LENGTH). The controller is not changed. */
+FJ_API int32_t fj_ctrl_export(const fj_ctrl* ctrl, double* data, size_t n_data, int64_t* ints, size_t n_ints);
+/** As fj_ctrl_init with the data of fj_ctrl_export from a controller
+ *  configured with cfg (its fj_ctrl_get_config): validates cfg (the cheap
+ *  checks of fj_ctrl_init), checks the format tag (FJ_ERR_ABI_MISMATCH: magic,
+ *  format, ABI or scalar size; FJ_ERR_BAD_KIND: another kind than cfg's;
+ *  FJ_ERR_BAD_LENGTH: truncated or too long; FJ_ERR_NOT_FINITE: a NaN;
+ *  FJ_ERR_OUT_OF_RANGE: another dt, an integer or bool out of range), loads
+ *  the data and resets: the controller then steps bit-identically to the one
+ *  exported. It skips configure's numerics (no matrix exponential, no Riccati
+ *  equation, no pole placement, and not the default configure of the default
+ *  constructor fj_ctrl_init runs first): its cost is the config conversion and
+ *  validation plus one pass over the data (docs/export-c.md has the figures).
+ *  Values may be +-inf (an unbounded box, no torque limit), never NaN. On
+ *  failure *out is NULL, mem is not a controller, err says why. No allocation. */
+FJ_API int32_t fj_ctrl_init_exported(void* mem, size_t mem_len, const fj_config* cfg, size_t cfg_size,
+                                     const double* data, size_t n_data, const int64_t* ints, size_t n_ints,
+                                     fj_ctrl** out, char* err, size_t err_len);
 /** Message of the handle's last failed call ("" if none). */
 FJ_API const char* fj_ctrl_last_error(const fj_ctrl* ctrl);
 
