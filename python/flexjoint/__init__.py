@@ -37,6 +37,7 @@ try:
     from . import identify  # noqa: E402  (callable: flexjoint.identify(log, ...))
     from .identify.excite import Experiment, excite
     from .report.evaluate import evaluate
+    from .integrations.export_c import export_c
     if _CLI:
         from . import cli as _cli  # noqa: F401  (loaded here, inside the guard, for the flexjoint script)
 except KeyboardInterrupt:
@@ -63,5 +64,5 @@ except Exception:
 __version__ = "0.1.0"
 __all__ = ["Config", "ConfigError", "Controller", "Design", "Experiment", "FlexjointError", "Plant", "PlantRun",
            "ReferenceSamples", "Run", "Simulation", "Trajectory", "canonical_params", "defaults", "design",
-           "evaluate", "excite", "get_include", "get_library", "identify", "library_version", "simulate",
+           "evaluate", "excite", "export_c", "get_include", "get_library", "identify", "library_version", "simulate",
            "simulate_plant", "sweep", "x_to_z", "z_to_x", "__version__"]

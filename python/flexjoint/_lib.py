@@ -521,6 +521,25 @@ fj_ctrl_state_size = _proto("fj_ctrl_state_size", c_int32, CtrlHandle, POINTER(c
 fj_ctrl_get_state = _proto("fj_ctrl_get_state", c_int32, CtrlHandle, _DP, c_size_t)
 fj_ctrl_set_state = _proto("fj_ctrl_set_state", c_int32, CtrlHandle, _DP, c_size_t)
 fj_ctrl_last_error = _proto("fj_ctrl_last_error", c_char_p, CtrlHandle)
+fj_ctrl_export_size = _proto("fj_ctrl_export_size", c_int32, CtrlHandle, POINTER(c_size_t), POINTER(c_size_t))
+fj_ctrl_export = _proto("fj_ctrl_export", c_int32, CtrlHandle, _DP, c_size_t, POINTER(ctypes.c_int64), c_size_t)
+fj_ctrl_init_exported = _proto("fj_ctrl_init_exported", c_int32, c_void_p, c_size_t, _BP, c_size_t, _DP, c_size_t,
+                               POINTER(ctypes.c_int64), c_size_t, POINTER(CtrlHandle), c_char_p, c_size_t)
+
+
+def ctrl_export(handle):
+    """(status, data, ints) of fj_ctrl_export_size + fj_ctrl_export on a controller handle: data a float64
+    and ints an int64 NumPy array (None on a failed status; the caller checks it)."""
+    import numpy as np  # noqa: PLC0415
+    nd, ni = c_size_t(), c_size_t()
+    status = fj_ctrl_export_size(handle, ctypes.byref(nd), ctypes.byref(ni))
+    if status != OK:
+        return status, None, None
+    data = np.empty(nd.value, dtype=np.float64)
+    ints = np.empty(ni.value, dtype=np.int64)
+    status = fj_ctrl_export(handle, data.ctypes.data_as(_DP), nd.value,
+                            ints.ctypes.data_as(POINTER(ctypes.c_int64)), ni.value)
+    return status, (data if status == OK else None), (ints if status == OK else None)
 
 # ---- the trajectory generator (fj_traj_*) ------------------------------------------------------------
 TrajHandle = c_void_p

@@ -54,6 +54,8 @@ def _parser() -> argparse.ArgumentParser:
                    add_help=False)
     sub.add_parser("export-fmu", help="write an FMI 2.0 Co-Simulation FMU (see flexjoint export-fmu --help)",
                    add_help=False)
+    sub.add_parser("export-c", help="a C header with a controller's computed data for firmware "
+                                 "(see flexjoint export-c --help)", add_help=False)
     sub.add_parser("sweep", help="grid / Monte Carlo sweep of configuration keys (see flexjoint sweep --help)",
                    add_help=False)
     sub.add_parser("sweep-plot", help="pictures of a sweep directory (see flexjoint sweep-plot --help)",
@@ -195,7 +197,8 @@ def _plot(run, path) -> None:
 
 
 SUBCOMMANDS = {"reproduce": "flexjoint.report.reproduce", "bench": "flexjoint._bench", "check-gains": "flexjoint.report.theorem",
-               "export-fmu": "flexjoint.integrations.fmi", "sweep": "flexjoint.sweep.cli",
+               "export-fmu": "flexjoint.integrations.fmi", "export-c": "flexjoint.integrations.export_c",
+               "sweep": "flexjoint.sweep.cli",
                "sweep-plot": "flexjoint.sweep.plots", "keys": "flexjoint.keys",
                "design": "flexjoint.designer.cli", "identify": "flexjoint.identify.cli",
                "excite": "flexjoint.identify.excite", "evaluate": "flexjoint.report.evaluate"}
