@@ -193,14 +193,16 @@ TEST(Export, EveryKindStepsBitIdenticallyAfterInitExported) {
       ASSERT_EQ(sa, sb) << k;
       ASSERT_EQ(std::memcmp(&oa.u, &ob.u, sizeof(double)), 0) << k << ": " << oa.u << " vs " << ob.u;
       ASSERT_EQ(oa.flags, ob.flags) << k;
-      if (k % 97 == 0 || k == n - 1) ASSERT_TRUE(same_bits(state_of(a), state_of(b))) << k;
+      ASSERT_TRUE(same_bits(state_of(a), state_of(b))) << k;  // the whole flat state, every sample
       rejected += sa == FJ_MEASUREMENT_REJECTED;
       saturated += (oa.flags & FJ_FLAG_SATURATED) != 0;
       u = oa.u;
     }
     EXPECT_GE(rejected, 100);  // the loop met the guard
     EXPECT_LE(plant_resets, 3) << "the closed loop diverged";
-    if (std::isfinite(tc.cfg.controller_torque_limit)) EXPECT_GT(saturated, 0) << "the torque limit was never reached";
+    if (std::isfinite(tc.cfg.controller_torque_limit)) {
+      EXPECT_GT(saturated, 0) << "the torque limit was never reached";
+    }
     fj_plant_destroy(plant);
     EXPECT_EQ(fj_ctrl_destroy(b), FJ_OK);
     fj_ctrl_destroy(a);
