@@ -310,7 +310,19 @@ TEST(Export, BadArraysAreRefusedAndLeaveNoController) {
   size_t nd = 0;
   EXPECT_EQ(fj_ctrl_export_size(a, &nd, nullptr), FJ_ERR_NULL_POINTER);
   EXPECT_EQ(fj_ctrl_export_size(nullptr, &nd, &nd), FJ_ERR_NULL_POINTER);
-  fj_ctrl_destroy(c);
+  // A destroyed handle is refused; an exported controller is an ordinary one (configure, destroy).
+  ASSERT_EQ(fj_ctrl_destroy(c), FJ_OK);
+  std::vector<double> dd(good.data.size());
+  std::vector<int64_t> ii(good.ints.size());
+  size_t ni = 0;
+  EXPECT_EQ(fj_ctrl_export_size(c, &nd, &ni), FJ_ERR_BAD_HANDLE);
+  EXPECT_EQ(fj_ctrl_export(c, dd.data(), dd.size(), ii.data(), ii.size()), FJ_ERR_BAD_HANDLE);
+  fj_ctrl* b = nullptr;
+  std::string msg;
+  ASSERT_EQ(init_exported(placed.get(), good, &b, &msg), FJ_OK) << msg;
+  EXPECT_EQ(fj_ctrl_configure(b, &good.cfg, sizeof(good.cfg)), FJ_OK) << fj_ctrl_last_error(b);
+  EXPECT_EQ(fj_ctrl_destroy(b), FJ_OK);
+  EXPECT_EQ(fj_ctrl_export_size(b, &nd, &ni), FJ_ERR_BAD_HANDLE);
   fj_ctrl_destroy(a);
 }
 
