@@ -179,7 +179,7 @@ CPP_ORDER = ["plant.hpp", "params.hpp", "canonical.hpp", "kfilters.hpp", "adsc.h
              "lqg.hpp", "aof.hpp", "dob.hpp", "estimator.hpp", "controller.hpp", "controller_config.hpp",
              "closed_loop.hpp", "sim_config.hpp", "measurement.hpp", "reference.hpp", "trajectory.hpp",
              "signals.hpp", "status.hpp", "flags.hpp", "validation.hpp", "types.hpp", "eigen.hpp", "expm.hpp",
-             "version.hpp", "flexjoint.hpp"]
+             "export.hpp", "version.hpp", "flexjoint.hpp"]
 
 
 def cpp_declarations(xml_dir: Path) -> dict[str, list[tuple[str, str]]]:
