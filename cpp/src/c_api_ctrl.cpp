@@ -85,22 +85,35 @@ void write_output(const flexjoint::Controller& c, const flexjoint::ControllerOut
 #undef FJ_X
 }
 
-int32_t init_in(void* mem, size_t mem_len, const fj_config* cfg, size_t cfg_size, fj_ctrl** out, char* err,
-                size_t err_len, const char* fn) noexcept {
-  if (out == nullptr) return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_init: out is NULL");
+// The caller's memory for a placed controller (fj_ctrl_init, fj_ctrl_init_exported: `name` in the
+// messages): out, mem, length and alignment; *out = NULL from here on.
+int32_t check_placement(void* mem, size_t mem_len, fj_ctrl** out, char* err, size_t err_len,
+                        const char* name) noexcept {
+  char msg[160];
+  if (out == nullptr) {
+    std::snprintf(msg, sizeof(msg), "%s: out is NULL", name);
+    return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, msg);
+  }
   *out = nullptr;
-  if (mem == nullptr) return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_init: mem is NULL");
+  if (mem == nullptr) {
+    std::snprintf(msg, sizeof(msg), "%s: mem is NULL", name);
+    return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, msg);
+  }
   if (mem_len < sizeof(fj_ctrl)) {
-    char msg[160];
-    std::snprintf(msg, sizeof(msg), "fj_ctrl_init: mem_len = %zu bytes, the controller needs %zu (fj_ctrl_size)",
+    std::snprintf(msg, sizeof(msg), "%s: mem_len = %zu bytes, the controller needs %zu (fj_ctrl_size)", name,
                   mem_len, sizeof(fj_ctrl));
     return fjc::say(err, err_len, FJ_ERR_BAD_LENGTH, msg);
   }
   if (reinterpret_cast<std::uintptr_t>(mem) % alignof(fj_ctrl) != 0) {
-    char msg[160];
-    std::snprintf(msg, sizeof(msg), "fj_ctrl_init: mem is not aligned to %zu bytes (fj_ctrl_size)", alignof(fj_ctrl));
+    std::snprintf(msg, sizeof(msg), "%s: mem is not aligned to %zu bytes (fj_ctrl_size)", name, alignof(fj_ctrl));
     return fjc::say(err, err_len, FJ_ERR_OUT_OF_RANGE, msg);
   }
+  return FJ_OK;
+}
+
+int32_t init_in(void* mem, size_t mem_len, const fj_config* cfg, size_t cfg_size, fj_ctrl** out, char* err,
+                size_t err_len, const char* fn) noexcept {
+  if (const int32_t s = check_placement(mem, mem_len, out, err, err_len, "fj_ctrl_init"); s != FJ_OK) return s;
   return fjc::guard([&]() -> int32_t {
     Diagnostic d;
     fj_config full;
@@ -134,18 +147,7 @@ int32_t init_exported_in(void* mem, size_t mem_len, const fj_config* cfg, size_t
                          size_t err_len) noexcept {
   const char* fn = "fj_ctrl_init_exported";
   char msg[256];
-  if (out == nullptr) return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_init_exported: out is NULL");
-  *out = nullptr;
-  if (mem == nullptr) return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_init_exported: mem is NULL");
-  if (mem_len < sizeof(fj_ctrl)) {
-    std::snprintf(msg, sizeof(msg), "%s: mem_len = %zu bytes, the controller needs %zu (fj_ctrl_size)", fn, mem_len,
-                  sizeof(fj_ctrl));
-    return fjc::say(err, err_len, FJ_ERR_BAD_LENGTH, msg);
-  }
-  if (reinterpret_cast<std::uintptr_t>(mem) % alignof(fj_ctrl) != 0) {
-    std::snprintf(msg, sizeof(msg), "%s: mem is not aligned to %zu bytes (fj_ctrl_size)", fn, alignof(fj_ctrl));
-    return fjc::say(err, err_len, FJ_ERR_OUT_OF_RANGE, msg);
-  }
+  if (const int32_t s = check_placement(mem, mem_len, out, err, err_len, fn); s != FJ_OK) return s;
   if (data == nullptr || ints == nullptr)
     return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_init_exported: data and ints must not be NULL");
   return fjc::guard([&]() -> int32_t {
