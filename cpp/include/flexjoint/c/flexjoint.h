@@ -49,7 +49,7 @@
  *    e.g. own the handle in the control thread), and a handle must not be
  *    destroyed while another thread uses it. The calls without a handle
  *    (fj_status_*, fj_flag_*, fj_version, fj_abi_*, fj_key_*, fj_output_*,
- *    fj_struct_size, fj_config_default, fj_config_preset, fj_preset_*,
+ *    fj_struct_size, fj_config_default, fj_config_preset, fj_preset_count / at / find,
  *    fj_config_set_* / get_* on the
  *    caller's own struct, fj_ctrl_size, fj_theta_box, fj_canonical_params,
  *    fj_x_to_z, fj_z_to_x) are safe from any thread. The string of
@@ -412,7 +412,7 @@ enum fj_preset {
  *  Statuses: FJ_ERR_NULL_POINTER; FJ_ERR_BAD_KIND (not a preset: see
  *  fj_preset_count); FJ_ERR_ABI_MISMATCH (a cfg_size the library does not know,
  *  or an older struct that cannot hold a key the preset sets). On failure *cfg
- *  is not written. New in ABI 8.1 (with fj_preset_*). */
+ *  is not written. New in ABI 8.1 (with fj_preset_count / at / find). */
 FJ_API int32_t fj_config_preset(fj_config* cfg, size_t cfg_size, int32_t preset);
 /** Number of presets (the enumerators of enum fj_preset, 0 .. n-1). */
 FJ_API int32_t fj_preset_count(size_t* n);
