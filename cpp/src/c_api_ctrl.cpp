@@ -111,16 +111,25 @@ int32_t check_placement(void* mem, size_t mem_len, fj_ctrl** out, char* err, siz
   return FJ_OK;
 }
 
+// The caller's config as a validated ControllerSetup (fj_ctrl_init, fj_ctrl_init_exported); the
+// status, with the message in err, if it is not one.
+int32_t read_valid_setup(const fj_config* cfg, size_t cfg_size, const char* fn, flexjoint::ControllerSetup* setup,
+                         char* err, size_t err_len) noexcept {
+  Diagnostic d;
+  fj_config full;
+  if (const Status s = read_setup(cfg, cfg_size, fn, &full, setup, &d); s != Status::ok)
+    return fjc::say(err, err_len, fjc::code(s), d.message);
+  if (const Status s = setup->validate(&d); s != Status::ok) return fjc::say(err, err_len, fjc::code(s), d.message);
+  return FJ_OK;
+}
+
 int32_t init_in(void* mem, size_t mem_len, const fj_config* cfg, size_t cfg_size, fj_ctrl** out, char* err,
                 size_t err_len, const char* fn) noexcept {
   if (const int32_t s = check_placement(mem, mem_len, out, err, err_len, "fj_ctrl_init"); s != FJ_OK) return s;
   return fjc::guard([&]() -> int32_t {
     Diagnostic d;
-    fj_config full;
     flexjoint::ControllerSetup setup;
-    if (const Status s = read_setup(cfg, cfg_size, fn, &full, &setup, &d); s != Status::ok)
-      return fjc::say(err, err_len, fjc::code(s), d.message);
-    if (const Status s = setup.validate(&d); s != Status::ok) return fjc::say(err, err_len, fjc::code(s), d.message);
+    if (const int32_t s = read_valid_setup(cfg, cfg_size, fn, &setup, err, err_len); s != FJ_OK) return s;
     fj_ctrl* c = new (mem) fj_ctrl();
     if (const Status s = c->controller.configure(setup, &d); s != Status::ok) {
       end(c);
@@ -152,11 +161,8 @@ int32_t init_exported_in(void* mem, size_t mem_len, const fj_config* cfg, size_t
     return fjc::say(err, err_len, FJ_ERR_NULL_POINTER, "fj_ctrl_init_exported: data and ints must not be NULL");
   return fjc::guard([&]() -> int32_t {
     Diagnostic d;
-    fj_config full;
     flexjoint::ControllerSetup setup;
-    if (const Status s = read_setup(cfg, cfg_size, fn, &full, &setup, &d); s != Status::ok)
-      return fjc::say(err, err_len, fjc::code(s), d.message);
-    if (const Status s = setup.validate(&d); s != Status::ok) return fjc::say(err, err_len, fjc::code(s), d.message);
+    if (const int32_t s = read_valid_setup(cfg, cfg_size, fn, &setup, err, err_len); s != FJ_OK) return s;
     // The format tag (export.hpp).
     if (n_ints < static_cast<size_t>(flexjoint::kExportHeaderInts) || n_data < 1) {
       std::snprintf(msg, sizeof(msg), "%s: n_ints = %zu, n_data = %zu: shorter than the format tag (%d ints, 1 double)",
