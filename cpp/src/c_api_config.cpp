@@ -94,6 +94,48 @@ SimConfig generated_to_sim(const fj_config& c) noexcept {
 }
 #undef FJ_X
 
+// ---- fj_config -> ControllerSetup: the controller's rows only, straight from the caller's struct ----
+// fj_ctrl_init / init_exported / configure read the rows whose SimConfig member lies in dt, plant or
+// controller (what setup_of took from a SimConfig; the selection is by the member's name, so a new row
+// there is read without a change here) into the ControllerSetup, each row from the caller's struct
+// when it holds it (an older caller's smaller struct: the rest from the defaults). No fj_config and no
+// SimConfig is copied on the stack (a firmware's init: issue 23, the 4 kB of stack).
+constexpr bool starts_with(const char* s, const char* prefix) noexcept {
+  for (; *prefix != '\0'; ++s, ++prefix)
+    if (*s != *prefix) return false;
+  return true;
+}
+constexpr bool controller_row(const char* acc) noexcept {
+  return (starts_with(acc, "dt") && acc[2] == '\0') || starts_with(acc, "plant.") || starts_with(acc, "controller.");
+}
+// Every row the key table marks as read by both handles is one the controller reads (the `use` column
+// and the selection agree; controller.parameter_ranges, RANGES, is mapped by to_controller_setup).
+#define FJ_USE_IS_both(type, acc) \
+  static_assert(controller_row(#acc) || starts_with(#type, "RANGES"), "a row of use = both outside dt, plant, controller");
+#define FJ_USE_IS_sim(type, acc)
+#define FJ_USE_IS_host(type, acc)
+#define FJ_X(type, path, m, n, acc, aux, unit, range, use, minor, doc) FJ_USE_IS_##use(type, acc)
+FJ_CONFIG_KEY_LIST(FJ_X)
+#undef FJ_X
+
+// The setup's members under SimConfig's names (the table's acc paths).
+struct SetupView {
+  double& dt;
+  flexjoint::PlantParams& plant;
+  flexjoint::ControllerConfig& controller;
+};
+
+template <typename C, typename V>
+void generated_to_setup(const C* caller, size_t size, V s) noexcept {
+#define FJ_X(type, path, m, n, acc, aux, unit, range, use, minor, doc)                                       \
+  if constexpr (controller_row(#acc)) {                                                                     \
+    const C& c = offsetof(C, m) + sizeof(C::m) <= size ? *caller : default_config();                      \
+    FJ_IN_##type(m, acc, aux)                                                                               \
+  }
+  FJ_CONFIG_KEY_LIST(FJ_X)
+#undef FJ_X
+}
+
 // ---- SimConfig -> fj_config ------------------------------------------------------------------------
 #define FJ_OUT_PLAIN(m, acc, aux) store(c.m, s.acc);
 #define FJ_OUT_DOUBLE FJ_OUT_PLAIN
@@ -489,7 +531,7 @@ const fj_config& default_config() noexcept {
   return c;
 }
 
-int32_t read_config(const fj_config* cfg, size_t cfg_size, fj_config* full, const char* fn, Diagnostic* d) noexcept {
+int32_t check_config(const fj_config* cfg, size_t cfg_size, const char* fn, Diagnostic* d) noexcept {
   if (cfg == nullptr) {
     flexjoint::fail(d, Status::null_pointer, "%s: cfg is NULL", fn);
     return FJ_ERR_NULL_POINTER;
@@ -503,6 +545,11 @@ int32_t read_config(const fj_config* cfg, size_t cfg_size, fj_config* full, cons
                     FJ_ABI_VERSION, cfg_size);
     return FJ_ERR_ABI_MISMATCH;
   }
+  return FJ_OK;
+}
+
+int32_t read_config(const fj_config* cfg, size_t cfg_size, fj_config* full, const char* fn, Diagnostic* d) noexcept {
+  if (const int32_t s = check_config(cfg, cfg_size, fn, d); s != FJ_OK) return s;
   *full = default_config();
   read_prefix(cfg, cfg_size, full);
   full->abi_version = FJ_ABI_VERSION;
@@ -517,27 +564,42 @@ void write_config(const fj_config& full, fj_config* cfg, size_t cfg_size) noexce
   write_prefix(c, cfg, cfg_size);
 }
 
-Status to_sim_config(const fj_config& c, SimConfig* out, Diagnostic* d) noexcept {
-  SimConfig s = generated_to_sim(c);
-  const auto& r = c.controller_parameter_ranges;
+namespace {
+// controller.parameter_ranges (none: all NaN) mapped to the theta box of k (canonical.hpp), validated.
+Status map_ranges(const double (&r)[4][2], flexjoint::ControllerConfig* k, Diagnostic* d) noexcept {
   bool given = false;
   for (int i = 0; i < 4; ++i) given = given || !std::isnan(r[i][0]) || !std::isnan(r[i][1]);
-  if (given) {
-    flexjoint::ParameterRanges ranges;
-    for (int i = 0; i < 4; ++i) {
-      ranges.lo(i) = r[i][0];
-      ranges.hi(i) = r[i][1];
-    }
-    if (const Status st = ranges.validate(d); st != Status::ok) return st;
-    const flexjoint::ControllerConfig& k = s.controller;
-    if ((k.theta_min.array() > -std::numeric_limits<double>::infinity()).any() ||
-        (k.theta_max.array() < std::numeric_limits<double>::infinity()).any())
-      return flexjoint::fail(d, Status::out_of_range,
-                             "controller.theta_bounds and controller.parameter_ranges: give one, not both");
-    ranges.theta_box(&s.controller.theta_min, &s.controller.theta_max);
+  if (!given) return Status::ok;
+  flexjoint::ParameterRanges ranges;
+  for (int i = 0; i < 4; ++i) {
+    ranges.lo(i) = r[i][0];
+    ranges.hi(i) = r[i][1];
   }
+  if (const Status st = ranges.validate(d); st != Status::ok) return st;
+  if ((k->theta_min.array() > -std::numeric_limits<double>::infinity()).any() ||
+      (k->theta_max.array() < std::numeric_limits<double>::infinity()).any())
+    return flexjoint::fail(d, Status::out_of_range,
+                           "controller.theta_bounds and controller.parameter_ranges: give one, not both");
+  ranges.theta_box(&k->theta_min, &k->theta_max);
+  return Status::ok;
+}
+}  // namespace
+
+Status to_sim_config(const fj_config& c, SimConfig* out, Diagnostic* d) noexcept {
+  SimConfig s = generated_to_sim(c);
+  if (const Status st = map_ranges(c.controller_parameter_ranges, &s.controller, d); st != Status::ok) return st;
   *out = s;
   return Status::ok;
+}
+
+Status to_controller_setup(const fj_config* cfg, size_t cfg_size, flexjoint::ControllerSetup* out,
+                           Diagnostic* d) noexcept {
+  flexjoint::ControllerSetup& setup = *out;
+  setup = flexjoint::ControllerSetup{};
+  generated_to_setup(cfg, cfg_size, SetupView{setup.dt, setup.model, setup.controller});
+  constexpr size_t ranges_end = offsetof(fj_config, controller_parameter_ranges) + sizeof(fj_config::controller_parameter_ranges);
+  const fj_config& c = ranges_end <= cfg_size ? *cfg : default_config();
+  return map_ranges(c.controller_parameter_ranges, &setup.controller, d);
 }
 
 fj_config from_sim_config(const SimConfig& s) noexcept { return generated_from_sim(s); }

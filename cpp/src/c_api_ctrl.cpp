@@ -57,22 +57,12 @@ int32_t record(fj_ctrl* c, Status s, const char* message) noexcept {
   return fjc::code(s);
 }
 
-flexjoint::ControllerSetup setup_of(const SimConfig& s) noexcept {
-  flexjoint::ControllerSetup r;
-  r.dt = s.dt;
-  r.model = s.plant;
-  r.controller = s.controller;
-  return r;
-}
-
-// The validated setup of a caller's fj_config (full: the normalized struct to keep).
-Status read_setup(const fj_config* cfg, size_t cfg_size, const char* fn, fj_config* full,
-                  flexjoint::ControllerSetup* setup, Diagnostic* d) noexcept {
-  if (const int32_t s = fjc::read_config(cfg, cfg_size, full, fn, d); s != FJ_OK) return static_cast<Status>(s);
-  SimConfig sc;
-  if (const Status s = fjc::to_sim_config(*full, &sc, d); s != Status::ok) return s;
-  *setup = setup_of(sc);
-  return Status::ok;
+// The setup of a caller's fj_config (not validated), read in place: no fj_config or SimConfig copy on
+// the stack (c_api_config.cpp, to_controller_setup).
+Status read_setup(const fj_config* cfg, size_t cfg_size, const char* fn, flexjoint::ControllerSetup* setup,
+                  Diagnostic* d) noexcept {
+  if (const int32_t s = fjc::check_config(cfg, cfg_size, fn, d); s != FJ_OK) return static_cast<Status>(s);
+  return fjc::to_controller_setup(cfg, cfg_size, setup, d);
 }
 
 // ---- outputs (fjc::assign, fjc::put: c_api_objects.hpp) ----------------------------------------------
@@ -116,8 +106,7 @@ int32_t check_placement(void* mem, size_t mem_len, fj_ctrl** out, char* err, siz
 int32_t read_valid_setup(const fj_config* cfg, size_t cfg_size, const char* fn, flexjoint::ControllerSetup* setup,
                          char* err, size_t err_len) noexcept {
   Diagnostic d;
-  fj_config full;
-  if (const Status s = read_setup(cfg, cfg_size, fn, &full, setup, &d); s != Status::ok)
+  if (const Status s = read_setup(cfg, cfg_size, fn, setup, &d); s != Status::ok)
     return fjc::say(err, err_len, fjc::code(s), d.message);
   if (const Status s = setup->validate(&d); s != Status::ok) return fjc::say(err, err_len, fjc::code(s), d.message);
   return FJ_OK;
@@ -299,9 +288,8 @@ int32_t fj_ctrl_configure(fj_ctrl* h, const fj_config* cfg, size_t cfg_size) {
   if (const int32_t s = resolve(h, &ctrl); s != FJ_OK) return s;
   return fjc::guard([&]() -> int32_t {
     Diagnostic d;
-    fj_config full;
     flexjoint::ControllerSetup setup;
-    if (read_setup(cfg, cfg_size, "fj_ctrl_configure", &full, &setup, &d) != Status::ok) return record(ctrl, d);
+    if (read_setup(cfg, cfg_size, "fj_ctrl_configure", &setup, &d) != Status::ok) return record(ctrl, d);
     if (ctrl->controller.configure(setup, &d) != Status::ok) return record(ctrl, d);
     ctrl->last_error.clear();
     return FJ_OK;

@@ -165,6 +165,9 @@ inline void write_prefix(const T& full, T* out, size_t size) noexcept {
 // ---- configuration (c_api_config.cpp) ------------------------------------------------------------
 /// fj_config_default of the library's own size.
 const fj_config& default_config() noexcept;
+/// Checks cfg (not NULL), cfg_size (a known size) and the header. FJ_OK or FJ_ERR_NULL_POINTER /
+/// FJ_ERR_ABI_MISMATCH with a message naming fn.
+int32_t check_config(const fj_config* cfg, size_t cfg_size, const char* fn, Diagnostic* d) noexcept;
 /// Checks cfg_size and the header, then the caller's prefix over the defaults into *full.
 /// FJ_OK or FJ_ERR_NULL_POINTER / FJ_ERR_ABI_MISMATCH with a message naming fn.
 int32_t read_config(const fj_config* cfg, size_t cfg_size, fj_config* full, const char* fn, Diagnostic* d) noexcept;
@@ -173,6 +176,12 @@ void write_config(const fj_config& full, fj_config* cfg, size_t cfg_size) noexce
 /// The C++ configuration of a (full, checked) fj_config: the generated member copies, then
 /// controller.parameter_ranges mapped to the theta box (validated: the only check made here).
 Status to_sim_config(const fj_config& c, flexjoint::SimConfig* out, Diagnostic* d) noexcept;
+/// The controller's part of a checked fj_config (check_config) of cfg_size bytes, read in place (no
+/// copy of the struct): the rows whose SimConfig member is dt, plant.* or controller.*, the members an
+/// older caller's struct does not hold from the defaults, then controller.parameter_ranges mapped and
+/// validated as to_sim_config does. The same setup as to_sim_config's dt, plant and controller.
+Status to_controller_setup(const fj_config* cfg, size_t cfg_size, flexjoint::ControllerSetup* out,
+                           Diagnostic* d) noexcept;
 /// The fj_config of a SimConfig (the generated member copies; parameter_ranges: none, the theta box
 /// it mapped to is in controller.theta_bounds). fj_sim_get_config, fj_ctrl_get_config.
 fj_config from_sim_config(const flexjoint::SimConfig& s) noexcept;

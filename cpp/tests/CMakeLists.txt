@@ -53,6 +53,12 @@ add_executable(test_presets test_presets.cpp)
 target_link_libraries(test_presets PRIVATE flexjoint flexjoint_warnings GTest::gtest_main)
 gtest_discover_tests(test_presets DISCOVERY_TIMEOUT 60)
 
+# The controller handle's in-place configuration read against the simulator's (c_api_config.cpp,
+# compiled in: its internal functions are not exported by the library).
+add_executable(test_capi_setup test_capi_setup.cpp ${PROJECT_SOURCE_DIR}/cpp/src/c_api_config.cpp)
+target_link_libraries(test_capi_setup PRIVATE flexjoint_core flexjoint_warnings GTest::gtest_main)
+gtest_discover_tests(test_capi_setup DISCOVERY_TIMEOUT 60)
+
 # Heap handles that survive a second destroy and use after destroy (issue 25 item 11): run under the
 # ASan build (ctest) and valgrind (scripts/ci/harden.sh).
 find_package(Threads REQUIRED)

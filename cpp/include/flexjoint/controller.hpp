@@ -134,23 +134,7 @@ constexpr bool controller_kind_compiled_in(ControllerKind k) noexcept {
   }
 }
 
-/// What a controller needs besides its gains: the sample period and the
-/// nominal plant model (the baselines' known parameters; ADSC ignores it).
-struct ControllerSetup {
-  double dt = 1e-3;         ///< sample period [s] > 0
-  PlantParams model{};      ///< nominal I, J, K, Mgl
-  ControllerConfig controller{};
-  /// The full-state input is the plant's exact state (a simulation feeding
-  /// its own state), not a sensor: the jump check is skipped for it (the
-  /// non-finite check stays). ClosedLoop sets it; the C API never does.
-  bool full_state_is_exact = false;
-
-  Status validate(Diagnostic* diag) const noexcept {
-    if (Status s = check_positive(dt, "simulation.dt", diag); s != Status::ok) return s;
-    if (Status s = model.validate(diag); s != Status::ok) return s;
-    return controller.validate(dt, diag);
-  }
-};
+// ControllerSetup (dt, nominal model, gains): controller_config.hpp.
 
 struct ControllerInput {
   double y = 0.0;              ///< measured q1 [rad] (ADSC)
