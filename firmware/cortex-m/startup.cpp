@@ -16,6 +16,8 @@ int fw_main(void);
 void Reset_Handler(void);
 void fw_start(void);
 void Default_Handler(void);
+// A program may count SysTick wraps (fw_capi_main.c); otherwise it is an unexpected interrupt.
+void SysTick_Handler(void) __attribute__((weak, alias("Default_Handler")));
 }
 
 namespace {
@@ -100,7 +102,7 @@ extern "C" __attribute__((section(".isr_vector"), used)) const Handler g_vectors
     Default_Handler,  // DebugMon
     nullptr,
     Default_Handler,  // PendSV
-    Default_Handler,  // SysTick
+    SysTick_Handler,  // SysTick
     // 32 device interrupts, none enabled
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
     Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,

@@ -12,7 +12,11 @@
 #     any C++ runtime symbol (__cxa_*, __gxx_personality_v0, abort and the stubs it
 #     needs: _kill, _getpid, __dso_handle) and any static constructor (.init_array);
 #  2. runs every per-kind image on QEMU mps2-an386 (configure + 2000 steps,
-#     every status ok and every u finite; timeout 120 s each).
+#     every status ok and every u finite; timeout 120 s each); a C library image
+#     also loads a second controller from the first one's export data
+#     (fj_ctrl_init_exported), which must give the same u bit for bit, and prints
+#     its costs ("cost kind=...": instructions of fj_ctrl_init, init_exported and
+#     the steps, under -icount shift=6; the stack of init_exported).
 # Usage: bash scripts/ci/fw_link_check.sh [BUILD_PREFIX]   (default build/cortex-m-link)
 #        FJ_FW_LINK_KINDS="aof;lqg" FJ_FW_DIALECTS=gnu++17 FJ_BUILD_JOBS=1 (defaults: every kind, both, 2)
 # Output: <prefix>-<dialect>/{symbols-<kind>.txt,qemu-<kind>.txt,size.txt} and a summary.
@@ -70,7 +74,8 @@ for dialect in $dialects; do
     [ "$k" = adsc-float ] && continue  # scripts/ci/cortex_m.sh runs and compares that one
     set +e
     rm -f "$out/qemu-$k.txt"
-    timeout 120 qemu-system-arm -M mps2-an386 -cpu cortex-m4 -display none -serial none -monitor none \
+    # -icount: virtual time from the instruction count (fw_capi_main.c's SysTick counts instructions)
+    timeout 120 qemu-system-arm -M mps2-an386 -cpu cortex-m4 -icount shift=6 -display none -serial none -monitor none \
       -chardev file,id=semi,path="$out/qemu-$k.txt" -semihosting-config enable=on,target=native,chardev=semi \
       -kernel "$elf"
     rc=$?
@@ -81,6 +86,7 @@ for dialect in $dialects; do
       fail=1
     else
       summary+=("$dialect $(grep '^kind=' "$out/qemu-$k.txt")")
+      if grep -q '^cost ' "$out/qemu-$k.txt"; then summary+=("$dialect $(grep '^cost ' "$out/qemu-$k.txt")"); fi
     fi
   done
 done
