@@ -92,4 +92,9 @@ for dialect in $dialects; do
 done
 printf '  %s\n' "${summary[@]}"
 if [ $fail -ne 0 ]; then echo "FAIL: fw link check"; exit 1; fi
+# The cost gate (issue 23 item 4): the C library images' instructions, stacks and text against
+# firmware/cortex-m/costs.json; more than 20 % growth fails.
+dirs=()
+for dialect in $dialects; do dirs+=("$prefix-$dialect"); done
+python3 scripts/ci/fw_costs.py --check "${dirs[@]}" || { echo "FAIL: fw cost gate (scripts/ci/fw_costs.py)"; exit 1; }
 echo "PASS: no heap or exception allocation in any image (kinds: adsc-float ${kinds//;/ }; -std: ${dialects})"
