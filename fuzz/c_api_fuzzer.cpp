@@ -12,15 +12,19 @@
 // Sequence: create, configure (an existing handle), 200 steps, a batch run,
 // set_plant_params, set_controller, more steps, reset; then the controller
 // alone (fj_ctrl_*) with the fuzzed dt, plant (as the model) and controller:
-// init in caller memory and create on the heap (twins), 200 steps with
-// readings from the bytes, get/set_state, a fuzzed state, a batch run.
+// init in caller memory and create on the heap (twins) and a third twin from
+// the first one's export data (fj_ctrl_init_exported), 200 steps with
+// readings from the bytes, get/set_state, a fuzzed state, a batch run; export
+// data with one double and one integer corrupted from the bytes.
 // Invariants checked (abort = a finding):
 //  - every status is a known code and fj_status_string names it;
 //  - a rejected create leaves *out NULL; a rejected configure or setter
 //    leaves the handle's configuration byte-identical and its next step equal
 //    to the step of an untouched twin;
 //  - a step that returns FJ_OK has a finite u and finite x; a stopped run
-//    answers FJ_ERR_STOPPED until reset;
+//    answers FJ_ERR_STOPPED until reset; every fj_ctrl_step's u is finite, also
+//    of a controller loaded from corrupted export data (or that is refused);
+//  - the exported twin steps bit for bit as the configured controller;
 //  - sanitizers: no out-of-bounds access, no undefined behaviour, no leak.
 #include <cmath>
 #include <cstdint>
@@ -114,6 +118,49 @@ void fuzz_ctrl(const fj_config& cfg, const uint8_t* tail, size_t tail_len) {
     fj_ctrl_destroy(c);
     return;
   }
+  // The configure-free twin: a's export data loaded by fj_ctrl_init_exported (steps in lockstep below).
+  size_t n_data = 0, n_ints = 0;
+  require(fj_ctrl_export_size(a, &n_data, &n_ints) == FJ_OK && n_data >= 1 && n_ints >= 8, "export size");
+  std::vector<double> data(n_data);
+  std::vector<int64_t> ints(n_ints);
+  require(fj_ctrl_export(a, data.data(), n_data, ints.data(), n_ints) == FJ_OK, "export");
+  alignas(FJ_CTRL_STORAGE_ALIGN) static unsigned char mem_e[FJ_CTRL_STORAGE_BYTES];
+  fj_ctrl* e = nullptr;
+  require(fj_ctrl_init_exported(mem_e, sizeof mem_e, &cc, sizeof cc, data.data(), n_data, ints.data(), n_ints, &e,
+                                err, sizeof err) == FJ_OK,
+          "fj_ctrl_init_exported refused fj_ctrl_export's data of the same config");
+  // Corrupted export data (one double and one integer from the bytes): refused with *out = NULL, or a
+  // controller whose every step has a known status and a finite u.
+  if (tail_len >= sizeof(double) + 3) {
+    std::vector<double> bad_data = data;
+    std::vector<int64_t> bad_ints = ints;
+    double v;
+    std::memcpy(&v, tail + 3, sizeof v);
+    bad_data[tail[0] % n_data] = v;
+    bad_ints[tail[1] % n_ints] ^= static_cast<int64_t>(tail[2]) << (tail[0] % 40);
+    alignas(FJ_CTRL_STORAGE_ALIGN) static unsigned char mem_c[FJ_CTRL_STORAGE_BYTES];
+    fj_ctrl* c = reinterpret_cast<fj_ctrl*>(mem_e);  // poison: must be overwritten
+    const int32_t sc = fj_ctrl_init_exported(mem_c, sizeof mem_c, &cc, sizeof cc, bad_data.data(), n_data,
+                                             bad_ints.data(), n_ints, &c, err, sizeof err);
+    check_status(sc);
+    if (sc != FJ_OK) {
+      require(c == nullptr, "a refused fj_ctrl_init_exported must set *out = NULL");
+    } else {
+      fj_ctrl_input ci;
+      fj_ctrl_output co;
+      std::memset(&ci, 0, sizeof ci);
+      for (int k = 0; k < 50; ++k) {
+        ci.y = ci.y_motor = 0.01 * k;
+        for (int i = 0; i < 4; ++i) ci.x[i] = 0.01 * k;
+        ci.y_ref[0] = 0.02 * k;
+        const int32_t r = fj_ctrl_step(c, &ci, sizeof ci, &co, sizeof co);
+        check_status(r);
+        require(std::isfinite(co.u), "a controller from corrupted export data gave a non-finite u");
+        if (r == FJ_CONTROLLER_FAULT) fj_ctrl_reset(c);
+      }
+      require(fj_ctrl_destroy(c) == FJ_OK, "destroy of an exported controller");
+    }
+  }
   int32_t order = -1;
   require(fj_ctrl_reference_order(a, &order) == FJ_OK && order >= 0 && order <= 4, "reference order");
   size_t n_state = 0;
@@ -135,13 +182,18 @@ void fuzz_ctrl(const fj_config& cfg, const uint8_t* tail, size_t tail_len) {
     const int32_t rb = fj_ctrl_step(b, &in, sizeof in, &ob, sizeof ob);
     check_status(ra);
     require(ra == rb && same_output(oa, ob), "placed and heap controllers disagree");
+    fj_ctrl_output oe;
+    require(fj_ctrl_step(e, &in, sizeof in, &oe, sizeof oe) == ra && same_output(oa, oe),
+            "the exported twin (fj_ctrl_init_exported) and the configured controller disagree");
     require(std::isfinite(oa.u), "fj_ctrl_step gave a non-finite u");
     if (ra == FJ_CONTROLLER_FAULT) {
       require(oa.u == 0.0, "fault: u must be 0");
       fj_ctrl_reset(a);
       fj_ctrl_reset(b);
+      fj_ctrl_reset(e);
     }
   }
+  require(fj_ctrl_destroy(e) == FJ_OK, "destroy of the exported twin");
   // State round trip: b continues from a's state bit-identically.
   double state[FJ_CTRL_MAX_STATE];
   require(fj_ctrl_get_state(a, state, n_state) == FJ_OK, "get_state");

@@ -24,13 +24,21 @@ def controller_section(cfg) -> bytes:
     return cfg.raw()[CONTROLLER:]
 
 
-def main():
-    out = HERE / "seeds" / "c_api"
+def main(root: Path = HERE / "seeds"):
+    out = root / "c_api"
     out.mkdir(parents=True, exist_ok=True)
     cases = {"paper_adsc": {}, "open_loop": {"controller": {"kind": "open-loop"}},
              "backstepping": {"controller": {"kind": "backstepping", "torque_limit": 50.0}},
              "dsc": {"controller": {"kind": "dsc", "filter_time_constants": [0.005] * 3}},
              "recommended": load_toml("recommended"),
+             "hardware_aof": load_toml("hardware"),
+             "lqg": load_toml("lqg"),
+             "dob": {"controller": {"kind": "dob", "torque_limit": 20.0,
+                                    "parameter_ranges": {"I": [0.7, 1.3], "J": [0.7, 1.3], "K": [28, 52],
+                                                         "Mgl": [3.5, 6.5]}}},
+             "friction_moves": {"plant": {"motor_viscous_friction": 0.1, "motor_coulomb_friction": 0.2,
+                                          "torque_lag": 0.001, "measurement_delay": 2},
+                                "reference": {"kind": "moves", "move_targets": [1.0, 0.0], "move_durations": [1.0, 1.0]}},
              "changes": {"plant_change": [{"t": 0.05, "K": 30.0}, {"t": 0.1, "Mgl": 7.5}],
                          "disturbance": {"kind": "sine", "amplitude": 1.0, "frequency": 3.0},
                          "plant": {"measurement_delay": 1, "encoder_counts_per_rev": 4096}}}
@@ -44,7 +52,7 @@ def main():
     tiny = Config({}).to_c()
     tiny["reference.transition_time"] = 5.3e-315
     (out / "regress_tiny_transition.bin").write_bytes(raw(tiny) + tail)
-    txt = HERE / "seeds" / "config"
+    txt = root / "config"
     txt.mkdir(parents=True, exist_ok=True)
     # First byte: the harness's mode (even: a TOML document, odd: --set lines).
     (txt / "recommended.toml").write_bytes(b"\x00" + (Path(__file__).resolve().parents[1] / "python" / "flexjoint" /

@@ -31,7 +31,7 @@ clang++-14 -std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-r
 status=0
 echo "fuzz: C API, ${SECONDS_EACH} s"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-  $F/c_api_fuzzer -max_total_time="$SECONDS_EACH" -timeout=20 -rss_limit_mb=2048 -print_final_stats=1 \
+  $F/c_api_fuzzer -max_len=8192 -max_total_time="$SECONDS_EACH" -timeout=20 -rss_limit_mb=2048 -print_final_stats=1 \
   -artifact_prefix=$F/ $F/c_api fuzz/seeds/c_api > $F/c_api.log 2>&1 || status=1
 grep -E "^stat::number_of_executed_units|^Done|ERROR|invariant" $F/c_api.log || true
 [ $status -eq 0 ] || { tail -40 $F/c_api.log; echo "fuzz: C API fuzzer found a problem (see $F/crash-*)" >&2; }
