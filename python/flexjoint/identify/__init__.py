@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _fit, _log, _oe, _sim
+from . import _fit, _log, _motor, _oe, _sim
 from ._log import LogError, prepare, read
 
 __all__ = ["Identification", "LogError", "identify", "load_log"]
@@ -73,6 +73,11 @@ class Identification:
         return v - z * s, v + z * s
 
     @property
+    def angle(self) -> str:
+        """The angle of the held-out NRMSE: q1, or q2 where the motor angle is the only one measured."""
+        return "q2" if self.sensors == "motor" else "q1"
+
+    @property
     def white(self) -> bool:
         return bool(self.whiteness.get("white", False))
 
@@ -101,7 +106,8 @@ class Identification:
         lines = [f"# flexjoint identify: the plant identified from a log ({how},",
                  f"# sensors = {self.sensors}, bandwidth {self.bandwidth:.4g} Hz); 95 % intervals from the standard errors.",
                  f"# method = {self.method}",
-                 f"# held-out NRMSE of the simulated link angle: {100 * self.nrmse:.3g} %; residuals white at 95 %: "
+                 f"# held-out NRMSE of the simulated {'motor' if self.angle == 'q2' else 'link'} angle: "
+                 f"{100 * self.nrmse:.3g} %; residuals white at 95 %: "
                  f"{'yes' if self.white else 'NO'}", "", "[plant]"]
         later = []
         for key, value in self.plant().items():
@@ -137,7 +143,7 @@ class Identification:
         for what, why in self.not_identifiable.items():
             rows.append(f"not identifiable: {what}: {why}")
         w = self.whiteness
-        rows.append(f"held-out NRMSE (simulated vs measured q1): {100 * self.nrmse:.3g} %")
+        rows.append(f"held-out NRMSE (simulated vs measured {self.angle}): {100 * self.nrmse:.3g} %")
         if w:
             rows.append(f"whiteness (held-out {w.get('residual', 'equation residual')}, {w['lags']} lags, N = {w['n']}): autocorrelation "
                         f"chi2 = {w['auto_chi2']:.3g} (95 % limit {w['auto_limit']:.3g}), input cross-correlation "
@@ -153,7 +159,7 @@ class Identification:
         if v:
             ax1.plot(v["t"], v["measured"], lw=0.8, label="measured")
             ax1.plot(v["t"], v["simulated"], lw=0.8, ls="--", label="simulated (identified model)")
-            ax1.set_ylabel("q1 [rad]")
+            ax1.set_ylabel(f"{self.angle} [rad]")
             ax1.legend(loc="upper right")
             ax1.set_title(f"held-out data, NRMSE {100 * self.nrmse:.3g} %")
             ax2.plot(v["t"], v["measured"] - v["simulated"], lw=0.6)
@@ -241,11 +247,10 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
         raise LogError(f"angles {sensors!r}: one of link, motor, both")
     if sensors == "both" and have != "both" or sensors == "link" and lg.q1 is None or sensors == "motor" and lg.q2 is None:
         raise LogError(f"angles = {sensors}: the log {lg.source!r} has only the {have} angle")
-    if sensors == "motor":
-        raise LogError("angles = motor: identification from the motor angle alone is not implemented in this release "
-                       "(its link equation is not linear in the parameters); log the link angle q1 too")
     if sensors == "link":
         lg.q2 = None
+    if sensors == "motor":
+        lg.q1 = None
     notes = list(lg.notes)
     fc = float(bandwidth) if bandwidth is not None else _bandwidth(lg)
     # no excitation: say which
@@ -259,7 +264,7 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
     if float(np.ptp(qq)) <= max(20 * quantum, 1e-6):
         raise LogError(f"log {lg.source!r}: no excitation: the measured angle moves by {float(np.ptp(qq)):.3g} rad only "
                        "(a few encoder counts); the log needs motion of the joint")
-    allowed = ("D", "b1", "b2", "Fc") if sensors == "both" else ("b1", "b2", "Fc")
+    allowed = ("D", "b1", "b2", "Fc") if sensors in ("both", "motor") else ("b1", "b2", "Fc")
     fit = list(allowed) if fit is None else list(fit)
     for k in fit:
         if k not in ("D", "b1", "b2", "Fc"):
@@ -270,7 +275,7 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
         notes.append("link angle only: the transmission damping D is taken as 0 (the link-only equation is written "
                      "for D = 0)")
     try:
-        F = _fit.Filtered(lg, fc, 4 if sensors == "link" else 2)
+        F = _fit.Filtered(lg, fc, 2 if sensors == "both" else 4)
     except ValueError as exc:
         raise LogError(f"bandwidth: {exc}") from None
     idx = np.arange(lg.n)
@@ -315,8 +320,18 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
             ident.not_identifiable["c2"] = "with the link angle only the motor encoder offset does not enter"
         else:
             ident.not_identifiable["c2, D"] = "with the link angle only the motor encoder offset and D do not enter"
+    if sensors == "motor":
+        ident.not_identifiable["c1"] = ("with the motor angle only the link encoder offset does not enter (q1 is not "
+                                        "measured; c1 only shifts the measured link angle)")
+        if "c2" not in free:
+            ident.not_identifiable["c2"] = ("with the motor angle only and no gravity torque (Mgl not distinguishable "
+                                            "from 0) the motor encoder offset is not separable from the initial state")
     if oe is not None:
         ident.validation, ident.nrmse, ident.whiteness = oe["validation"], oe["nrmse"], oe["whiteness"]
+    elif sensors == "motor":
+        val = _oe_validate(F, lg, sensors, p, rows_hold)
+        if val is not None:
+            ident.validation, ident.nrmse, ident.whiteness = val["validation"], val["nrmse"], val["whiteness"]
     else:
         _validate(ident, F, lg, P, sensors, rows_hold, n_fit)
     ident.fit_seconds = time.perf_counter() - t0
@@ -324,6 +339,17 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
 
 
 def _solve(F, lg, sensors, rows, fit, offsets, notes):
+    if sensors == "motor":
+        p, se, cov, free, Jr, note = _motor.start(F, lg, rows, fit, offsets)
+        notes.append(note)
+        if "c2" in free and p["Mgl"] < 3 * se["Mgl"]:
+            keep = [i for i, k in enumerate(free) if k != "c2"]
+            free = [free[i] for i in keep]
+            cov, Jr = cov[np.ix_(keep, keep)], Jr[:, keep]
+            p["c2"], se["c2"] = 0.0, 0.0
+            notes.append("Mgl is not distinguishable from 0 (a horizontal joint?): with the motor angle only the motor "
+                         "encoder's zero c2 is not identifiable and is fixed at 0")
+        return p, se, cov, free, Jr, None, None
     fixed = {"D": 0.0, "b1": 0.0, "b2": 0.0, "Fc": 0.0, "c1": 0.0, "c2": 0.0}
     P = _fit.Problem(F, lg, sensors, rows, [], fixed, 1e-3)
     if sensors == "both":
@@ -422,6 +448,8 @@ OE_GAIN = 0.9         # auto: output error replaces equation error where it simu
 
 def _filtered_states(F, lg, p, sensors):
     """[q1, q1', q2, q2'] in the plant's (true) coordinates from the filtered log, per sample."""
+    if sensors == "motor":
+        return _motor.filtered_states(F, lg, p)
     q1f = F.lp(lg.q1)
     v1 = F.d(q1f, 1)
     if sensors == "both":
@@ -460,10 +488,14 @@ def _oe_validate(F, lg, sensors, p, rows_hold):
             e1.append(lg.q1[a:b] - s[:n])
         if sensors == "both":
             e2.append(lg.q2[a:b] - s[n:])
+        if sensors == "motor":      # the motor angle is the one measured: its NRMSE and its residual
+            meas.append(lg.q2[a:b])
+            sim.append(s[:n])
+            e2.append(lg.q2[a:b] - s[:n])
     mm, ss = np.concatenate(meas), np.concatenate(sim)
     nrmse = float(np.linalg.norm(mm - ss) / max(np.linalg.norm(mm - mm.mean()), 1e-300))
     u = np.concatenate(us)
-    tests = {"link": _whiteness(np.concatenate(e1), u)}
+    tests = {"link": _whiteness(np.concatenate(e1), u)} if e1 else {}
     if e2:
         tests["motor"] = _whiteness(np.concatenate(e2), u)
     tests = {k: v for k, v in tests.items() if v}
