@@ -1,6 +1,7 @@
 """The measured figures of docs/identification.md, "Planning the experiment": flexjoint.excite plans a 60 s
 experiment for a guess of the plant, verification/ident_logs.py's compiled rig (not the core) plays it on the
-true plant with friction, noise 1e-4 rad and 65536 counts/rev, and flexjoint.identify fits the log.
+true plant with friction, noise 1e-4 rad and 65536 counts/rev, and flexjoint.identify fits the log (both
+angles, the link angle only, the motor angle only).
 
     PYTHONPATH=python:python/tests python tools/excite_e2e.py paper|issue|horizontal [GUESS_SCALE [DURATION]]
 """
@@ -44,3 +45,11 @@ try:
         f"{k} {(r.params[k] / truth[k] - 1) * 100 if truth[k] else r.params[k]:+.3g}" for k in ("I", "J", "K", "Mgl", "b1", "b2", "Fc") if k in r.params))
 except Exception as exc:
     print("link only: identify refused:", exc)
+t4 = time.perf_counter()
+try:
+    r = identify({k: log[k] for k in ("t", "u", "q2")}, angles="motor")
+    print(f"motor only: identify {time.perf_counter() - t4:.2f} s ({r.method}), NRMSE (q2) {100*r.nrmse:.3g} %: " + ", ".join(
+        f"{k} {(r.params[k] / truth[k] - 1) * 100 if truth[k] else r.params[k]:+.3g}" for k in ("I", "J", "K", "Mgl", "D", "b1", "b2", "Fc") if k in r.params)
+        + "; not identifiable: " + ", ".join(r.not_identifiable))
+except Exception as exc:
+    print("motor only: identify refused:", exc)

@@ -109,8 +109,8 @@ def test_refusals_name_the_problem(paper_log, tmp_path):
     log = {k: paper_log[k] for k in ("t", "u", "q1", "q2")}
     with pytest.raises(LogError, match="not increasing"):
         identify(dict(log, t=log["t"][::-1].copy()))
-    with pytest.raises(LogError, match="motor angle alone is not implemented"):
-        identify({k: log[k] for k in ("t", "u", "q2")})
+    with pytest.raises(LogError, match="has only the motor angle"):
+        identify({k: log[k] for k in ("t", "u", "q2")}, angles="both")
     with pytest.raises(LogError, match="no column 'u'"):
         identify({k: log[k] for k in ("t", "q1")})
     with pytest.raises(LogError, match="holdout"):

@@ -103,17 +103,20 @@ def _stable(den):
 
 def _simulate(F, th, S, fc_on):
     """The noise-free q2 the coefficients give from the logged torque and sg (each finite segment from rest)."""
+    import warnings
+
     from scipy import signal
     den = _stable(np.r_[1.0, th[:4]])
     out = np.full(F.n, np.nan)
     parts = [(th[4:7], S.v_raw)] + ([(th[7:10], S.sg_raw)] if fc_on else [])
-    for a, b in F.segs:
-        x = np.zeros(b - a)
+    sos = []
+    with warnings.catch_warnings():     # a numerator whose leading coefficient is ~0: its zero is far away
+        warnings.simplefilter("ignore", signal.BadCoefficients)
         for num, inp in parts:
             z, p, k = signal.cont2discrete(signal.tf2zpk(num, den), F.dt, method="zoh")[:3]
-            sos = signal.zpk2sos(z, p, k)
-            x += signal.sosfilt(sos, inp[a:b])
-        out[a:b] = x
+            sos.append((signal.zpk2sos(z, p, k), inp))
+    for a, b in F.segs:
+        out[a:b] = sum(signal.sosfilt(s, inp[a:b]) for s, inp in sos)
     return out
 
 

@@ -530,7 +530,8 @@ def excite(I, J, K, Mgl, *, uncertainty=0.5, torque_limit=20.0, motion_range=(-0
     if sensors == "link":
         nd.setdefault("D", "with the link angle only identify takes D = 0 (docs/identification.md)")
     if sensors == "motor":
-        notes.append("identify does not implement the motor angle alone yet: log the link angle too")
+        notes.append("with the motor angle only identify cannot give the link encoder's zero c1 (q1 is not measured) "
+                     "and, with Mgl = 0, not the motor encoder's zero c2 (docs/identification.md)")
     exp = Experiment(t=t, u=u, kind="open-loop", duration=T, dt=dt, frequencies=f, amplitudes=amps, phases=p,
                      plant=plant, uncertainty=unc, torque_limit=limit, motion_range=(lo, hi), friction=fr,
                      sensors=sensors, noise_std=noise, encoder_counts_per_rev=counts, expected=expected, corners=rows,

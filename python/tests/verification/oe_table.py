@@ -5,6 +5,7 @@ and the link angle only, and the 95 % interval coverage over noise seeds.
     cd python/tests && python -m verification.oe_table table            # the table (about 5 min on a loaded machine)
     cd python/tests && python -m verification.oe_table coverage 20      # coverage over seeds 1..20 (K400, 20 s; `coverage 20 core`: the core's plant)
     cd python/tests && python -m verification.oe_table fc0              # the friction-law check: Fc = 0, and the core's plant
+    cd python/tests && python -m verification.oe_table motor [20 60]    # the motor angle alone (both methods)
 """
 from __future__ import annotations
 
@@ -56,6 +57,18 @@ def table(durations=(20.0, 60.0)):
             for sensors in ("both", "link"):
                 for method in ("equation-error", "auto"):
                     print(_row(name, truth, dur, sensors, method, log), flush=True)
+
+
+def motor(durations=(20.0, 60.0)):
+    """The motor angle alone: the linear (IV transfer-function) start and auto (its output-error refinement)."""
+    print("| plant | log | angles | method | " + " | ".join(f"{k} %" for k in KEYS)
+          + " | held-out NRMSE % (q2) | whiteness chi2/limit | wall |")
+    print("|" + "---|" * (8 + len(KEYS)))
+    for name, (truth, kw) in CASES.items():
+        for dur in durations:
+            log = L.make_log(truth, duration=dur, seed=1, **kw)
+            for method in ("equation-error", "auto"):
+                print(_row(name, truth, dur, "motor", method, log), flush=True)
 
 
 def coverage(n, case="K400", dur=20.0, sensors="both"):
@@ -118,5 +131,7 @@ if __name__ == "__main__":
         coverage(int(sys.argv[2]) if len(sys.argv) > 2 else 50, *(sys.argv[3:4] or ["K400"]))
     elif what == "fc0":
         fc0()
+    elif what == "motor":
+        motor(tuple(float(v) for v in sys.argv[2:]) or (20.0, 60.0))
     else:
         table()
