@@ -198,7 +198,9 @@ def start(F, lg, rows, fit, offsets):
     a3, a2, a1, a0, n2, n1, n0 = th[:7]
     bad = LogError(f"log {lg.source!r}: the motor angle does not determine the joint: its fitted transfer function "
                    f"q2/u (poles {np.array2string(np.roots(np.r_[1.0, th[:4]]), precision=3)}) is not that of a "
-                   "flexible joint; the log needs a torque with content around the resonance and motion of the motor")
+                   "flexible joint; the log needs a torque with content around the resonance and motion of the motor, "
+                   "well above the Coulomb friction (a motor that sticks much of the time is not a linear transfer "
+                   "function)")
     if not (np.all(np.isfinite(th)) and n2 > 0 and n0 > 0):
         raise bad
     J = 1.0 / n2

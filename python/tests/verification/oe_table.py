@@ -3,7 +3,8 @@ output-error refinement on logs of plants simulated independently of the core (i
 and the link angle only, and the 95 % interval coverage over noise seeds.
 
     cd python/tests && python -m verification.oe_table table            # the table (about 5 min on a loaded machine)
-    cd python/tests && python -m verification.oe_table coverage 20      # coverage over seeds 1..20 (K400, 20 s; `coverage 20 core`: the core's plant)
+    cd python/tests && python -m verification.oe_table coverage 20      # coverage over seeds 1..20 (K400, 20 s; `coverage 20 core`: the core's plant;
+                                                                        #  `coverage 10 paper motor`: the motor angle only)
     cd python/tests && python -m verification.oe_table fc0              # the friction-law check: Fc = 0, and the core's plant
     cd python/tests && python -m verification.oe_table motor [20 60]    # the motor angle alone (both methods)
 """
@@ -128,7 +129,8 @@ def fc0():
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "table"
     if what == "coverage":
-        coverage(int(sys.argv[2]) if len(sys.argv) > 2 else 50, *(sys.argv[3:4] or ["K400"]))
+        coverage(int(sys.argv[2]) if len(sys.argv) > 2 else 50, *(sys.argv[3:4] or ["K400"]),
+                 sensors=sys.argv[4] if len(sys.argv) > 4 else "both")
     elif what == "fc0":
         fc0()
     elif what == "motor":
