@@ -43,7 +43,7 @@ SLOW = {
     "test_identify.py::test_output_error_recovers_the_k400_plant": "a K400 log and its fit, 36 s",
     "test_identify.py::test_encoder_offsets_are_estimated": "a fit with encoder offsets, 24 s",
     "test_identify_motor.py::test_motor_angle_alone_recovers_the_k400_plant": "a K400 log and its motor-only fit, "
-                                                                              "25 s",
+                                                                              "44 s",
     "test_sweep.py::test_sweep_plot": "a sweep and its figure, 33 s",
     "test_chain.py::test_the_symmetric_box_as_ranges_gives_the_same_gains": "two designs with their checks, 28 s",
     "test_hardening.py::test_check_gains_validates_through_c_first": "check-gains over bad inputs, 22 s",

@@ -102,6 +102,7 @@ class Identification:
         from ..config import SCHEMA
         known = set(SCHEMA.get("plant", {}))
         how = ("output error through the core's plant" if self.method == "output-error"
+               else "an instrumental-variable fit of the linearized transfer function u -> q2" if self.sensors == "motor"
                else "equation error on filtered signals")
         lines = [f"# flexjoint identify: the plant identified from a log ({how},",
                  f"# sensors = {self.sensors}, bandwidth {self.bandwidth:.4g} Hz); 95 % intervals from the standard errors.",
@@ -232,7 +233,9 @@ def identify(log, *, angles=None, columns=None, fit=None, holdout: float = 0.3, 
     bandwidth: the filter bandwidth in Hz (default: twice the torque's 99.5 % power frequency, at most fs / 20).
     method: "equation-error" (the filtered-equation fit only), "output-error" (that fit refined by output error
     through the core's plant) or "auto" (the default: the output-error refinement, kept where it simulates the
-    held-out data better than the equation-error fit; otherwise the equation-error result, with a note)."""
+    held-out data better than the equation-error fit; otherwise the equation-error result, with a note). With the
+    motor angle only (angles = "motor") the "equation-error" fit is the instrumental-variable fit of the linearized
+    transfer function u -> q2 (identify/_motor.py), and c1 (and c2 without gravity) is listed as not identifiable."""
     import time
     t0 = time.perf_counter()
     if not 0.0 < float(holdout) < 0.9:
@@ -342,7 +345,7 @@ def _solve(F, lg, sensors, rows, fit, offsets, notes):
     if sensors == "motor":
         p, se, cov, free, Jr, note = _motor.start(F, lg, rows, fit, offsets)
         notes.append(note)
-        if "c2" in free and p["Mgl"] < 3 * se["Mgl"]:
+        if "c2" in free and p["Mgl"] <= 3 * se["Mgl"]:
             keep = [i for i, k in enumerate(free) if k != "c2"]
             free = [free[i] for i in keep]
             cov, Jr = cov[np.ix_(keep, keep)], Jr[:, keep]
