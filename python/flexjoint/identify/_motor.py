@@ -249,16 +249,17 @@ def start(F, lg, rows, fit, offsets):
     for k in ("I", "J", "K", "Mgl", "b1", "b2", "D", "Fc", "c2"):
         if not math.isfinite(p[k]):
             raise bad
-    # a viscous term the start does not determine (se above its value, or on the bound 0) starts the
-    # refinement from a light damping (1 % of sqrt(K J)) instead: on its bound or far off, it can hold the
-    # output-error fit in a local minimum (measured on the core's K400 plant, seed 8)
+    # a viscous term the start puts on its bound 0 starts the refinement from a light damping (1 % of
+    # sqrt(K J)) instead: the projected Levenberg-Marquardt steps of the refinement can stay on the bound, in a
+    # local minimum (measured on the core's K400 plant, seed 8: b2 on 0, J refused with relative se 0.37;
+    # started at 0.163: I, J, K, Mgl within 0.4 %)
     light = 0.01 * math.sqrt(p["K"] * p["J"])
-    reset = [k for k in ("D", "b1", "b2") if k in free and (p[k] <= 0 or se[k] > abs(p[k]))]
+    reset = [k for k in ("D", "b1", "b2") if k in free and p[k] <= 1e-3 * light]
     for k in reset:
         p[k] = light
     note = (f"motor angle only: linear start from the transfer function u -> q2 (instrumental variables at "
             f"{F.fc:.3g} Hz, {iters} iteration(s); the linearized joint, sin q1 ~ q1)"
-            + (f"; {', '.join(reset)} not determined by it: started at {light:.3g}" if reset else ""))
+            + (f"; {', '.join(reset)} on its bound 0 in it: started at {light:.3g}" if reset else ""))
     return p, se, cp, free, Jm, note
 
 
