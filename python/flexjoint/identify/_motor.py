@@ -29,6 +29,9 @@ its 4 numbers give all of I, J, K, Mgl). Fitted in two steps:
    closed form of the frictionless case (J = 1 / n2, (K + Mgl) / I = n0 J, K = J (a2 - n0 J),
    Mgl = a0 J K / (n0 J K - a0 J), I = (K + Mgl) / (n0 J)).
 
+A viscous term that step 2 puts on its bound 0 is handed to the refinement as a light damping, 1 % of
+sqrt(K J) (on the bound, the refinement's projected steps can stay there, in a local minimum).
+
 The linearization (sin q1 ~ q1: about -1.5 % on Mgl at 0.44 rad of swing) and the Coulomb sign taken from
 the filtered velocity leave a bias of a few %; the output-error refinement through the core's plant
 (_oe.py, sensors = "motor") removes it. What the motor angle cannot give: the link encoder's zero c1 (q1 is
