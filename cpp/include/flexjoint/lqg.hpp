@@ -130,8 +130,13 @@ bool solve_dare_sda(const Eigen::Matrix<double, N, N>& a, const Eigen::Matrix<do
   return false;
 }
 
-class Lqg {
+template <typename Scalar>
+class LqgT {
  public:
+  using S = Scalar;
+  using Vec4S = Eigen::Matrix<S, 4, 1>;
+  using Vec5S = Eigen::Matrix<S, 5, 1>;
+  using Mat5S = Eigen::Matrix<S, 5, 5>;
   /// Rungs of the supervisor's gain ladder (bandwidths w 2^(-j/2)).
   static constexpr int kRungs = 3;
   /// The supervisor climbs when the next rung's command stays within this fraction of the limit.
@@ -162,10 +167,10 @@ class Lqg {
     c.kind = ControllerKind::lqg;
     if (Status s = c.validate(dt, diag); s != Status::ok) return s;
     if (Status s = model.validate(diag); s != Status::ok) return s;
-    Lqg next = *this;
+    LqgT next = *this;
     next.model_ = model;
-    next.dt_ = dt;
-    next.limit_ = c.torque_limit;
+    next.dt_ = static_cast<S>(dt);
+    next.limit_ = static_cast<S>(c.torque_limit);
     next.bandwidth_ = c.bandwidth;
     next.observer_bandwidth_ = c.observer_bandwidth;
     const double I = model.link_inertia, J = model.motor_inertia, K = model.stiffness, Mgl = model.gravity_torque;
@@ -183,10 +188,9 @@ class Lqg {
     m(3, 5) = 1.0 / J;   // Be
     m(1, 6) = -Mgl / I;  // Ee
     const Eigen::Matrix<double, 7, 7> e = expm(Eigen::Matrix<double, 7, 7>(m * dt));  // expm.hpp: heap-free
-    next.phi_ = e.block<5, 5>(0, 0);
-    next.gu_ = e.block<5, 1>(0, 5);
-    next.gg_ = e.block<5, 1>(0, 6);
-    if (!next.phi_.allFinite() || !next.gu_.allFinite() || !next.gg_.allFinite())
+    const Mat5 phi = e.block<5, 5>(0, 0);
+    const Vec5 gu = e.block<5, 1>(0, 5), gg = e.block<5, 1>(0, 6);
+    if (!phi.allFinite() || !gu.allFinite() || !gg.allFinite())
       return fail(diag, Status::internal, "lqg: the discretization is not finite for dt = %g s", dt);
 
     // Kalman gain (dual DARE on Phi^T, C^T).
@@ -195,16 +199,16 @@ class Lqg {
     Vec5 ct = Vec5::Zero();
     ct(0) = 1.0;
     Mat5 p;
-    if (!solve_dare_sda<5>(next.phi_.transpose(), ct, q, 1.0, &p))
+    if (!solve_dare_sda<5>(phi.transpose(), ct, q, 1.0, &p))
       return fail(diag, Status::internal,
                   "lqg: the Kalman filter Riccati equation has no solution for controller.observer_bandwidth = "
                   "%g rad/s (dt = %g s)",
                   c.observer_bandwidth, dt);
-    next.kalman_ = p.col(0) / (p(0, 0) + 1.0);
+    const Vec5 kalman = p.col(0) / (p(0, 0) + 1.0);
 
     // Pole-placement ladder on the 4 plant states (delta form, see top of file).
-    const Mat4 a_delta = (next.phi_.block<4, 4>(0, 0) - Mat4::Identity()) / dt;
-    const Vec4 b_delta = next.gu_.head<4>() / dt;
+    const Mat4 a_delta = (phi.block<4, 4>(0, 0) - Mat4::Identity()) / dt;
+    const Vec4 b_delta = gu.head<4>() / dt;
     Mat4 ctrb;
     ctrb.col(0) = b_delta;
     for (int i = 1; i < 4; ++i) ctrb.col(i) = a_delta * ctrb.col(i - 1);
@@ -227,11 +231,17 @@ class Lqg {
                       (a_delta * a_delta + coef[1][1] * a_delta + coef[1][0] * eye);
       // F = e4^T ctrb^-1 p(A):  F^T = p(A)^T ctrb^-T e4.
       const Vec4 row = ctrb_lu.transpose().solve(Vec4(0.0, 0.0, 0.0, 1.0));
-      next.feedback_[j] = pa.transpose() * row;
-      if (!next.feedback_[j].allFinite())
+      const Vec4 f = pa.transpose() * row;
+      if (!f.allFinite())
         return fail(diag, Status::internal, "lqg: pole placement failed for bandwidth %g rad/s (dt = %g s)", w, dt);
+      next.feedback_[j] = f.cast<S>();
       next.dwell_[j] = static_cast<std::int32_t>(std::ceil(kDwellTimeConstants / (w * dt)));
     }
+    // Rounded once to the loop's scalar (no-ops for double).
+    next.phi_ = phi.cast<S>();
+    next.gu_ = gu.cast<S>();
+    next.gg_ = gg.cast<S>();
+    next.kalman_ = kalman.cast<S>();
     *this = next;
     reset();
     return Status::ok;
@@ -244,16 +254,16 @@ class Lqg {
     calm_ = 0;
     xi_.setZero();
     err_.setZero();
-    u_prev_ = 0.0;
+    u_prev_ = S(0);
     flags_ = 0;
   }
 
   /// u_k from y_k and yd[0..4] = y_d derivatives at t_k. Clamped to the
   /// torque limit. Real-time safe.
-  Status step(double y, const double* yd, double* u) noexcept {
-    const double h = 0.5 * dt_;
-    const double h2 = h * h / 2.0, h3 = h * h * h / 6.0, h4 = h * h * h * h / 24.0;
-    const double yd_half[5] = {yd[0] + h * yd[1] + h2 * yd[2] + h3 * yd[3] + h4 * yd[4],
+  Status step(S y, const S* yd, S* u) noexcept {
+    const S h = S(0.5) * dt_;
+    const S h2 = h * h / S(2), h3 = h * h * h / S(6), h4 = h * h * h * h / S(24);
+    const S yd_half[5] = {yd[0] + h * yd[1] + h2 * yd[2] + h3 * yd[3] + h4 * yd[4],
                                yd[1] + h * yd[2] + h2 * yd[3] + h3 * yd[4], yd[2] + h * yd[3] + h2 * yd[4],
                                yd[3] + h * yd[4], yd[4]};
     return step(y, yd, yd_half, u);
@@ -261,28 +271,28 @@ class Lqg {
 
   /// The same with the mid-sample reference yd_half[0..4] = y_d^(m)(t_k + dt/2)
   /// given by the caller. Real-time safe.
-  Status step(double y, const double* yd, const double* yd_half, double* u) noexcept {
-    const double I = model_.link_inertia, J = model_.motor_inertia, K = model_.stiffness,
-                 Mgl = model_.gravity_torque;
+  Status step(S y, const S* yd, const S* yd_half, S* u) noexcept {
+    const S I = static_cast<S>(model_.link_inertia), J = static_cast<S>(model_.motor_inertia),
+            K = static_cast<S>(model_.stiffness), Mgl = static_cast<S>(model_.gravity_torque);
     if (first_) {
-      xi_ << y, 0.0, y + Mgl * std::sin(y) / K, 0.0, 0.0;
+      xi_ << y, S(0), y + Mgl * std::sin(y) / K, S(0), S(0);
     } else {
-      const Vec5 pred = predict();
+      const Vec5S pred = predict();
       xi_ = pred + kalman_ * (y - pred(0));
     }
     // Reference state at t_k and the flat feedforward at t_k + dt/2.
-    const double s0 = std::sin(yd[0]), c0 = std::cos(yd[0]);
-    Vec4 xd;
+    const S s0 = std::sin(yd[0]), c0 = std::cos(yd[0]);
+    Vec4S xd;
     xd << yd[0], yd[1], yd[0] + (I * yd[2] + Mgl * s0) / K, yd[1] + (I * yd[3] + Mgl * c0 * yd[1]) / K;
-    const double sh = std::sin(yd_half[0]), ch = std::cos(yd_half[0]);
-    const double q2dd = yd_half[2] + (I * yd_half[4] + Mgl * (ch * yd_half[2] - sh * yd_half[1] * yd_half[1])) / K;
-    const double u_ff = J * q2dd + I * yd_half[2] + Mgl * sh;
-    const Vec4 err = xi_.head<4>() - xd;
+    const S sh = std::sin(yd_half[0]), ch = std::cos(yd_half[0]);
+    const S q2dd = yd_half[2] + (I * yd_half[4] + Mgl * (ch * yd_half[2] - sh * yd_half[1] * yd_half[1])) / K;
+    const S u_ff = J * q2dd + I * yd_half[2] + Mgl * sh;
+    const Vec4S err = xi_.template head<4>() - xd;
     err_ = err;
-    const double base = u_ff + xi_(4);
+    const S base = u_ff + xi_(4);
 
     // Supervisor (see top of file).
-    double out = base - feedback_[rung_].dot(err);
+    S out = base - feedback_[rung_].dot(err);
     if (std::isfinite(limit_)) {
       while (std::abs(out) > limit_ && rung_ < kRungs - 1) {
         ++rung_;
@@ -290,8 +300,8 @@ class Lqg {
         out = base - feedback_[rung_].dot(err);
       }
       if (rung_ > 0) {
-        const double up = base - feedback_[rung_ - 1].dot(err);
-        calm_ = std::abs(up) <= kClimbFraction * limit_ ? calm_ + 1 : 0;
+        const S up = base - feedback_[rung_ - 1].dot(err);
+        calm_ = std::abs(up) <= S(kClimbFraction) * limit_ ? calm_ + 1 : 0;
         if (calm_ >= dwell_[rung_]) {
           --rung_;
           calm_ = 0;
@@ -301,7 +311,7 @@ class Lqg {
     }
     first_ = false;
     if (!std::isfinite(out)) {
-      *u = 0.0;
+      *u = S(0);
       return Status::controller_fault;
     }
     flags_ = rung_ > 0 ? std::int32_t{kFlagReducedBandwidth} : std::int32_t{0};  // int32_t is long on arm-none-eabi
@@ -323,7 +333,7 @@ class Lqg {
 
   /// hold() for the controller component: predict with the torque held over
   /// the period that ended, then take `u_next` as the torque of the next one.
-  void hold(double u_next) noexcept {
+  void hold(S u_next) noexcept {
     if (first_) return;
     xi_ = predict();
     u_prev_ = u_next;
@@ -335,22 +345,22 @@ class Lqg {
 
   /// The changing state as kStateSize doubles (set_state(get_state()) continues bit-identically).
   void get_state(double* v) const noexcept {
-    for (int i = 0; i < 5; ++i) v[kOffXi + i] = xi_(i);
-    v[kOffUPrev] = u_prev_;
+    for (int i = 0; i < 5; ++i) v[kOffXi + i] = static_cast<double>(xi_(i));
+    v[kOffUPrev] = static_cast<double>(u_prev_);
     v[kOffRung] = rung_;
     v[kOffCalm] = calm_;
     v[kOffFirst] = first_ ? 1.0 : 0.0;
     v[kOffFlags] = flags_;
-    for (int i = 0; i < 4; ++i) v[kOffError + i] = err_(i);
+    for (int i = 0; i < 4; ++i) v[kOffError + i] = static_cast<double>(err_(i));
   }
   void set_state(const double* v) noexcept {
-    for (int i = 0; i < 5; ++i) xi_(i) = v[kOffXi + i];
-    u_prev_ = v[kOffUPrev];
+    for (int i = 0; i < 5; ++i) xi_(i) = static_cast<S>(v[kOffXi + i]);
+    u_prev_ = static_cast<S>(v[kOffUPrev]);
     rung_ = static_cast<int>(v[kOffRung]);
     calm_ = static_cast<std::int32_t>(v[kOffCalm]);
     first_ = v[kOffFirst] != 0.0;
     flags_ = static_cast<std::int32_t>(v[kOffFlags]);
-    for (int i = 0; i < 4; ++i) err_(i) = v[kOffError + i];
+    for (int i = 0; i < 4; ++i) err_(i) = static_cast<S>(v[kOffError + i]);
   }
   /// The counters and booleans of a flat state are in range.
   static bool state_valid(const double* v) noexcept {
@@ -371,49 +381,51 @@ class Lqg {
     v(feedback_), v(dwell_);
   }
 
-  const Vec4& tracking_error() const noexcept { return err_; }
+  const Vec4S& tracking_error() const noexcept { return err_; }
   /// [q1, q1', q2, q2'] estimate after the last correction.
-  Vec4 state_estimate() const noexcept { return xi_.head<4>(); }
+  Vec4S state_estimate() const noexcept { return xi_.template head<4>(); }
   /// Estimated motor-side disturbance torque [N m].
-  double disturbance_estimate() const noexcept { return xi_(4); }
+  S disturbance_estimate() const noexcept { return xi_(4); }
   std::int32_t flags() const noexcept { return flags_; }
   /// Supervisor rung in use (0: the configured bandwidth).
   int rung() const noexcept { return rung_; }
   const PlantParams& model() const noexcept { return model_; }
-  const Mat5& phi() const noexcept { return phi_; }
-  const Vec5& input_gain() const noexcept { return gu_; }
-  const Vec5& gravity_gain() const noexcept { return gg_; }
-  const Vec5& kalman_gain() const noexcept { return kalman_; }
-  /// LQR gain of rung j (0 = the configured bandwidth).
-  const Vec4& feedback_gain(int j = 0) const noexcept { return feedback_[j < 0 ? 0 : (j >= kRungs ? kRungs - 1 : j)]; }
+  const Mat5S& phi() const noexcept { return phi_; }
+  const Vec5S& input_gain() const noexcept { return gu_; }
+  const Vec5S& gravity_gain() const noexcept { return gg_; }
+  const Vec5S& kalman_gain() const noexcept { return kalman_; }
+  /// Feedback gain of rung j (0 = the configured bandwidth).
+  const Vec4S& feedback_gain(int j = 0) const noexcept { return feedback_[j < 0 ? 0 : (j >= kRungs ? kRungs - 1 : j)]; }
 
  private:
-  Vec5 predict() const noexcept {
-    const double qm = xi_(0) + 0.5 * dt_ * xi_(1);
-    const double g = std::sin(qm) - qm;
-    Vec5 pred;
+  Vec5S predict() const noexcept {
+    const S qm = xi_(0) + S(0.5) * dt_ * xi_(1);
+    const S g = std::sin(qm) - qm;
+    Vec5S pred;
     pred.noalias() = phi_ * xi_;
     pred += gu_ * u_prev_ + gg_ * g;
     return pred;
   }
 
   PlantParams model_{};
-  double dt_ = 1e-3;
-  double limit_ = std::numeric_limits<double>::infinity();
+  S dt_ = S(1e-3);
+  S limit_ = std::numeric_limits<S>::infinity();
   double bandwidth_ = 0.0, observer_bandwidth_ = 0.0;
-  Mat5 phi_ = Mat5::Identity();
-  Vec5 gu_ = Vec5::Zero();
-  Vec5 gg_ = Vec5::Zero();
-  Vec5 kalman_ = Vec5::Zero();
-  Vec4 feedback_[kRungs] = {Vec4::Zero(), Vec4::Zero(), Vec4::Zero()};
+  Mat5S phi_ = Mat5S::Identity();
+  Vec5S gu_ = Vec5S::Zero();
+  Vec5S gg_ = Vec5S::Zero();
+  Vec5S kalman_ = Vec5S::Zero();
+  Vec4S feedback_[kRungs] = {Vec4S::Zero(), Vec4S::Zero(), Vec4S::Zero()};
   std::int32_t dwell_[kRungs] = {1, 1, 1};
-  Vec5 xi_ = Vec5::Zero();
-  Vec4 err_ = Vec4::Zero();
-  double u_prev_ = 0.0;
+  Vec5S xi_ = Vec5S::Zero();
+  Vec4S err_ = Vec4S::Zero();
+  S u_prev_ = S(0);
   int rung_ = 0;
   std::int32_t calm_ = 0;
   std::int32_t flags_ = 0;
   bool first_ = true;
 };
+
+using Lqg = LqgT<double>;
 
 }  // namespace flexjoint
