@@ -72,6 +72,23 @@
 //    kClimbFraction of the limit for ceil(1 / (w_j dt)) samples (one time
 //    constant of the current rung). Without a torque limit it stays at rung 0.
 //
+// 6. Scalar (LqgT<Scalar>; Lqg = LqgT<double>; float for single-precision FPUs).
+//    configure's numerics (the 7x7 expm, the DARE, the Ackermann ladder) run in
+//    double for every Scalar and are rounded once; the step (predict, correct,
+//    feedforward, feedback, supervisor, clamp) runs in Scalar. A steady-state
+//    gain has no covariance to update, so float is enough but for Phi = I +
+//    O(w dt): in float its diagonal keeps few bits of Phi - I and every product
+//    Phi_ii xi_i rounds at the scale of xi. The float build (kDeltaForm) stores
+//    Phi - I (exact in double) and predicts xi- = xi + ((Phi - I) xi + Gu u + Gg g):
+//    the increment in float, one rounding at the scale of xi. The double build
+//    keeps Phi xi (bit-identical to the double-only class). Measured, 20 s
+//    (cpp/tests/test_float_scalar.cpp): the float law on the double loop's
+//    readings is within 2.6e-3 N m of the double law (configs/lqg.toml) and
+//    4.6e-4 N m (I = 0.8, J = 0.4, Mgl = 8, K = 400; with Phi in float: 0.011 and
+//    0.009); in its own loop e stays within 2.8e-5 / 4.8e-5 rad of the double
+//    loop's (u within 0.12 / 0.03 N m: encoder-count flips); at 10 kHz Phi in
+//    float doubled the RMS error, the delta form keeps the double's (docs/cortex-m.md).
+//
 // Sampled-data order at sample k: predict (not at the first sample: the
 // filter starts from y_0 at rest, xi = [y0, 0, y0 + Mgl sin(y0)/K, 0, 0]),
 // correct with y_k, feedback and supervisor, clamp, remember the applied u.
@@ -80,6 +97,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 
 #include "flexjoint/eigen.hpp"
 
@@ -137,6 +155,8 @@ class LqgT {
   using Vec4S = Eigen::Matrix<S, 4, 1>;
   using Vec5S = Eigen::Matrix<S, 5, 1>;
   using Mat5S = Eigen::Matrix<S, 5, 5>;
+  /// The prediction in the delta form (6. at the top of the file): every scalar but double.
+  static constexpr bool kDeltaForm = !std::is_same_v<S, double>;
   /// Rungs of the supervisor's gain ladder (bandwidths w 2^(-j/2)).
   static constexpr int kRungs = 3;
   /// The supervisor climbs when the next rung's command stays within this fraction of the limit.
@@ -238,7 +258,11 @@ class LqgT {
       next.dwell_[j] = static_cast<std::int32_t>(std::ceil(kDwellTimeConstants / (w * dt)));
     }
     // Rounded once to the loop's scalar (no-ops for double).
-    next.phi_ = phi.cast<S>();
+    if constexpr (kDeltaForm) {
+      next.phi_ = Mat5(phi - Mat5::Identity()).cast<S>();  // exact in double (Sterbenz: diag(Phi) near 1)
+    } else {
+      next.phi_ = phi.cast<S>();
+    }
     next.gu_ = gu.cast<S>();
     next.gg_ = gg.cast<S>();
     next.kalman_ = kalman.cast<S>();
@@ -390,7 +414,11 @@ class LqgT {
   /// Supervisor rung in use (0: the configured bandwidth).
   int rung() const noexcept { return rung_; }
   const PlantParams& model() const noexcept { return model_; }
-  const Mat5S& phi() const noexcept { return phi_; }
+  /// Phi as the prediction uses it (kDeltaForm: I + the stored Phi - I).
+  Mat5S phi() const noexcept {
+    if constexpr (kDeltaForm) return phi_ + Mat5S::Identity();
+    return phi_;
+  }
   const Vec5S& input_gain() const noexcept { return gu_; }
   const Vec5S& gravity_gain() const noexcept { return gg_; }
   const Vec5S& kalman_gain() const noexcept { return kalman_; }
@@ -404,6 +432,7 @@ class LqgT {
     Vec5S pred;
     pred.noalias() = phi_ * xi_;
     pred += gu_ * u_prev_ + gg_ * g;
+    if constexpr (kDeltaForm) pred += xi_;  // phi_ = Phi - I: the increment first, then the state
     return pred;
   }
 
@@ -411,7 +440,7 @@ class LqgT {
   S dt_ = S(1e-3);
   S limit_ = std::numeric_limits<S>::infinity();
   double bandwidth_ = 0.0, observer_bandwidth_ = 0.0;
-  Mat5S phi_ = Mat5S::Identity();
+  Mat5S phi_ = kDeltaForm ? Mat5S(Mat5S::Zero()) : Mat5S(Mat5S::Identity());  // Phi, or Phi - I (kDeltaForm)
   Vec5S gu_ = Vec5S::Zero();
   Vec5S gg_ = Vec5S::Zero();
   Vec5S kalman_ = Vec5S::Zero();
