@@ -3,12 +3,15 @@
 // float rounding of the double one on the same inputs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "flexjoint/adsc.hpp"
 #include "flexjoint/baselines.hpp"
 #include "flexjoint/closed_loop.hpp"
+#include "flexjoint/lqg.hpp"
 
 namespace flexjoint {
 template class AdscT<float>;
@@ -17,6 +20,7 @@ template class DscT<float>;
 template class KFiltersT<float>;
 template class FirstOrderFilterT<float>;
 template struct CanonicalParamsT<float>;
+template class LqgT<float>;
 }  // namespace flexjoint
 
 using namespace flexjoint;
@@ -101,4 +105,142 @@ TEST(FloatScalar, AdscFloatFollowsTheDoubleControllerOnRecordedMeasurements) {
   }
   // Open-loop replay of 5 s: the float controller's u within 1 % of the largest |u|.
   EXPECT_LT(max_du, 1e-2 * max_u) << "max |u_float - u_double| = " << max_du << ", max |u| = " << max_u;
+}
+
+namespace {
+
+/// One run of the lqg law in Scalar S on the double plant, sensor and reference (the loop of
+/// closed_loop.hpp without the measurement guard: y_k, then u_k, then the plant over the sample).
+/// With `replay`, the law reads those readings instead of its own plant's (the controller alone).
+struct LqgRun {
+  std::vector<double> u, e, y;  ///< applied torque, q1 - y_d, the reading
+  double max_e_late = 0.0;      ///< max |q1 - y_d| for t >= 2.5 s
+  double max_u = 0.0;
+  int faults = 0;
+};
+
+template <typename S>
+LqgRun run_lqg(const SimConfig& cfg, int n, const std::vector<double>* replay = nullptr) {
+  Diagnostic diag;
+  LqgRun r;
+  LqgT<S> c;
+  Plant plant;
+  Measurement meas;
+  if (c.configure(cfg.controller, cfg.plant, cfg.dt, &diag) != Status::ok ||
+      plant.configure(cfg.plant, cfg.disturbance, cfg.plant_substeps, &diag) != Status::ok ||
+      meas.configure(cfg.measurement, &diag) != Status::ok) {
+    ADD_FAILURE() << diag.message;
+    return r;
+  }
+  plant.reset(cfg.x0);
+  meas.reset();
+  for (int k = 0; k < n; ++k) {
+    const double t = k * cfg.dt;
+    const double y = replay != nullptr ? (*replay)[static_cast<std::size_t>(k)] : meas.measure(plant.state()(0));
+    double yd[5];
+    cfg.reference.derivatives(t, 4, yd);
+    S yds[5];
+    for (int i = 0; i < 5; ++i) yds[i] = static_cast<S>(yd[i]);
+    S us = S(0);
+    if (c.step(static_cast<S>(y), yds, &us) != Status::ok) ++r.faults;
+    const double u = static_cast<double>(us);
+    const double e = plant.state()(0) - yd[0];
+    r.u.push_back(u);
+    r.e.push_back(e);
+    r.y.push_back(y);
+    r.max_u = std::max(r.max_u, std::abs(u));
+    if (t >= 2.5) r.max_e_late = std::max(r.max_e_late, std::abs(e));
+    plant.step(t, u, cfg.dt);
+  }
+  return r;
+}
+
+struct LqgDiff {
+  double du = 0.0, du_late = 0.0, de = 0.0;  ///< max |u_f - u_d| (all, t >= 2.5 s), max |e_f - e_d|
+};
+LqgDiff lqg_diff(const LqgRun& d, const LqgRun& f, double dt) {
+  LqgDiff x;
+  for (std::size_t k = 0; k < d.u.size() && k < f.u.size(); ++k) {
+    const double du = std::abs(f.u[k] - d.u[k]);
+    x.du = std::max(x.du, du);
+    if (static_cast<double>(k) * dt >= 2.5) x.du_late = std::max(x.du_late, du);
+    x.de = std::max(x.de, std::abs(f.e[k] - d.e[k]));
+  }
+  return x;
+}
+
+/// configs/lqg.toml: the issue-4 scenario (1 kHz, q1 only, 65536 counts/rev, noise 1e-4 rad,
+/// |u| <= 20 N m, x(0) = [0.5, 0, 0, 0] unknown to the filter, y_d = sin t), w = 12, w_o = 14 rad/s.
+SimConfig lqg_toml() {
+  SimConfig cfg;
+  cfg.measurement.encoder_counts_per_rev = 65536;
+  cfg.measurement.noise_std = 1e-4;
+  cfg.controller.kind = ControllerKind::lqg;
+  cfg.controller.torque_limit = 20.0;
+  cfg.controller.bandwidth = 12.0;
+  cfg.controller.observer_bandwidth = 14.0;
+  return cfg;
+}
+
+/// The plant issue's joint I = 0.8, J = 0.4, Mgl = 8, K = 400 with the evaluation's lqg rule
+/// (python/flexjoint/report/evaluate.py): lqg.toml's radii x sqrt(w_r / w_r(paper)),
+/// w_r = sqrt(K (1/I + 1/J)): w = 24.97, w_o = 29.13 rad/s; x(0) = 0, the same sensor and limit.
+SimConfig k400() {
+  SimConfig cfg = lqg_toml();
+  cfg.plant.link_inertia = 0.8;
+  cfg.plant.motor_inertia = 0.4;
+  cfg.plant.gravity_torque = 8.0;
+  cfg.plant.stiffness = 400.0;
+  cfg.x0 = Vec4::Zero();
+  const double r = std::sqrt(std::sqrt(400.0 * (1.0 / 0.8 + 1.0 / 0.4)) / std::sqrt(40.0 * 2.0));
+  cfg.controller.bandwidth = 12.0 * r;
+  cfg.controller.observer_bandwidth = 14.0 * r;
+  return cfg;
+}
+
+}  // namespace
+
+// LqgT<float> in the loop of LqgT<double>'s place, 20 s each, the same noise sequence. Closed
+// loop: the two plants part by encoder-count flips (one count, 9.6e-5 rad, times the filter's
+// y-to-u gain), so u differs by up to ~0.1 N m while e stays within a few 1e-5 rad; during the
+// start-up the supervisor may change rung a sample earlier or later in one of them (a few N m for
+// that sample): max |u_f - u_d| is bounded from t = 2.5 s on. Replay: the float law on the double
+// loop's readings, the controller's own float error (the delta form of the prediction: with Phi
+// itself in float it is 4-20x larger, lqg.hpp 6.).
+TEST(FloatScalar, LqgFloatTracksTheDoubleLawOnTheLqgScenario) {
+  const SimConfig cfg = lqg_toml();
+  const int n = 20001;
+  const LqgRun d = run_lqg<double>(cfg, n);
+  const LqgRun f = run_lqg<float>(cfg, n);
+  const LqgRun fr = run_lqg<float>(cfg, n, &d.y);
+  const LqgDiff c = lqg_diff(d, f, cfg.dt), rp = lqg_diff(d, fr, cfg.dt);
+  std::printf("lqg.toml: closed loop max|du| %.3g (t >= 2.5 s: %.3g) N m, max|de| %.3g rad; replay max|du| %.3g N m; "
+              "max|e| after 2.5 s double %.3g float %.3g rad\n",
+              c.du, c.du_late, c.de, rp.du, d.max_e_late, f.max_e_late);
+  EXPECT_EQ(f.faults, 0);
+  EXPECT_LE(f.max_u, 20.0);
+  EXPECT_LT(f.max_e_late, 0.01);                   // the double test's bound (test_lqg.cpp)
+  EXPECT_LT(f.max_e_late, 1.2 * d.max_e_late);     // measured 6.89e-4 against 6.90e-4
+  EXPECT_LT(c.de, 1.5e-4);                         // measured 2.8e-5 (seeds 1-3: 2.8e-5 .. 5.3e-5)
+  EXPECT_LT(c.du_late, 0.3);                       // measured 0.117 (seeds 1-3: 0.117 .. 0.135)
+  EXPECT_LT(rp.du, 0.008);                         // measured 0.0026 (seeds 1-3: 0.0022 .. 0.0035; Phi in float: 0.011 .. 0.014)
+}
+
+TEST(FloatScalar, LqgFloatTracksTheDoubleLawOnTheStiffJoint) {
+  const SimConfig cfg = k400();
+  const int n = 20001;
+  const LqgRun d = run_lqg<double>(cfg, n);
+  const LqgRun f = run_lqg<float>(cfg, n);
+  const LqgRun fr = run_lqg<float>(cfg, n, &d.y);
+  const LqgDiff c = lqg_diff(d, f, cfg.dt), rp = lqg_diff(d, fr, cfg.dt);
+  std::printf("K = 400: closed loop max|du| %.3g (t >= 2.5 s: %.3g) N m, max|de| %.3g rad; replay max|du| %.3g N m; "
+              "max|e| after 2.5 s double %.3g float %.3g rad\n",
+              c.du, c.du_late, c.de, rp.du, d.max_e_late, f.max_e_late);
+  EXPECT_EQ(f.faults, 0);
+  EXPECT_LE(f.max_u, 20.0);
+  EXPECT_LT(f.max_e_late, 0.01);
+  EXPECT_LT(f.max_e_late, 1.2 * d.max_e_late + 2e-5);  // measured 1.18e-4 against 1.18e-4 (seed 2: 1.75e-4 / 1.41e-4)
+  EXPECT_LT(c.de, 1.5e-4);                             // measured 4.8e-5 (seeds 1-3: 3.8e-5 .. 4.8e-5)
+  EXPECT_LT(c.du, 0.08);                               // measured 0.028 (seeds 1-3: 0.025 .. 0.029)
+  EXPECT_LT(rp.du, 0.0015);                            // measured 4.6e-4 (seeds 1-3: 3.4e-4 .. 5.2e-4; Phi in float: 0.009)
 }

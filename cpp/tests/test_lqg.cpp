@@ -242,6 +242,42 @@ TEST(Lqg, StepIsAllocationFree) {
   EXPECT_EQ(allocations, 0u);
 }
 
+// The float law (the single-precision FPU build, test_float_scalar.cpp tracks it against the
+// double one): step, hold, restart, reset and the flat state without a heap allocation.
+TEST(Lqg, FloatStepIsAllocationFree) {
+  if (!flexjoint::testing::allocation_counting_available()) GTEST_SKIP() << "no allocation counting under sanitizers";
+  LqgT<float> c;
+  Diagnostic diag;
+  ASSERT_EQ(c.configure(issue4().controller, PlantParams{}, 1e-3, &diag), Status::ok) << diag.message;
+  std::size_t allocations = 0;
+  int saturated = 0;
+  {
+    flexjoint::testing::AllocationGuard guard;
+    double state[LqgT<float>::kStateSize];
+    for (int k = 0; k < 100000; ++k) {
+      const float t = 1e-3f * static_cast<float>(k % 20000);
+      const float yd[5] = {std::sin(t), std::cos(t), -std::sin(t), -std::cos(t), std::sin(t)};
+      const float y = (k < 200 ? 0.5f : 0.0f) + 0.9f * std::sin(t);  // a wrong start: the supervisor acts
+      float u = 0.0f;
+      if (k % 97 == 5) {
+        c.hold(u);
+      } else {
+        (void)c.step(y, yd, &u);
+      }
+      if (c.flags() & LqgT<float>::kFlagSaturated) ++saturated;
+      if (k % 5000 == 4999) {
+        c.get_state(state);
+        c.restart();
+        c.set_state(state);
+      }
+      if (k == 50000) c.reset();
+    }
+    allocations = guard.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_GT(saturated, 0);
+}
+
 TEST(Lqg, BadConfigurationsAreRejectedWithTheKey) {
   struct Case {
     double w, wo, limit;
