@@ -52,6 +52,14 @@ if(CMAKE_CROSSCOMPILING)
   add_custom_command(TARGET fj_fw_cortex_m4f POST_BUILD
                      COMMAND ${CMAKE_SIZE} $<TARGET_FILE:fj_fw_cortex_m4f>
                      VERBATIM)
+  # ---- the float lqg (LqgT<float>), not in the default target: docs/cortex-m.md ----
+  add_executable(fj_fw_lqg_float EXCLUDE_FROM_ALL fw_lqg_float_main.cpp startup.cpp tiny_printf.cpp)
+  fj_fw_target(fj_fw_lqg_float)
+  target_compile_definitions(fj_fw_lqg_float PRIVATE EIGEN_NO_MALLOC EIGEN_DONT_VECTORIZE EIGEN_GEMM_TO_COEFFBASED_THRESHOLD=64)
+  set_target_properties(fj_fw_lqg_float PROPERTIES SUFFIX ".elf" LINK_DEPENDS ${FJ_LD})
+  target_link_options(fj_fw_lqg_float PRIVATE -nostartfiles --specs=nano.specs -T${FJ_LD}
+                      -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/fj_fw_lqg_float.map)
+  target_link_libraries(fj_fw_lqg_float PRIVATE m)
   # ---- one image per controller kind (issue 23 item 3): the link-time heap check ----
   # fj_fw_kind_<kind>.elf configures and steps that kind alone (fw_kind_main.cpp, double);
   # scripts/ci/fw_link_check.sh checks its symbols and runs it. FJ_FW_LINK_KINDS: the kinds built.
