@@ -80,7 +80,8 @@
 //    O(w dt): in float its diagonal keeps few bits of Phi - I and every product
 //    Phi_ii xi_i rounds at the scale of xi. The float build (kDeltaForm) stores
 //    Phi - I (exact in double) and predicts xi- = xi + ((Phi - I) xi + Gu u + Gg g):
-//    the increment in float, one rounding at the scale of xi. The double build
+//    the increment in float, one rounding at the scale of xi; it keeps I, J, K,
+//    Mgl rounded once too (kModelCopy: no double in the step). The double build
 //    keeps Phi xi (bit-identical to the double-only class). Measured, 20 s
 //    (cpp/tests/test_float_scalar.cpp): the float law on the double loop's
 //    readings is within 2.6e-3 N m of the double law (configs/lqg.toml) and
@@ -157,6 +158,9 @@ class LqgT {
   using Mat5S = Eigen::Matrix<S, 5, 5>;
   /// The prediction in the delta form (6. at the top of the file): every scalar but double.
   static constexpr bool kDeltaForm = !std::is_same_v<S, double>;
+  /// The step's I, J, K, Mgl: every scalar but double keeps them rounded once (no double in the
+  /// step); the double build reads the model itself (its exported data unchanged).
+  static constexpr bool kModelCopy = !std::is_same_v<S, double>;
   /// Rungs of the supervisor's gain ladder (bandwidths w 2^(-j/2)).
   static constexpr int kRungs = 3;
   /// The supervisor climbs when the next rung's command stays within this fraction of the limit.
@@ -189,6 +193,8 @@ class LqgT {
     if (Status s = model.validate(diag); s != Status::ok) return s;
     LqgT next = *this;
     next.model_ = model;
+    next.model_s_ = {static_cast<S>(model.link_inertia), static_cast<S>(model.motor_inertia),
+                     static_cast<S>(model.stiffness), static_cast<S>(model.gravity_torque)};
     next.dt_ = static_cast<S>(dt);
     next.limit_ = static_cast<S>(c.torque_limit);
     next.bandwidth_ = c.bandwidth;
@@ -296,8 +302,8 @@ class LqgT {
   /// The same with the mid-sample reference yd_half[0..4] = y_d^(m)(t_k + dt/2)
   /// given by the caller. Real-time safe.
   Status step(S y, const S* yd, const S* yd_half, S* u) noexcept {
-    const S I = static_cast<S>(model_.link_inertia), J = static_cast<S>(model_.motor_inertia),
-            K = static_cast<S>(model_.stiffness), Mgl = static_cast<S>(model_.gravity_torque);
+    const ModelS m = step_model();
+    const S I = m.i, J = m.j, K = m.k, Mgl = m.mgl;
     if (first_) {
       xi_ << y, S(0), y + Mgl * std::sin(y) / K, S(0), S(0);
     } else {
@@ -403,6 +409,7 @@ class LqgT {
   void visit_data(V& v) noexcept {
     v(model_), v(dt_), v(limit_), v(bandwidth_), v(observer_bandwidth_), v(phi_), v(gu_), v(gg_), v(kalman_);
     v(feedback_), v(dwell_);
+    if constexpr (kModelCopy) v(model_s_.i), v(model_s_.j), v(model_s_.k), v(model_s_.mgl);
   }
 
   const Vec4S& tracking_error() const noexcept { return err_; }
@@ -426,6 +433,17 @@ class LqgT {
   const Vec4S& feedback_gain(int j = 0) const noexcept { return feedback_[j < 0 ? 0 : (j >= kRungs ? kRungs - 1 : j)]; }
 
  private:
+  struct ModelS {
+    S i, j, k, mgl;
+  };
+  ModelS step_model() const noexcept {
+    if constexpr (kModelCopy) {
+      return model_s_;
+    } else {
+      return {model_.link_inertia, model_.motor_inertia, model_.stiffness, model_.gravity_torque};
+    }
+  }
+
   Vec5S predict() const noexcept {
     const S qm = xi_(0) + S(0.5) * dt_ * xi_(1);
     const S g = std::sin(qm) - qm;
@@ -437,6 +455,7 @@ class LqgT {
   }
 
   PlantParams model_{};
+  ModelS model_s_{S(1), S(1), S(40), S(5)};  // kModelCopy: model_ rounded to S (PlantParams{}'s until configured)
   S dt_ = S(1e-3);
   S limit_ = std::numeric_limits<S>::infinity();
   double bandwidth_ = 0.0, observer_bandwidth_ = 0.0;
