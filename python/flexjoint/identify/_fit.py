@@ -105,13 +105,17 @@ def block_cov(Jr: np.ndarray, r: np.ndarray, block: np.ndarray):
         Ainv = np.linalg.pinv(JtJ, rcond=1e-13)
     except np.linalg.LinAlgError:
         return np.full(JtJ.shape, np.nan)
-    g = Jr * r[:, None]
+    return Ainv @ block_meat(Jr * r[:, None], block) @ Ainv
+
+
+def block_meat(g: np.ndarray, block: np.ndarray) -> np.ndarray:
+    """The middle of a sandwich covariance: the score rows g (one per sample, one column per parameter)
+    summed per block, centred, G'G with the small-sample factor m / (m - p) of m blocks and p parameters."""
     ids, inv = np.unique(block, return_inverse=True)
-    G = np.zeros((len(ids), Jr.shape[1]))
+    G = np.zeros((len(ids), g.shape[1]))
     np.add.at(G, inv, g)
     G -= G.mean(axis=0)
-    S = G.T @ G * len(ids) / max(len(ids) - Jr.shape[1], 1)
-    return Ainv @ S @ Ainv
+    return G.T @ G * len(ids) / max(len(ids) - g.shape[1], 1)
 
 
 class Problem:

@@ -126,13 +126,7 @@ def _simulate(F, th, S, fc_on):
 def _iv_cov(Z, Phi, e, block):
     M = Z.T @ Phi
     Minv = np.linalg.pinv(M, rcond=1e-14)
-    g = Z * e[:, None]
-    ids, inv = np.unique(block, return_inverse=True)
-    G = np.zeros((len(ids), Z.shape[1]))
-    np.add.at(G, inv, g)
-    G -= G.mean(axis=0)
-    Sg = G.T @ G * len(ids) / max(len(ids) - Z.shape[1], 1)
-    return Minv @ Sg @ Minv.T
+    return Minv @ _fit.block_meat(Z * e[:, None], block) @ Minv.T
 
 
 def transfer_function(F, lg, rows, fc_on: bool, c2_on: bool, th0=None):
